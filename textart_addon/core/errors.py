@@ -1,0 +1,38 @@
+"""One error hierarchy for the whole engine.
+
+Every error the core raises is a :class:`TextArtError` (a ``ValueError``) whose message is one
+clear sentence meant for the user. Operators turn it into ``self.report({'ERROR'}, str(err))``;
+the batch CLI prints it on one line and exits non-zero.
+"""
+
+
+class TextArtError(ValueError):
+    """Base class of every error the TextArt engine raises on bad input."""
+
+
+class GeometryError(TextArtError):
+    """Bad knots, degree / control-point mismatch, NaN coordinates, degenerate geometry."""
+
+
+class FontError(TextArtError):
+    """Unreadable font file, unsupported format, missing glyphs."""
+
+
+class LayoutError(TextArtError):
+    """Text cannot be laid out (empty text, no room, bad line count)."""
+
+
+class RenderError(TextArtError):
+    """Camera, lights or visibility cannot be set up."""
+
+
+class OutputError(TextArtError):
+    """A writer cannot produce its file (empty drawing, unwritable path, bad page)."""
+
+
+class InputError(TextArtError):
+    """Bad options or wrong object types given to the engine."""
+
+
+__all__ = ["TextArtError", "GeometryError", "FontError", "LayoutError", "RenderError",
+           "OutputError", "InputError"]
