@@ -1,0 +1,410 @@
+"""Bézier toolbox: stateless, vectorised kernels over batches of equal-degree Bézier curves.
+
+Conventions
+-----------
+* A batch of Bézier curves of degree ``d`` in ``dim`` dimensions is an array ``(..., d+1, dim)``:
+  any number of leading batch axes, the control-point axis second to last, coordinates last.
+  Scalar polynomials are ``(..., d+1, 1)`` (or ``(..., d+1)`` where a function says so).
+* Homogeneous (rational) curves are simply ``dim = 4`` (or 3 in the page plane) arrays whose last
+  coordinate is the weight; every kernel here is linear or bilinear, so it applies unchanged.
+* Parameters live in ``[0, 1]``. Say *degree*, never "order".
+
+Kernels
+-------
+``bernstein_matrix``, ``evaluate`` (many parameters per batch), ``de_casteljau`` (one parameter per
+curve), ``subdivide``, ``segment`` (restriction to ``[a, b]`` by blossoming), ``split_at``,
+``elevate`` / ``elevation_matrix``, ``product``, ``add``, ``derivative``, ``power_to_bernstein`` /
+``bernstein_to_power``, ``roots`` (real roots in ``[0, 1]`` of ``c(t) = k`` for degree 1-3, the
+paper's Eq. 4.3) and ``coordinate_bounds`` (exact extremes of low-degree curves).
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+from math import comb
+
+import numpy as np
+
+from .errors import GeometryError
+
+__all__ = [
+    "binomials", "bernstein_matrix", "evaluate", "de_casteljau", "subdivide", "segment",
+    "split_at", "elevation_matrix", "elevate", "product", "add", "derivative",
+    "power_to_bernstein", "bernstein_to_power", "roots", "coordinate_bounds",
+]
+
+_EPS = np.finfo(float).eps
+
+
+# ----------------------------------------------------------------------------- helpers
+@lru_cache(maxsize=None)
+def _binom_row(n):
+    r = np.array([comb(n, i) for i in range(n + 1)], dtype=float)
+    r.setflags(write=False)
+    return r
+
+
+def binomials(n):
+    """Binomial coefficients ``C(n, i)``, ``i = 0..n``: read-only array ``(n+1,)``."""
+    return _binom_row(int(n))
+
+
+def _ctrl(ctrl, what="Bézier control points", min_ndim=2):
+    c = np.asarray(ctrl, dtype=float)
+    if c.ndim < min_ndim:
+        raise GeometryError(f"{what} must have shape (..., degree+1, dim), got shape {c.shape}")
+    if c.shape[-2] < 1:
+        raise GeometryError(f"{what} need at least one control point, got none")
+    return c
+
+
+# ----------------------------------------------------------------------------- basis / evaluation
+def bernstein_matrix(degree, t):
+    """Bernstein basis values ``B_i^degree(t_j)``: t ``(T,)`` (or scalar) -> ``(T, degree+1)``."""
+    d = int(degree)
+    if d < 0:
+        raise GeometryError(f"degree must be >= 0, got {degree}")
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    i = np.arange(d + 1)
+    s = 1.0 - t
+    # powers by repeated products (exact 0**0 = 1 handling)
+    tp = np.ones((t.size, d + 1))
+    sp = np.ones((t.size, d + 1))
+    for j in range(1, d + 1):
+        tp[:, j] = tp[:, j - 1] * t
+        sp[:, j] = sp[:, j - 1] * s
+    return binomials(d)[None, :] * tp[:, i] * sp[:, d - i]
+
+
+def evaluate(ctrl, t):
+    """Evaluate every curve of a batch at the same parameters.
+
+    ctrl ``(..., d+1, dim)``, t ``(T,)`` -> ``(..., T, dim)`` (t scalar -> ``(..., dim)``).
+    Uses the Bernstein matrix (one matmul); stable for t in [0, 1].
+    """
+    c = _ctrl(ctrl)
+    scalar = np.ndim(t) == 0
+    B = bernstein_matrix(c.shape[-2] - 1, t)
+    out = np.matmul(B, c)
+    return out[..., 0, :] if scalar else out
+
+
+def de_casteljau(ctrl, t):
+    """Evaluate curve ``i`` at its own parameter by de Casteljau's algorithm.
+
+    ctrl ``(..., d+1, dim)``, t broadcastable to ``(...)`` -> ``(..., dim)``.
+    """
+    c = _ctrl(ctrl)
+    t = np.asarray(t, dtype=float)[..., None, None]
+    while c.shape[-2] > 1:
+        c = c[..., :-1, :] + t * (c[..., 1:, :] - c[..., :-1, :])
+    return c[..., 0, :]
+
+
+def subdivide(ctrl, t=0.5):
+    """Split each curve at its parameter ``t`` (broadcast to the batch shape).
+
+    ctrl ``(..., d+1, dim)`` -> ``(left, right)``, each ``(..., d+1, dim)``; left covers
+    ``[0, t]`` and right ``[t, 1]``, both reparametrised to ``[0, 1]``.
+    """
+    c = _ctrl(ctrl)
+    d = c.shape[-2] - 1
+    t = np.asarray(t, dtype=float)[..., None, None]
+    left = np.empty(np.broadcast_shapes(c.shape, t.shape))
+    right = np.empty_like(left)
+    left[..., 0, :] = c[..., 0, :]
+    right[..., d, :] = c[..., d, :]
+    for r in range(1, d + 1):
+        c = c[..., :-1, :] + t * (c[..., 1:, :] - c[..., :-1, :])
+        left[..., r, :] = c[..., 0, :]
+        right[..., d - r, :] = c[..., -1, :]
+    return left, right
+
+
+def segment(ctrl, a, b):
+    """Control points of the restriction of each curve to ``[a, b]`` (reparametrised to [0, 1]).
+
+    ctrl ``(..., d+1, dim)``; a, b broadcastable to ``(...)``. Returns ``(..., d+1, dim)``.
+    Point ``i`` is the blossom ``f(a, ..., a, b, ..., b)`` with ``d - i`` a's and ``i`` b's,
+    evaluated by de Casteljau with level-dependent parameters (convex combinations for
+    ``0 <= a, b <= 1``, hence stable; ``a > b`` reverses the direction).
+    """
+    c = _ctrl(ctrl)
+    d = c.shape[-2] - 1
+    a = np.asarray(a, dtype=float)[..., None, None, None]
+    b = np.asarray(b, dtype=float)[..., None, None, None]
+    i = np.arange(d + 1)[:, None, None]
+    q = c[..., None, :, :]                                   # (..., 1, d+1, dim) -> (..., d+1, ., dim)
+    for r in range(1, d + 1):
+        tr = np.where(r <= d - i, a, b)                      # (..., d+1, 1, 1)
+        q = q[..., :-1, :] + tr * (q[..., 1:, :] - q[..., :-1, :])
+    return q[..., 0, :]
+
+
+def split_at(ctrl, ts):
+    """Split curves at the sorted parameters ``ts`` ``(K,)`` in (0, 1).
+
+    ctrl ``(..., d+1, dim)`` -> ``(..., K+1, d+1, dim)`` consecutive pieces.
+    """
+    c = _ctrl(ctrl)
+    ts = np.asarray(ts, dtype=float).ravel()
+    if ts.size and (np.any(np.diff(ts) < 0) or ts[0] < 0 or ts[-1] > 1):
+        raise GeometryError("split parameters must be sorted and lie in [0, 1]")
+    edges = np.concatenate([[0.0], ts, [1.0]])
+    return segment(c[..., None, :, :], edges[:-1], edges[1:])
+
+
+# ----------------------------------------------------------------------------- algebra
+@lru_cache(maxsize=None)
+def _elev(d, r):
+    E = np.zeros((d + r + 1, d + 1))
+    for j in range(d + r + 1):
+        for i in range(max(0, j - r), min(d, j) + 1):
+            E[j, i] = comb(d, i) * comb(r, j - i) / comb(d + r, j)
+    E.setflags(write=False)
+    return E
+
+
+def elevation_matrix(degree, r=1):
+    """Matrix ``(degree+r+1, degree+1)`` mapping degree-``degree`` control points to degree+r."""
+    if int(r) != r or r < 0:
+        raise GeometryError(f"degree elevation needs r >= 0, got {r}")
+    return _elev(int(degree), int(r))
+
+
+def elevate(ctrl, r=1):
+    """Raise the degree of every curve by ``r``: ``(..., d+1, dim)`` -> ``(..., d+r+1, dim)``."""
+    c = _ctrl(ctrl)
+    if r == 0:
+        return c.copy()
+    return np.matmul(elevation_matrix(c.shape[-2] - 1, r), c)
+
+
+def product(a, b):
+    """Product of Bézier polynomials in Bernstein form.
+
+    a ``(..., m+1, da)``, b ``(..., n+1, db)`` with broadcastable batch axes and coordinate axes
+    (e.g. a scalar ``(..., m+1, 1)`` times a homogeneous ``(..., n+1, 4)``); returns
+    ``(..., m+n+1, dim)`` with ``c_l = sum_{i+j=l} C(m,i) C(n,j) / C(m+n,l) a_i b_j``.
+    """
+    a = _ctrl(a)
+    b = _ctrl(b)
+    m, n = a.shape[-2] - 1, b.shape[-2] - 1
+    as_ = a * binomials(m)[:, None]
+    bs = b * binomials(n)[:, None]
+    shape = np.broadcast_shapes(a.shape[:-2], b.shape[:-2]) + (m + n + 1,) + \
+        (np.broadcast_shapes(a.shape[-1:], b.shape[-1:]))
+    out = np.zeros(shape)
+    if m <= n:
+        for i in range(m + 1):
+            out[..., i:i + n + 1, :] += as_[..., i:i + 1, :] * bs
+    else:
+        for j in range(n + 1):
+            out[..., j:j + m + 1, :] += bs[..., j:j + 1, :] * as_
+    return out / binomials(m + n)[:, None]
+
+
+def add(a, b):
+    """Sum of two Bézier batches, elevating the lower degree: result degree ``max(m, n)``."""
+    a = _ctrl(a)
+    b = _ctrl(b)
+    m, n = a.shape[-2] - 1, b.shape[-2] - 1
+    if m < n:
+        a = elevate(a, n - m)
+    elif n < m:
+        b = elevate(b, m - n)
+    return a + b
+
+
+def derivative(ctrl, order=1):
+    """Hodograph: ``(..., d+1, dim)`` -> ``(..., d, dim)`` control points of ``dC/dt``
+    (``d (P_{i+1} - P_i)``); applied ``order`` times. A degree-0 curve gives a zero degree-0 curve."""
+    c = _ctrl(ctrl)
+    for _ in range(int(order)):
+        d = c.shape[-2] - 1
+        if d == 0:
+            return np.zeros_like(c)
+        c = d * np.diff(c, axis=-2)
+    return c
+
+
+@lru_cache(maxsize=None)
+def _p2b(d):
+    M = np.zeros((d + 1, d + 1))       # b = M @ a
+    for i in range(d + 1):
+        for j in range(i + 1):
+            M[i, j] = comb(i, j) / comb(d, j)
+    Minv = np.zeros((d + 1, d + 1))    # a = Minv @ b
+    for j in range(d + 1):
+        for i in range(j + 1):
+            Minv[j, i] = comb(d, j) * comb(j, i) * (-1) ** (j - i)
+    M.setflags(write=False)
+    Minv.setflags(write=False)
+    return M, Minv
+
+
+def power_to_bernstein(coeffs):
+    """Power-basis coefficients ``a_j`` of ``sum_j a_j t^j`` ``(..., d+1, dim)`` -> Bernstein."""
+    c = _ctrl(coeffs)
+    return np.matmul(_p2b(c.shape[-2] - 1)[0], c)
+
+
+def bernstein_to_power(ctrl):
+    """Bernstein control points ``(..., d+1, dim)`` -> power-basis coefficients ``a_j``."""
+    c = _ctrl(ctrl)
+    return np.matmul(_p2b(c.shape[-2] - 1)[1], c)
+
+
+# ----------------------------------------------------------------------------- roots (Eq. 4.3)
+def _scalar_eval(b, t):
+    """Scalar Béziers b ``(M, d+1)`` at t ``(M,)`` -> value, derivative (de Casteljau)."""
+    c = b
+    d = b.shape[1] - 1
+    tt = t[:, None]
+    while c.shape[1] > 2:
+        c = c[:, :-1] + tt * (c[:, 1:] - c[:, :-1])
+    if d == 0:
+        return c[:, 0], np.zeros_like(t)
+    f = c[:, 0] + t * (c[:, 1] - c[:, 0])
+    return f, d * (c[:, 1] - c[:, 0])
+
+
+def _critical_points(b):
+    """Roots in (0, 1) of the derivative of scalar Béziers b ``(M, d+1)``, d <= 3: ``(M, 2)``
+    (NaN where absent)."""
+    M, n1 = b.shape
+    d = n1 - 1
+    out = np.full((M, 2), np.nan)
+    if d <= 1:
+        return out
+    q = np.diff(b, axis=1)          # derivative / d in Bernstein form, degree d-1
+    scale = np.abs(q).max(axis=1)
+    scale = np.where(scale > 0, scale, 1.0)
+    if d == 2:
+        den = q[:, 0] - q[:, 1]
+        ok = (q[:, 0] * q[:, 1] < 0) & (den != 0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out[:, 0] = np.where(ok, q[:, 0] / den, np.nan)
+        return out
+    # d == 3: quadratic q0 B0 + q1 B1 + q2 B2 in power form A t^2 + B t + C
+    q0, q1, q2 = q[:, 0] / scale, q[:, 1] / scale, q[:, 2] / scale
+    A = q0 - 2 * q1 + q2
+    B = 2 * (q1 - q0)
+    C = q0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lin = np.abs(A) <= 64 * _EPS
+        disc = B * B - 4 * A * C
+        disc = np.where((disc < 0) & (disc > -64 * _EPS), 0.0, disc)
+        sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
+        qq = -0.5 * (B + np.where(B >= 0, 1.0, -1.0) * sq)
+        r1 = np.where(qq != 0, qq / A, -B / (2 * A))
+        r2 = np.where(qq != 0, C / qq, -B / (2 * A))
+        rl = np.where(B != 0, -C / B, np.nan)
+        r1 = np.where(lin, rl, r1)
+        r2 = np.where(lin, np.nan, r2)
+    r = np.sort(np.stack([r1, r2], axis=1), axis=1)
+    r[~((r > 0) & (r < 1))] = np.nan
+    return np.sort(r, axis=1)
+
+
+def roots(coeffs, k=0.0, *, merge=1e-7):
+    """Real roots in ``[0, 1]`` of ``c(t) = k`` for scalar Béziers of degree 1-3 (Eq. 4.3).
+
+    coeffs ``(..., d+1)`` Bernstein coefficients, k broadcastable to ``(...)``.
+    Returns ``(..., d)`` sorted roots padded with NaN.
+
+    Method: the derivative's roots (a linear or quadratic equation, solved analytically with the
+    cancellation-free formula and a linear fallback when the leading coefficient vanishes) cut
+    ``[0, 1]`` into at most three monotone intervals; each interval with a sign change holds
+    exactly one root, polished by bracketed Newton (bisection safeguard) to full precision, which
+    keeps it robust when leading coefficients are nearly zero. Critical points where
+    ``|c - k|`` is at rounding level are tangencies (double roots) and are reported once; roots
+    closer than ``merge`` are merged. A polynomial identically equal to ``k`` (a curve lying on
+    the knot line) has no isolated roots and gives none.
+    """
+    c = np.asarray(coeffs, dtype=float)
+    if c.ndim < 1 or not 2 <= c.shape[-1] <= 4:
+        raise GeometryError(
+            f"roots() handles scalar Béziers of degree 1 to 3 (2 to 4 coefficients), "
+            f"got {c.shape[-1] if c.ndim else 0} coefficients")
+    batch = np.broadcast_shapes(c.shape[:-1], np.shape(k))
+    d = c.shape[-1] - 1
+    b = (np.broadcast_to(c, batch + (d + 1,)) -
+         np.broadcast_to(np.asarray(k, dtype=float), batch)[..., None]).reshape(-1, d + 1)
+    M = b.shape[0]
+    mag = np.maximum(np.abs(b).max(axis=1), np.abs(np.broadcast_to(k, batch)).ravel())
+    ftol = 16 * _EPS * np.where(mag > 0, mag, 1.0)
+    flat = np.abs(b).max(axis=1) <= ftol
+    crit = _critical_points(b)                                       # (M, 2)
+    knots_ = np.concatenate([np.zeros((M, 1)), crit, np.ones((M, 1))], axis=1)
+    knots_ = np.sort(knots_, axis=1)                                  # NaN to the end
+    nfin = np.isfinite(knots_)
+    # fill NaN with 1 so that empty intervals [1, 1] appear
+    knots_ = np.where(nfin, knots_, 1.0)
+    lo, hi = knots_[:, :-1], knots_[:, 1:]                            # (M, 3)
+    flo = _scalar_eval(np.repeat(b, 3, axis=0), lo.ravel())[0].reshape(M, 3)
+    fhi = _scalar_eval(np.repeat(b, 3, axis=0), hi.ravel())[0].reshape(M, 3)
+    res = np.full((M, 3 + 4), np.nan)
+    # endpoint / tangency roots: knot values where |f| is at rounding level
+    fk = np.concatenate([flo, fhi[:, -1:]], axis=1)                   # (M, 4)
+    at = (np.abs(fk) <= ftol[:, None]) & ~flat[:, None]
+    res[:, 3:] = np.where(at, knots_, np.nan)
+    # bracketed roots strictly inside intervals
+    br = (np.sign(flo) * np.sign(fhi) < 0) & (hi > lo) & ~at[:, :3] & ~at[:, 1:]
+    mi, ji = np.nonzero(br)
+    if mi.size:
+        bb = b[mi]
+        a_, z_ = lo[mi, ji].copy(), hi[mi, ji].copy()
+        fa = flo[mi, ji]
+        # regula falsi start
+        fz = fhi[mi, ji]
+        x = a_ - fa * (z_ - a_) / (fz - fa)
+        x = np.where((x > a_) & (x < z_), x, 0.5 * (a_ + z_))
+        for _ in range(60):
+            fx, dfx = _scalar_eval(bb, x)
+            same = np.sign(fx) == np.sign(fa)
+            a_ = np.where(same, x, a_)
+            fa = np.where(same, fx, fa)
+            z_ = np.where(same, z_, x)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                xn = x - fx / dfx
+            bad = ~((xn > a_) & (xn < z_))
+            xn = np.where(bad, 0.5 * (a_ + z_), xn)
+            done = (fx == 0) | (np.abs(xn - x) <= 2 * _EPS * np.maximum(np.abs(x), 1e-300)) | \
+                   (z_ - a_ <= 4 * _EPS)
+            x = np.where(fx == 0, x, xn)
+            if done.all():
+                break
+        res[mi, ji] = x
+    res = np.sort(res, axis=1)
+    # merge near-duplicates (tangency reported from both sides, shared interval ends)
+    for j in range(1, res.shape[1]):
+        prev = np.fmax.reduce(res[:, :j], axis=1)
+        dup = np.abs(res[:, j] - prev) <= merge
+        res[dup, j] = np.nan
+    res = np.sort(res, axis=1)[:, :d]
+    return res.reshape(batch + (d,))
+
+
+def coordinate_bounds(ctrl):
+    """Exact extremes of each coordinate of degree 1-3 curves over t in [0, 1].
+
+    ctrl ``(..., d+1, dim)`` -> ``(..., 2, dim)`` (row 0 minima, row 1 maxima). Higher degrees
+    fall back to the control-point hull (a valid, looser bound).
+    """
+    c = _ctrl(ctrl)
+    d = c.shape[-2] - 1
+    if d > 3 or d < 1:
+        return np.stack([c.min(axis=-2), c.max(axis=-2)], axis=-2)
+    sw = np.moveaxis(c, -1, -2)                                       # (..., dim, d+1)
+    flat = sw.reshape(-1, d + 1)
+    crit = _critical_points(flat)                                     # (M, 2)
+    vals = [flat[:, 0], flat[:, -1]]
+    for j in range(2):
+        t = crit[:, j]
+        ok = np.isfinite(t)
+        v = _scalar_eval(flat, np.where(ok, t, 0.0))[0]
+        vals.append(np.where(ok, v, flat[:, 0]))
+    V = np.stack(vals, axis=1)
+    lo = V.min(axis=1).reshape(sw.shape[:-1])
+    hi = V.max(axis=1).reshape(sw.shape[:-1])
+    return np.stack([lo, hi], axis=-2)
