@@ -1,0 +1,306 @@
+"""Camera: world -> page (millimetres, origin bottom-left, y up) and view depth.
+
+Every camera is stored as two linear maps of homogeneous world points ``[x, y, z, 1]``:
+
+* ``page_matrix`` ``(3, 4)``: ``[X, Y, W] = page_matrix @ [x, y, z, 1]``, page point ``(X/W, Y/W)``
+  in mm.  ``W == 1`` for orthographic cameras, ``W == depth`` for perspective ones, so rational
+  curves project exactly (multiply homogeneous control points by ``page_matrix``).
+* ``depth_row`` ``(4,)``: ``depth = depth_row @ [x, y, z, 1]``, the distance along the view axis
+  (positive in front of the camera).  This is Blender's depth-pass value (z along the camera axis).
+
+Conventions: ``forward`` is the unit viewing direction (from the eye into the scene); a
+``view_dir`` given to :meth:`Camera.from_view` points the other way, *toward the viewer*.
+Page sizes are ``(width_mm, height_mm)`` or a name from :data:`PAGE_SIZES` (``'A4'``, ``'A4-landscape'``…).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import RenderError
+
+MM_PER_INCH = 25.4
+
+PAGE_SIZES = {
+    "A5": (148.0, 210.0),
+    "A4": (210.0, 297.0),
+    "A3": (297.0, 420.0),
+    "A2": (420.0, 594.0),
+    "LETTER": (215.9, 279.4),
+    "LEGAL": (215.9, 355.6),
+    "SQUARE": (200.0, 200.0),
+}
+
+
+def page_size(page) -> tuple[float, float]:
+    """Page size in mm from a name (``'A4'``, ``'a3-landscape'``, ``'Letter'``…) or a ``(w, h)`` tuple.
+
+    Raises :class:`RenderError` for unknown names and non-positive or non-finite sizes."""
+    if isinstance(page, str):
+        key = page.strip().upper().replace(" ", "-")
+        landscape = False
+        for suffix in ("-LANDSCAPE", "-L"):
+            if key.endswith(suffix) and key[: -len(suffix)] in PAGE_SIZES:
+                key, landscape = key[: -len(suffix)], True
+                break
+        if key not in PAGE_SIZES:
+            raise RenderError(f"unknown page size {page!r}; use one of "
+                              f"{', '.join(sorted(PAGE_SIZES))} (optionally '-landscape') or (width_mm, height_mm).")
+        w, h = PAGE_SIZES[key]
+        return (h, w) if landscape else (w, h)
+    try:
+        w, h = (float(x) for x in page)
+    except (TypeError, ValueError):
+        raise RenderError(f"page size must be a name or (width_mm, height_mm), got {page!r}.") from None
+    if not (np.isfinite(w) and np.isfinite(h) and w > 0 and h > 0):
+        raise RenderError(f"page size must be positive and finite, got ({w}, {h}) mm.")
+    return (w, h)
+
+
+def _unit(v, what):
+    v = np.asarray(v, dtype=float).reshape(3)
+    n = np.linalg.norm(v)
+    if not np.isfinite(n) or n < 1e-12:
+        raise RenderError(f"{what} must be a non-zero finite 3-vector, got {v.tolist()}.")
+    return v / n
+
+
+def _basis(forward, up):
+    """Right-handed camera basis (right, true_up, forward) with ``up`` projected orthogonal."""
+    right = np.cross(forward, up)
+    if np.linalg.norm(right) < 1e-9:
+        raise RenderError("camera up vector is parallel to the viewing direction.")
+    right /= np.linalg.norm(right)
+    true_up = np.cross(right, forward)
+    return right, true_up
+
+
+class Camera:
+    """Orthographic or perspective camera mapping world points to page millimetres.
+
+    Build with :meth:`look_at`, :meth:`from_view` or :meth:`from_matrix`; the constructor takes the
+    raw maps: ``page_matrix (3,4)``, ``depth_row (4,)``, ``page`` (w_mm, h_mm), ``is_ortho``,
+    ``eye (3,)`` (the camera position; for ortho a point on the axis in front of the scene) and
+    ``forward (3,)`` (unit, into the scene)."""
+
+    def __init__(self, page_matrix, depth_row, page, is_ortho, eye, forward, up=None):
+        self.page_matrix = np.array(page_matrix, dtype=float).reshape(3, 4)
+        self.depth_row = np.array(depth_row, dtype=float).reshape(4)
+        self.page_size = page_size(page)
+        self.is_ortho = bool(is_ortho)
+        self.eye = np.array(eye, dtype=float).reshape(3)
+        self.forward = _unit(forward, "camera forward direction")
+        self.up = None if up is None else _unit(up, "camera up vector")
+        if not (np.all(np.isfinite(self.page_matrix)) and np.all(np.isfinite(self.depth_row))):
+            raise RenderError("camera matrix contains NaN or infinite values.")
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def look_at(cls, eye, target, up=(0, 0, 1), fov_deg=None, ortho_scale=None, page="A4",
+                shift=(0.0, 0.0)):
+        """Camera at ``eye`` looking at ``target``.
+
+        Give ``fov_deg`` (perspective; full angle across the *larger* page side, Blender's sensor
+        fit AUTO) or ``ortho_scale`` (orthographic; world units across the larger page side, as
+        Blender's ``ortho_scale``).  Neither: perspective with 40°.  ``shift`` (sx, sy) moves the
+        picture like Blender's lens shift, in fractions of the larger page side.  ``target`` maps to
+        the page centre (plus shift)."""
+        w, h = page_size(page)
+        eye = np.asarray(eye, dtype=float).reshape(3)
+        target = np.asarray(target, dtype=float).reshape(3)
+        forward = _unit(target - eye, "eye - target")
+        right, true_up = _basis(forward, _unit(up, "up vector"))
+        big = max(w, h)
+        cx = w / 2 + float(shift[0]) * big
+        cy = h / 2 + float(shift[1]) * big
+        R = np.stack([right, true_up, forward])          # rows: camera axes
+        t = -R @ eye                                     # camera coords = R p + t
+        view = np.zeros((3, 4))
+        view[:, :3] = R
+        view[:, 3] = t
+        if ortho_scale is not None:
+            s = float(ortho_scale)
+            if not (np.isfinite(s) and s > 0):
+                raise RenderError(f"ortho_scale must be positive, got {ortho_scale}.")
+            k = big / s
+            P = np.array([[k, 0, 0, cx], [0, k, 0, cy], [0, 0, 0, 1.0]])
+            P = P @ np.vstack([view, [0, 0, 0, 1.0]])
+            return cls(P, view[2], (w, h), True, eye, forward, true_up)
+        fov = 40.0 if fov_deg is None else float(fov_deg)
+        if not (0.0 < fov < 179.0):
+            raise RenderError(f"field of view must be in (0, 179) degrees, got {fov_deg}.")
+        k = (big / 2) / np.tan(np.radians(fov) / 2)     # mm per unit of x/z
+        P = np.array([[k, 0, cx, 0], [0, k, cy, 0], [0, 0, 1.0, 0]]) @ np.vstack([view, [0, 0, 0, 1.0]])
+        return cls(P, view[2], (w, h), False, eye, forward, true_up)
+
+    @classmethod
+    def from_matrix(cls, matrix, page="A4", view_matrix=None):
+        """Camera from a 4×4 world→clip matrix (OpenGL convention, NDC in [-1, 1], w = -z_camera),
+        e.g. Blender's ``cam.calc_matrix_camera(depsgraph, x=W, y=H) @ cam.matrix_world.inverted()``.
+        NDC (-1, -1) maps to the page's bottom-left corner, (1, 1) to its top-right.
+
+        Depth: perspective cameras use clip ``w`` (= z along the camera axis, Blender's depth pass).
+        Orthographic depth needs the camera position: pass ``view_matrix`` (world→camera 4×4,
+        ``matrix_world.inverted()``); without it depth is measured from the near clip plane."""
+        M = np.asarray(matrix, dtype=float)
+        if M.shape != (4, 4) or not np.all(np.isfinite(M)):
+            raise RenderError("camera matrix must be a finite 4x4 array.")
+        w, h = page_size(page)
+        to_page = np.array([[w / 2, 0, 0, w / 2], [0, h / 2, 0, h / 2], [0, 0, 0, 1.0]])
+        P = to_page @ M
+        is_ortho = np.allclose(M[3, :3], 0.0, atol=1e-12 * max(1.0, np.abs(M).max()))
+        if not is_ortho:
+            D = M[3].copy()                      # w = -z_cam = depth
+            g = np.linalg.norm(D[:3])
+            if g < 1e-12:
+                raise RenderError("camera matrix is singular.")
+            # Blender's w row is exactly (-R2, -t2) with |R2| = 1, but normalise for safety.
+            D /= g
+            P /= g
+            forward = D[:3]
+            A = M[[0, 1, 3], :3]
+            try:
+                eye = np.linalg.solve(A, -M[[0, 1, 3], 3])
+            except np.linalg.LinAlgError:
+                raise RenderError("camera matrix is singular.") from None
+            true_up = M[1, :3] - np.dot(M[1, :3], forward) * forward
+            return cls(P, D, (w, h), False, eye, forward, true_up)
+        if abs(M[3, 3]) < 1e-12:
+            raise RenderError("camera matrix is singular.")
+        M = M / M[3, 3]
+        P = to_page @ M
+        r0, r1 = M[0, :3], M[1, :3]
+        if np.linalg.norm(r0) < 1e-12 or np.linalg.norm(r1) < 1e-12:
+            raise RenderError("camera matrix is singular.")
+        z_axis = np.cross(r0 / np.linalg.norm(r0), r1 / np.linalg.norm(r1))  # camera +z (toward viewer)
+        forward = -z_axis
+        if view_matrix is not None:
+            V = np.asarray(view_matrix, dtype=float).reshape(4, 4)
+            D = -V[2]                        # depth = -z_cam
+            forward = D[:3] / np.linalg.norm(D[:3])
+            eye = np.linalg.solve(V[:3, :3], -V[:3, 3])
+        else:
+            a = float(np.dot(M[2, :3], z_axis))  # z_ndc = a z_cam + b, a < 0
+            if abs(a) < 1e-15:
+                raise RenderError("orthographic camera matrix has no depth row.")
+            # depth from the near plane: (z_ndc + 1) / (-a)
+            D = -(M[2] + np.array([0, 0, 0, 1.0])) / a
+            # a point on the axis at the near plane: solve x_ndc = y_ndc = 0, z_ndc = -1
+            eye = np.linalg.lstsq(M[:3, :3], -M[:3, 3] + np.array([0, 0, -1.0]), rcond=None)[0]
+        true_up = r1 - np.dot(r1, forward) * forward
+        return cls(P, D, (w, h), True, eye, forward, true_up)
+
+    @classmethod
+    def from_view(cls, surfaces, view_dir, ortho=False, page="A4", margin_mm=10.0, fov_deg=30.0,
+                  samples=24):
+        """Camera looking at the model centre from ``view_dir`` (a direction *toward the viewer*),
+        page up = world +z (or +y when the view is along z), the picture fitted into the page
+        minus ``margin_mm`` on every side and centred.  Fitting uses the projected hull of
+        ``samples × samples`` points per surface (plus its control-point bbox corners are not
+        used: the drawn surface is what must fit)."""
+        w, h = page_size(page)
+        v = _unit(view_dir, "view direction")
+        pts = sample_surfaces(surfaces, samples)
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        centre = (lo + hi) / 2
+        radius = max(float(np.linalg.norm(pts - centre, axis=1).max()), 1e-9)
+        up = np.array([0, 0, 1.0]) if abs(v[2]) < 0.999 else np.array([0, 1.0, 0])
+        avail_w, avail_h = w - 2 * margin_mm, h - 2 * margin_mm
+        if avail_w <= 0 or avail_h <= 0:
+            raise RenderError(f"margin {margin_mm} mm leaves no room on a {w:g}x{h:g} mm page.")
+        if ortho:
+            eye = centre + v * (3.0 * radius)
+            probe = cls.look_at(eye, centre, up, ortho_scale=1.0, page=(w, h))
+        else:
+            dist = radius / np.sin(np.radians(fov_deg) / 2)
+            eye = centre + v * dist
+            probe = cls.look_at(eye, centre, up, fov_deg=fov_deg, page=(w, h))
+        q = probe.project(pts) - np.array([w / 2, h / 2])
+        qlo, qhi = q.min(axis=0), q.max(axis=0)
+        ext = np.maximum(qhi - qlo, 1e-12)
+        k = min(avail_w / ext[0], avail_h / ext[1])
+        mid = (qlo + qhi) / 2 * k
+        # scale about the page centre, then translate the hull's centre to the page centre
+        S = np.array([[k, 0, 0], [0, k, 0], [0, 0, 1.0]])
+        T = np.array([[1, 0, w / 2 - mid[0]], [0, 1, h / 2 - mid[1]], [0, 0, 1.0]])
+        C = np.array([[1, 0, -w / 2], [0, 1, -h / 2], [0, 0, 1.0]])
+        P = T @ S @ C @ probe.page_matrix
+        return cls(P, probe.depth_row, (w, h), ortho, eye, probe.forward, probe.up)
+
+    # ------------------------------------------------------------------ mapping
+    def _homog(self, points):
+        p = np.asarray(points, dtype=float)
+        if p.shape[-1] != 3:
+            raise RenderError(f"points must have shape (..., 3), got {p.shape}.")
+        return p
+
+    def project_h(self, points):
+        """Homogeneous page coordinates ``(..., 3)`` = ``[X, Y, W]`` of world points ``(..., 3)``."""
+        p = self._homog(points)
+        return p @ self.page_matrix[:, :3].T + self.page_matrix[:, 3]
+
+    def project(self, points):
+        """Page coordinates in mm ``(..., 2)`` of world points ``(..., 3)``."""
+        XYW = self.project_h(points)
+        return XYW[..., :2] / XYW[..., 2:3]
+
+    def depth(self, points):
+        """Distance along the view axis ``(...,)`` (positive in front of the camera)."""
+        p = self._homog(points)
+        return p @ self.depth_row[:3] + self.depth_row[3]
+
+    def project_with_depth(self, points):
+        """``(page (..., 2), depth (...,))`` in one call."""
+        return self.project(points), self.depth(points)
+
+    def view_dirs(self, points):
+        """Unit vectors ``(..., 3)`` from the points toward the viewer."""
+        p = self._homog(points)
+        if self.is_ortho:
+            return np.broadcast_to(-self.forward, p.shape).copy()
+        d = self.eye - p
+        n = np.linalg.norm(d, axis=-1, keepdims=True)
+        return d / np.where(n > 0, n, 1.0)
+
+    def facing(self, points, normals):
+        """Cosine ``(...,)`` between the normals and the direction toward the viewer: > 0 front-facing,
+        < 0 back-facing, ≈ 0 on the silhouette."""
+        n = np.asarray(normals, dtype=float)
+        return np.sum(self.view_dirs(points) * n, axis=-1)
+
+    def pixel_size_world(self, points, resolution):
+        """World-space size ``(...,)`` of one depth-map pixel at the given points (larger page side
+        = ``resolution`` pixels)."""
+        mm_per_px = max(self.page_size) / float(resolution)
+        return mm_per_px / self.mm_per_world(points)
+
+    def mm_per_world(self, points):
+        """Page millimetres per world unit ``(...,)`` for a small displacement orthogonal to the
+        view axis at the given points."""
+        r = self.page_matrix[0, :3]
+        k = float(np.linalg.norm(r - np.dot(r, self.forward) * self.forward))
+        shape = np.shape(points)[:-1]
+        if self.is_ortho:
+            return np.full(shape, k)
+        return k / np.maximum(self.depth(points), 1e-12)
+
+    def __repr__(self):
+        kind = "ortho" if self.is_ortho else "perspective"
+        return (f"Camera({kind}, eye={np.round(self.eye, 4).tolist()}, forward="
+                f"{np.round(self.forward, 4).tolist()}, page={self.page_size})")
+
+
+def sample_surfaces(surfaces, samples=24):
+    """``(N, 3)`` points on a uniform ``samples × samples`` parameter grid of every surface."""
+    pts = []
+    for s in surfaces:
+        (u0, u1), (v0, v1) = s.domain
+        u = np.linspace(u0, u1, samples)
+        v = np.linspace(v0, v1, samples)
+        P = np.asarray(s.evaluate(u[:, None], v[None, :]), dtype=float).reshape(-1, 3)
+        pts.append(P[np.all(np.isfinite(P), axis=1)])
+    if not pts or sum(len(p) for p in pts) == 0:
+        raise RenderError("no surfaces to look at.")
+    return np.concatenate(pts)
+
+
+__all__ = ["Camera", "PAGE_SIZES", "page_size", "sample_surfaces", "MM_PER_INCH"]

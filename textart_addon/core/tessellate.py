@@ -1,0 +1,159 @@
+"""Adaptive tessellation of NURBS surfaces into triangles (vectorised per surface).
+
+Each surface gets its own rectangular parameter grid (knot values always included, so no
+triangle straddles a knot line).  The number of segments along u and v is chosen from
+
+* the chord error: second differences of a probe grid give the deviation ``c h²`` of a chord
+  of parameter length ``h``; segments are added until it is below ``tol``;
+* the projected size: no edge longer than ``max_edge_px`` depth-map pixels (when a camera is given).
+
+``tol`` is in world units; with a camera it is ``tol_px`` pixels converted at the surface's depth.
+Degenerate triangles (collapsed rows of the teapot's bottom and lid, zero area) are dropped; each
+grid quad is split along its shorter diagonal.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import GeometryError
+
+
+@dataclass
+class Mesh:
+    """Triangles of one or more surfaces.
+
+    ``vertices (V, 3)``, ``triangles (T, 3)`` int indices, ``uv (V, 2)`` parameters of each vertex,
+    ``vertex_surface (V,)`` and ``triangle_surface (T,)`` surface indices, ``boundary (T, 3)``
+    bool: the edge opposite corner k lies on its surface's parameter boundary (the seams
+    where neighbouring patches, tessellated independently, may leave sub-pixel cracks)."""
+    vertices: np.ndarray
+    triangles: np.ndarray
+    uv: np.ndarray
+    vertex_surface: np.ndarray
+    triangle_surface: np.ndarray
+    boundary: np.ndarray | None = None
+
+    @property
+    def n_triangles(self):
+        return len(self.triangles)
+
+    def corners(self):
+        """``(T, 3, 3)`` triangle corner coordinates."""
+        return self.vertices[self.triangles]
+
+
+def _param_grid(knots, degree, n_seg):
+    """Parameters of ``n_seg`` uniform segments over the domain, with every inner knot added."""
+    t0, t1 = float(knots[degree]), float(knots[len(knots) - degree - 1])
+    base = np.linspace(t0, t1, int(n_seg) + 1)
+    inner = knots[(knots > t0) & (knots < t1)]
+    return np.unique(np.concatenate([base, inner]))
+
+
+def _n_spans(knots, degree):
+    t0, t1 = knots[degree], knots[len(knots) - degree - 1]
+    return max(1, len(np.unique(knots[(knots >= t0) & (knots <= t1)])) - 1)
+
+
+def choose_resolution(surface, camera=None, resolution=1000, tol_px=0.25, tol=None,
+                      max_edge_px=12.0, min_segments=2, max_segments=400, probe=None):
+    """Segments ``(n_u, n_v)`` for ``surface`` (see module docstring)."""
+    ku, kv = surface.knots_u, surface.knots_v
+    pu = probe or max(9, 2 * _n_spans(ku, surface.degree_u) * max(2, surface.degree_u) + 1)
+    pv = probe or max(9, 2 * _n_spans(kv, surface.degree_v) * max(2, surface.degree_v) + 1)
+    (u0, u1), (v0, v1) = surface.domain
+    U = np.linspace(u0, u1, pu)
+    V = np.linspace(v0, v1, pv)
+    P = surface.evaluate(U[:, None], V[None, :])          # (pu, pv, 3)
+    if not np.all(np.isfinite(P)):
+        raise GeometryError(f"surface {getattr(surface, 'name', '') or ''} evaluates to NaN.".replace("  ", " "))
+    # world tolerance per probe point
+    if camera is not None:
+        px_world = camera.pixel_size_world(P, resolution)   # (pu, pv)
+        tol_w = np.maximum(tol_px * px_world, 1e-12)
+    else:
+        size = float(np.linalg.norm(P.reshape(-1, 3).max(0) - P.reshape(-1, 3).min(0)))
+        t = tol if tol is not None else 1e-3 * max(size, 1e-12)
+        tol_w = np.full(P.shape[:2], t)
+    segs = []
+    for axis, npr in ((0, pu), (1, pv)):
+        Q = np.moveaxis(P, axis, 0)                     # (n_along, n_across, 3)
+        T = np.moveaxis(tol_w, axis, 0)
+        # chord error of spacing h: |P(i-1) - 2P(i) + P(i+1)| / 4 ~ c h^2 / 8 ... use /4 (conservative)
+        d2 = np.linalg.norm(Q[:-2] - 2 * Q[1:-1] + Q[2:], axis=-1) / 4.0
+        ratio = float(np.max(d2 / T[1:-1])) if len(d2) else 0.0
+        n_curv = (npr - 1) * np.sqrt(max(ratio, 0.0))
+        n = max(min_segments, n_curv)
+        if camera is not None:
+            pg = camera.project(Q) * (resolution / max(camera.page_size))
+            L = np.linalg.norm(np.diff(pg, axis=0), axis=-1).sum(axis=0).max()
+            n = max(n, L / max_edge_px)
+        segs.append(int(min(max_segments, np.ceil(n))))
+    return tuple(segs)
+
+
+def tessellate_surface(surface, camera=None, resolution=1000, tol_px=0.25, tol=None,
+                       max_edge_px=12.0, segments=None):
+    """``(vertices (V, 3), triangles (T, 3), uv (V, 2))`` of one surface."""
+    if segments is None:
+        segments = choose_resolution(surface, camera, resolution, tol_px, tol, max_edge_px)
+    U = _param_grid(surface.knots_u, surface.degree_u, segments[0])
+    V = _param_grid(surface.knots_v, surface.degree_v, segments[1])
+    nu, nv = len(U), len(V)
+    P = surface.evaluate(U[:, None], V[None, :]).reshape(-1, 3)
+    uv = np.stack(np.broadcast_arrays(U[:, None], V[None, :]), axis=-1).reshape(-1, 2)
+    idx = np.arange(nu * nv).reshape(nu, nv)
+    a = idx[:-1, :-1].ravel()
+    b = idx[1:, :-1].ravel()
+    c = idx[1:, 1:].ravel()
+    d = idx[:-1, 1:].ravel()
+    # split along the shorter diagonal
+    ac = np.linalg.norm(P[a] - P[c], axis=1)
+    bd = np.linalg.norm(P[b] - P[d], axis=1)
+    use_ac = ac <= bd
+    t1 = np.where(use_ac[:, None], np.stack([a, b, c], 1), np.stack([a, b, d], 1))
+    t2 = np.where(use_ac[:, None], np.stack([a, c, d], 1), np.stack([b, c, d], 1))
+    tri = np.concatenate([t1, t2])
+    # drop degenerate triangles
+    e1 = P[tri[:, 1]] - P[tri[:, 0]]
+    e2 = P[tri[:, 2]] - P[tri[:, 0]]
+    area = np.linalg.norm(np.cross(e1, e2), axis=1)
+    ext = float(np.ptp(P, axis=0).max()) if len(P) else 0.0
+    keep = area > (1e-12 * max(ext, 1e-300)) ** 2 * 1e6
+    return P, tri[keep], uv
+
+
+def boundary_edges(tri, uv, domain):
+    """``(T, 3)`` bool: edge opposite corner k has both ends on one side of the domain."""
+    (u0, u1), (v0, v1) = domain
+    out = np.zeros(tri.shape, bool)
+    UV = uv[tri]                                      # (T, 3, 2)
+    for k in range(3):
+        a, b = UV[:, (k + 1) % 3], UV[:, (k + 2) % 3]
+        for ax, val in ((0, u0), (0, u1), (1, v0), (1, v1)):
+            out[:, k] |= (a[:, ax] == val) & (b[:, ax] == val)
+    return out
+
+
+def tessellate(surfaces, camera=None, resolution=1000, tol_px=0.25, tol=None, max_edge_px=12.0):
+    """:class:`Mesh` of every surface (see :func:`choose_resolution` for the parameters)."""
+    verts, tris, uvs, vs, ts, bd = [], [], [], [], [], []
+    off = 0
+    for k, s in enumerate(surfaces):
+        P, T, uv = tessellate_surface(s, camera, resolution, tol_px, tol, max_edge_px)
+        bd.append(boundary_edges(T, uv, s.domain))
+        verts.append(P)
+        tris.append(T + off)
+        uvs.append(uv)
+        vs.append(np.full(len(P), k))
+        ts.append(np.full(len(T), k))
+        off += len(P)
+    if not verts:
+        raise GeometryError("no surfaces to tessellate.")
+    return Mesh(np.concatenate(verts), np.concatenate(tris).astype(np.int64), np.concatenate(uvs),
+                np.concatenate(vs), np.concatenate(ts), np.concatenate(bd))
+
+
+__all__ = ["Mesh", "tessellate", "tessellate_surface", "choose_resolution"]

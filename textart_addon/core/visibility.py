@@ -1,0 +1,380 @@
+"""Visibility: depth maps (numpy z-buffer or Blender's depth pass) and exact ray casting.
+
+Depth-map conventions (the same as Blender's depth pass, so it plugs in unchanged):
+
+* ``depth[i, j]``: row ``i = 0`` is the **bottom** row of the page, column ``j = 0`` the left one.
+* The pixel ``(i, j)`` covers page x ∈ [j, j+1)·px, y ∈ [i, i+1)·px with ``px = page_w / W`` mm
+  (square pixels: ``W / H = page_w / page_h``); its centre is at ``((j + ½)·px, (i + ½)·px)``.
+* Values are distances along the camera axis (``Camera.depth``); background is ``inf`` (values
+  ≥ 1e9, e.g. Blender's 1e10, also count as background).
+
+``DepthMap.visible(points)`` first moves each point toward the viewer by ``offset × scale``
+(``scale`` = model size; the papers' small push that stops a surface hiding itself), then
+compares its depth with the map.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import RenderError
+from .tessellate import tessellate
+
+BACKGROUND = 1e9      # depths at or above this count as "nothing there"
+
+DEFAULT_OFFSET = 0.01
+
+
+def map_shape(page_size, resolution):
+    """``(H, W)`` for a page and a resolution (int: pixels of the larger side, or ``(W, H)``)."""
+    w, h = page_size
+    if np.ndim(resolution) == 0:
+        r = int(resolution)
+        if r < 2:
+            raise RenderError(f"depth-map resolution must be at least 2 pixels, got {resolution}.")
+        if w >= h:
+            return max(1, int(round(r * h / w))), r
+        return r, max(1, int(round(r * w / h)))
+    W, H = (int(x) for x in resolution)
+    if W < 2 or H < 2:
+        raise RenderError(f"depth-map resolution must be at least 2x2 pixels, got {resolution}.")
+    return H, W
+
+
+class DepthMap:
+    """A depth image seen by ``camera``.
+
+    ``depth (H, W)``: see module docstring for conventions.  ``offset``: fraction of ``scale`` by
+    which points are pushed toward the viewer before the test.  ``scale``: model size in world
+    units (default: the depth range of the map's covered pixels).  ``interpolation``:
+    ``'bilinear'`` (default; background neighbours are left out, and a point whose covered
+    neighbours weigh < ½ sees background) or ``'nearest'``.  ``outside``: result for points
+    outside the page (default False = hidden)."""
+
+    def __init__(self, depth, camera, offset=DEFAULT_OFFSET, scale=None, interpolation="bilinear",
+                 outside=False):
+        d = np.array(depth, dtype=float)
+        if d.ndim != 2 or d.shape[0] < 1 or d.shape[1] < 1:
+            raise RenderError(f"depth map must be a 2-D array, got shape {d.shape}.")
+        d[~np.isfinite(d) | (d >= BACKGROUND)] = np.inf
+        self.depth = d
+        self.camera = camera
+        self.offset = float(offset)
+        if interpolation not in ("bilinear", "nearest"):
+            raise RenderError(f"interpolation must be 'bilinear' or 'nearest', got {interpolation!r}.")
+        self.interpolation = interpolation
+        self.outside = bool(outside)
+        if scale is None:
+            fin = d[np.isfinite(d)]
+            scale = float(fin.max() - fin.min()) if fin.size else 1.0
+            if scale <= 0:
+                scale = float(abs(fin.max())) * 0.1 if fin.size else 1.0
+        self.scale = float(scale) if scale > 0 else 1.0
+
+    # ------------------------------------------------------------------ geometry
+    @property
+    def shape(self):
+        return self.depth.shape
+
+    @property
+    def mm_per_px(self):
+        """(x, y) page millimetres per pixel."""
+        H, W = self.depth.shape
+        w, h = self.camera.page_size
+        return (w / W, h / H)
+
+    def page_to_pixel(self, page_xy):
+        """Continuous pixel coordinates ``(..., 2)`` = (column, row) with pixel centres at integers."""
+        q = np.asarray(page_xy, dtype=float)
+        sx, sy = self.mm_per_px
+        return np.stack([q[..., 0] / sx - 0.5, q[..., 1] / sy - 0.5], axis=-1)
+
+    def lookup(self, page_xy):
+        """Map depth at page points ``(..., 2)`` mm (``inf`` = background, ``nan`` = outside)."""
+        q = np.asarray(page_xy, dtype=float)
+        shp = q.shape[:-1]
+        q = q.reshape(-1, 2)
+        H, W = self.depth.shape
+        cr = self.page_to_pixel(q)
+        c, r = cr[:, 0], cr[:, 1]
+        out = np.full(len(q), np.nan)
+        inside = (c >= -0.5) & (c < W - 0.5) & (r >= -0.5) & (r < H - 0.5) & np.isfinite(c) & np.isfinite(r)
+        ci, ri = c[inside], r[inside]
+        if self.interpolation == "nearest":
+            j = np.clip(np.floor(ci + 0.5).astype(np.int64), 0, W - 1)
+            i = np.clip(np.floor(ri + 0.5).astype(np.int64), 0, H - 1)
+            out[inside] = self.depth[i, j]
+        else:
+            j0 = np.clip(np.floor(ci).astype(np.int64), 0, W - 1)
+            i0 = np.clip(np.floor(ri).astype(np.int64), 0, H - 1)
+            j1 = np.minimum(j0 + 1, W - 1)
+            i1 = np.minimum(i0 + 1, H - 1)
+            fx = np.clip(ci - j0, 0.0, 1.0)
+            fy = np.clip(ri - i0, 0.0, 1.0)
+            num = np.zeros(len(ci))
+            den = np.zeros(len(ci))
+            for ii, jj, wgt in ((i0, j0, (1 - fx) * (1 - fy)), (i0, j1, fx * (1 - fy)),
+                                (i1, j0, (1 - fx) * fy), (i1, j1, fx * fy)):
+                z = self.depth[ii, jj]
+                ok = np.isfinite(z)
+                num += np.where(ok, z * wgt, 0.0)
+                den += np.where(ok, wgt, 0.0)
+            out[inside] = np.where(den >= 0.5 - 1e-12, num / np.maximum(den, 1e-300), np.inf)
+        return out.reshape(shp)
+
+    def visible(self, points, offset=None):
+        """``bool (N,)``: True where the points (pushed toward the viewer by ``offset × scale``)
+        are not behind the map's surface.  Points outside the page give ``self.outside``;
+        points behind the camera are hidden."""
+        p = np.asarray(points, dtype=float)
+        shp = p.shape[:-1]
+        p = p.reshape(-1, 3)
+        off = self.offset if offset is None else float(offset)
+        pp = p + (off * self.scale) * self.camera.view_dirs(p)
+        q = self.camera.project(pp)
+        d = self.camera.depth(pp)
+        z = self.lookup(q)
+        res = d <= z                                  # inf background -> True
+        res = np.where(np.isnan(z), self.outside, res)
+        res &= d > 0
+        res &= np.all(np.isfinite(p), axis=1)
+        return res.reshape(shp)
+
+    def __repr__(self):
+        H, W = self.depth.shape
+        return f"DepthMap({W}x{H}, offset={self.offset}, scale={self.scale:.4g})"
+
+
+# ---------------------------------------------------------------------------- z-buffer
+_BINS = (1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64, 96, 128, 192, 256, 384, 512, 768, 1024,
+         1536, 2048, 3072, 4096, 8192)
+
+
+def rasterize(vertices, triangles, camera, shape, boundary=None, dilate=0.35, chunk=1 << 21):
+    """Z-buffer ``(H, W)`` of triangles (``vertices (V, 3)`` world, ``triangles (T, 3)``).
+
+    Vectorised over triangles: triangles are grouped by their pixel bounding-box size and each
+    group is rasterised as one ``(T_k, k, k)`` array of candidate pixels (edge functions,
+    exact edges, except the edges flagged in ``boundary (T, 3)`` (patch seams, see
+    :class:`~textart_addon.core.tessellate.Mesh`) which are pushed out by ``dilate`` pixels so
+    independently tessellated neighbours leave no pin-holes).  Perspective-correct: ``1/depth`` is interpolated in screen
+    space (``depth`` itself for ortho).  Reduction with ``np.minimum.at``."""
+    H, W = shape
+    buf = np.full(H * W, np.inf)
+    V = np.asarray(vertices, dtype=float)
+    T = np.asarray(triangles, dtype=np.int64)
+    if len(T) == 0:
+        return buf.reshape(H, W)
+    w, h = camera.page_size
+    q = camera.project(V)
+    x = q[:, 0] * (W / w) - 0.5          # pixel-centre coordinates
+    y = q[:, 1] * (H / h) - 0.5
+    dep = camera.depth(V)
+    val = dep if camera.is_ortho else 1.0 / np.where(dep > 0, dep, np.nan)
+    X, Y, Z = x[T], y[T], val[T]                         # (T, 3)
+    ok = np.all(np.isfinite(X) & np.isfinite(Y) & np.isfinite(Z), axis=1) & np.all(dep[T] > 0, axis=1)
+    x0 = np.ceil(X.min(1) - dilate).clip(0, W)          # first pixel centre inside the bbox
+    x1 = np.floor(X.max(1) + dilate).clip(-1, W - 1)
+    y0 = np.ceil(Y.min(1) - dilate).clip(0, H)
+    y1 = np.floor(Y.max(1) + dilate).clip(-1, H - 1)
+    ok &= (x1 >= x0) & (y1 >= y0)
+    # edge functions e_k(x, y) = a_k x + b_k y + c_k for the edge opposite corner k
+    xa, xb, xc = X[:, 0], X[:, 1], X[:, 2]
+    ya, yb, yc = Y[:, 0], Y[:, 1], Y[:, 2]
+    area = (xb - xa) * (yc - ya) - (xc - xa) * (yb - ya)
+    ok &= np.abs(area) > 1e-12
+    idx = np.flatnonzero(ok)
+    if len(idx) == 0:
+        return buf.reshape(H, W)
+    sgn = np.sign(area[idx])
+    inv = 1.0 / np.abs(area[idx])
+
+    def edge(px, py, qx, qy):        # (q - p) x (s - p) as a s.x + b s.y + c
+        a = -(qy - py)
+        b = (qx - px)
+        c = -(a * px + b * py)
+        return a, b, c
+
+    E = []
+    for (px, py, qx, qy) in ((xb, yb, xc, yc), (xc, yc, xa, ya), (xa, ya, xb, yb)):
+        a, b, c = edge(px[idx], py[idx], qx[idx], qy[idx])
+        E.append((a * sgn * inv, b * sgn * inv, c * sgn * inv))    # barycentric lambda_k
+    Zi = Z[idx]
+    A = sum(E[k][0] * Zi[:, k] for k in range(3))
+    B = sum(E[k][1] * Zi[:, k] for k in range(3))
+    C = sum(E[k][2] * Zi[:, k] for k in range(3))
+    # inside test on signed distances to the edges (pixels), dilated by `dilate` px so that
+    # neighbouring patches tessellated at different resolutions leave no pin-holes
+    elen = np.stack([np.hypot(xc - xb, yc - yb), np.hypot(xa - xc, ya - yc),
+                     np.hypot(xb - xa, yb - ya)], 1)[idx]
+    dscale = np.abs(area[idx])[:, None] / np.maximum(elen, 1e-300)
+    if boundary is None:
+        grow = np.zeros((len(idx), 3))
+    else:
+        grow = np.asarray(boundary, bool)[idx] * float(dilate)
+    ea = np.stack([e[0] for e in E], 1) * dscale
+    eb = np.stack([e[1] for e in E], 1) * dscale
+    ec = np.stack([e[2] for e in E], 1) * dscale
+    bx0, by0 = x0[idx].astype(np.int64), y0[idx].astype(np.int64)
+    bw = (x1[idx] - x0[idx] + 1).astype(np.int64)
+    bh = (y1[idx] - y0[idx] + 1).astype(np.int64)
+    size = np.maximum(bw, bh)
+    bins = np.asarray(_BINS)
+    which = np.searchsorted(bins, size)
+    for bi in np.unique(which):
+        k = int(bins[bi]) if bi < len(bins) else int(size.max())
+        sel = np.flatnonzero(which == bi)
+        per = max(1, chunk // (k * k))
+        dx = np.tile(np.arange(k), k)
+        dy = np.repeat(np.arange(k), k)
+        for s0 in range(0, len(sel), per):
+            s = sel[s0:s0 + per]
+            px = bx0[s, None] + dx[None, :]
+            py = by0[s, None] + dy[None, :]
+            m = (dx[None, :] < bw[s, None]) & (dy[None, :] < bh[s, None])
+            fx = px.astype(float)
+            fy = py.astype(float)
+            for kk in range(3):
+                m &= (ea[s, kk, None] * fx + eb[s, kk, None] * fy + ec[s, kk, None]) >= -1e-9 - grow[s, kk, None]
+            z = A[s, None] * fx + B[s, None] * fy + C[s, None]
+            pix = (py * W + px)[m]
+            zz = z[m]
+            if not camera.is_ortho:
+                zz = 1.0 / np.maximum(zz, 1e-300)
+            np.minimum.at(buf, pix, zz)
+    return buf.reshape(H, W)
+
+
+def zbuffer(surfaces, camera, resolution=1000, offset=DEFAULT_OFFSET, tol_px=0.25, mesh=None,
+            interpolation="bilinear", outside=False):
+    """:class:`DepthMap` of the surfaces by the numpy z-buffer (``resolution``: pixels of the
+    larger page side, or ``(W, H)``).  ``mesh``: a ready :class:`Mesh` (reused across calls)."""
+    shape = map_shape(camera.page_size, resolution)
+    if mesh is None:
+        mesh = tessellate(surfaces, camera, resolution=max(shape), tol_px=tol_px)
+    depth = rasterize(mesh.vertices, mesh.triangles, camera, shape, boundary=mesh.boundary)
+    scale = _model_size(mesh.vertices)
+    dm = DepthMap(depth, camera, offset=offset, scale=scale, interpolation=interpolation,
+                  outside=outside)
+    dm.mesh = mesh
+    return dm
+
+
+def _model_size(V):
+    if len(V) == 0:
+        return 1.0
+    s = float(np.linalg.norm(V.max(0) - V.min(0)))
+    return s if s > 0 else 1.0
+
+
+# ---------------------------------------------------------------------------- ray casting
+def raycast_visible(surfaces, camera, points, offset=DEFAULT_OFFSET, mesh=None, tol_px=0.1,
+                    resolution=2000, scale=None, chunk=1 << 20):
+    """Exact visibility ``bool (N,)`` of ``points (N, 3)`` against the tessellation of the
+    surfaces: a point (pushed toward the viewer by ``offset × scale``, ``scale`` = model size)
+    is hidden when the ray from it to the eye (ortho: along ``-forward``) hits a triangle.
+
+    Every such ray projects to a single page point, so candidate triangles come from a uniform
+    page-space grid (triangles binned by projected bbox); the hits are exact Möller–Trumbore
+    tests in world space, vectorised over (point, triangle) pairs."""
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    N = len(p)
+    if mesh is None:
+        mesh = tessellate(surfaces, camera, resolution=resolution, tol_px=tol_px)
+    if scale is None:
+        scale = _model_size(mesh.vertices)
+    pp = p + (float(offset) * scale) * camera.view_dirs(p)
+    hidden = ~np.all(np.isfinite(p), axis=1) | (camera.depth(pp) <= 0)
+    if N == 0:
+        return np.zeros(0, bool)
+    V = mesh.vertices
+    Tr = mesh.triangles
+    Vc = V[Tr]                                           # (T, 3, 3)
+    dep = camera.depth(V)
+    tq = camera.project(np.where(dep[:, None] > 0, V, np.nan))[Tr]     # (T, 3, 2)
+    okt = np.all(np.isfinite(tq), axis=(1, 2))
+    tq, Vc = tq[okt], Vc[okt]
+    q = camera.project(pp)
+    live = ~hidden & np.all(np.isfinite(q), axis=1)
+    if not np.any(live) or len(Vc) == 0:
+        return ~hidden
+    lo = q[live].min(0)
+    hi = q[live].max(0)
+    tlo, thi = tq.min(1), tq.max(1)
+    # keep triangles overlapping the points' box
+    ov = np.all(thi >= lo, axis=1) & np.all(tlo <= hi, axis=1)
+    tq, Vc, tlo, thi = tq[ov], Vc[ov], tlo[ov], thi[ov]
+    if len(Vc) == 0:
+        return ~hidden
+    ext = np.maximum(hi - lo, 1e-9)
+    med = float(np.median(np.max(thi - tlo, axis=1)))
+    cell = max(med, float(ext.max()) / 1024, 1e-9)
+    G = np.maximum(1, np.ceil(ext / cell).astype(np.int64) + 1)
+    c0 = np.clip(np.floor((tlo - lo) / cell).astype(np.int64), 0, G - 1)
+    c1 = np.clip(np.floor((thi - lo) / cell).astype(np.int64), 0, G - 1)
+    nx = c1[:, 0] - c0[:, 0] + 1
+    ny = c1[:, 1] - c0[:, 1] + 1
+    cnt = nx * ny
+    tri_rep = np.repeat(np.arange(len(Vc)), cnt)
+    start = np.cumsum(cnt) - cnt
+    local = np.arange(len(tri_rep)) - np.repeat(start, cnt)
+    cx = c0[tri_rep, 0] + local % nx[tri_rep]
+    cy = c0[tri_rep, 1] + local // nx[tri_rep]
+    cid = cy * G[0] + cx
+    order = np.argsort(cid, kind="stable")
+    cell_tris = tri_rep[order]
+    cell_start = np.searchsorted(cid[order], np.arange(G[0] * G[1] + 1))
+    li = np.flatnonzero(live)
+    pc = np.clip(np.floor((q[li] - lo) / cell).astype(np.int64), 0, G - 1)
+    pcid = pc[:, 1] * G[0] + pc[:, 0]
+    n_c = cell_start[pcid + 1] - cell_start[pcid]
+    v0 = Vc[:, 0]
+    e1 = Vc[:, 1] - v0
+    e2 = Vc[:, 2] - v0
+    eps_t = 1e-9 * scale
+    hit_any = np.zeros(len(li), bool)
+    # process points in chunks so the pair arrays stay bounded
+    csum = np.cumsum(n_c)
+    b = 0
+    while b < len(li):
+        base = csum[b - 1] if b > 0 else 0
+        e = int(np.searchsorted(csum, base + chunk, side="right"))
+        e = max(e, b + 1)
+        sl = slice(b, e)
+        nn = n_c[sl]
+        pid = np.repeat(np.arange(b, e), nn)
+        st = np.repeat(cell_start[pcid[sl]], nn)
+        loc = np.arange(len(pid)) - np.repeat(np.cumsum(nn) - nn, nn)
+        tid = cell_tris[st + loc]
+        o = pp[li[pid]]
+        if camera.is_ortho:
+            dvec = np.broadcast_to(-camera.forward, o.shape)
+            tmax = np.inf
+        else:
+            dv = camera.eye - o
+            tmax = np.linalg.norm(dv, axis=1)
+            dvec = dv / np.maximum(tmax, 1e-300)[:, None]
+        E1, E2 = e1[tid], e2[tid]
+        pv = np.cross(dvec, E2)
+        det = np.einsum("ij,ij->i", E1, pv)
+        okd = np.abs(det) > 1e-300
+        invd = 1.0 / np.where(okd, det, 1.0)
+        tv = o - v0[tid]
+        uu = np.einsum("ij,ij->i", tv, pv) * invd
+        qv = np.cross(tv, E1)
+        vv = np.einsum("ij,ij->i", dvec, qv) * invd
+        tt = np.einsum("ij,ij->i", E2, qv) * invd
+        hit = okd & (uu >= 0) & (vv >= 0) & (uu + vv <= 1) & (tt > eps_t) & (tt < tmax)
+        if np.any(hit):
+            hit_any[np.unique(pid[hit])] = True
+        b = e
+    hidden[li[hit_any]] = True
+    return ~hidden
+
+
+def view_cosines(camera, points, normals):
+    """``normal · (direction to viewer)`` ``(N,)``: > 0 front-facing, < 0 back-facing, ~0 silhouette."""
+    return camera.facing(points, normals)
+
+
+__all__ = ["DepthMap", "zbuffer", "rasterize", "raycast_visible", "view_cosines", "map_shape",
+           "BACKGROUND", "DEFAULT_OFFSET"]
