@@ -1,0 +1,655 @@
+"""Algorithm 1 of paper 001: an adaptive coverage of NURBS surfaces by isoparametric curves.
+
+Everything is done on Bézier pieces.  Each surface, seen in the hatching direction (iso-u curves
+``C(v) = S(u_i, v)``; iso-v curves use the transposed surface), is cut once into a grid of Bézier
+patches: its u-knot spans times its v-knot spans, each v-span further cut into equal sub-segments
+so that every segment is short on the page (the shader approximation and the root finder work per
+segment).  An isocurve is then a chain of degree-``r`` Bézier segments with homogeneous world
+control points ``(r+1, 4)``; projected by the camera's page matrix they stay polynomial in
+``[X, Y, W]``.
+
+Per pair of neighbouring isocurves ``C0, C1`` and segment, all in Bernstein form (exact products):
+
+* ``σ = ‖X0 W1 − X1 W0‖² / (W0 W1)²``, the squared iso-distance **in the image plane** (Eq. 3);
+* ``δ̂``: Schoenberg's variation-diminishing approximation of the shader functional on each
+  segment (coefficients = δ at the Greville abscissae ``k/r``), averaged over ``C0`` and ``C1``
+  (line (1) of Algorithm 1), optionally multiplied by seeded white noise (Fig. 6);
+* ``Ψ̃ = ‖X0 W1 − X1 W0‖² − (2 ξ δ̂)² (W0 W1)²`` has the sign of ``Ψ = σ − (2ξδ̂)²``; its zero set
+  is isolated from Bernstein coefficient sign changes by batched subdivision and located by
+  regula falsi on the final sub-pieces.
+
+The recursion inserts ``C01 = S((u0+u1)/2, v)`` only over the sub-intervals where ``Ψ > 0`` and
+recurses there; it is forced over the whole interval below ``min_level``, where ``σ`` exceeds
+``(max_gap)²`` anywhere, and at the first level of a closed surface (``C0 == C1``).  All pairs of
+one level are processed as one batch (breadth first).
+
+Units: page millimetres.  ``gap`` below means ``2 ξ L`` with ``L`` the larger page side, so a pair
+stops once its iso-distance is below ``gap · δ̂``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from math import comb
+
+import numpy as np
+
+from . import bspline
+from .errors import GeometryError, InputError, RenderError
+
+__all__ = ["bernstein", "bern_mul", "bern_elevate", "bern_restrict", "positive_intervals",
+           "OrientedSurface", "Coverage", "cover"]
+
+_CACHE: dict = {}
+
+
+# ----------------------------------------------------------------------------- Bernstein kernels
+def _binom(n):
+    key = ("b", n)
+    if key not in _CACHE:
+        _CACHE[key] = np.array([comb(n, k) for k in range(n + 1)], dtype=float)
+    return _CACHE[key]
+
+
+def bernstein(d, t):
+    """Bernstein basis values ``(..., d+1)`` of degree ``d`` at ``t`` (any shape)."""
+    t = np.asarray(t, dtype=float)[..., None]
+    k = np.arange(d + 1)
+    return _binom(d) * t ** k * (1.0 - t) ** (d - k)
+
+
+def bernstein_deriv(d, t):
+    """Derivatives ``(..., d+1)`` of the degree-``d`` Bernstein basis at ``t``."""
+    t = np.asarray(t, dtype=float)
+    out = np.zeros(t.shape + (d + 1,))
+    if d == 0:
+        return out
+    b = bernstein(d - 1, t)
+    out[..., 1:] += d * b
+    out[..., :-1] -= d * b
+    return out
+
+
+def _prod_matrix(m, n):
+    key = ("p", m, n)
+    if key not in _CACHE:
+        T = np.zeros((m + 1, n + 1, m + n + 1))
+        for i in range(m + 1):
+            for j in range(n + 1):
+                T[i, j, i + j] = comb(m, i) * comb(n, j) / comb(m + n, i + j)
+        _CACHE[key] = T.reshape((m + 1) * (n + 1), m + n + 1)
+    return _CACHE[key]
+
+
+def bern_mul(a, b):
+    """Exact product of batched Bernstein polynomials: ``a (N, m+1)``, ``b (N, n+1)`` -> ``(N, m+n+1)``."""
+    m, n = a.shape[-1] - 1, b.shape[-1] - 1
+    outer = (a[..., :, None] * b[..., None, :]).reshape(a.shape[:-1] + ((m + 1) * (n + 1),))
+    return outer @ _prod_matrix(m, n)
+
+
+def _elev_matrix(m, n):
+    key = ("e", m, n)
+    if key not in _CACHE:
+        E = np.zeros((m + 1, n + 1))
+        for i in range(m + 1):
+            for k in range(i, i + n - m + 1):
+                E[i, k] = comb(m, i) * comb(n - m, k - i) / comb(n, k)
+        _CACHE[key] = E
+    return _CACHE[key]
+
+
+def bern_elevate(a, n):
+    """Degree elevation of ``a (..., m+1)`` to degree ``n >= m`` along the last axis."""
+    m = a.shape[-1] - 1
+    if n == m:
+        return a
+    return a @ _elev_matrix(m, n)
+
+
+def _left(c, t):
+    """Control points of ``c (N, d+1, ...)`` restricted to ``[0, t]`` (``t (N,)``)."""
+    d = c.shape[1] - 1
+    tt = t.reshape((-1,) + (1,) * (c.ndim - 1))
+    out = [c[:, 0]]
+    w = c
+    for _ in range(d):
+        w = w[:, :-1] + tt * (w[:, 1:] - w[:, :-1])
+        out.append(w[:, 0])
+    return np.stack(out, axis=1)
+
+
+def _right(c, t):
+    """Control points of ``c (N, d+1, ...)`` restricted to ``[t, 1]``."""
+    d = c.shape[1] - 1
+    tt = t.reshape((-1,) + (1,) * (c.ndim - 1))
+    out = [c[:, d]]
+    w = c
+    for _ in range(d):
+        w = w[:, :-1] + tt * (w[:, 1:] - w[:, :-1])
+        out.append(w[:, -1])
+    return np.stack(out[::-1], axis=1)
+
+
+def bern_restrict(c, a, b):
+    """Bernstein coefficients of ``c (N, d+1, ...)`` re-parametrised over ``[a, b] ⊂ [0, 1]`` (per row)."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    out = c.copy()
+    m = (a > 0) | (b < 1)
+    if np.any(m):
+        L = _left(c[m], b[m])
+        out[m] = _right(L, np.where(b[m] > 0, a[m] / np.where(b[m] > 0, b[m], 1.0), 0.0))
+    return out
+
+
+def _halves(c):
+    """Split ``c (N, d+1)`` at 1/2 -> (left, right)."""
+    d = c.shape[1] - 1
+    left = [c[:, 0]]
+    right = [c[:, d]]
+    w = c
+    for _ in range(d):
+        w = 0.5 * (w[:, :-1] + w[:, 1:])
+        left.append(w[:, 0])
+        right.append(w[:, -1])
+    return np.stack(left, 1), np.stack(right[::-1], 1)
+
+
+def positive_intervals(coef, depth=10):
+    """Maximal sub-intervals of ``[0, 1]`` where each polynomial is positive.
+
+    coef ``(N, D+1)`` Bernstein coefficients.  Returns ``(index (K,), lo (K,), hi (K,))`` sorted by
+    index then ``lo``.  Pieces whose coefficients all share a sign are classified exactly (convex
+    hull property); the remaining ones are halved ``depth`` times, after which a root inside a
+    piece is located by regula falsi on its end values (a piece of relative width 2^-depth).
+    """
+    coef = np.asarray(coef, dtype=float)
+    N = coef.shape[0]
+    idx_out, lo_out, hi_out = [], [], []
+    cmin = coef.min(axis=1)
+    cmax = coef.max(axis=1)
+    allpos = cmin > 0
+    mixed = (~allpos) & (cmax > 0)
+    ip = np.nonzero(allpos)[0]
+    idx_out.append(ip)
+    lo_out.append(np.zeros(ip.size))
+    hi_out.append(np.ones(ip.size))
+    im = np.nonzero(mixed)[0]
+    c = coef[im]
+    lo = np.zeros(im.size)
+    w = 1.0
+    for _ in range(depth):
+        if im.size == 0:
+            break
+        L, R = _halves(c)
+        w *= 0.5
+        c = np.concatenate([L, R])
+        im = np.concatenate([im, im])
+        lo = np.concatenate([lo, lo + w])
+        cmin = c.min(axis=1)
+        cmax = c.max(axis=1)
+        p = cmin > 0
+        idx_out.append(im[p])
+        lo_out.append(lo[p])
+        hi_out.append(lo[p] + w)
+        keep = (~p) & (cmax > 0)
+        c, im, lo = c[keep], im[keep], lo[keep]
+    if im.size:
+        f0, f1 = c[:, 0], c[:, -1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.clip(np.where(f0 != f1, f0 / (f0 - f1), 0.5), 0.0, 1.0)
+        both = (f0 > 0) & (f1 > 0)
+        down = (f0 > 0) & (f1 <= 0)
+        up = (f0 <= 0) & (f1 > 0)
+        idx_out += [im[both], im[down], im[up]]
+        lo_out += [lo[both], lo[down], lo[up] + w * r[up]]
+        hi_out += [lo[both] + w, lo[down] + w * r[down], lo[up] + w]
+    idx = np.concatenate(idx_out).astype(np.intp)
+    lo = np.concatenate(lo_out)
+    hi = np.concatenate(hi_out)
+    if idx.size == 0:
+        return idx, lo, hi
+    order = np.lexsort((lo, idx))
+    idx, lo, hi = idx[order], lo[order], hi[order]
+    # merge touching pieces of the same polynomial
+    new = np.ones(idx.size, dtype=bool)
+    new[1:] = (idx[1:] != idx[:-1]) | (lo[1:] > hi[:-1] + 1e-12)
+    starts = np.nonzero(new)[0]
+    hi_m = np.maximum.reduceat(hi, starts)
+    idx, lo = idx[starts], lo[starts]
+    ok = hi_m - lo > 1e-9
+    return idx[ok], lo[ok], hi_m[ok]
+
+
+# ----------------------------------------------------------------------------- surfaces as patches
+def _breaks(knots, degree):
+    t0, t1 = bspline.domain_of(knots, degree)
+    k = np.unique(np.asarray(knots, dtype=float))
+    return k[(k >= t0) & (k <= t1)]
+
+
+def _dense_basis(knots, degree, n_ctrl, breaks, samples_per):
+    """Dense basis rows ``(n_int * len(samples_per), n_ctrl)`` at the points
+    ``breaks[i] + samples_per * (breaks[i+1] - breaks[i])`` using span ``i``'s polynomial."""
+    knots = np.asarray(knots, dtype=float)
+    rows = []
+    for i in range(len(breaks) - 1):
+        a, b = breaks[i], breaks[i + 1]
+        span = int(np.searchsorted(knots, a + 0.5 * (b - a), side="right") - 1)
+        t = a + samples_per * (b - a)
+        N = bspline.basis_funs(knots, degree, np.full(t.shape, span), t)
+        R = np.zeros((t.size, n_ctrl))
+        R[:, span - degree: span + 1] = N
+        rows.append(R)
+    return np.concatenate(rows)
+
+
+@dataclass
+class OrientedSurface:
+    """One surface seen in one hatching direction: iso curves run along the second parameter.
+
+    patches ``(n_u, n_v, p+1, q+1, 4)`` homogeneous world Bézier patches, ``u_breaks (n_u+1,)``,
+    ``v_breaks (n_v+1,)`` (v-spans cut into sub-segments), plus bookkeeping."""
+    index: int            # index of the surface in the scene
+    direction: str        # 'u' (iso-u curves S(u_i, v)) or 'v' (iso-v curves S(u, v_i))
+    patches: np.ndarray
+    u_breaks: np.ndarray
+    v_breaks: np.ndarray
+    scale: float = 1.0    # multiplies δ (per-object density)
+    reverse: bool = False
+
+    @property
+    def degrees(self):
+        return self.patches.shape[2] - 1, self.patches.shape[3] - 1
+
+
+def orient_surface(surface, index, direction, page_matrix, seg_len, reverse=False, scale=1.0,
+                   max_sub=16):
+    """Cut ``surface`` into Bézier patches for iso curves in ``direction`` ('u' or 'v').
+
+    ``seg_len`` (page mm): the v-spans are cut into equal sub-segments whose projected control
+    polygon is at most about this long."""
+    Pw = np.asarray(surface.homogeneous, dtype=float)
+    ku, kv = surface.knots_u, surface.knots_v
+    p, q = surface.degree_u, surface.degree_v
+    if direction == "v":
+        Pw = Pw.transpose(1, 0, 2)
+        ku, kv, p, q = kv, ku, q, p
+    elif direction != "u":
+        raise InputError(f"hatching direction must be 'u', 'v' or 'uv', got {direction!r}.")
+    nu, nv = Pw.shape[:2]
+    ub = _breaks(ku, p)
+    vb0 = _breaks(kv, q)
+    # projected control net, to size the v sub-segments
+    XYW = Pw @ np.asarray(page_matrix, dtype=float).T
+    if np.any(XYW[..., 2] <= 0):
+        raise RenderError(f"surface {index} reaches behind the camera; move the camera back.")
+    xy = XYW[..., :2] / XYW[..., 2:3]
+    kvv = np.asarray(kv, dtype=float)
+    vb = [vb0[0]]
+    for i in range(len(vb0) - 1):
+        a, b = vb0[i], vb0[i + 1]
+        span = int(np.searchsorted(kvv, a + 0.5 * (b - a), side="right") - 1)
+        seg = xy[:, span - q: span + 1]
+        length = float(np.linalg.norm(np.diff(seg, axis=1), axis=2).sum(axis=1).max()) if q > 0 else 0.0
+        m = int(np.clip(np.ceil(length / max(seg_len, 1e-9)), 1, max_sub))
+        vb.extend(a + (b - a) * np.arange(1, m + 1) / m)
+    vb = np.array(vb)
+    vb[-1] = vb0[-1]
+    su = np.linspace(0.0, 1.0, p + 1)
+    sv = np.linspace(0.0, 1.0, q + 1)
+    Nu = _dense_basis(ku, p, nu, ub, su)
+    # v: evaluate each sub-segment with its parent span's polynomial
+    rows = []
+    for j in range(len(vb) - 1):
+        a, b = vb[j], vb[j + 1]
+        span = int(np.searchsorted(kvv, a + 0.5 * (b - a), side="right") - 1)
+        t = a + sv * (b - a)
+        N = bspline.basis_funs(kvv, q, np.full(t.shape, span), t)
+        R = np.zeros((t.size, nv))
+        R[:, span - q: span + 1] = N
+        rows.append(R)
+    Nv = np.concatenate(rows)
+    H = np.einsum("ai,ijc,bj->abc", Nu, Pw, Nv)
+    n_u, n_v = len(ub) - 1, len(vb) - 1
+    H = H.reshape(n_u, p + 1, n_v, q + 1, 4)
+    Bp = np.linalg.inv(bernstein(p, su))
+    Bq = np.linalg.inv(bernstein(q, sv))
+    C = np.einsum("ka,uavbc,lb->uvklc", Bp, H, Bq)
+    return OrientedSurface(index, direction, C, ub, vb, scale=float(scale), reverse=bool(reverse))
+
+
+# ----------------------------------------------------------------------------- the coverage
+@dataclass
+class Coverage:
+    """Result of :func:`cover` for one group of oriented surfaces of equal degrees.
+
+    Curves: ``curve_surf`` (index into ``surfaces``), ``curve_u`` (the iso parameter),
+    ``curve_level``.  Curve segments ("cs"): ``cs_curve``, ``cs_seg`` (v-segment index),
+    ``cs_patch`` (global patch index), ``cs_s`` (local u in the patch), ``cs_cp (n, r+1, 4)``
+    homogeneous world control points.  Drawn pieces: ``piece_cs``, ``piece_a``, ``piece_b``
+    (local interval of the segment)."""
+    surfaces: list
+    degree: int
+    patches: np.ndarray                  # (Npatch, p+1, q+1, 4)
+    curve_surf: np.ndarray
+    curve_u: np.ndarray
+    curve_level: np.ndarray
+    cs_curve: np.ndarray
+    cs_seg: np.ndarray
+    cs_patch: np.ndarray
+    cs_s: np.ndarray
+    cs_cp: np.ndarray
+    piece_cs: np.ndarray
+    piece_a: np.ndarray
+    piece_b: np.ndarray
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def n_curves(self):
+        return int(np.unique(self.cs_curve[self.piece_cs]).size)
+
+    def piece_v(self):
+        """Global v-intervals ``(v0 (K,), v1 (K,))`` of the drawn pieces."""
+        cs = self.piece_cs
+        surf = self.curve_surf[self.cs_curve[cs]]
+        v0 = np.empty(cs.size)
+        v1 = np.empty(cs.size)
+        for k, S in enumerate(self.surfaces):
+            m = surf == k
+            vb = S.v_breaks
+            j = self.cs_seg[cs[m]]
+            a0, a1 = vb[j], vb[j + 1]
+            v0[m] = a0 + (a1 - a0) * self.piece_a[m]
+            v1[m] = a0 + (a1 - a0) * self.piece_b[m]
+        return v0, v1
+
+    def iso_curves(self):
+        """List of ``(surface_index, direction, value, [(v0, v1), ...])``: every drawn (partial)
+        isocurve with its merged parameter intervals, sorted by surface and value."""
+        v0, v1 = self.piece_v()
+        cv = self.cs_curve[self.piece_cs]
+        order = np.lexsort((v0, cv))
+        out = []
+        cur, ivs = None, []
+        for k in order:
+            c = int(cv[k])
+            if c != cur:
+                if cur is not None:
+                    S = self.surfaces[self.curve_surf[cur]]
+                    out.append((S.index, S.direction, float(self.curve_u[cur]), ivs))
+                cur, ivs = c, []
+            if ivs and v0[k] <= ivs[-1][1] + 1e-12:
+                ivs[-1] = (ivs[-1][0], max(ivs[-1][1], float(v1[k])))
+            else:
+                ivs.append((float(v0[k]), float(v1[k])))
+        if cur is not None:
+            S = self.surfaces[self.curve_surf[cur]]
+            out.append((S.index, S.direction, float(self.curve_u[cur]), ivs))
+        out.sort(key=lambda e: (e[0], e[1], e[2]))
+        return out
+
+    # --------------------------------------------------------------- evaluation helpers
+    def eval_cs(self, cs, t):
+        """Homogeneous world points ``(K, 4)`` of curve segments ``cs (K,)`` at local ``t (K,)``."""
+        B = bernstein(self.degree, t)
+        return np.einsum("kj,kjc->kc", B, self.cs_cp[cs])
+
+    def eval_cs_deriv(self, cs, t):
+        B = bernstein_deriv(self.degree, t)
+        return np.einsum("kj,kjc->kc", B, self.cs_cp[cs])
+
+    def points_normals(self, cs, t):
+        """World points and unit normals ``(K, 3)`` on curve segments at local ``t``."""
+        return patch_points_normals(self.patches, self.cs_patch[cs], self.cs_s[cs],
+                                    _seg_to_patch_t(t))
+
+
+def _seg_to_patch_t(t):
+    return t
+
+
+def patch_points_normals(patches, pid, s, t, _depth=0):
+    """Points and unit normals ``(K, 3)`` of Bézier patches ``patches[pid]`` at local ``(s, t)``.
+
+    Degenerate points (poles, collapsed edges) take the normal of a nearby interior point."""
+    P = patches[pid]                                     # (K, p+1, q+1, 4)
+    p, q = P.shape[1] - 1, P.shape[2] - 1
+    Bs, dBs = bernstein(p, s), bernstein_deriv(p, s)
+    Bt, dBt = bernstein(q, t), bernstein_deriv(q, t)
+    T = np.einsum("kijc,kj->kic", P, Bt)
+    Tv = np.einsum("kijc,kj->kic", P, dBt)
+    H = np.einsum("ki,kic->kc", Bs, T)
+    Hu = np.einsum("ki,kic->kc", dBs, T)
+    Hv = np.einsum("ki,kic->kc", Bs, Tv)
+    w = H[:, 3:4]
+    X = H[:, :3] / w
+    xu = Hu[:, :3] * w - H[:, :3] * Hu[:, 3:4]
+    xv = Hv[:, :3] * w - H[:, :3] * Hv[:, 3:4]
+    n = np.cross(xu, xv)
+    ln = np.linalg.norm(n, axis=1)
+    ref = np.linalg.norm(xu, axis=1) * np.linalg.norm(xv, axis=1)
+    bad = ~(ln > 1e-9 * np.maximum(ref, 1e-300)) | ~(ln > 0)
+    if np.any(bad) and _depth < 3:
+        h = 1e-3 * (10.0 ** _depth)
+        s2 = np.where(s[bad] < 0.5, s[bad] + h, s[bad] - h)
+        t2 = np.where(t[bad] < 0.5, t[bad] + h, t[bad] - h)
+        _, n2 = patch_points_normals(patches, pid[bad], s2, t2, _depth + 1)
+        n[bad] = n2
+        ln[bad] = 1.0
+    n = n / np.where(ln > 0, ln, 1.0)[:, None]
+    return X, n
+
+
+def cover(surfaces, page_matrix, delta_fn, gap, *, min_level=1, max_level=18, max_gap=None,
+          noise=0.0, rng=None, root_depth=10, progress=None):
+    """Algorithm 1 on a group of :class:`OrientedSurface` of equal degrees, breadth first.
+
+    delta_fn(points (K,3), normals (K,3), surface_index (K,)) -> δ (K,) (positive; already scaled
+    per object).  ``gap`` = ``2 ξ L`` page mm; ``max_gap`` page mm (None: no forcing by σ);
+    ``noise`` amplitude of the multiplicative white noise on δ̂'s coefficients."""
+    if not surfaces:
+        raise InputError("no surfaces to cover.")
+    p, q = surfaces[0].degrees
+    for S in surfaces:
+        if S.degrees != (p, q):
+            raise InputError("cover() needs surfaces of equal degrees; group them first.")
+    r = max(q, 2)
+    M = np.asarray(page_matrix, dtype=float)
+    rng = rng if rng is not None else np.random.default_rng(0)
+    nS = len(surfaces)
+    nus = np.array([len(S.u_breaks) - 1 for S in surfaces])
+    nvs = np.array([len(S.v_breaks) - 1 for S in surfaces])
+    base = np.concatenate([[0], np.cumsum(nus * nvs)[:-1]]).astype(np.intp)
+    patches = np.concatenate([S.patches.reshape(-1, p + 1, q + 1, 4) for S in surfaces])
+    if r > q:                                             # elevate the v direction to degree r
+        patches_r = np.einsum("uvjc,jk->uvkc", patches, _elev_matrix(q, r))
+    else:
+        patches_r = patches
+    UB = np.full((nS, nus.max() + 1), np.inf)
+    for k, S in enumerate(surfaces):
+        UB[k, :nus[k] + 1] = S.u_breaks
+    scale = np.array([S.scale for S in surfaces])
+    tk = np.linspace(0.0, 1.0, r + 1)
+
+    # growing stores
+    cur = {"cs_curve": [], "cs_seg": [], "cs_patch": [], "cs_s": [], "cs_cp": [], "cs_delta": []}
+    n_cs = [0]
+    curves = {"surf": [], "u": [], "level": []}
+    n_curves = [0]
+
+    def new_curves(surf, u, level):
+        k = n_curves[0]
+        curves["surf"].append(surf)
+        curves["u"].append(u)
+        curves["level"].append(np.full(surf.size, level))
+        n_curves[0] += surf.size
+        return np.arange(k, k + surf.size)
+
+    def new_cs(curve_ids, surf, u, seg):
+        """Curve segments of curves at parameters u on segments seg; returns their indices."""
+        K = surf.size
+        if K == 0:
+            return np.zeros(0, dtype=np.intp)
+        ubs = UB[surf]
+        iu = np.clip((ubs <= u[:, None]).sum(axis=1) - 1, 0, nus[surf] - 1)
+        a = ubs[np.arange(K), iu]
+        b = ubs[np.arange(K), iu + 1]
+        s = np.clip((u - a) / (b - a), 0.0, 1.0)
+        pid = base[surf] + iu * nvs[surf] + seg
+        cp = np.einsum("ki,kijc->kjc", bernstein(p, s), patches_r[pid])
+        # shader samples at the Greville abscissae k/r of the segment
+        X, Nrm = patch_points_normals(patches, np.repeat(pid, r + 1), np.repeat(s, r + 1),
+                                      np.tile(tk, K))
+        dl = np.asarray(delta_fn(X, Nrm, np.repeat(np.array([surfaces[i].index for i in range(nS)])[surf], r + 1)),
+                        dtype=float).reshape(K, r + 1)
+        dl = dl * scale[surf][:, None]
+        i0 = n_cs[0]
+        cur["cs_curve"].append(curve_ids)
+        cur["cs_seg"].append(seg)
+        cur["cs_patch"].append(pid)
+        cur["cs_s"].append(s)
+        cur["cs_cp"].append(cp)
+        cur["cs_delta"].append(dl)
+        n_cs[0] += K
+        return np.arange(i0, i0 + K)
+
+    CP = np.zeros((0, r + 1, 4))
+    DL = np.zeros((0, r + 1))
+
+    def refresh():
+        nonlocal CP, DL
+        CP = np.concatenate(cur["cs_cp"]) if cur["cs_cp"] else CP
+        DL = np.concatenate(cur["cs_delta"]) if cur["cs_delta"] else DL
+
+    # ---- level 0: boundary curves
+    sidx = np.arange(nS)
+    u_lo = UB[sidx, 0]
+    u_hi = UB[sidx, nus]
+    c0 = new_curves(sidx, u_lo, 0)
+    c1 = new_curves(sidx, u_hi, 0)
+    seg_surf = np.repeat(sidx, nvs)
+    seg_j = np.concatenate([np.arange(n) for n in nvs]).astype(np.intp)
+    cs0 = new_cs(c0[seg_surf], seg_surf, u_lo[seg_surf], seg_j)
+    cs1 = new_cs(c1[seg_surf], seg_surf, u_hi[seg_surf], seg_j)
+    refresh()
+    # closed in the hatching parameter: C0 == C1 (projected)
+    XY0 = CP[cs0] @ M.T
+    XY1 = CP[cs1] @ M.T
+    dist = np.abs(XY0 - XY1).max(axis=(1, 2))
+    closed_seg = dist <= 1e-9 * max(1.0, float(np.abs(XY0).max()))
+    closed = np.ones(nS, dtype=bool)
+    np.logical_and.at(closed, seg_surf, closed_seg)
+    pieces_cs = [cs0, cs1[~closed[seg_surf]]]
+    pieces_a = [np.zeros(cs0.size), np.zeros(int((~closed[seg_surf]).sum()))]
+    pieces_b = [np.ones(cs0.size), np.ones(int((~closed[seg_surf]).sum()))]
+
+    # pairs
+    pr_surf = sidx.copy()
+    pr_u0, pr_u1 = u_lo.copy(), u_hi.copy()
+    pr_c0, pr_c1 = c0.copy(), c1.copy()
+    it_pair = seg_surf.copy()
+    it_seg = seg_j.copy()
+    it_cs0, it_cs1 = cs0, cs1
+    it_a = np.zeros(seg_j.size)
+    it_b = np.ones(seg_j.size)
+    level = 0
+    gap2 = float(gap) ** 2
+    maxgap2 = None if max_gap is None else float(max_gap) ** 2
+    n_items_total = 0
+    while it_pair.size and level < max_level:
+        n_items_total += it_pair.size
+        if progress is not None:
+            progress(level, it_pair.size)
+        # ---- Ψ on every item, restricted to [a, b]
+        stack = np.concatenate([CP[it_cs0], CP[it_cs1], DL[it_cs0][..., None], DL[it_cs1][..., None]],
+                               axis=2)                       # (n, r+1, 10)
+        stack = bern_restrict(stack, it_a, it_b)
+        X0 = stack[..., 0:4] @ M.T
+        X1 = stack[..., 4:8] @ M.T
+        dh = 0.5 * (stack[..., 8] + stack[..., 9])
+        if noise > 0:
+            dh = dh * (1.0 + noise * rng.uniform(-1.0, 1.0, size=dh.shape))
+        w0, w1 = X0[..., 2], X1[..., 2]
+        if np.all(w0 == 1.0) and np.all(w1 == 1.0):
+            dx = X0[..., 0] - X1[..., 0]
+            dy = X0[..., 1] - X1[..., 1]
+            sig = bern_mul(dx, dx) + bern_mul(dy, dy)          # degree 2r
+            psi = sig - gap2 * bern_mul(dh, dh)
+            force = np.zeros(sig.shape[0], dtype=bool) if maxgap2 is None else sig.max(axis=1) > maxgap2
+        else:
+            Dx = bern_mul(X0[..., 0], w1) - bern_mul(X1[..., 0], w0)
+            Dy = bern_mul(X0[..., 1], w1) - bern_mul(X1[..., 1], w0)
+            num = bern_mul(Dx, Dx) + bern_mul(Dy, Dy)          # degree 4r
+            ww = bern_mul(w0, w1)
+            ww2 = bern_mul(ww, ww)                              # degree 4r
+            psi = bern_elevate(num, 6 * r) - gap2 * bern_mul(bern_mul(dh, dh), ww2)
+            force = (np.zeros(num.shape[0], dtype=bool) if maxgap2 is None
+                     else (num - maxgap2 * ww2).max(axis=1) > 0)
+        if level < min_level:
+            force[:] = True
+        if level == 0:
+            force |= closed[pr_surf[it_pair]]
+        # ---- where Ψ > 0
+        fi = np.nonzero(force)[0]
+        nf = np.nonzero(~force)[0]
+        k, lo, hi = positive_intervals(psi[nf], depth=root_depth)
+        pos_item = np.concatenate([fi, nf[k]])
+        pos_lo = np.concatenate([np.zeros(fi.size), lo])
+        pos_hi = np.concatenate([np.ones(fi.size), hi])
+        span = it_b[pos_item] - it_a[pos_item]
+        pa = it_a[pos_item] + span * pos_lo
+        pb = it_a[pos_item] + span * pos_hi
+        ok = pb - pa > 1e-7
+        pos_item, pa, pb = pos_item[ok], pa[ok], pb[ok]
+        if pos_item.size == 0:
+            break
+        # ---- middle curves for the pairs that need one
+        ppair = it_pair[pos_item]
+        upairs, pinv = np.unique(ppair, return_inverse=True)
+        u01 = 0.5 * (pr_u0[upairs] + pr_u1[upairs])
+        cnew = new_curves(pr_surf[upairs], u01, level + 1)
+        # one new curve segment per (pair, segment)
+        key = ppair.astype(np.int64) * (int(nvs.max()) + 1) + it_seg[pos_item]
+        ukey, kinv = np.unique(key, return_inverse=True)
+        first = np.zeros(ukey.size, dtype=np.intp)
+        first[kinv] = np.arange(key.size)
+        fpair_local = pinv[first]
+        csn = new_cs(cnew[fpair_local], pr_surf[upairs][fpair_local], u01[fpair_local],
+                     it_seg[pos_item][first])
+        refresh()
+        cs_new = csn[kinv]
+        pieces_cs.append(cs_new)
+        pieces_a.append(pa)
+        pieces_b.append(pb)
+        # ---- children: (u0, u01) and (u01, u1)
+        npair = pr_surf.size
+        nu_ = upairs.size
+        left_ids = npair + np.arange(nu_)
+        right_ids = npair + nu_ + np.arange(nu_)
+        pr_surf = np.concatenate([pr_surf, pr_surf[upairs], pr_surf[upairs]])
+        pr_u0 = np.concatenate([pr_u0, pr_u0[upairs], u01])
+        pr_u1 = np.concatenate([pr_u1, u01, pr_u1[upairs]])
+        pr_c0 = np.concatenate([pr_c0, pr_c0[upairs], cnew])
+        pr_c1 = np.concatenate([pr_c1, cnew, pr_c1[upairs]])
+        it_pair = np.concatenate([left_ids[pinv], right_ids[pinv]])
+        it_seg = np.tile(it_seg[pos_item], 2)
+        it_cs0, it_cs1 = (np.concatenate([it_cs0[pos_item], cs_new]),
+                          np.concatenate([cs_new, it_cs1[pos_item]]))
+        it_a = np.tile(pa, 2)
+        it_b = np.tile(pb, 2)
+        level += 1
+
+    refresh()
+    cat = lambda key: np.concatenate(cur[key])
+    return Coverage(
+        surfaces=list(surfaces), degree=r, patches=patches,
+        curve_surf=np.concatenate(curves["surf"]).astype(np.intp),
+        curve_u=np.concatenate(curves["u"]),
+        curve_level=np.concatenate(curves["level"]),
+        cs_curve=cat("cs_curve").astype(np.intp), cs_seg=cat("cs_seg").astype(np.intp),
+        cs_patch=cat("cs_patch").astype(np.intp), cs_s=cat("cs_s"), cs_cp=CP,
+        piece_cs=np.concatenate(pieces_cs).astype(np.intp),
+        piece_a=np.concatenate(pieces_a), piece_b=np.concatenate(pieces_b),
+        stats={"levels": level, "items": int(n_items_total)},
+    )
