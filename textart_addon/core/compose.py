@@ -1,0 +1,582 @@
+"""Exact composition of Bézier curves in a surface's parameter domain with the surface
+(paper Sect. 4.1.2, Eq. 4.3-4.5), batched by patch, and output approximation.
+
+Pipeline
+--------
+1. The surface is cut into Bézier patches once (:func:`textart_addon.core.knots.patch_grid`).
+2. Each degree-k curve ``C(t) = (u(t), v(t))`` (k = 1, 2, 3) is split at every interior knot line
+   it crosses: the roots of ``u(t) = u_k`` and ``v(t) = v_l`` (:func:`bezier.roots`).
+3. Each piece is mapped affinely into its patch's local ``[0, 1]^2`` (control points only) and
+   composed exactly with the patch's homogeneous control net: ``S∘C`` is a polynomial of degree
+   ``d = (m + n) k`` in homogeneous coordinates, i.e. a rational Bézier of degree d (polynomial
+   when the surface is). :func:`compose_batch` does this for thousands of pieces in one array
+   operation by evaluate-and-invert: ``S(C(t_j))`` at ``d + 1`` Chebyshev-Lobatto nodes times the
+   precomputed inverse of the Bernstein collocation matrix (endpoint rows exact). For degrees
+   above ``_MAX_INTERP_DEGREE`` the symbolic Bernstein-product form (Eq. 4.4-4.5) is used.
+4. Output approximation: :func:`cubic_approximation` (Hermite cubics, symbolic squared-error
+   bound, bisection) and :func:`polyline_approximation` (guaranteed flatness bound), in world
+   coordinates or in page coordinates through a ``(3, 4)`` page matrix.
+
+Public API
+----------
+``compose_curve(surface, control_points_uv) -> list[ComposedPiece]``
+``compose_curves(surface, curves (N, k+1, 2)) -> ComposedBatch``
+``compose_batch(patch_h (m+1, n+1, D), curves (N, k+1, 2), method='auto') -> (N, d+1, D)``
+``cubic_approximation(h (M, d+1, D+1), tol, projection=None) -> CubicFit``
+``polyline_approximation(h (M, d+1, D+1), tol, projection=None) -> PolylineFit``
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from . import bezier as bz
+from .errors import GeometryError
+from .knots import patch_grid
+
+__all__ = ["compose_curve", "compose_curves", "compose_batch", "compose_symbolic",
+           "ComposedPiece", "ComposedBatch", "cubic_approximation", "polyline_approximation",
+           "CubicFit", "PolylineFit", "project_homogeneous", "split_curves"]
+
+_MAX_INTERP_DEGREE = 18          # evaluate-and-invert up to here (||B^-1||_inf ~ 2e5 at 18)
+_SPLIT_EPS = 1e-12               # split parameters closer than this (in t) are merged
+
+
+# ============================================================================ composition kernels
+@lru_cache(maxsize=None)
+def _interp(d, k):
+    """Nodes (d+1,), curve Bernstein matrix (d+1, k+1), inverse collocation matrix (d+1, d+1)."""
+    j = np.arange(d + 1)
+    nodes = 0.5 - 0.5 * np.cos(np.pi * j / d) if d > 0 else np.zeros(1)
+    nodes[0], nodes[-1] = 0.0, 1.0
+    B = bz.bernstein_matrix(d, nodes)
+    Minv = np.linalg.inv(B)
+    # one step of iterative refinement of the inverse (X <- X + X (I - B X))
+    Minv = Minv + Minv @ (np.eye(d + 1) - B @ Minv)
+    Minv[0] = 0.0
+    Minv[0, 0] = 1.0
+    Minv[-1] = 0.0
+    Minv[-1, -1] = 1.0
+    Bk = bz.bernstein_matrix(k, nodes)
+    for a in (nodes, Bk, Minv):
+        a.setflags(write=False)
+    return nodes, Bk, Minv
+
+
+def _bernstein_values(x, deg):
+    """x ``(M,)`` -> list of ``deg+1`` arrays ``(M,)``: Bernstein basis values (basis-major)."""
+    y = 1.0 - x
+    if deg == 1:
+        return [y, x]
+    if deg == 2:
+        return [y * y, 2.0 * x * y, x * x]
+    if deg == 3:
+        x2 = x * x
+        y2 = y * y
+        return [y2 * y, 3.0 * x * y2, 3.0 * x2 * y, x2 * x]
+    xp, yp = [None, x], [None, y]
+    for _ in range(2, deg + 1):
+        xp.append(xp[-1] * x)
+        yp.append(yp[-1] * y)
+    c = bz.binomials(deg)
+    out = [yp[deg]]
+    for i in range(1, deg):
+        out.append(c[i] * xp[i] * yp[deg - i])
+    out.append(xp[deg])
+    return out
+
+
+def _check_patch_curves(patch_h, curves):
+    P = np.asarray(patch_h, dtype=float)
+    C = np.asarray(curves, dtype=float)
+    if P.ndim != 3:
+        raise GeometryError(f"a Bézier patch must have shape (m+1, n+1, dim), got {P.shape}")
+    if C.ndim != 3 or C.shape[2] != 2 or not 2 <= C.shape[1]:
+        raise GeometryError(f"curves must have shape (N, k+1, 2), got {C.shape}")
+    return P, C
+
+
+def compose_batch(patch_h, curves, method="auto"):
+    """Compose N Bézier curves in a patch's local ``[0, 1]^2`` with one Bézier patch, exactly.
+
+    patch_h ``(m+1, n+1, D)`` (homogeneous ``D = 4`` for rational patches, any D works),
+    curves ``(N, k+1, 2)`` local (u, v) control points. Returns ``(N, d+1, D)`` Bernstein control
+    points of ``S(C(t))``, ``d = (m + n) k``. ``method``: 'interp' (evaluate-and-invert, default
+    up to degree 18), 'symbolic' (Bernstein products) or 'auto'.
+    """
+    P, C = _check_patch_curves(patch_h, curves)
+    m, n = P.shape[0] - 1, P.shape[1] - 1
+    k = C.shape[1] - 1
+    d = (m + n) * k
+    if method == "auto":
+        method = "interp" if d <= _MAX_INTERP_DEGREE else "symbolic"
+    if method == "symbolic":
+        return compose_symbolic(P, C)
+    if method != "interp":
+        raise GeometryError(f"composition method must be 'auto', 'interp' or 'symbolic', got {method!r}")
+    N, D = C.shape[0], P.shape[2]
+    out = np.empty((N, d + 1, D))
+    if N == 0:
+        return out
+    nodes, Bk, Minv = _interp(d, k)
+    Pt = np.ascontiguousarray(P.transpose(1, 2, 0).reshape((n + 1) * D, m + 1))  # rows (b, c)
+    Ct = np.ascontiguousarray(C.transpose(2, 1, 0))                              # (2, k+1, N)
+    chunk = max(128, 40000 // (d + 1))          # keep the (n+1) D x chunk (d+1) block in L2
+    for s in range(0, N, chunk):
+        e = min(N, s + chunk)
+        u = (Bk @ Ct[0, :, s:e]).ravel()                    # (d+1) nn node values, node-major
+        v = (Bk @ Ct[1, :, s:e]).ravel()
+        Bu = np.stack(_bernstein_values(u, m))              # (m+1, M)
+        Bv = _bernstein_values(v, n)                        # n+1 x (M,)
+        T = (Pt @ Bu).reshape(n + 1, D, -1)                 # (n+1, D, M)
+        S = T[0] * Bv[0]
+        for b in range(1, n + 1):
+            S += T[b] * Bv[b]                               # (D, M) = S(C(t_j)) homogeneous
+        R = np.matmul(Minv, S.reshape(D, d + 1, e - s))     # (D, d+1, nn)
+        out[s:e] = R.transpose(2, 1, 0)
+    return out
+
+
+def compose_symbolic(patch_h, curves):
+    """Symbolic composition (Eq. 4.4-4.5): ``sum_ij P_ij B_i^m(u(t)) B_j^n(v(t))`` formed with
+    Bernstein products. Same arguments and result as :func:`compose_batch`."""
+    P, C = _check_patch_curves(patch_h, curves)
+    m, n = P.shape[0] - 1, P.shape[1] - 1
+
+    def basis_of(x, deg):          # x (N, k+1, 1) -> list of deg+1 arrays (N, deg k + 1, 1)
+        one = np.ones_like(x[:, :1])
+        xp, yp = [one], [one]
+        for _ in range(deg):
+            xp.append(bz.product(xp[-1], x))
+            yp.append(bz.product(yp[-1], 1.0 - x))
+        c = bz.binomials(deg)
+        return [c[i] * bz.product(xp[i], yp[deg - i]) for i in range(deg + 1)]
+
+    Bu = np.concatenate(basis_of(C[:, :, 0:1], m), axis=2)   # (N, mk+1, m+1)
+    Bv = basis_of(C[:, :, 1:2], n)                            # n+1 x (N, nk+1, 1)
+    out = 0.0
+    for j in range(n + 1):
+        A = Bu @ P[:, j, :]                                   # (N, mk+1, D)
+        out = out + bz.product(A, Bv[j])
+    return out
+
+
+# ============================================================================ splitting at knots
+def _expand_candidates(lo_val, hi_val, lines):
+    """Pairs (curve, line index) with lo_val < lines[l] < hi_val."""
+    lo = np.searchsorted(lines, lo_val, side="right")
+    hi = np.searchsorted(lines, hi_val, side="left")
+    cnt = np.maximum(hi - lo, 0)
+    tot = int(cnt.sum())
+    if tot == 0:
+        return np.zeros(0, int), np.zeros(0, int)
+    ci = np.repeat(np.arange(lo_val.size), cnt)
+    start = np.cumsum(cnt) - cnt
+    li = lo[ci] + (np.arange(tot) - start[ci])
+    return ci, li
+
+
+def split_curves(grid, curves):
+    """Split curves ``(N, k+1, 2)`` (surface parameters) at the interior knot lines of ``grid``.
+
+    Returns ``(curve_index (M,), t_range (M, 2), patch_index (M,), local (M, k+1, 2))`` sorted by
+    curve then t; ``local`` are the pieces' control points in their patch's ``[0, 1]^2``.
+    """
+    C = np.asarray(curves, dtype=float)
+    N = C.shape[0]
+    roots_c, roots_t = [], []
+    for axis, br in ((0, grid.breaks_u), (1, grid.breaks_v)):
+        lines = br[1:-1]
+        if lines.size == 0:
+            continue
+        x = C[:, :, axis]                                     # candidates from the hull
+        ci, li = _expand_candidates(x.min(axis=1), x.max(axis=1), lines)
+        if ci.size == 0:
+            continue
+        r = bz.roots(C[ci, :, axis], lines[li])               # (T, k)
+        ok = np.isfinite(r) & (r > _SPLIT_EPS) & (r < 1 - _SPLIT_EPS)
+        roots_c.append(np.broadcast_to(ci[:, None], r.shape)[ok])
+        roots_t.append(r[ok])
+    if roots_c:
+        rc = np.concatenate(roots_c)
+        rt = np.concatenate(roots_t)
+    else:
+        rc = np.zeros(0, int)
+        rt = np.zeros(0)
+    if rc.size == 0:
+        ci = np.arange(N)
+        tr = np.tile([0.0, 1.0], (N, 1))
+        pieces = C
+    else:
+        order = np.lexsort((rt, rc))
+        rc, rt = rc[order], rt[order]
+        keep = np.ones(rc.size, bool)
+        keep[1:] = ~((rc[1:] == rc[:-1]) & (rt[1:] - rt[:-1] <= _SPLIT_EPS))
+        rc, rt = rc[keep], rt[keep]
+        nr = np.bincount(rc, minlength=N)                     # roots per curve
+        npieces = nr + 1
+        ci = np.repeat(np.arange(N), npieces)
+        M = ci.size
+        # piece j of curve c: t0 = previous root (or 0), t1 = next root (or 1)
+        first = np.cumsum(npieces) - npieces                  # first piece of each curve
+        pos_in = np.arange(M) - first[ci]
+        rstart = np.cumsum(nr) - nr
+        t0 = np.zeros(M)
+        t1 = np.ones(M)
+        has0 = pos_in > 0
+        t0[has0] = rt[rstart[ci[has0]] + pos_in[has0] - 1]
+        has1 = pos_in < nr[ci]
+        t1[has1] = rt[rstart[ci[has1]] + pos_in[has1]]
+        tr = np.stack([t0, t1], axis=1)
+        pieces = bz.segment(C[ci], t0, t1)
+    if grid.patches.shape[0] == 1:
+        patch = np.zeros(ci.size, int)
+    else:
+        mid = bz.de_casteljau(pieces, 0.5)                    # (M, 2)
+        patch = grid.locate(mid[:, 0], mid[:, 1])
+    box = grid.boxes[patch]                                   # (M, 2, 2)
+    lo = box[:, None, :, 0]
+    local = (pieces - lo) / (box[:, None, :, 1] - lo)
+    return ci, tr, patch, local
+
+
+# ============================================================================ results
+@dataclass
+class ComposedPiece:
+    """One exact composed piece: a rational Bézier of degree ``degree``.
+
+    points ``(d+1, 3)`` Euclidean control points, weights ``(d+1,)``, homogeneous ``(d+1, 4)``;
+    ``t_range = (t0, t1)`` of the source curve; evaluating at local s gives
+    ``S(C(t0 + s (t1 - t0)))``.
+    """
+    points: np.ndarray
+    weights: np.ndarray
+    t_range: tuple
+    homogeneous: np.ndarray
+    patch_index: int
+    degree: int
+
+    def evaluate(self, s):
+        """Points ``(..., 3)`` at local parameters s."""
+        s = np.asarray(s, dtype=float)
+        h = bz.evaluate(self.homogeneous, s.ravel())
+        return (h[:, :3] / h[:, 3:]).reshape(s.shape + (3,))
+
+
+@dataclass
+class ComposedBatch:
+    """Many exact composed pieces of one surface (all of one degree).
+
+    homogeneous ``(M, d+1, 4)``; curve_index ``(M,)`` source curve of each piece; t_range
+    ``(M, 2)``; patch_index ``(M,)``; pieces are sorted by curve then t.
+    """
+    homogeneous: np.ndarray
+    curve_index: np.ndarray
+    t_range: np.ndarray
+    patch_index: np.ndarray
+    degree: int
+    n_curves: int
+
+    def __len__(self):
+        return self.homogeneous.shape[0]
+
+    @property
+    def weights(self):
+        """``(M, d+1)``."""
+        return self.homogeneous[..., 3]
+
+    @property
+    def points(self):
+        """Euclidean control points ``(M, d+1, 3)``."""
+        return self.homogeneous[..., :3] / self.homogeneous[..., 3:]
+
+    def evaluate(self, s):
+        """All pieces at local parameters s ``(T,)`` -> ``(M, T, 3)``."""
+        h = bz.evaluate(self.homogeneous, np.atleast_1d(s))
+        return h[..., :3] / h[..., 3:]
+
+    def pieces(self, curve=None):
+        """List of :class:`ComposedPiece` (of one source curve if ``curve`` is given)."""
+        idx = range(len(self)) if curve is None else np.flatnonzero(self.curve_index == curve)
+        H = self.homogeneous
+        return [ComposedPiece(H[i, :, :3] / H[i, :, 3:], H[i, :, 3].copy(),
+                              (float(self.t_range[i, 0]), float(self.t_range[i, 1])),
+                              H[i].copy(), int(self.patch_index[i]), self.degree) for i in idx]
+
+    def pieces_per_curve(self):
+        """``(n_curves,)`` number of exact pieces of each source curve."""
+        return np.bincount(self.curve_index, minlength=self.n_curves)
+
+    def to_cubics(self, tol, projection=None, max_depth=30):
+        """Cubic approximation within ``tol`` (world units, or page units with a projection);
+        the result's ``curve_index`` refers to source curves."""
+        fit = cubic_approximation(self.homogeneous, tol, projection, max_depth)
+        fit.curve_index = self.curve_index[fit.piece_index]
+        fit.n_curves = self.n_curves
+        return fit
+
+    def to_polylines(self, tol, projection=None, max_depth=30):
+        """Polyline approximation within ``tol`` (see :func:`polyline_approximation`)."""
+        fit = polyline_approximation(self.homogeneous, tol, projection, max_depth)
+        fit.curve_index = self.curve_index
+        return fit
+
+
+def _empty_batch(d, n_curves):
+    return ComposedBatch(np.zeros((0, d + 1, 4)), np.zeros(0, int), np.zeros((0, 2)),
+                         np.zeros(0, int), d, n_curves)
+
+
+def _validate_curves(surface, curves):
+    C = np.asarray(curves, dtype=float)
+    if C.ndim != 3 or C.shape[2] != 2:
+        raise GeometryError(f"curves must have shape (N, k+1, 2) in the surface's (u, v) domain, "
+                            f"got {C.shape}")
+    k = C.shape[1] - 1
+    if not 1 <= k <= 3:
+        raise GeometryError(f"a Bézier curve to compose needs 2, 3 or 4 control points "
+                            f"(degree 1 to 3), got {C.shape[1]}")
+    if C.size and not np.all(np.isfinite(C)):
+        i = int(np.argmax(~np.isfinite(C).all(axis=(1, 2))))
+        raise GeometryError(f"curve {i} has NaN or infinite control points")
+    if C.shape[0]:
+        (u0, u1), (v0, v1) = surface.domain
+        tu = 1e-9 * (u1 - u0)
+        tv = 1e-9 * (v1 - v0)
+
+        def outside(lo, hi):
+            return (lo[:, 0] < u0 - tu) | (hi[:, 0] > u1 + tu) | \
+                   (lo[:, 1] < v0 - tv) | (hi[:, 1] > v1 + tv)
+
+        cand = np.flatnonzero(outside(C.min(axis=1), C.max(axis=1)))   # hull test first
+        if cand.size:
+            bnd = bz.coordinate_bounds(C[cand])                         # exact extremes
+            bad = outside(bnd[:, 0], bnd[:, 1])
+            if bad.any():
+                j = int(np.argmax(bad))
+                i = int(cand[j])
+                raise GeometryError(
+                    f"curve {i} leaves the surface's parameter domain [{u0}, {u1}] x [{v0}, {v1}]: "
+                    f"it spans u in [{bnd[j, 0, 0]:.6g}, {bnd[j, 1, 0]:.6g}], "
+                    f"v in [{bnd[j, 0, 1]:.6g}, {bnd[j, 1, 1]:.6g}]")
+    return C
+
+
+def compose_curves(surface, curves, method="auto"):
+    """Compose many Bézier curves ``(N, k+1, 2)`` (surface parameters, one degree k = 1..3) with
+    a NURBS surface exactly: split at knot lines, group the pieces by patch, compose each group
+    in one array operation. Returns a :class:`ComposedBatch` (degree ``(p + q) k``)."""
+    C = _validate_curves(surface, curves)
+    grid = patch_grid(surface)
+    k = C.shape[1] - 1
+    d = (grid.degree_u + grid.degree_v) * k
+    N = C.shape[0]
+    if N == 0:
+        return _empty_batch(d, 0)
+    ci, tr, patch, local = split_curves(grid, C)
+    M = ci.size
+    if grid.patches.shape[0] == 1:
+        H = compose_batch(grid.patches[0], local, method)
+    else:
+        H = np.empty((M, d + 1, grid.patches.shape[-1]))
+        order = np.argsort(patch, kind="stable")
+        ps = patch[order]
+        cuts = np.flatnonzero(np.diff(ps)) + 1
+        for grp in np.split(order, cuts):
+            H[grp] = compose_batch(grid.patches[patch[grp[0]]], local[grp], method)
+    return ComposedBatch(H, ci, tr, patch, d, N)
+
+
+def compose_curve(surface, control_points_uv):
+    """Compose one Bézier curve (control points ``(k+1, 2)`` in the surface's domain, k = 1..3)
+    exactly with ``surface``.
+
+    Returns a list of :class:`ComposedPiece` ordered along the curve; each has ``.points``
+    ``(d+1, 3)``, ``.weights`` ``(d+1,)``, ``.t_range`` ``(t0, t1)``; evaluated at local
+    s in [0, 1] a piece equals ``S(C(t0 + s (t1 - t0)))`` to float rounding.
+    """
+    C = np.asarray(control_points_uv, dtype=float)
+    if C.ndim != 2 or C.shape[1] != 2:
+        raise GeometryError(f"a curve to compose needs control points of shape (k+1, 2), got {C.shape}")
+    return compose_curves(surface, C[None]).pieces()
+
+
+# ============================================================================ approximation
+def project_homogeneous(h, page_matrix):
+    """Homogeneous world points ``(..., 4)`` -> homogeneous page points ``(..., 3)``
+    ``(X, Y, W)`` with a ``(3, 4)`` page matrix (page point = (X/W, Y/W))."""
+    M = np.asarray(page_matrix, dtype=float)
+    if M.shape != (3, 4):
+        raise GeometryError(f"a page matrix must have shape (3, 4), got {M.shape}")
+    return np.asarray(h, dtype=float) @ M.T
+
+
+@dataclass
+class CubicFit:
+    """Cubic Béziers approximating composed pieces.
+
+    cubics ``(K, 4, D)`` (D = 3 world or 2 page); piece_index ``(K,)`` input piece of each
+    cubic; s_range ``(K, 2)`` its local parameter range on that piece; error_bound ``(K,)``
+    guaranteed bound on the distance to the exact curve at equal parameters. Sorted by piece then s.
+    """
+    cubics: np.ndarray
+    piece_index: np.ndarray
+    s_range: np.ndarray
+    error_bound: np.ndarray
+    n_pieces: int
+    curve_index: np.ndarray = field(default=None)
+    n_curves: int = 0
+
+    def counts(self):
+        """Cubics per input piece ``(n_pieces,)``."""
+        return np.bincount(self.piece_index, minlength=self.n_pieces)
+
+    def counts_per_curve(self):
+        """Cubics per source curve ``(n_curves,)`` (after :meth:`ComposedBatch.to_cubics`)."""
+        return np.bincount(self.curve_index, minlength=self.n_curves)
+
+
+def _sum_squares(E):
+    """Bernstein coefficients of ``||E(s)||^2`` for E ``(K, n+1, D)`` -> ``(K, 2n+1)``."""
+    n = E.shape[1] - 1
+    Es = E * bz.binomials(n)[:, None]
+    out = np.zeros((E.shape[0], 2 * n + 1))
+    for i in range(n + 1):
+        out[:, i:i + n + 1] += np.einsum("kd,kjd->kj", Es[:, i], Es)
+    return out / bz.binomials(2 * n)
+
+
+def _prepare(h, projection):
+    H = np.asarray(h, dtype=float)
+    if H.ndim != 3 or H.shape[2] < 2:
+        raise GeometryError(f"homogeneous pieces must have shape (M, d+1, D+1), got {H.shape}")
+    if projection is not None:
+        if H.shape[2] != 4:
+            raise GeometryError("a projection needs homogeneous world pieces (M, d+1, 4)")
+        H = project_homogeneous(H, projection)
+    return H
+
+
+def cubic_approximation(h, tol, projection=None, max_depth=30):
+    """Approximate rational Bézier pieces by cubic Béziers within ``tol``.
+
+    h ``(M, d+1, D+1)`` homogeneous pieces (weight last), e.g. ``ComposedBatch.homogeneous``;
+    with ``projection`` (a ``(3, 4)`` page matrix) the fit is done in page coordinates.
+    Each candidate is the Hermite cubic H with the piece's end points and end tangents. With
+    ``X`` the homogeneous numerator and ``W`` the weight of the piece, the error is
+    ``X/W - H = (X - H W) / W``; the polynomial ``E = X - H W`` (degree d+3, exact) is squared
+    symbolically and the cubic is accepted when ``max coeff(||E||^2) <= tol^2 min(W_i)^2`` with
+    all weight coefficients ``W_i > 0`` — a guaranteed bound by the convex-hull property (for a
+    polynomial piece W = 1 and this is exactly the IRIT criterion). Rejected pieces are bisected;
+    all pieces of one level are processed as one batch. Returns :class:`CubicFit`.
+    """
+    H = _prepare(h, projection)
+    tol = float(tol)
+    if not tol > 0:
+        raise GeometryError(f"approximation tolerance must be positive, got {tol}")
+    M, d1, D1 = H.shape
+    D = D1 - 1
+    d = d1 - 1
+    work, idx = H, np.arange(M)
+    s0, s1 = np.zeros(M), np.ones(M)
+    out_c, out_i, out_s, out_e = [], [], [], []
+    for depth in range(max_depth + 1):
+        if work.shape[0] == 0:
+            break
+        X, W = work[..., :D], work[..., D]
+        P0 = X[:, 0] / W[:, :1]
+        P3 = X[:, -1] / W[:, -1:]
+        if d >= 1:
+            T0 = d * ((X[:, 1] - X[:, 0]) - P0 * (W[:, 1:2] - W[:, :1])) / W[:, :1]
+            T1 = d * ((X[:, -1] - X[:, -2]) - P3 * (W[:, -1:] - W[:, -2:-1])) / W[:, -1:]
+        else:
+            T0 = T1 = np.zeros_like(P0)
+        cub = np.stack([P0, P0 + T0 / 3, P3 - T1 / 3, P3], axis=1)          # (K, 4, D)
+        wmin = W.min(axis=1)
+        wmax = W.max(axis=1)
+        if np.all(wmax - wmin <= 1e-15 * np.abs(wmax)):                     # constant weights
+            top = max(3, d)
+            E = bz.elevate(cub, top - 3) * W[:, :1, None] - bz.elevate(X, top - d)
+        else:
+            E = bz.product(cub, W[..., None]) - bz.elevate(X, 3)
+        err2 = _sum_squares(E).max(axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bound = np.where(wmin > 0, np.sqrt(np.maximum(err2, 0)) / wmin, np.inf)
+        ok = bound <= tol
+        if depth == max_depth:
+            ok[:] = True
+        if ok.any():
+            out_c.append(cub[ok])
+            out_i.append(idx[ok])
+            out_s.append(np.stack([s0[ok], s1[ok]], axis=1))
+            out_e.append(bound[ok])
+        bad = ~ok
+        if not bad.any():
+            break
+        left, right = bz.subdivide(work[bad], 0.5)
+        sm = 0.5 * (s0[bad] + s1[bad])
+        work = np.concatenate([left, right])
+        idx = np.concatenate([idx[bad], idx[bad]])
+        s0, s1 = np.concatenate([s0[bad], sm]), np.concatenate([sm, s1[bad]])
+    if out_c:
+        cubics = np.concatenate(out_c)
+        pi = np.concatenate(out_i)
+        sr = np.concatenate(out_s)
+        eb = np.concatenate(out_e)
+        order = np.lexsort((sr[:, 0], pi))
+        cubics, pi, sr, eb = cubics[order], pi[order], sr[order], eb[order]
+    else:
+        cubics, pi, sr, eb = np.zeros((0, 4, D)), np.zeros(0, int), np.zeros((0, 2)), np.zeros(0)
+    return CubicFit(cubics, pi, sr, eb, M)
+
+
+@dataclass
+class PolylineFit:
+    """Polylines approximating composed pieces: ``vertices[starts[i]:starts[i+1]]`` ``(V, D)`` is
+    the polyline of piece i (first and last vertices are the piece's exact end points)."""
+    vertices: np.ndarray
+    starts: np.ndarray
+    curve_index: np.ndarray = field(default=None)
+
+    def polyline(self, i):
+        return self.vertices[self.starts[i]:self.starts[i + 1]]
+
+    def counts(self):
+        """Segments per piece ``(M,)``."""
+        return np.diff(self.starts) - 1
+
+
+def polyline_approximation(h, tol, projection=None, max_depth=30):
+    """Approximate rational Bézier pieces by polylines within ``tol`` (guaranteed).
+
+    Cubic fit within ``tol / 2`` (:func:`cubic_approximation`), then each cubic is cut into
+    ``n = ceil(sqrt(1.5 max||Δ²P|| / tol))`` equal parameter steps: a cubic's chord error over a
+    step is at most ``(1/8) · 6 max||Δ²P|| / n² <= tol / 2``. Vertices lie on the cubics (within
+    tol/2 of the exact curve). h ``(M, d+1, D+1)``; returns :class:`PolylineFit`.
+    """
+    fit = cubic_approximation(h, 0.5 * tol, projection, max_depth)
+    cub = fit.cubics
+    K, _, D = cub.shape
+    M = fit.n_pieces
+    if K == 0:
+        return PolylineFit(np.zeros((0, D)), np.zeros(M + 1, int))
+    d2 = np.linalg.norm(np.diff(cub, 2, axis=1), axis=2).max(axis=1)
+    nseg = np.maximum(1, np.ceil(np.sqrt(1.5 * d2 / tol))).astype(int)
+    # vertices s = j / n, j = 0..n-1 of each cubic, then each piece's final end point
+    cid = np.repeat(np.arange(K), nseg)
+    first = np.cumsum(nseg) - nseg
+    j = np.arange(cid.size) - first[cid]
+    s = j / nseg[cid]
+    V = bz.de_casteljau(cub[cid], s)                                     # (sum n, D)
+    last = np.ones(K, bool)
+    last[:-1] = fit.piece_index[1:] != fit.piece_index[:-1]
+    # insert the end point of each piece's last cubic after its vertices
+    ends = cub[last, 3]
+    pos_end = (first + nseg)[last]                                       # insertion positions
+    verts = np.insert(V, pos_end, ends, axis=0)
+    per_piece = np.bincount(fit.piece_index, weights=nseg, minlength=M).astype(int) + \
+        (np.bincount(fit.piece_index, minlength=M) > 0)
+    starts = np.concatenate([[0], np.cumsum(per_piece)])
+    return PolylineFit(verts, starts)
