@@ -1,0 +1,484 @@
+"""Text layout on surfaces (paper 000, Section 4.1.1).
+
+* Strips (Eq. 4.1): each surface is cut across the text direction into strips of equal Euclidean
+  height, measured along the iso-curve at the middle of the along-parameter (ū). The arc length is
+  integrated by Gauss–Legendre on sub-intervals of every knot span and inverted by safeguarded
+  Newton iterations on the cubic Hermite interpolant of s(t) (exact values and speeds at nodes).
+* Line breaking (Eq. 4.2): the text is broken into lines, at word boundaries and without
+  hyphenation, so that the cumulative text length at each break is the nearest word boundary to the
+  text length proportional to the cumulative usable base-line arc length.
+* Placement: glyphs advance by *arc length* along the line's mid-curve: each glyph's parameter
+  range is the inverse arc-length image of [pen, pen + advance] × scale, so a glyph's world width
+  equals its advance × scale wherever the parameterisation is uneven; its height fills the strip
+  (font ascender..descender). The font → (u, v) map is affine per glyph, so every glyph Bézier
+  stays a Bézier of the same degree in the parameter domain and its composition with the surface
+  is exact.
+
+Text size is one world line height for all surfaces: with ``lines=N`` the height is the one giving
+the tallest surface N lines (DESIGN.md); every surface then gets floor(H / h) strips.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import LayoutError, InputError
+
+__all__ = ["ArcLengthTable", "strip_cuts", "plan_layout", "Layout", "break_lines", "words_of"]
+
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+
+
+def _breakpoints(surface, axis):
+    knots = surface.knots_u if axis == 0 else surface.knots_v
+    (a, b) = surface.domain[axis]
+    k = knots[(knots > a) & (knots < b)]
+    return np.unique(np.concatenate([[a], k, [b]]))
+
+
+class ArcLengthTable:
+    """Arc length of iso-curves of ``surface`` along parameter ``axis`` (0 = u, 1 = v) at fixed
+    values ``fixed`` (L,) of the other parameter.
+
+    ``nodes`` (M+1,) sub-divide every knot span into ``sub`` equal parts; ``cum`` (L, M+1) is the
+    arc length from the start of the domain to each node (8-point Gauss–Legendre per part),
+    ``speed`` (L, M+1) = ‖∂S/∂t‖ at the nodes.
+    """
+
+    def __init__(self, surface, axis, fixed, sub=6):
+        self.surface = surface
+        self.axis = int(axis)
+        fixed = np.atleast_1d(np.asarray(fixed, dtype=float))
+        self.fixed = fixed
+        br = _breakpoints(surface, self.axis)
+        parts = [np.linspace(br[i], br[i + 1], sub + 1)[:-1] for i in range(len(br) - 1)]
+        self.nodes = np.concatenate(parts + [br[-1:]])
+        a, b = self.nodes[:-1], self.nodes[1:]
+        half = 0.5 * (b - a)
+        x = (0.5 * (a + b))[:, None] + half[:, None] * _GL_X[None, :]        # (M, 8)
+        sp_gl = self._speed(np.broadcast_to(x, (fixed.size,) + x.shape), fixed)  # (L, M, 8)
+        seg = np.einsum("lmg,g->lm", sp_gl, _GL_W) * half[None, :]
+        self.cum = np.concatenate([np.zeros((fixed.size, 1)), np.cumsum(seg, axis=1)], axis=1)
+        self.speed = self._speed(np.broadcast_to(self.nodes, (fixed.size, self.nodes.size)), fixed)
+
+    def _speed(self, t, fixed):
+        """‖∂S/∂t‖ at params t (L, ...) with fixed values (L,)."""
+        f = np.broadcast_to(fixed.reshape((-1,) + (1,) * (t.ndim - 1)), t.shape)
+        if self.axis == 0:
+            d = self.surface.derivatives(t, f)["Su"]
+        else:
+            d = self.surface.derivatives(f, t)["Sv"]
+        return np.linalg.norm(d, axis=-1)
+
+    @property
+    def length(self):
+        """(L,) total arc length of each iso-curve."""
+        return self.cum[:, -1]
+
+    def _hermite(self, li, k):
+        h = self.nodes[k + 1] - self.nodes[k]
+        return (self.cum[li, k], self.cum[li, k + 1], self.speed[li, k] * h, self.speed[li, k + 1] * h)
+
+    @staticmethod
+    def _h(tau, s0, s1, d0, d1):
+        t2, t3 = tau * tau, tau * tau * tau
+        return (s0 * (2 * t3 - 3 * t2 + 1) + d0 * (t3 - 2 * t2 + tau)
+                + s1 * (-2 * t3 + 3 * t2) + d1 * (t3 - t2))
+
+    @staticmethod
+    def _dh(tau, s0, s1, d0, d1):
+        t2 = tau * tau
+        return (s0 * (6 * t2 - 6 * tau) + d0 * (3 * t2 - 4 * tau + 1)
+                + s1 * (-6 * t2 + 6 * tau) + d1 * (3 * t2 - 2 * tau))
+
+    def s_of_t(self, t, line=0):
+        """Arc length at parameters t of curve(s) ``line`` (broadcast)."""
+        t, li = np.broadcast_arrays(np.asarray(t, dtype=float), np.asarray(line))
+        k = np.clip(np.searchsorted(self.nodes, t, side="right") - 1, 0, self.nodes.size - 2)
+        h = self.nodes[k + 1] - self.nodes[k]
+        tau = np.clip((t - self.nodes[k]) / h, 0.0, 1.0)
+        return self._h(tau, *self._hermite(li, k))
+
+    def t_of_s(self, s, line=0):
+        """Parameter at arc length s on curve(s) ``line`` (monotone inversion; s clamped)."""
+        s, li = np.broadcast_arrays(np.asarray(s, dtype=float), np.asarray(line))
+        shape = s.shape
+        s, li = s.reshape(-1), li.reshape(-1).astype(np.int64)
+        L, M1 = self.cum.shape
+        # one search in the concatenation of all (monotone) tables, offset per line
+        span = float(self.cum[:, -1].max()) + 1.0
+        flat = (self.cum + (np.arange(L) * span)[:, None]).reshape(-1)
+        sc = np.clip(s, 0.0, self.cum[li, -1])
+        pos = np.searchsorted(flat, sc + li * span, side="right") - 1 - li * M1
+        k = np.clip(pos, 0, M1 - 2)
+        s0, s1, d0, d1 = self._hermite(li, k)
+        ds = s1 - s0
+        tau = np.where(ds > 0, (sc - s0) / np.where(ds > 0, ds, 1.0), 0.0)
+        lo, hi = np.zeros_like(tau), np.ones_like(tau)
+        for _ in range(6):                      # safeguarded Newton on the Hermite cubic
+            f = self._h(tau, s0, s1, d0, d1) - sc
+            lo = np.where(f < 0, tau, lo)
+            hi = np.where(f >= 0, tau, hi)
+            df = self._dh(tau, s0, s1, d0, d1)
+            step = np.where(df > 1e-14 * np.maximum(ds, 1e-300), f / np.where(df > 0, df, 1.0), np.inf)
+            new = tau - step
+            bad = ~((new > lo) & (new < hi))
+            tau = np.where(bad, 0.5 * (lo + hi), new)
+        t = self.nodes[k] + tau * (self.nodes[k + 1] - self.nodes[k])
+        return t.reshape(shape)
+
+
+def strip_cuts(surface, n, axis_across=1, at=None, sub=6):
+    """Eq. 4.1: parameters (n+1,) along ``axis_across`` cutting ``surface`` into n strips of equal
+    arc length on the iso-curve at the middle ``at`` of the other parameter (default its middle)."""
+    if n < 1:
+        raise LayoutError(f"number of lines must be at least 1, got {n}")
+    other = 1 - axis_across
+    if at is None:
+        at = 0.5 * sum(surface.domain[other])
+    tab = ArcLengthTable(surface, axis_across, [at], sub=sub)
+    return tab.t_of_s(np.linspace(0.0, tab.length[0], n + 1), 0)
+
+
+# ----------------------------------------------------------------------------- text stream
+def words_of(text):
+    """Words of ``text`` split at white space (line ends count as spaces; no hyphenation)."""
+    return [w for w in text.split() if w]
+
+
+def break_lines(word_widths, space, capacities, repeat=False):
+    """Eq. 4.2 line breaking at word boundaries.
+
+    word_widths (W,) natural widths of the words (font units), space the width of one inter-word
+    space, capacities (N,) usable lengths of the lines (same units, or any proportional unit when
+    ``repeat`` is False). Returns a list of N (first_word, n_words) with first_word an index into
+    the (cyclically repeated, when ``repeat``) word stream.
+
+    The text length at a break is the width of the words so far plus one space between
+    consecutive words of a line. Each break is the word boundary nearest to the target
+    T · cumsum(C)_i / sum(C), where T is the whole text's length (``repeat=False``) or the total
+    capacity (``repeat=True``: the text repeats cyclically to fill every line).
+    """
+    ww = np.asarray(word_widths, dtype=float)
+    cap = np.asarray(capacities, dtype=float)
+    if ww.size == 0:
+        raise LayoutError("the text has no words to lay out")
+    n = cap.size
+    if n == 0:
+        return []
+    total_cap = cap.sum()
+    if repeat:
+        # enough cycles of the word stream to cover the capacity (+ slack)
+        per_cycle = ww.sum() + space * ww.size
+        cycles = int(np.ceil((total_cap + n * (ww.max() + space)) / per_cycle)) + 1
+        stream = np.tile(ww, cycles)
+        T = total_cap
+    else:
+        stream = ww
+        T = ww.sum() + space * max(ww.size - n, 0)   # text length without the n-1 line-end spaces
+    # positions of word ends along the stream if every gap were counted: end_k = sum(w) + k*space.
+    # Each line-start loses one gap, so the length of the text in lines 0..i is
+    # end_{b_i} - (i) * space  (b_i = index of the last word of line i). Work greedily per line.
+    ends = np.cumsum(stream) + space * np.arange(stream.size)
+    targets = T * np.cumsum(cap) / total_cap
+    out = []
+    start = 0
+    for i in range(n):
+        remaining_lines = n - i - 1
+        tgt = targets[i] + i * space            # in 'ends' coordinates
+        if i == n - 1 and not repeat:
+            last = stream.size - 1
+        else:
+            j = int(np.searchsorted(ends, tgt))
+            cand = [c for c in (j - 1, j) if start - 1 <= c < stream.size]
+            last = min(cand, key=lambda c: abs((ends[c] if c >= 0 else -space) - tgt)) if cand else start - 1
+            if not repeat:
+                # leave at least nothing negative; the last line takes the rest
+                last = min(last, stream.size - 1)
+        last = max(last, start - 1)
+        out.append((start, last - start + 1))
+        start = last + 1
+    return out
+
+
+# ----------------------------------------------------------------------------- layout
+@dataclass
+class Layout:
+    """All glyphs of a text layout.
+
+    Per glyph (G): ``surface`` (index), ``glyph`` (index into ``glyph_names``), ``line`` (index
+    into the line arrays), ``affine`` (G, 2, 3) mapping font units (x, y) relative to the glyph's
+    origin to (u, v): ``uv = A[:, :2] @ (x, y) + A[:, 2]``, ``center_uv`` (G, 2) centre of the
+    glyph's parametric bounding box, ``char`` the character.
+    Per line (N): ``line_surface``, ``line_across`` (N, 2) across-parameter range of the glyph
+    box, ``line_mid`` across-parameter of the mid-curve, ``line_length`` usable world length,
+    ``line_text`` text of the line, ``line_scale`` world units per font unit along the line.
+    """
+    glyph_names: list
+    surface: np.ndarray
+    glyph: np.ndarray
+    line: np.ndarray
+    affine: np.ndarray
+    center_uv: np.ndarray
+    chars: list
+    line_surface: np.ndarray
+    line_across: np.ndarray
+    line_mid: np.ndarray
+    line_length: np.ndarray
+    line_capacity: np.ndarray
+    line_text: list
+    line_scale: np.ndarray
+    line_height: float
+    font_scale: float
+    strips: list = field(default_factory=list)      # per surface: (axis_across, cuts array)
+    word_lengths: list = field(default_factory=list)  # per line: natural text length (font units)
+
+    @property
+    def n_glyphs(self):
+        return int(self.glyph.shape[0])
+
+
+def _as_list(x, n, what):
+    if isinstance(x, (list, tuple, np.ndarray)):
+        if len(x) != n:
+            raise InputError(f"{what} was given for {len(x)} surfaces, but there are {n}")
+        return list(x)
+    return [x] * n
+
+
+def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction="u",
+                flip=False, mirror=False, margin=0.25, letter_spacing=0.0, word_spacing=1.0,
+                repeat=True, sub=6, min_line_length=1.0):
+    """Lay ``text`` out on ``surfaces`` (list of NurbsSurface) with ``font`` (a Font).
+
+    lines: N lines on the tallest surface (default 30 when neither lines nor line_height);
+    line_height: world height of one line (overrides lines). direction 'u' (text runs along u,
+    strips stacked in v) or 'v'; flip rotates the text by 180° on the surface; mirror reverses the
+    across direction (reading the text from the surface's other side); both may be per-surface
+    lists. margin: left/right margin in line heights; letter_spacing (em fraction) added after
+    each glyph; word_spacing multiplies the font's space width; repeat: repeat the text to fill
+    every line (else Eq. 4.2 spreads the text once over all lines, stretching it along the lines).
+    Lines shorter than ``min_line_length`` line heights are left empty.
+    """
+    if isinstance(surfaces, (list, tuple)) is False:
+        surfaces = [surfaces]
+    ns = len(surfaces)
+    if ns == 0:
+        raise LayoutError("no surfaces to lay text on")
+    dirs = _as_list(direction, ns, "direction")
+    flips = _as_list(flip, ns, "flip")
+    mirrors = _as_list(mirror, ns, "mirror")
+    for d in dirs:
+        if d not in ("u", "v"):
+            raise InputError(f"text direction must be 'u' or 'v', got {d!r}")
+    words = words_of(text if text is not None else "")
+    if not words:
+        raise LayoutError("the text is empty: nothing to lay out")
+    extent = font.line_extent
+    upm = font.units_per_em
+
+    # Eq. 4.1 heights of every surface (across the text)
+    across_tabs = []
+    heights = np.zeros(ns)
+    for i, s in enumerate(surfaces):
+        along = 0 if dirs[i] == "u" else 1
+        across = 1 - along
+        mid = 0.5 * sum(s.domain[along])
+        tab = ArcLengthTable(s, across, [mid], sub=sub)
+        across_tabs.append(tab)
+        heights[i] = tab.length[0]
+    if line_height is None:
+        if lines is None:
+            lines = 30
+        if int(lines) < 1:
+            raise InputError(f"the number of lines must be at least 1, got {lines}")
+        line_height = heights.max() / int(lines)
+    line_height = float(line_height)
+    if not (line_height > 0 and np.isfinite(line_height)):
+        raise InputError(f"the line height must be a positive number, got {line_height}")
+    scale = line_height / extent                       # world units per font unit
+
+    # strips and line mid-curves of every surface
+    L_surf, L_across, L_mid, L_rev = [], [], [], []
+    strips = []
+    for i, s in enumerate(surfaces):
+        n = int(np.floor(heights[i] / line_height * (1 + 1e-9)))
+        tab = across_tabs[i]
+        along = 0 if dirs[i] == "u" else 1
+        across = 1 - along
+        if n < 1:
+            strips.append((across, np.zeros(0)))
+            continue
+        H = heights[i]
+        cuts_s = np.linspace(0.0, H, n + 1)
+        strips.append((across, tab.t_of_s(cuts_s, 0)))
+        pad = 0.5 * (H / n - line_height)
+        lo_s, hi_s = cuts_s[:-1] + pad, cuts_s[1:] - pad
+        lo, hi = tab.t_of_s(lo_s, 0), tab.t_of_s(hi_s, 0)
+        # glyph y (descender..ascender) → across parameter, affine: y_mid at strip middle
+        mid = tab.t_of_s(0.5 * (lo_s + hi_s), 0)
+        order = np.arange(n)
+        # reading order: top line first (across decreasing) unless mirrored; flip reverses too
+        top_first = not bool(flips[i])
+        if top_first:
+            order = order[::-1]
+        for j in order:
+            L_surf.append(i)
+            L_across.append((lo[j], hi[j]))
+            L_mid.append(mid[j])
+    if not L_surf:
+        raise LayoutError(f"the line height {line_height:.4g} is taller than every surface "
+                          f"(tallest {heights.max():.4g}); use fewer lines or a smaller height")
+    L_surf = np.asarray(L_surf)
+    L_across = np.asarray(L_across, dtype=float).reshape(-1, 2)
+    L_mid = np.asarray(L_mid, dtype=float)
+
+    # arc length of every line's mid-curve (batched per surface)
+    nl = L_surf.size
+    line_tab = [None] * ns
+    line_local = np.zeros(nl, dtype=np.int64)
+    lengths = np.zeros(nl)
+    for i, s in enumerate(surfaces):
+        sel = np.flatnonzero(L_surf == i)
+        if sel.size == 0:
+            continue
+        along = 0 if dirs[i] == "u" else 1
+        tab = ArcLengthTable(s, along, L_mid[sel], sub=sub)
+        line_tab[i] = tab
+        line_local[sel] = np.arange(sel.size)
+        lengths[sel] = tab.length
+    marg = margin * line_height
+    usable = lengths - 2 * marg
+    active = usable >= min_line_length * line_height
+    cap_font = np.where(active, usable, 0.0) / scale
+
+    # words: glyph tables per distinct word (glyph id, x, advance, bbox centre), widths
+    ls = letter_spacing * upm
+    names_index, g_names, g_adv, g_cen = {}, [], [], []
+    wdict = {}
+    word_id = np.empty(len(words), dtype=np.int64)
+    W_gid, W_x, W_start, W_count, W_width, W_chars = [], [], [], [], [], []
+    for wi, w in enumerate(words):
+        k = wdict.get(w)
+        if k is None:
+            k = len(W_width)
+            wdict[w] = k
+            names, x, width = font.shape(w, ls)
+            gids, xs, chs = [], [], []
+            for c, (nm, xx) in enumerate(zip(names, x)):
+                g = font.outline(nm)
+                if g.n_segments == 0:
+                    continue
+                if nm not in names_index:
+                    names_index[nm] = len(g_names)
+                    g_names.append(nm)
+                    g_adv.append(max(g.advance, 1e-3 * upm))
+                    bb = g.bbox
+                    g_cen.append((0.5 * (bb[0] + bb[2]), 0.5 * (bb[1] + bb[3])))
+                gids.append(names_index[nm])
+                xs.append(xx)
+                chs.append(w[c])
+            W_start.append(sum(W_count))
+            W_count.append(len(gids))
+            W_gid.extend(gids)
+            W_x.extend(xs)
+            W_chars.extend(chs)
+            W_width.append(width)
+        word_id[wi] = k
+    if not g_names:
+        raise LayoutError("no glyph could be placed: the text has no drawable characters")
+    W_gid, W_x = np.asarray(W_gid, dtype=np.int64), np.asarray(W_x, dtype=float)
+    W_start, W_count = np.asarray(W_start, dtype=np.int64), np.asarray(W_count, dtype=np.int64)
+    W_width = np.asarray(W_width, dtype=float)
+    g_adv, g_cen = np.asarray(g_adv), np.asarray(g_cen, dtype=float).reshape(-1, 2)
+    wwidth = W_width[word_id]
+    space = font.advance(font.glyph_name(" ")) * word_spacing + ls
+
+    act_idx = np.flatnonzero(active)
+    if act_idx.size == 0:
+        raise LayoutError("every line is shorter than the margins: use a smaller line height")
+    brk = break_lines(wwidth, space, cap_font[act_idx], repeat=repeat)
+
+    # word instances of every line: line, word, pen position (font units), along-scale
+    nw = len(words)
+    line_text = [""] * nl
+    line_scale = np.zeros(nl)
+    word_len = [0.0] * nl
+    I_line, I_word, I_pen = [], [], []
+    for li, (first, count) in zip(act_idx, brk):
+        if count <= 0:
+            continue
+        idx = (first + np.arange(count)) % nw
+        widths = wwidth[idx]
+        natural = widths.sum() + space * (count - 1)
+        word_len[li] = natural
+        cap = cap_font[li]
+        # keep glyph proportions: spread the slack into the inter-word gaps, within limits;
+        # compress/stretch along the line only when the gaps cannot absorb it
+        gap = space
+        if repeat and count > 1:
+            gap = min(max((cap - widths.sum()) / (count - 1), 0.4 * space), 3.0 * space)
+            sx = cap / (widths.sum() + gap * (count - 1))
+        else:
+            sx = cap / natural if natural > 0 else 1.0
+            if repeat:
+                sx = min(sx, 1.0)
+        line_scale[li] = scale * sx
+        line_text[li] = " ".join(words[k] for k in idx)
+        pens = np.concatenate([[0.0], np.cumsum(widths + gap)[:-1]])
+        I_line.append(np.full(count, li))
+        I_word.append(word_id[idx])
+        I_pen.append(pens)
+    if not I_line:
+        raise LayoutError("no line received any text")
+    I_line = np.concatenate(I_line)
+    I_word = np.concatenate(I_word)
+    I_pen = np.concatenate(I_pen)
+    # flatten to glyphs
+    cnt = W_count[I_word]
+    G = int(cnt.sum())
+    inst = np.repeat(np.arange(I_word.size), cnt)
+    first_g = np.concatenate([[0], np.cumsum(cnt)[:-1]])
+    src = W_start[I_word][inst] + (np.arange(G) - first_g[inst])
+    gid = W_gid[src]
+    gline = I_line[inst]
+    gx0 = I_pen[inst] + W_x[src]
+    chars = [W_chars[k] for k in src.tolist()]
+    gsurf = L_surf[gline]
+    gadv = g_adv[gid]
+
+    A = np.zeros((G, 2, 3))
+    for i, s in enumerate(surfaces):
+        sel = np.flatnonzero(gsurf == i)
+        if sel.size == 0:
+            continue
+        tab = line_tab[i]
+        along = 0 if dirs[i] == "u" else 1
+        rev_along = bool(flips[i]) ^ bool(mirrors[i])
+        rev_across = bool(flips[i])
+        li = gline[sel]
+        sxw = line_scale[li]
+        s0 = marg + gx0[sel] * sxw
+        s1 = s0 + gadv[sel] * sxw
+        if rev_along:
+            s0, s1 = lengths[li] - s0, lengths[li] - s1
+        loc = line_local[li]
+        t0 = tab.t_of_s(s0, loc)
+        t1 = tab.t_of_s(s1, loc)
+        lo_a, hi_a = L_across[li, 0], L_across[li, 1]
+        ext_a = (hi_a - lo_a) / extent
+        if rev_across:                       # y = descender -> hi, ascender -> lo
+            a_across, b_across = -ext_a, hi_a + font.descender * ext_a
+        else:                                # y = descender -> lo
+            a_across, b_across = ext_a, lo_a - font.descender * ext_a
+        A[sel, along, 0] = (t1 - t0) / gadv[sel]
+        A[sel, along, 2] = t0
+        A[sel, 1 - along, 1] = a_across
+        A[sel, 1 - along, 2] = b_across
+    cen = np.einsum("gij,gj->gi", A[:, :, :2], g_cen[gid]) + A[:, :, 2]
+    return Layout(
+        glyph_names=g_names, surface=gsurf, glyph=gid, line=gline, affine=A, center_uv=cen,
+        chars=chars, line_surface=L_surf, line_across=L_across, line_mid=L_mid,
+        line_length=usable, line_capacity=cap_font, line_text=line_text, line_scale=line_scale,
+        line_height=line_height, font_scale=scale, strips=strips, word_lengths=word_len)
