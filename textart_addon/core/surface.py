@@ -171,7 +171,7 @@ class NurbsSurface:
             sv = np.where(vb < 0.5 * (v0 + v1), 1.0, -1.0)
             nb = n[bad]
             done = np.zeros(ub.shape, dtype=bool)
-            for step in (1e-7, 1e-5, 1e-3, 1e-2):
+            for step in (1e-9, 1e-7, 1e-5, 1e-3, 1e-2):
                 # Try moving in u only, v only, and both; keep the first regular one.
                 for mu, mv in ((0.0, 1.0), (1.0, 0.0), (1.0, 1.0)):
                     todo = ~done
