@@ -37,7 +37,7 @@ from . import bspline
 from .errors import GeometryError, InputError, RenderError
 
 __all__ = ["bernstein", "bern_mul", "bern_elevate", "bern_restrict", "positive_intervals",
-           "OrientedSurface", "Coverage", "cover"]
+           "psi_coefficients", "OrientedSurface", "orient_surface", "Coverage", "cover"]
 
 _CACHE: dict = {}
 
@@ -441,6 +441,35 @@ def patch_points_normals(patches, pid, s, t, _depth=0):
     return X, n
 
 
+def psi_coefficients(X0, X1, dh, gap2, maxgap2=None):
+    """Bernstein coefficients of ``Ψ̃`` (sign of ``Ψ = σ − gap² δ̂²``) per item, and the forcing flag.
+
+    X0, X1 ``(n, r+1, 3)`` projected homogeneous control points ``[X, Y, W]`` of the two curves on
+    one segment, dh ``(n, r+1)`` the coefficients of δ̂.  Returns ``(psi (n, D+1), force (n,))``:
+    ``D = 2r`` when every ``W`` is 1 (polynomial curves, orthographic camera), else ``6r`` with
+    ``Ψ̃ = ‖X0 W1 − X1 W0‖² − gap² δ̂² (W0 W1)²``.  ``force``: some coefficient of
+    ``σ − maxgap2`` (times ``(W0W1)²``) is positive (the pair may be farther than ``max_gap``)."""
+    w0, w1 = X0[..., 2], X1[..., 2]
+    if np.all(w0 == 1.0) and np.all(w1 == 1.0):
+        dx = X0[..., 0] - X1[..., 0]
+        dy = X0[..., 1] - X1[..., 1]
+        sig = bern_mul(dx, dx) + bern_mul(dy, dy)              # degree 2r
+        psi = sig - gap2 * bern_mul(dh, dh)
+        force = (np.zeros(sig.shape[0], dtype=bool) if maxgap2 is None
+                 else sig.max(axis=1) > maxgap2)
+        return psi, force
+    r = X0.shape[1] - 1
+    Dx = bern_mul(X0[..., 0], w1) - bern_mul(X1[..., 0], w0)
+    Dy = bern_mul(X0[..., 1], w1) - bern_mul(X1[..., 1], w0)
+    num = bern_mul(Dx, Dx) + bern_mul(Dy, Dy)                  # degree 4r
+    ww = bern_mul(w0, w1)
+    ww2 = bern_mul(ww, ww)                                      # degree 4r
+    psi = bern_elevate(num, 6 * r) - gap2 * bern_mul(bern_mul(dh, dh), ww2)
+    force = (np.zeros(num.shape[0], dtype=bool) if maxgap2 is None
+             else (num - maxgap2 * ww2).max(axis=1) > 0)
+    return psi, force
+
+
 def cover(surfaces, page_matrix, delta_fn, gap, *, min_level=1, max_level=18, max_gap=None,
           noise=0.0, rng=None, root_depth=10, progress=None):
     """Algorithm 1 on a group of :class:`OrientedSurface` of equal degrees, breadth first.
@@ -570,22 +599,7 @@ def cover(surfaces, page_matrix, delta_fn, gap, *, min_level=1, max_level=18, ma
         dh = 0.5 * (stack[..., 8] + stack[..., 9])
         if noise > 0:
             dh = dh * (1.0 + noise * rng.uniform(-1.0, 1.0, size=dh.shape))
-        w0, w1 = X0[..., 2], X1[..., 2]
-        if np.all(w0 == 1.0) and np.all(w1 == 1.0):
-            dx = X0[..., 0] - X1[..., 0]
-            dy = X0[..., 1] - X1[..., 1]
-            sig = bern_mul(dx, dx) + bern_mul(dy, dy)          # degree 2r
-            psi = sig - gap2 * bern_mul(dh, dh)
-            force = np.zeros(sig.shape[0], dtype=bool) if maxgap2 is None else sig.max(axis=1) > maxgap2
-        else:
-            Dx = bern_mul(X0[..., 0], w1) - bern_mul(X1[..., 0], w0)
-            Dy = bern_mul(X0[..., 1], w1) - bern_mul(X1[..., 1], w0)
-            num = bern_mul(Dx, Dx) + bern_mul(Dy, Dy)          # degree 4r
-            ww = bern_mul(w0, w1)
-            ww2 = bern_mul(ww, ww)                              # degree 4r
-            psi = bern_elevate(num, 6 * r) - gap2 * bern_mul(bern_mul(dh, dh), ww2)
-            force = (np.zeros(num.shape[0], dtype=bool) if maxgap2 is None
-                     else (num - maxgap2 * ww2).max(axis=1) > 0)
+        psi, force = psi_coefficients(X0, X1, dh, gap2, maxgap2)
         if level < min_level:
             force[:] = True
         if level == 0:

@@ -1,0 +1,167 @@
+"""Algorithm 1 coverage (core/coverage.py): Bernstein kernels, σ/Ψ, validity (Definitions 1, 2)."""
+import numpy as np
+import pytest
+
+from textart_addon.core import models
+from textart_addon.core.camera import Camera
+from textart_addon.core.coverage import (bern_elevate, bern_mul, bern_restrict, bernstein,
+                                         positive_intervals, psi_coefficients)
+from textart_addon.core.hatch import hatch_coverage, _sample_pieces
+from textart_addon.core.scene import Light, Scene
+
+
+def _ev(c, t):
+    return bernstein(c.shape[-1] - 1, t) @ c
+
+
+# ----------------------------------------------------------------------------- kernels
+def test_bern_mul_and_elevate_are_exact():
+    rng = np.random.default_rng(1)
+    a = rng.normal(size=(5, 4))
+    b = rng.normal(size=(5, 3))
+    t = rng.uniform(size=7)
+    ab = bern_mul(a, b)
+    assert ab.shape == (5, 6)
+    for k in range(5):
+        np.testing.assert_allclose(_ev(ab[k], t), _ev(a[k], t) * _ev(b[k], t), atol=1e-12)
+    e = bern_elevate(a, 7)
+    np.testing.assert_allclose(bernstein(7, t) @ e.T, bernstein(3, t) @ a.T, atol=1e-12)
+
+
+def test_restrict_reparametrises():
+    rng = np.random.default_rng(2)
+    c = rng.normal(size=(4, 5, 2))
+    a = np.array([0.0, 0.2, 0.5, 0.1])
+    b = np.array([1.0, 0.7, 0.6, 0.15])
+    r = bern_restrict(c, a, b)
+    s = np.linspace(0, 1, 9)
+    for k in range(4):
+        np.testing.assert_allclose(bernstein(4, s) @ r[k], bernstein(4, a[k] + s * (b[k] - a[k])) @ c[k],
+                                   atol=1e-12)
+
+
+def test_positive_intervals_find_roots():
+    # p(t) = (t - 0.3)(t - 0.71)(t - 0.9) * 5 as a cubic in Bernstein form (via sampling + inverse)
+    roots = [(0.3, 0.71, 0.9), (0.05, 0.5, 2.0), (-1.0, 3.0, 4.0)]
+    t4 = np.linspace(0, 1, 4)
+    B = bernstein(3, t4)
+    coefs = []
+    for r in roots:
+        vals = 5 * (t4 - r[0]) * (t4 - r[1]) * (t4 - r[2])
+        coefs.append(np.linalg.solve(B, vals))
+    coefs.append(-np.ones(4))                # never positive
+    idx, lo, hi = positive_intervals(np.array(coefs), depth=12)
+    got = {k: [] for k in range(4)}
+    for i, a, b in zip(idx, lo, hi):
+        got[int(i)].append((a, b))
+    np.testing.assert_allclose(got[0], [(0.3, 0.71), (0.9, 1.0)], atol=1e-6)
+    np.testing.assert_allclose(got[1], [(0.05, 0.5)], atol=1e-6)
+    np.testing.assert_allclose(got[2], [(0.0, 1.0)], atol=0)
+    assert got[3] == []
+
+
+def test_psi_matches_projected_distance_perspective():
+    # two random rational quadratic curves in homogeneous page coords: Ψ̃/(W0W1)² = σ − gap² δ̂²
+    rng = np.random.default_rng(3)
+    X0 = rng.normal(size=(3, 3, 3))
+    X1 = rng.normal(size=(3, 3, 3))
+    X0[..., 2] = rng.uniform(0.5, 2, size=(3, 3))
+    X1[..., 2] = rng.uniform(0.5, 2, size=(3, 3))
+    dh = rng.uniform(0.5, 2, size=(3, 3))
+    gap2 = 0.7
+    psi, _ = psi_coefficients(X0, X1, dh, gap2)
+    t = np.linspace(0, 1, 11)
+    for k in range(3):
+        h0 = bernstein(2, t) @ X0[k]
+        h1 = bernstein(2, t) @ X1[k]
+        p0 = h0[:, :2] / h0[:, 2:]
+        p1 = h1[:, :2] / h1[:, 2:]
+        sig = ((p0 - p1) ** 2).sum(1)
+        d = bernstein(2, t) @ dh[k]
+        ww2 = (h0[:, 2] * h1[:, 2]) ** 2
+        np.testing.assert_allclose(_ev(psi[k], t) / ww2, sig - gap2 * d * d, rtol=1e-9, atol=1e-9)
+
+
+# ----------------------------------------------------------------------------- validity
+def _scene(name, view=(1, -1.5, 0.8), ortho=False, light=(1, -0.5, 1)):
+    S = models.load(name)
+    cam = Camera.from_view(S, view, ortho=ortho)
+    return Scene(S, cam, [Light.directional(light)])
+
+
+def _nearest(points, curves, chunk=512):
+    out = np.empty(len(points))
+    c = curves.astype(np.float64)
+    c2 = (c * c).sum(1)
+    for i in range(0, len(points), chunk):
+        p = points[i:i + chunk]
+        d2 = (p * p).sum(1)[:, None] + c2[None] - 2 * p @ c.T
+        out[i:i + chunk] = np.sqrt(np.maximum(d2.min(1), 0))
+    return out
+
+
+def _validity_ratio(scene, xi, n=3000, **opt):
+    covs, info = hatch_coverage(scene, density=xi, noise=0.0, **opt)
+    M = scene.camera.page_matrix
+    pts = np.concatenate([_sample_pieces(c, M, 0.01, 0.25)["page"] for c in covs])
+    rng = np.random.default_rng(5)
+    P, N, R = [], [], []
+    for S in scene.surfaces:
+        (u0, u1), (v0, v1) = S.domain
+        u = rng.uniform(u0, u1, n // len(scene.surfaces) + 1)
+        v = rng.uniform(v0, v1, u.size)
+        P.append(S.evaluate(u, v))
+        N.append(S.normal(u, v))
+    P, N = np.concatenate(P), np.concatenate(N)
+    delta = info["delta_fn"](P, N, None)
+    dist = _nearest(scene.camera.project(P), pts)
+    return dist / (2 * xi * info["L"] * delta)
+
+
+@pytest.mark.parametrize("name,ortho", [("sphere", True), ("sphere", False), ("teapot", False)])
+def test_coverage_is_valid_definition2(name, ortho):
+    """Every surface point is within 2ξδ(p) of a drawn curve in the image (Definition 2)."""
+    ratio = _validity_ratio(_scene(name, ortho=ortho), 0.01)
+    assert ratio.size >= 2900
+    assert ratio.max() <= 1.0                 # Definition 2
+    # Algorithm 1 stops pairs below 2ξδ̂ apart, so a point is about half a gap from a curve:
+    # measured ≈ 0.45-0.6 (δ̂ is the average over the two curves, not δ at the point)
+    assert ratio.max() <= 0.75
+
+
+def test_constant_tolerance_coverage_definition1():
+    """δ ≡ const (Fig. 1): distances bounded by the constant; smaller δ, denser."""
+    sc = _scene("sphere", ortho=True)
+    r1 = _validity_ratio(sc, 0.02, constant=True)
+    assert r1.max() <= 1.0 + 0.05
+    assert r1.max() > 0.25                    # not over-covered: the bound is nearly reached
+
+
+def test_curve_count_grows_as_xi_shrinks():
+    sc = _scene("teapot")
+    counts = []
+    for xi in (0.04, 0.02, 0.01, 0.005):
+        covs, _ = hatch_coverage(sc, density=xi, noise=0.0)
+        counts.append(sum(c.n_curves for c in covs))
+    assert all(b > a for a, b in zip(counts, counts[1:])), counts
+    assert counts[-1] > 3 * counts[0]
+
+
+def test_closed_surface_is_subdivided_even_without_min_level():
+    sc = _scene("sphere", ortho=True)
+    covs, _ = hatch_coverage(sc, density=0.02, noise=0.0, min_level=0)
+    iso = covs[0].iso_curves()
+    assert len(iso) > 10                      # C0 == C1 would otherwise stop at once
+    assert iso[0][2] == 0.0 and iso[-1][2] < 1.0   # the duplicate seam curve is not drawn twice
+
+
+def test_iso_curves_report_partial_intervals():
+    sc = _scene("sphere", ortho=True)
+    covs, _ = hatch_coverage(sc, density=0.01, noise=0.0)
+    iso = covs[0].iso_curves()
+    partial = [e for e in iso if e[3] != [(0.0, 1.0)]]
+    assert len(partial) > 5
+    for _, d, val, ivs in iso:
+        assert d == "u" and 0.0 <= val <= 1.0
+        for a, b in ivs:
+            assert 0.0 <= a < b <= 1.0 + 1e-12
