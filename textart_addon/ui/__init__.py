@@ -1,5 +1,22 @@
-"""Blender layer of TextArt (everything that imports bpy)."""
+"""Blender layer of TextArt (everything that imports bpy): settings, operators, panels, output.
+
+``register()`` / ``unregister()`` are called by the add-on's top-level ``register()``.
+"""
+import bpy
+
+from . import properties, operators, panels, presets, preferences
+
+_classes = (properties.classes + presets.classes + operators.classes + panels.classes
+            + preferences.classes)
+
+_register_classes, _unregister_classes = bpy.utils.register_classes_factory(_classes)
+
+
 def register():
-    pass
+    _register_classes()
+    properties.register()
+
+
 def unregister():
-    pass
+    properties.unregister()
+    _unregister_classes()

@@ -1,0 +1,428 @@
+"""TextArt results -> Blender objects in the collection "TextArt".
+
+One object per (source object, style): curve objects (POLY / BEZIER splines with a bevel; the
+per-point radius is the stroke's half-width over ``bevel_depth``, so half-width =
+``bevel_depth x radius`` exactly) or Grease Pencil v3 objects (per-point radius, vertex colour,
+opacity). Every object made here carries ``obj["textart_source"]`` and ``obj["textart_style"]``;
+re-running replaces exactly the tagged objects of the same source and style. Source objects and
+untagged user objects are never modified or deleted.
+
+Lines sit on the surfaces when the strokes carry their 3D points (``Stroke.points3d``); otherwise
+the page is placed on the world XY plane (1 page mm = 1 mm).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.errors import OutputError
+
+__all__ = ["COLLECTION", "ensure_collection", "tagged_objects", "clear_results", "stroke_geometry",
+           "write_curves", "write_grease_pencil", "write_results"]
+
+COLLECTION = "TextArt"
+TAG_SOURCE = "textart_source"
+TAG_STYLE = "textart_style"
+PAGE_MM = 0.001               # world units per page millimetre when placed on the page plane
+
+
+def ensure_collection(scene):
+    import bpy
+    coll = bpy.data.collections.get(COLLECTION)
+    if coll is None:
+        coll = bpy.data.collections.new(COLLECTION)
+    if coll.name not in scene.collection.children and scene.collection.children.get(coll.name) is None:
+        try:
+            scene.collection.children.link(coll)
+        except RuntimeError:
+            pass
+    return coll
+
+
+def tagged_objects(source=None, style=None):
+    """TextArt-made objects (optionally of one source object name and / or style)."""
+    import bpy
+    out = []
+    for obj in bpy.data.objects:
+        if TAG_SOURCE not in obj.keys():
+            continue
+        if source is not None and obj[TAG_SOURCE] != source:
+            continue
+        if style is not None and obj.get(TAG_STYLE) != style:
+            continue
+        out.append(obj)
+    return out
+
+
+def _remove_object(obj):
+    import bpy
+    data = obj.data
+    bpy.data.objects.remove(obj, do_unlink=True)
+    if data is not None and data.users == 0:
+        if isinstance(data, bpy.types.Curve):
+            bpy.data.curves.remove(data)
+        elif hasattr(bpy.data, "grease_pencils") and isinstance(data, bpy.types.GreasePencil):
+            bpy.data.grease_pencils.remove(data)
+
+
+def _remove_unused_materials():
+    import bpy
+    for m in list(bpy.data.materials):
+        if m.get(TAG_STYLE) is not None and m.users == 0:
+            bpy.data.materials.remove(m)
+
+
+def clear_results(source=None, style=None):
+    """Delete TextArt's tagged objects (all, or of one source / style). Returns the count."""
+    objs = tagged_objects(source, style)
+    for obj in objs:
+        _remove_object(obj)
+    _remove_unused_materials()
+    return len(objs)
+
+
+# ----------------------------------------------------------------------------- geometry
+def _node_half_widths(stroke, n_nodes, min_width):
+    w = np.asarray(stroke.node_widths(), dtype=float).reshape(-1)
+    if len(w) != n_nodes:
+        w = np.full(n_nodes, stroke.max_width)
+    w = np.maximum(w, min_width)
+    return 0.5 * w
+
+
+def stroke_geometry(stroke, camera, min_width=0.0, on_surface=True):
+    """``(kind, nodes (m, 3), handles ((m,3),(m,3)) | None, half_widths (m,))`` in world units.
+
+    kind is 'POLY' or 'BEZIER'. Half-widths are converted from page mm to world units at each
+    point (``camera.mm_per_world``) when the points are on the surface."""
+    page = np.asarray(stroke.page, dtype=float)
+    P3 = None if stroke.points3d is None else np.asarray(stroke.points3d, dtype=float).reshape(-1, 3)
+    cubic = stroke.kind == "cubic" and len(page) >= 4
+    n_nodes = (len(page) - 1) // 3 + 1 if cubic else len(page)
+    hw_mm = _node_half_widths(stroke, n_nodes, min_width)
+    use3d = on_surface and P3 is not None and len(P3) in (len(page), n_nodes) and np.all(np.isfinite(P3))
+    if use3d:
+        pts = P3
+        if cubic and len(P3) == len(page):
+            nodes = pts[0::3]
+            kind = 'BEZIER'
+        else:
+            nodes = pts if len(P3) == n_nodes else pts[0::3]
+            kind = 'POLY'
+        scale = np.asarray(camera.mm_per_world(nodes), dtype=float) if camera is not None else None
+        if scale is None or not np.all(np.isfinite(scale)) or np.any(scale <= 0):
+            scale = np.full(len(nodes), 1.0 / PAGE_MM)
+        hw = hw_mm / scale
+    else:
+        pts = np.column_stack([page * PAGE_MM, np.zeros(len(page))])
+        nodes = pts[0::3] if cubic else pts
+        kind = 'BEZIER' if cubic else 'POLY'
+        hw = hw_mm * PAGE_MM
+    handles = None
+    if kind == 'BEZIER':
+        k = len(nodes) - 1
+        right = np.empty_like(nodes)
+        left = np.empty_like(nodes)
+        right[:k] = pts[1::3][:k]
+        left[1:] = pts[2::3][:k]
+        left[0] = 2 * nodes[0] - right[0] if k else nodes[0]
+        right[k] = 2 * nodes[k] - left[k] if k else nodes[k]
+        if stroke.closed and k and np.allclose(nodes[0], nodes[-1]):
+            left[0] = left[-1]
+        handles = (left, right)
+    return kind, nodes, handles, hw
+
+
+def _color_key(c):
+    return tuple(round(float(x), 3) for x in (c if c is not None else (0.0, 0.0, 0.0)))
+
+
+def _material(color, style, gp=False):
+    import bpy
+    key = _color_key(color)
+    name = "TextArt {} {:.3f} {:.3f} {:.3f}".format("GP" if gp else "Line", *key)
+    mat = bpy.data.materials.get(name)
+    if mat is None:
+        mat = bpy.data.materials.new(name)
+        mat[TAG_STYLE] = "material"
+        mat.diffuse_color = (*key, 1.0)
+        if gp:
+            bpy.data.materials.create_gpencil_data(mat)
+            mat.grease_pencil.color = (*key, 1.0)
+            mat.grease_pencil.show_fill = False
+        else:
+            try:
+                mat.use_nodes = True
+                bsdf = mat.node_tree.nodes.get("Principled BSDF")
+                if bsdf is not None:
+                    bsdf.inputs["Base Color"].default_value = (*key, 1.0)
+                    bsdf.inputs["Roughness"].default_value = 1.0
+            except (AttributeError, KeyError, TypeError):
+                pass
+    return mat
+
+
+def _tag(obj, source, style):
+    obj[TAG_SOURCE] = source
+    obj[TAG_STYLE] = style
+
+
+def _object_name(source, style):
+    return f"TextArt {style.title()} {source}" if source else f"TextArt {style.title()}"
+
+
+def write_curves(strokes, camera, source, style, collection, min_width=0.0, width_scale=1.0,
+                 on_surface=True):
+    """One curve object holding ``strokes``; returns it (None when there is nothing to draw)."""
+    import bpy
+    geoms = []
+    for st in strokes:
+        g = stroke_geometry(st, camera, min_width, on_surface)
+        if len(g[1]) >= 2:
+            geoms.append((st, g))
+    if not geoms:
+        return None
+    hw_max = max(float(np.max(g[3])) for _, g in geoms) * width_scale
+    name = _object_name(source, style)
+    cu = bpy.data.curves.new(name, 'CURVE')
+    cu.dimensions = '3D'
+    cu.bevel_mode = 'ROUND'
+    cu.bevel_depth = hw_max if hw_max > 0 else 0.0
+    cu.bevel_resolution = 1
+    cu.use_fill_caps = False
+    cu.fill_mode = 'FULL'
+    cu.resolution_u = 4
+    colors = []
+    for st, (kind, nodes, handles, hw) in geoms:
+        key = _color_key(st.color)
+        if key not in colors:
+            colors.append(key)
+        radius = (hw * width_scale / hw_max) if hw_max > 0 else np.ones(len(nodes))
+        sp = cu.splines.new(kind)
+        n = len(nodes)
+        if kind == 'POLY':
+            sp.points.add(n - 1)
+            co = np.column_stack([nodes, np.ones(n)]).astype(np.float32).ravel()
+            sp.points.foreach_set("co", co)
+            sp.points.foreach_set("radius", radius.astype(np.float32))
+        else:
+            sp.bezier_points.add(n - 1)
+            bp = sp.bezier_points
+            bp.foreach_set("handle_left_type", np.full(n, 3, dtype=np.int32))  # FREE
+            bp.foreach_set("handle_right_type", np.full(n, 3, dtype=np.int32))
+            bp.foreach_set("co", nodes.astype(np.float32).ravel())
+            bp.foreach_set("handle_left", handles[0].astype(np.float32).ravel())
+            bp.foreach_set("handle_right", handles[1].astype(np.float32).ravel())
+            bp.foreach_set("radius", radius.astype(np.float32))
+        sp.use_cyclic_u = bool(st.closed)
+        sp.material_index = colors.index(key)
+    obj = bpy.data.objects.new(name, cu)
+    for key in colors:
+        cu.materials.append(_material(key, style))
+    _tag(obj, source, style)
+    collection.objects.link(obj)
+    return obj
+
+
+def write_grease_pencil(strokes, camera, source, style, collection, frame=1, min_width=0.0,
+                        width_scale=1.0, on_surface=True, opacity=1.0):
+    """One Grease Pencil v3 object holding ``strokes`` (Blender 4.3+); returns it or None."""
+    import bpy
+    if not hasattr(bpy.data, "grease_pencils") or not hasattr(bpy.types, "GreasePencilDrawing"):
+        raise OutputError("Grease Pencil output needs Blender 4.3 or newer; use Curves instead")
+    polys = []
+    for st in strokes:
+        kind, nodes, handles, hw = stroke_geometry(st, camera, min_width, on_surface)
+        if kind == 'BEZIER':                  # flatten cubic chains: GP draws polylines here
+            P, W = st.flatten(8)
+            fake = type(st)(P, kind="polyline", widths=W, color=st.color, closed=st.closed,
+                            points3d=None)
+            if st.points3d is not None and len(st.points3d) == len(st.page) and on_surface:
+                fake.points3d = _flatten_3d(np.asarray(st.points3d, float), 8)
+            kind, nodes, handles, hw = stroke_geometry(fake, camera, min_width, on_surface)
+        if len(nodes) >= 2:
+            polys.append((st, nodes, hw * width_scale))
+    if not polys:
+        return None
+    name = _object_name(source, style)
+    gp = bpy.data.grease_pencils.new(name)
+    layer = gp.layers.new("Lines")
+    drawing = layer.frames.new(int(frame)).drawing
+    sizes = [len(p[1]) for p in polys]
+    drawing.add_strokes(sizes)
+    pos = np.concatenate([p[1] for p in polys]).astype(np.float32)
+    rad = np.concatenate([p[2] for p in polys]).astype(np.float32)
+    colors = []
+    mat_idx = np.empty(len(polys), dtype=np.int32)
+    vcol = np.empty((len(pos), 4), dtype=np.float32)
+    o = 0
+    for i, (st, nodes, hw) in enumerate(polys):
+        key = _color_key(st.color)
+        if key not in colors:
+            colors.append(key)
+        mat_idx[i] = colors.index(key)
+        vcol[o:o + len(nodes)] = (*key, 1.0)
+        o += len(nodes)
+    attrs = drawing.attributes
+
+    def attr(name_, type_, domain):
+        a = attrs.get(name_)
+        return a if a is not None else attrs.new(name_, type_, domain)
+    attr("position", 'FLOAT_VECTOR', 'POINT').data.foreach_set("vector", pos.ravel())
+    attr("radius", 'FLOAT', 'POINT').data.foreach_set("value", rad)
+    attr("opacity", 'FLOAT', 'POINT').data.foreach_set("value", np.full(len(pos), opacity, np.float32))
+    attr("vertex_color", 'FLOAT_COLOR', 'POINT').data.foreach_set("color", vcol.ravel())
+    attr("material_index", 'INT', 'CURVE').data.foreach_set("value", mat_idx)
+    cyc = np.array([bool(p[0].closed) for p in polys])
+    if cyc.any():
+        attr("cyclic", 'BOOLEAN', 'CURVE').data.foreach_set("value", cyc)
+    drawing.tag_positions_changed()
+    for key in colors:
+        gp.materials.append(_material(key, style, gp=True))
+    obj = bpy.data.objects.new(name, gp)
+    _tag(obj, source, style)
+    collection.objects.link(obj)
+    return obj
+
+
+def _flatten_3d(P, segs):
+    k = (len(P) - 1) // 3
+    C = np.stack([P[0:-1:3], P[1::3], P[2::3], P[3::3]], 1)
+    t = np.linspace(0, 1, segs + 1)[:-1]
+    b = np.stack([(1 - t) ** 3, 3 * t * (1 - t) ** 2, 3 * t ** 2 * (1 - t), t ** 3], 1)
+    Q = np.einsum("sj,kjd->ksd", b, C).reshape(-1, 3)
+    return np.vstack([Q, P[-1]])
+
+
+def unproject(camera, page_xy, depth):
+    """World points ``(N, 3)`` seen at page points ``(N, 2)`` mm with view depth ``(N,)``
+    (inverts the core camera's page and depth rows)."""
+    q = np.asarray(page_xy, dtype=float).reshape(-1, 2)
+    d = np.asarray(depth, dtype=float).reshape(-1)
+    PM = camera.page_matrix
+    D = camera.depth_row
+    A = np.empty((len(q), 3, 3))
+    b = np.empty((len(q), 3))
+    A[:, 0] = PM[0, :3] - q[:, :1] * PM[2, :3]
+    A[:, 1] = PM[1, :3] - q[:, 1:] * PM[2, :3]
+    A[:, 2] = D[:3]
+    b[:, 0] = q[:, 0] * PM[2, 3] - PM[0, 3]
+    b[:, 1] = q[:, 1] * PM[2, 3] - PM[1, 3]
+    b[:, 2] = d - D[3]
+    out = np.full((len(q), 3), np.nan)
+    ok = np.isfinite(d) & np.all(np.isfinite(q), axis=1)
+    if ok.any():
+        out[ok] = np.linalg.solve(A[ok], b[ok][..., None])[..., 0]
+    return out
+
+
+def lift_strokes(strokes, camera, depth_map):
+    """Give strokes without ``points3d`` 3D points on the visible surface: each page point is
+    unprojected at the depth map's depth there (nearest covered pixel around the point).
+    Points over background keep NaN and fall back to the page plane."""
+    todo = [st for st in strokes if st.points3d is None]
+    if not todo or depth_map is None:
+        return 0
+    allp = np.concatenate([np.asarray(st.page, float) for st in todo])
+    z = depth_map.lookup(allp)
+    bad = ~np.isfinite(z)
+    if bad.any():          # glyph outlines overhang the silhouette: take the nearest covered pixel
+        H, W = depth_map.depth.shape
+        cr = depth_map.page_to_pixel(allp[bad])
+        j = np.clip(np.rint(cr[:, 0]).astype(int), 0, W - 1)
+        i = np.clip(np.rint(cr[:, 1]).astype(int), 0, H - 1)
+        best = np.full(len(j), np.inf)
+        for r in (1, 2, 3):
+            for di in range(-r, r + 1):
+                for dj in range(-r, r + 1):
+                    zz = depth_map.depth[np.clip(i + di, 0, H - 1), np.clip(j + dj, 0, W - 1)]
+                    best = np.where(np.isfinite(best), best, zz)
+        z[bad] = best
+    P = unproject(camera, allp, z)
+    o = 0
+    n_ok = 0
+    for st in todo:
+        n = len(st.page)
+        Q = P[o:o + n]
+        o += n
+        if np.all(np.isfinite(Q)):
+            st.points3d = Q
+            n_ok += 1
+    return n_ok
+
+
+def assign_sources(strokes, known, kd_index):
+    """Set ``stroke.meta['object']`` for strokes whose source is not a known surface name:
+    the Blender object nearest (KD-tree of the objects' mesh vertices) to the stroke's middle
+    3D point. ``kd_index``: ``(KDTree, [object names])``."""
+    if kd_index is None:
+        return
+    tree, names = kd_index
+    for st in strokes:
+        if st.source in known or st.points3d is None:
+            continue
+        P = np.asarray(st.points3d, float)
+        _co, idx, _d = tree.find(P[len(P) // 2])
+        if idx is not None:
+            st.meta["object"] = names[idx]
+
+
+def object_kdtree(context, objects):
+    """``(KDTree over the evaluated mesh vertices of objects, object name per vertex)``."""
+    from mathutils.kdtree import KDTree
+    depsgraph = context.evaluated_depsgraph_get()
+    pts, owner = [], []
+    for obj in objects:
+        ev = obj.evaluated_get(depsgraph)
+        me = ev.to_mesh()
+        n = len(me.vertices)
+        if n:
+            co = np.empty(n * 3)
+            me.vertices.foreach_get("co", co)
+            M = np.array(ev.matrix_world, dtype=float)
+            pts.append(co.reshape(-1, 3) @ M[:3, :3].T + M[:3, 3])
+            owner += [obj.name] * n
+        ev.to_mesh_clear()
+    if not pts:
+        return None
+    P = np.concatenate(pts)
+    tree = KDTree(len(P))
+    for i, p in enumerate(P):
+        tree.insert(p, i)
+    tree.balance()
+    return tree, owner
+
+
+def write_results(context, drawing, camera, style, source_of, settings=None, output='CURVES',
+                  min_width=0.0, width_scale=1.0, on_surface=True):
+    """Group ``drawing``'s strokes by source object and write one object per source.
+
+    ``source_of``: dict surface name -> Blender source object name (strokes whose ``source``
+    is unknown go to an object with source ""). Previous results of the same sources and style
+    are replaced. Returns the list of new objects."""
+    scene = context.scene
+    coll = ensure_collection(scene)
+    groups = {}
+    for st in drawing.strokes:
+        if st.source in source_of:
+            src = source_of[st.source]
+        elif st.source in source_of.values():
+            src = st.source
+        else:
+            src = st.meta.get("object", "")
+        groups.setdefault(src, []).append(st)
+    made = []
+    for src in sorted(set(source_of.values()) | set(groups)):
+        clear_results(src, style)
+        strokes = groups.get(src)
+        if not strokes:
+            continue
+        if output == 'GREASE_PENCIL':
+            obj = write_grease_pencil(strokes, camera, src, style, coll, frame=scene.frame_current,
+                                      min_width=min_width, width_scale=width_scale,
+                                      on_surface=on_surface)
+        else:
+            obj = write_curves(strokes, camera, src, style, coll, min_width=min_width,
+                               width_scale=width_scale, on_surface=on_surface)
+        if obj is not None:
+            made.append(obj)
+    return made

@@ -1,0 +1,254 @@
+"""The Generate pipeline in three steps, so the operator can run the middle one in a thread:
+
+1. :func:`prepare` (main thread, bpy): Blender scene -> core Scene, depth map (Cycles / BVH).
+2. :func:`compute` (pure core, thread-safe): ``render_text`` / ``render_hatch`` -> Drawing.
+3. :func:`finish` (main thread, bpy): Drawing -> objects in the "TextArt" collection.
+
+:func:`generate` chains them synchronously (background mode, scripts, tests, benchmarks).
+"""
+from __future__ import annotations
+
+import inspect
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core.errors import InputError, TextArtError
+
+__all__ = ["Job", "prepare", "compute", "finish", "generate", "outline_style", "last_drawing"]
+
+_LAST = {}      # scene name -> (fingerprint, drawing, camera)
+
+
+@dataclass
+class Job:
+    scene: object                       # core Scene
+    source_of: dict                     # surface name -> Blender object name
+    objects: list                       # Blender source objects (names)
+    depth_map: object = None
+    style: str = 'TEXT'
+    options: dict = field(default_factory=dict)
+    visibility: str = 'CYCLES'
+    resolution: int = 1000
+    seconds: dict = field(default_factory=dict)
+    report: list = field(default_factory=list)
+    fingerprint: tuple = ()
+    line_color: tuple = (0.0, 0.0, 0.0)
+
+
+def _recolour(drawing, color):
+    """Give black strokes / fills the chosen line colour (the styles draw in black)."""
+    color = tuple(float(c) for c in color)
+    if color == (0.0, 0.0, 0.0):
+        return
+    for st in drawing.strokes:
+        if st.color == (0.0, 0.0, 0.0):
+            st.color = color
+        if st.fill == (0.0, 0.0, 0.0):
+            st.fill = color
+
+
+def _settings_fingerprint(settings):
+    out = []
+    for p in settings.bl_rna.properties:
+        if p.identifier in ("rna_type", "last_stats"):
+            continue
+        v = getattr(settings, p.identifier)
+        if hasattr(v, "name") and not isinstance(v, str):
+            v = v.name
+        elif hasattr(v, "__len__") and not isinstance(v, str):
+            v = tuple(v)
+        out.append((p.identifier, v))
+    return tuple(out)
+
+
+def _source_objects(context, settings):
+    from .convert import _visible
+    scene = context.scene
+    vl = getattr(context, "view_layer", None)
+    if settings.source == 'SELECTED':
+        objs = [o for o in context.selected_objects]
+    else:
+        objs = [o for o in scene.objects if _visible(o, vl)
+                and o.type not in ('CAMERA', 'LIGHT', 'EMPTY') and "textart_source" not in o.keys()]
+    return objs
+
+
+def prepare(context, settings, objects=None):
+    """Core scene + depth map for the current Blender scene and settings -> :class:`Job`."""
+    from . import convert, depth
+    from .properties import render_options
+    t0 = time.perf_counter()
+    report = []
+    objs = objects if objects is not None else _source_objects(context, settings)
+    if not objs:
+        raise InputError("select or show at least one NURBS surface object")
+    page = convert.page_size_for(context.scene, settings.page_long)
+    scene, sources = convert.scene_from_context(context, objects=objs,
+                                                light_obj=settings.light_object, page=page,
+                                                report=report)
+    source_of = dict(zip(scene.names, sources))
+    surf_objs = [context.scene.objects[n] for n in dict.fromkeys(sources)]
+    t1 = time.perf_counter()
+    dm = depth.depth_map_for(context, settings.visibility, scene.camera, surf_objs,
+                             settings.resolution)
+    t2 = time.perf_counter()
+    return Job(scene=scene, source_of=source_of, objects=[o.name for o in surf_objs], depth_map=dm,
+               style=settings.style, options=render_options(settings),
+               visibility=settings.visibility, resolution=settings.resolution,
+               seconds={"convert": t1 - t0, "depth": t2 - t1}, report=report,
+               fingerprint=_settings_fingerprint(settings),
+               line_color=tuple(settings.color))
+
+
+def _call_style(func, scene, options, depth_map, progress):
+    """Call a style entry point with the options its signature accepts."""
+    sig = inspect.signature(func)
+    named = {k for k, p in sig.parameters.items()
+             if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD)}
+    var_kw = any(p.kind == p.VAR_KEYWORD for p in sig.parameters.values())
+    kwargs = {k: v for k, v in options.items() if (var_kw or k in named) and v is not None}
+    if "depth_map" in named or any(p.kind == p.VAR_KEYWORD for p in sig.parameters.values()):
+        kwargs["depth_map"] = depth_map
+    if "progress" in named or any(p.kind == p.VAR_KEYWORD for p in sig.parameters.values()):
+        kwargs["progress"] = progress
+    return func(scene, **kwargs)
+
+
+def _style_function(style):
+    try:
+        if style == 'TEXT':
+            from ..core.text_art import render_text as f
+        else:
+            from ..core.hatch import render_hatch as f
+        return f
+    except ImportError:
+        return None
+
+
+def compute(job, progress=None):
+    """Run the style on the job's core scene -> ``(Drawing, stats)``. Pure core (no bpy)."""
+    t0 = time.perf_counter()
+    func = _style_function(job.style)
+    if func is None:
+        drawing, stats = outline_style(job.scene, depth_map=job.depth_map, progress=progress,
+                                       shader=job.options.get("shader", "cosine"),
+                                       negative=job.options.get("negative", False),
+                                       color=job.line_color)
+        stats["fallback"] = f"core style {job.style.lower()} is not available; drew outlines"
+    else:
+        drawing, stats = _call_style(func, job.scene, job.options, job.depth_map, progress)
+        _recolour(drawing, job.line_color)
+    stats = dict(stats or {})
+    secs = dict(stats.get("seconds") or {})
+    secs.update(job.seconds)
+    secs["style"] = time.perf_counter() - t0
+    stats["seconds"] = secs
+    return drawing, stats
+
+
+def finish(context, job, drawing, settings):
+    """Write the drawing into Blender objects; remember it for the exporters."""
+    from . import output
+    t0 = time.perf_counter()
+    if settings.on_surface and any(st.points3d is None for st in drawing.strokes):
+        dm = job.depth_map
+        if dm is None:
+            from ..core.visibility import zbuffer
+            dm = zbuffer(job.scene.surfaces, job.scene.camera, resolution=job.resolution)
+        output.lift_strokes(drawing.strokes, job.scene.camera, dm)
+        known = set(job.source_of) | set(job.source_of.values())
+        if any(st.source not in known for st in drawing.strokes):
+            objs_b = [context.scene.objects[n] for n in job.objects]
+            output.assign_sources(drawing.strokes, known, output.object_kdtree(context, objs_b))
+    objs = output.write_results(context, drawing, job.scene.camera, job.style.lower(),
+                                job.source_of, output=settings.output,
+                                min_width=settings.min_width,
+                                width_scale=settings.world_width_scale,
+                                on_surface=settings.on_surface)
+    _LAST[context.scene.name] = (job.fingerprint, drawing, job.scene.camera)
+    job.seconds["output"] = time.perf_counter() - t0
+    return objs
+
+
+def last_drawing(context, settings):
+    """The drawing of the last Generate with the same settings, or None."""
+    got = _LAST.get(context.scene.name)
+    if got and got[0] == _settings_fingerprint(settings):
+        return got[1]
+    return None
+
+
+def generate(context, settings=None, objects=None, progress=None, write=True):
+    """Synchronous Generate -> ``(objects, drawing, stats, job)``."""
+    settings = settings or context.scene.textart
+    t0 = time.perf_counter()
+    job = prepare(context, settings, objects)
+    drawing, stats = compute(job, progress)
+    objs = finish(context, job, drawing, settings) if write else []
+    secs = stats["seconds"]
+    secs.update(job.seconds)
+    secs["total"] = time.perf_counter() - t0
+    stats["objects"] = [o.name for o in objs]
+    stats["skipped"] = [f"{n}: {r}" for n, r in job.report]
+    return objs, drawing, stats, job
+
+
+def drawing_for_export(context, settings):
+    """The drawing to export: the last Generate's if the settings are unchanged, else a new one."""
+    d = last_drawing(context, settings)
+    if d is not None:
+        return d
+    _, drawing, _, _ = generate(context, settings, write=False)
+    return drawing
+
+
+# ----------------------------------------------------------------------------- built-in style
+def outline_style(scene, depth_map=None, progress=None, shader="cosine", params=None,
+                  negative=False, color=(0, 0, 0), min_width=0.05, max_width=0.6, isos=6,
+                  samples=96):
+    """A simple built-in style: boundary and a few interior iso-curves of every surface, split
+    into visible runs, width from the shade. Used when the core text / hatch styles are missing.
+    Returns ``(Drawing, stats)``."""
+    from ..core.drawing import Drawing, Stroke
+    from ..core.shading import shade
+    from ..core.visibility import zbuffer
+    cam = scene.camera
+    if depth_map is None:
+        depth_map = zbuffer(scene.surfaces, cam, resolution=600)
+    d = Drawing(page_size=cam.page_size)
+    n_curves = 0
+    for si, (S, name) in enumerate(zip(scene.surfaces, scene.names)):
+        if progress is not None:
+            progress(si / max(1, len(scene.surfaces)), f"outline {name}")
+        (u0, u1), (v0, v1) = S.domain
+        fam = []
+        for a in np.linspace(0.0, 1.0, isos):
+            uu = np.full(samples, u0 + a * (u1 - u0))
+            fam.append((uu, np.linspace(v0, v1, samples)))
+            vv = np.full(samples, v0 + a * (v1 - v0))
+            fam.append((np.linspace(u0, u1, samples), vv))
+        for uu, vv in fam:
+            P = S.evaluate(uu, vv)
+            N = S.normal(uu, vv)
+            vis = depth_map.visible(P)
+            I = shade(shader, P, N, cam.view_dirs(P), scene.lights, params)
+            if negative:
+                I = 1.0 - I
+            W = min_width + (max_width - min_width) * (1.0 - I)
+            page = cam.project(P)
+            # visible runs
+            idx = np.flatnonzero(vis)
+            if len(idx) < 2:
+                continue
+            cuts = np.flatnonzero(np.diff(idx) > 1) + 1
+            for run in np.split(idx, cuts):
+                if len(run) < 2:
+                    continue
+                d.add(Stroke(page[run], widths=W[run], color=color, source=name, style="outline",
+                             points3d=P[run]))
+                n_curves += 1
+    if progress is not None:
+        progress(1.0, "outline done")
+    return d, {"strokes": len(d.strokes), "curves": n_curves}
