@@ -233,6 +233,8 @@ class Layout:
     font_scale: float
     strips: list = field(default_factory=list)      # per surface: (axis_across, cuts array)
     word_lengths: list = field(default_factory=list)  # per line: natural text length (font units)
+    line_flip: np.ndarray = None
+    line_mirror: np.ndarray = None
 
     @property
     def n_glyphs(self):
@@ -249,7 +251,7 @@ def _as_list(x, n, what):
 
 def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction="u",
                 flip=False, mirror=False, margin=0.25, letter_spacing=0.0, word_spacing=1.0,
-                repeat=True, sub=6, min_line_length=1.0):
+                repeat=True, sub=6, min_line_length=1.0, orient_lines=None):
     """Lay ``text`` out on ``surfaces`` (list of NurbsSurface) with ``font`` (a Font).
 
     lines: N lines on the tallest surface (default 30 when neither lines nor line_height);
@@ -260,6 +262,9 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
     each glyph; word_spacing multiplies the font's space width; repeat: repeat the text to fill
     every line (else Eq. 4.2 spreads the text once over all lines, stretching it along the lines).
     Lines shorter than ``min_line_length`` line heights are left empty.
+    orient_lines: optional callable ``(surface_index, along_axis, mid (n,), flip, mirror) ->
+    (flip (n,), mirror (n,))`` deciding the orientation of every line of a surface (e.g. from the
+    camera, so text reads upright on every visible part of a surface).
     """
     if isinstance(surfaces, (list, tuple)) is False:
         surfaces = [surfaces]
@@ -348,6 +353,17 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
         line_tab[i] = tab
         line_local[sel] = np.arange(sel.size)
         lengths[sel] = tab.length
+    # per-line orientation
+    L_flip = np.array([bool(flips[i]) for i in L_surf])
+    L_mirror = np.array([bool(mirrors[i]) for i in L_surf])
+    if orient_lines is not None:
+        for i in range(ns):
+            sel = np.flatnonzero(L_surf == i)
+            if sel.size:
+                along = 0 if dirs[i] == "u" else 1
+                f_, m_ = orient_lines(i, along, L_mid[sel], bool(flips[i]), bool(mirrors[i]))
+                L_flip[sel] = np.asarray(f_, dtype=bool)
+                L_mirror[sel] = np.asarray(m_, dtype=bool)
     marg = margin * line_height
     usable = lengths - 2 * marg
     active = usable >= min_line_length * line_height
@@ -455,23 +471,22 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
             continue
         tab = line_tab[i]
         along = 0 if dirs[i] == "u" else 1
-        rev_along = bool(flips[i]) ^ bool(mirrors[i])
-        rev_across = bool(flips[i])
         li = gline[sel]
+        rev_along = L_flip[li] ^ L_mirror[li]
+        rev_across = L_flip[li]
         sxw = line_scale[li]
         s0 = marg + gx0[sel] * sxw
         s1 = s0 + gadv[sel] * sxw
-        if rev_along:
-            s0, s1 = lengths[li] - s0, lengths[li] - s1
+        s0 = np.where(rev_along, lengths[li] - s0, s0)
+        s1 = np.where(rev_along, lengths[li] - s1, s1)
         loc = line_local[li]
         t0 = tab.t_of_s(s0, loc)
         t1 = tab.t_of_s(s1, loc)
         lo_a, hi_a = L_across[li, 0], L_across[li, 1]
         ext_a = (hi_a - lo_a) / extent
-        if rev_across:                       # y = descender -> hi, ascender -> lo
-            a_across, b_across = -ext_a, hi_a + font.descender * ext_a
-        else:                                # y = descender -> lo
-            a_across, b_across = ext_a, lo_a - font.descender * ext_a
+        # y = descender -> lo (or -> hi when the across direction is reversed)
+        a_across = np.where(rev_across, -ext_a, ext_a)
+        b_across = np.where(rev_across, hi_a + font.descender * ext_a, lo_a - font.descender * ext_a)
         A[sel, along, 0] = (t1 - t0) / gadv[sel]
         A[sel, along, 2] = t0
         A[sel, 1 - along, 1] = a_across
@@ -481,4 +496,5 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
         glyph_names=g_names, surface=gsurf, glyph=gid, line=gline, affine=A, center_uv=cen,
         chars=chars, line_surface=L_surf, line_across=L_across, line_mid=L_mid,
         line_length=usable, line_capacity=cap_font, line_text=line_text, line_scale=line_scale,
-        line_height=line_height, font_scale=scale, strips=strips, word_lengths=word_len)
+        line_height=line_height, font_scale=scale, strips=strips, word_lengths=word_len,
+        line_flip=L_flip, line_mirror=L_mirror)

@@ -49,7 +49,44 @@ TEXT_OPTIONS = {
     "color": (False, "colour shading (Fig. 10: blue material, red specular)"),
     "clip_partial": (False, "draw the visible parts of symbols that cross the visibility boundary"),
     "zbuffer_resolution": (500, "core z-buffer resolution (the paper used 500x500)"),
+    "light_distance": (1.5, "distance shader with only directional lights: point light this many "
+                            "model sizes from the centre, toward the light"),
 }
+
+
+def add_cli_arguments(parser):
+    """Dedicated batch-CLI flags of the text style (the rest via ``--opt key=value``)."""
+    g = parser.add_argument_group("text style")
+    g.add_argument("--line-height", type=float, help="world height of one line of text (overrides --lines)")
+    g.add_argument("--text-direction", choices=("auto", "u", "v"), help="text along u, v or auto")
+    g.add_argument("--text-flip", action="store_true", help="rotate the text 180 degrees")
+    g.add_argument("--text-fill", action="store_true", help="filled glyphs (ink area follows the tone)")
+    g.add_argument("--text-dark", action="store_true", help="light text on a dark background (Fig. 11)")
+    g.add_argument("--text-color", action="store_true", help="colour shading (Fig. 10)")
+    g.add_argument("--text-clip", action="store_true", help="clip partial symbols at the visibility boundary")
+    g.add_argument("--min-width", type=float, help="outline width (mm) of the lightest tone")
+    g.add_argument("--max-width", type=float, help="outline width (mm) of the darkest tone")
+    g.add_argument("--no-repeat", action="store_true", help="lay the text out once (Eq. 4.2) instead of repeating it")
+
+
+def options_from_args(args):
+    """Options for :func:`render_text` from the flags of :func:`add_cli_arguments`."""
+    out = {}
+    g = lambda k: getattr(args, k, None)
+    if g("line_height") is not None:
+        out["line_height"] = float(g("line_height"))
+    if g("text_direction"):
+        out["direction"] = g("text_direction")
+    for flag, key in (("text_flip", "flip"), ("text_fill", "fill"), ("text_dark", "dark"),
+                      ("text_color", "color"), ("text_clip", "clip_partial")):
+        if g(flag):
+            out[key] = True
+    if g("no_repeat"):
+        out["repeat"] = False
+    for k in ("min_width", "max_width"):
+        if g(k) is not None:
+            out[k] = float(g(k))
+    return out
 
 
 # ----------------------------------------------------------------------------- small helpers
@@ -172,6 +209,33 @@ def _auto_orient(surfaces, camera, depth_map, direction, samples=9):
     return out
 
 
+def _orient_lines(surface, along, mids, camera, depth_map, f0, m0, user_flip, user_mirror,
+                  samples=24):
+    """Per line (mid-curve at across-parameter ``mids``): (flip, mirror) making the visible part
+    of the line read left to right and upright on the page; lines with no visible sample keep the
+    surface's choice (f0, m0)."""
+    n = mids.size
+    a0, a1 = surface.domain[along]
+    t = a0 + (a1 - a0) * (np.arange(samples) + 0.5) / samples
+    T = np.broadcast_to(t, (n, samples))
+    M = np.broadcast_to(mids[:, None], (n, samples))
+    U, V = (T, M) if along == 0 else (M, T)
+    d = surface.derivatives(U.ravel(), V.ravel())
+    P = d["S"]
+    vis = depth_map.visible(P).reshape(n, samples).astype(float)
+    pg = camera.project(P)
+    J = []
+    for key in ("Su", "Sv"):
+        g = d[key] / np.maximum(np.linalg.norm(d[key], axis=1, keepdims=True), 1e-300)
+        J.append(((camera.project(P + 1e-4 * g) - pg) / 1e-4).reshape(n, samples, 2))
+    Jx, Jy = (J[0], J[1]) if along == 0 else (J[1], J[0])
+    det = Jx[..., 0] * Jy[..., 1] - Jx[..., 1] * Jy[..., 0]
+    has = vis.sum(axis=1) > 0
+    mirror = np.where(has, (vis * np.sign(det)).sum(axis=1) < 0, m0)
+    flip = np.where(has, (vis * Jy[..., 1]).sum(axis=1) < 0, f0)
+    return flip ^ user_flip, mirror ^ user_mirror
+
+
 # ----------------------------------------------------------------------------- main entry
 def fig10_params(params):
     """Colour terms of Fig. 10: blue ambient/diffuse material, red specular highlight."""
@@ -247,7 +311,12 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
         mirrors = [False] * len(surfaces)
     flips = [f ^ bool(opt["flip"]) for f in flips]
     mirrors = [m ^ bool(opt["mirror"]) for m in mirrors]
-    lay = plan_layout(surfaces, fnt, text, lines=lines, line_height=line_height, direction=dirs,
+    orient_cb = None
+    if opt["orient"] == "auto":
+        def orient_cb(i, along, mids, f0, m0):
+            return _orient_lines(surfaces[i], along, mids, camera, depth_map, f0, m0,
+                                 bool(opt["flip"]), bool(opt["mirror"]))
+    lay = plan_layout(surfaces, fnt, text, orient_lines=orient_cb, lines=lines, line_height=line_height, direction=dirs,
                       flip=flips, mirror=mirrors, margin=float(opt["margin"]),
                       letter_spacing=float(opt["letter_spacing"]),
                       word_spacing=float(opt["word_spacing"]), repeat=bool(opt["repeat"]))
@@ -282,7 +351,19 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
         params = fig10_params(params)
     P, N = centers[keep], normals[keep]
     V = camera.view_dirs(P)
-    lights = list(scene.lights)
+    lights = [l for l in scene.lights if getattr(l, "kind", "directional") != "ambient"]
+    amb = float(getattr(scene, "ambient_total", 0.0) or 0.0)
+    if amb:
+        params = params.with_(ambient=params.ambient + amb)
+    if shader == "distance" and not any(getattr(l, "kind", "") == "point" for l in lights):
+        # Eq. 4.9 needs a point light: put one toward each directional light
+        from .scene import Light
+        bb = np.array([s.bbox() for s in surfaces])
+        lo, hi = bb[:, 0].min(axis=0), bb[:, 1].max(axis=0)
+        c, size = 0.5 * (lo + hi), float(np.linalg.norm(hi - lo))
+        lights = [Light.point(c + float(opt["light_distance"]) * size * np.asarray(l.direction),
+                              color=l.color, energy=l.energy) if l.kind == "directional" else l
+                  for l in lights]
     if keep.size:
         inten = _sh.shade(shader, P, N, V, lights, params)
         rgb = _sh.shade_rgb(shader, P, N, V, lights, params) if use_color else None
