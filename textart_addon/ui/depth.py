@@ -157,6 +157,7 @@ def cycles_depth(context, resolution=1000, surface_objects=(), hide_collection="
     group = None
     img = None
     old_group = scene.compositing_node_group if hasattr(scene, "compositing_node_group") else None
+    had_result = any(i.type == 'RENDER_RESULT' for i in bpy.data.images)
     try:
         r = scene.render
         s.set(r, "engine", 'CYCLES')
@@ -228,6 +229,9 @@ def cycles_depth(context, resolution=1000, surface_objects=(), hide_collection="
             bpy.data.node_groups.remove(group)
         if img is not None:
             bpy.data.images.remove(img)
+        if not had_result:
+            for im in [i for i in bpy.data.images if i.type == 'RENDER_RESULT']:
+                bpy.data.images.remove(im)
         s.restore()
         shutil.rmtree(tmp, ignore_errors=True)
     depth[depth >= BACKGROUND * 0.5] = np.inf

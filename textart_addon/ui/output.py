@@ -151,8 +151,9 @@ def _material(color, style, gp=False):
             mat.grease_pencil.show_fill = False
         else:
             try:
-                mat.use_nodes = True
-                bsdf = mat.node_tree.nodes.get("Principled BSDF")
+                if mat.node_tree is None and bpy.app.version < (5, 0, 0):
+                    mat.use_nodes = True
+                bsdf = mat.node_tree.nodes.get("Principled BSDF") if mat.node_tree else None
                 if bsdf is not None:
                     bsdf.inputs["Base Color"].default_value = (*key, 1.0)
                     bsdf.inputs["Roughness"].default_value = 1.0
