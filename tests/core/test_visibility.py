@@ -1,0 +1,119 @@
+import numpy as np
+import pytest
+
+from textart_addon.core import models
+from textart_addon.core.camera import Camera
+from textart_addon.core.tessellate import tessellate, choose_resolution
+from textart_addon.core.visibility import (DepthMap, zbuffer, raycast_visible, map_shape,
+                                           view_cosines)
+from textart_addon.core.errors import RenderError
+
+
+def _pixel_rays(cam, shape):
+    """World rays (origin, unit direction) through every pixel centre, shape (H, W, 3)."""
+    H, W = shape
+    w, h = cam.page_size
+    X, Y = np.meshgrid((np.arange(W) + 0.5) * w / W, (np.arange(H) + 0.5) * h / H)
+    P = cam.page_matrix
+    n1 = P[0, :3][None, None] - X[..., None] * P[2, :3][None, None]
+    n2 = P[1, :3][None, None] - Y[..., None] * P[2, :3][None, None]
+    d = np.cross(n1, n2)
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    d *= np.sign(d @ cam.forward)[..., None]
+    if cam.is_ortho:
+        # origin: solve the two plane equations with depth 0
+        A = np.stack([n1, n2, np.broadcast_to(cam.depth_row[:3], n1.shape)], -2)
+        b = -np.stack([P[0, 3] - X * P[2, 3], P[1, 3] - Y * P[2, 3],
+                       np.full(X.shape, cam.depth_row[3])], -1)
+        o = np.linalg.solve(A, b[..., None])[..., 0]
+    else:
+        o = np.broadcast_to(cam.eye, d.shape)
+    return o, d
+
+
+@pytest.mark.parametrize("ortho", [False, True])
+def test_sphere_zbuffer_matches_analytic_depth(ortho):
+    sph = models.load("sphere")
+    cam = Camera.from_view(sph, (0.3, -1.0, 0.4), ortho=ortho, page=(120, 100), margin_mm=10)
+    dm = zbuffer(sph, cam, resolution=240)
+    H, W = dm.shape
+    assert (H, W) == (200, 240)
+    o, d = _pixel_rays(cam, (H, W))
+    oc = o - 0.0                                  # sphere centre 0, radius 1
+    b = -np.sum(d * oc, -1)
+    disc = b * b - (np.sum(oc * oc, -1) - 1.0)
+    hit = disc > 0
+    t = b - np.sqrt(np.where(hit, disc, 0))
+    X = o + t[..., None] * d
+    analytic = np.where(hit, cam.depth(X), np.inf)
+    # inside the silhouette shrunk by 2 pixels
+    px_world = cam.pixel_size_world(X, max(H, W))
+    ray_dist = np.sqrt(np.maximum(np.sum(oc * oc, -1) - b * b, 0))  # ray's closest distance to centre
+    inner = hit & (ray_dist < 1 - 2 * px_world)
+    assert inner.sum() > 0.5 * np.pi * (0.8 * min(H, W) / 2) ** 2 * 0.5
+    err = np.abs(dm.depth[inner] - analytic[inner])
+    assert np.all(err <= px_world[inner]), (err.max(), px_world[inner].min())
+    assert np.median(err) < 0.3 * np.median(px_world[inner])
+    # outside the silhouette (grown by 2 pixels) the map is background
+    outer = ray_dist > 1 + 2 * px_world
+    assert np.all(np.isinf(dm.depth[outer]))
+
+
+def test_depthmap_conventions_row0_bottom_and_outside():
+    cam = Camera.look_at((0, 0, 10), (0, 0, 0), up=(0, 1, 0), ortho_scale=2, page=(100, 100))
+    D = np.full((10, 10), np.inf)
+    D[:5] = 9.0                                   # bottom half: a wall at depth 9 (z = 1)
+    D[0, 0] = 1e10                                # Blender's background value
+    dm = DepthMap(D, cam, offset=0.0, scale=1.0, interpolation="nearest")
+    pts = np.array([[0.5, -0.5, 0.0], [0.5, 0.5, 0.0], [0.5, -0.5, 1.5], [-0.95, -0.95, 0.0],
+                    [5, 0, 0]])
+    np.testing.assert_array_equal(dm.visible(pts), [False, True, True, True, False])
+    dm2 = DepthMap(D, cam, offset=0.0, scale=1.0, outside=True)
+    assert dm2.visible(pts[4:])[0]
+    # the offset pushes toward the viewer: a point 0.05 behind the wall becomes visible
+    p = np.array([[0.5, -0.5, 0.95]])
+    assert not DepthMap(D, cam, offset=0.0, scale=1.0).visible(p)[0]
+    assert DepthMap(D, cam, offset=0.1, scale=1.0).visible(p)[0]
+    with pytest.raises(RenderError):
+        map_shape((100, 100), 1)
+
+
+def test_teapot_tessellation_is_adaptive_and_skips_degenerate():
+    tp = models.load("teapot")
+    cam = Camera.from_view(tp, (1, -2, 1), page=(200, 200))
+    segs = [choose_resolution(s, cam, 1000) for s in tp]
+    assert min(min(s) for s in segs) < max(max(s) for s in segs)      # per-surface resolution
+    coarse = [choose_resolution(s, cam, 200) for s in tp]
+    assert sum(map(sum, coarse)) < sum(map(sum, segs))
+    m = tessellate(tp, cam, 1000)
+    c = m.corners()
+    area = np.linalg.norm(np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]), axis=1)
+    assert area.min() > 0
+    assert m.boundary.shape == m.triangles.shape and m.boundary.any()
+
+
+@pytest.mark.parametrize("view,res,need", [((1, -2, 1), 1000, 0.99), ((-1, 1.5, 2), 1000, 0.99),
+                                           ((0.2, -1, 0.1), 1000, 0.98), ((0.2, -1, 0.1), 2000, 0.99)])
+def test_raycast_and_zbuffer_agree_on_teapot(view, res, need):
+    # the grazing view (0.2, -1, 0.1) has many points within a pixel of a silhouette: 98.4 % at
+    # 1000 px, 99.3 % at 2000 px
+    tp = models.load("teapot")
+    cam = Camera.from_view(tp, view, page=(200, 200))
+    dm = zbuffer(tp, cam, resolution=res)
+    rng = np.random.default_rng(7)
+    P = np.concatenate([s.evaluate(*rng.random((2, 250))) for s in tp])
+    a = dm.visible(P)
+    b = raycast_visible(tp, cam, P)
+    agree = np.mean(a == b)
+    assert agree >= need, agree
+    assert 0.3 < b.mean() < 0.7            # a real mix of visible and hidden points
+
+
+def test_raycast_simple_occluder_and_view_cosines():
+    sph = models.load("sphere")
+    cam = Camera.look_at((0, -10, 0), (0, 0, 0), fov_deg=30, page=(100, 100))
+    pts = np.array([[0, -1, 0], [0, 1, 0], [np.cos(0.2), -np.sin(0.2), 0], [0, -3, 0], [0, 3, 0]], float)
+    vis = raycast_visible(sph, cam, pts)
+    np.testing.assert_array_equal(vis, [True, False, True, True, False])
+    c = view_cosines(cam, pts[:2], np.array([[0, -1, 0], [0, 1, 0]], float))
+    assert c[0] > 0.99 and c[1] < -0.99
