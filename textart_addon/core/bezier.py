@@ -189,18 +189,18 @@ def product(a, b):
     a = _ctrl(a)
     b = _ctrl(b)
     m, n = a.shape[-2] - 1, b.shape[-2] - 1
-    as_ = a * binomials(m)[:, None]
-    bs = b * binomials(n)[:, None]
-    shape = np.broadcast_shapes(a.shape[:-2], b.shape[:-2]) + (m + n + 1,) + \
-        (np.broadcast_shapes(a.shape[-1:], b.shape[-1:]))
-    out = np.zeros(shape)
+    as_ = np.moveaxis(a * binomials(m)[:, None], -2, 0)          # (m+1, ..., da)
+    bs = np.moveaxis(b * binomials(n)[:, None], -2, 0)           # (n+1, ..., db)
+    shape = (m + n + 1,) + np.broadcast_shapes(as_.shape[1:], bs.shape[1:])
+    out = np.zeros(shape)                                        # coefficient-major: contiguous slices
     if m <= n:
         for i in range(m + 1):
-            out[..., i:i + n + 1, :] += as_[..., i:i + 1, :] * bs
+            out[i:i + n + 1] += as_[i] * bs
     else:
         for j in range(n + 1):
-            out[..., j:j + m + 1, :] += bs[..., j:j + 1, :] * as_
-    return out / binomials(m + n)[:, None]
+            out[j:j + m + 1] += bs[j] * as_
+    out /= binomials(m + n).reshape((-1,) + (1,) * (out.ndim - 1))
+    return np.moveaxis(out, 0, -2)
 
 
 def add(a, b):

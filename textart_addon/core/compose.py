@@ -121,7 +121,9 @@ def compose_batch(patch_h, curves, method="auto"):
     if N == 0:
         return out
     nodes, Bk, Minv = _interp(d, k)
-    Pt = np.ascontiguousarray(P.transpose(1, 2, 0).reshape((n + 1) * D, m + 1))  # rows (b, c)
+    # constant last coordinate (the weight of a polynomial patch): composed exactly as that constant
+    Dc = D - 1 if D > 1 and np.all(P[..., D - 1] == P[0, 0, D - 1]) else D
+    Pt = np.ascontiguousarray(P[..., :Dc].transpose(1, 2, 0).reshape((n + 1) * Dc, m + 1))
     Ct = np.ascontiguousarray(C.transpose(2, 1, 0))                              # (2, k+1, N)
     chunk = max(128, 40000 // (d + 1))          # keep the (n+1) D x chunk (d+1) block in L2
     for s in range(0, N, chunk):
@@ -130,12 +132,14 @@ def compose_batch(patch_h, curves, method="auto"):
         v = (Bk @ Ct[1, :, s:e]).ravel()
         Bu = np.stack(_bernstein_values(u, m))              # (m+1, M)
         Bv = _bernstein_values(v, n)                        # n+1 x (M,)
-        T = (Pt @ Bu).reshape(n + 1, D, -1)                 # (n+1, D, M)
+        T = (Pt @ Bu).reshape(n + 1, Dc, -1)                # (n+1, Dc, M)
         S = T[0] * Bv[0]
         for b in range(1, n + 1):
-            S += T[b] * Bv[b]                               # (D, M) = S(C(t_j)) homogeneous
-        R = np.matmul(Minv, S.reshape(D, d + 1, e - s))     # (D, d+1, nn)
-        out[s:e] = R.transpose(2, 1, 0)
+            S += T[b] * Bv[b]                               # (Dc, M) = S(C(t_j)) homogeneous
+        R = np.matmul(Minv, S.reshape(Dc, d + 1, e - s))    # (Dc, d+1, nn)
+        out[s:e, :, :Dc] = R.transpose(2, 1, 0)
+    if Dc < D:
+        out[..., D - 1] = P[0, 0, D - 1]
     return out
 
 
@@ -439,13 +443,24 @@ class CubicFit:
 
 
 def _sum_squares(E):
-    """Bernstein coefficients of ``||E(s)||^2`` for E ``(K, n+1, D)`` -> ``(K, 2n+1)``."""
-    n = E.shape[1] - 1
-    Es = E * bz.binomials(n)[:, None]
-    out = np.zeros((E.shape[0], 2 * n + 1))
+    """Bernstein coefficients of ``||E(s)||^2`` for E ``(K, n+1, D)`` -> ``(K, 2n+1)``.
+
+    Scaled-Bernstein convolution (``c_l = sum_{i+j=l} C(n,i) C(n,j) E_i.E_j / C(2n,l)``) using the
+    symmetry i <-> j, in coefficient-major layout so that every slice is contiguous."""
+    K, n1, D = E.shape
+    n = n1 - 1
+    X = np.ascontiguousarray((E * bz.binomials(n)[:, None]).transpose(2, 1, 0))   # (D, n+1, K)
+    out = np.zeros((2 * n + 1, K))
+    tmp = np.empty((n + 1, K))
     for i in range(n + 1):
-        out[:, i:i + n + 1] += np.einsum("kd,kjd->kj", Es[:, i], Es)
-    return out / bz.binomials(2 * n)
+        t = tmp[:n + 1 - i]
+        np.multiply(X[0, i:i + 1], X[0, i:], out=t)
+        for c in range(1, D):
+            t += X[c, i:i + 1] * X[c, i:]
+        t[1:] *= 2.0
+        out[2 * i:i + n + 1] += t
+    out /= bz.binomials(2 * n)[:, None]
+    return out.T
 
 
 def _prepare(h, projection):
