@@ -196,6 +196,7 @@ def test_ghostscript_raster_of_ps_matches_rsvg_raster_of_svg(tmp_path, backgroun
     a, b = 1 - svg[:H, :W], 1 - ps[:H, :W]          # ink
     if background is not None:
         a, b = 1 - a, 1 - b                        # light-on-dark: ink is the light part
+    a, b = a - np.median(a), b - np.median(b)      # paper level (gray rounding of the background)
     assert a.mean() > 0.03
     assert abs(a.mean() - b.mean()) < 0.05 * a.mean()
     diff = np.abs(_blur(a) - _blur(b))[8:-8, 8:-8]      # page edges: 1-px size rounding
