@@ -161,6 +161,56 @@ def spline_arrays_to_surface(co, pnts_u, pnts_v, order_u, order_v, flags_u, flag
     return NurbsSurface(xyz, ku, kv, order_u - 1, order_v - 1, weights=weights, name=name)
 
 
+def blender_flags_for(knots, degree, n):
+    """``dict(endpoint, bezier)`` whose Blender knots equal ``knots`` (up to an affine map), or
+    None when Blender cannot represent them (only clamped uniform / Bézier knots are)."""
+    k = np.asarray(knots, dtype=float)
+    order = degree + 1
+    span = k[n] - k[degree]
+    if span <= 0:
+        return None
+    for endpoint, bezier in ((True, False), (True, True), (False, False), (False, True)):
+        if blender_empty_reason(n, order, endpoint, bezier, False):
+            continue
+        b = blender_knots(n, order, endpoint, bezier, False)
+        bs = b[n] - b[degree]
+        if bs <= 0 or len(b) != len(k):
+            continue
+        if np.allclose((k - k[degree]) / span, (b - b[degree]) / bs, atol=1e-9):
+            return dict(endpoint=endpoint, bezier=bezier)
+    return None
+
+
+def object_from_surface(surface, name, collection=None):
+    """A Blender SURFACE object (identity transform) drawing the core ``surface``.
+
+    Only 4x4 nets of Bézier / clamped-uniform knots are supported (Blender's Python API cannot
+    size a surface net, so a 4x4 primitive is reshaped). Raises :class:`InputError` otherwise."""
+    import bpy
+    S = surface
+    nu, nv = S.points.shape[:2]
+    fu = blender_flags_for(S.knots_u, S.degree_u, nu)
+    fv = blender_flags_for(S.knots_v, S.degree_v, nv)
+    if (nu, nv) != (4, 4) or fu is None or fv is None:
+        raise InputError(f"surface {name!r} ({nu}x{nv}, degrees {S.degree_u}/{S.degree_v}) cannot be "
+                         "made a Blender surface here: only 4x4 nets with clamped knots are supported")
+    bpy.ops.surface.primitive_nurbs_surface_surface_add(location=(0, 0, 0), rotation=(0, 0, 0))
+    obj = bpy.context.active_object
+    obj.name = obj.data.name = name
+    sp = obj.data.splines[0]
+    sp.order_u, sp.order_v = S.degree_u + 1, S.degree_v + 1
+    sp.use_endpoint_u, sp.use_bezier_u = fu["endpoint"], fu["bezier"]
+    sp.use_endpoint_v, sp.use_bezier_v = fv["endpoint"], fv["bezier"]
+    sp.use_cyclic_u = sp.use_cyclic_v = False
+    co = np.concatenate([S.points, S.weights[..., None]], axis=2).transpose(1, 0, 2)   # [v, u]
+    sp.points.foreach_set("co", co.astype(np.float32).ravel())
+    if collection is not None:
+        for c in list(obj.users_collection):
+            c.objects.unlink(obj)
+        collection.objects.link(obj)
+    return obj
+
+
 # ---------------------------------------------------------------------------- bpy side
 def _flags(spline, axis):
     return dict(endpoint=bool(getattr(spline, f"use_endpoint_{axis}")),
@@ -240,6 +290,14 @@ def page_size_for(scene, long_side_mm=A4_LONG_MM):
     return (w * s, h * s)
 
 
+def _fit_page(scene, page):
+    """A page with the render's aspect (the camera image must not be stretched) whose longer side
+    is the longer side of ``page`` (a size in mm or a name like 'A4')."""
+    from ..core.camera import page_size
+    w, h = page_size(page)
+    return page_size_for(scene, max(w, h))
+
+
 def camera_matrix(cam_obj, depsgraph, scene):
     """Blender's world -> clip matrix (4x4 numpy) of ``cam_obj`` for the scene's render size."""
     W, H, ax, ay = render_size(scene)
@@ -256,7 +314,8 @@ def camera_from_object(cam_obj, depsgraph, scene, page=None):
         raise RenderError("the scene has no camera; add one or set scene.camera")
     if page is None:
         page = page_size_for(scene)
-    return Camera.from_matrix(camera_matrix(cam_obj, depsgraph, scene), page=page)
+    view = np.array(cam_obj.evaluated_get(depsgraph).matrix_world.normalized().inverted(), dtype=float)
+    return Camera.from_matrix(camera_matrix(cam_obj, depsgraph, scene), page=page, view_matrix=view)
 
 
 def light_from_object(light_obj, depsgraph=None):
@@ -308,6 +367,8 @@ def scene_from_context(context=None, objects=None, light_obj=None, view=None, li
         raise InputError("there is no drawable NURBS surface object to draw")
     if page is None:
         page = page_size_for(bscene)
+    elif view is None:
+        page = _fit_page(bscene, page)
     if view is not None:
         camera = Camera.from_view(surfaces, np.asarray(view, dtype=float), ortho=ortho, page=page)
     else:

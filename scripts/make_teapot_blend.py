@@ -1,0 +1,78 @@
+#!/usr/bin/env python
+"""Save the Utah teapot as a .blend: 32 NURBS surface objects (Newell's bicubic patches, from
+``core.models.load('teapot')``), a camera and a sun.
+
+    python scripts/make_teapot_blend.py [--output teapot.blend] [--resolution 4]
+    blender -b --python scripts/make_teapot_blend.py -- --output teapot.blend
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+if ROOT not in sys.path:
+    sys.path.insert(0, ROOT)
+
+
+def build_teapot_scene(resolution=4, render_size=(1200, 900)):
+    """Fill the current (emptied) Blender file with the teapot, camera and sun; returns the objects."""
+    import bpy
+    import numpy as np
+    from mathutils import Vector
+    from textart_addon.core import models
+    from textart_addon.ui.convert import object_from_surface
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    coll = bpy.data.collections.new("Teapot")
+    scene.collection.children.link(coll)
+    objs = []
+    for i, S in enumerate(models.load("teapot")):
+        obj = object_from_surface(S, S.name or f"teapot.{i:02d}", collection=coll)
+        sp = obj.data.splines[0]
+        sp.resolution_u = sp.resolution_v = resolution
+        obj.data.resolution_u = obj.data.resolution_v = resolution
+        obj.data.render_resolution_u = obj.data.render_resolution_v = 0
+        objs.append(obj)
+    P = np.concatenate([np.array([p.co[:3] for p in o.data.splines[0].points]) for o in objs])
+    lo, hi = P.min(0), P.max(0)
+    centre = Vector(((lo + hi) / 2).tolist())
+    radius = float(np.linalg.norm(hi - lo)) / 2
+    view = Vector((0.55, -1.0, 0.45)).normalized()
+    cam_data = bpy.data.cameras.new("Camera")
+    cam_data.lens = 50.0
+    cam = bpy.data.objects.new("Camera", cam_data)
+    scene.collection.objects.link(cam)
+    fov = 2 * math.atan(cam_data.sensor_width / (2 * cam_data.lens))
+    cam.location = centre + view * (radius * 1.1 / math.sin(fov / 2))
+    cam.rotation_euler = (-view).to_track_quat('-Z', 'Y').to_euler()
+    scene.camera = cam
+    sun_data = bpy.data.lights.new("Sun", 'SUN')
+    sun_data.energy = 3.0
+    sun = bpy.data.objects.new("Sun", sun_data)
+    sun.rotation_euler = Vector((0.6, -0.4, 0.7)).normalized().to_track_quat('Z', 'Y').to_euler()
+    scene.collection.objects.link(sun)
+    scene.render.resolution_x, scene.render.resolution_y = render_size
+    scene.render.resolution_percentage = 100
+    return objs, cam, sun
+
+
+def main(argv=None):
+    if argv is None:
+        argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--output", default=os.path.join(ROOT, "out", "teapot.blend"))
+    ap.add_argument("--resolution", type=int, default=4, help="surface resolution u/v per patch")
+    a = ap.parse_args(argv)
+    import bpy
+    objs, cam, sun = build_teapot_scene(a.resolution)
+    os.makedirs(os.path.dirname(os.path.abspath(a.output)), exist_ok=True)
+    bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(a.output), compress=True)
+    print(f"make_teapot_blend: wrote {a.output} ({len(objs)} surfaces, camera, sun)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
