@@ -491,6 +491,18 @@ def cubic_approximation(h, tol, projection=None, max_depth=30):
     tol = float(tol)
     if not tol > 0:
         raise GeometryError(f"approximation tolerance must be positive, got {tol}")
+    M = H.shape[0]
+    chunk = 2048                      # cache-sized batches
+    if M <= chunk:
+        return _cubic_fit(H, tol, max_depth)
+    parts = [_cubic_fit(H[a:a + chunk], tol, max_depth) for a in range(0, M, chunk)]
+    return CubicFit(np.concatenate([f.cubics for f in parts]),
+                    np.concatenate([f.piece_index + a for f, a in zip(parts, range(0, M, chunk))]),
+                    np.concatenate([f.s_range for f in parts]),
+                    np.concatenate([f.error_bound for f in parts]), M)
+
+
+def _cubic_fit(H, tol, max_depth):
     M, d1, D1 = H.shape
     D = D1 - 1
     d = d1 - 1
