@@ -158,7 +158,7 @@ def _vec(v, what):
 
 
 def build_scene(model=None, surfaces=None, view=DEFAULT_VIEW, light=DEFAULT_LIGHT, ortho=False,
-                page="A4", width=None, height=None, margin_mm=10.0):
+                page="A4-auto", width=None, height=None, margin_mm=10.0):
     """Scene of a built-in model (``models.load(model)``) or given ``surfaces``, seen from ``view``
     (direction toward the viewer), lit by a directional light toward ``light``.
     ``page='auto'`` (or 'A4-auto', 'A3-auto'…) picks portrait or landscape to fit the picture."""

@@ -1,0 +1,47 @@
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SCRIPT = os.path.join(ROOT, "scripts", "textart_batch.py")
+
+
+def _run(args, cwd):
+    return subprocess.run([sys.executable, SCRIPT] + args, cwd=cwd, capture_output=True, text=True,
+                          timeout=300)
+
+
+@pytest.mark.parametrize("args", [["--model", "nosuch"], ["--model", "sphere", "--style", "nostyle"],
+                                  ["--model", "sphere", "--lines", "0"], ["--model", "sphere", "--bogus"],
+                                  ["--model", "sphere", "--view", "0", "0", "0"],
+                                  ["--model", "sphere", "--page", "B9"]])
+def test_bad_input_exits_2_with_one_line_and_no_file(tmp_path, args):
+    r = _run(args + ["--svg", "out.svg", "--stats", "s.json"], cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("textart: error: "), r.stderr
+    assert os.listdir(tmp_path) == []
+
+
+def test_unwritable_output_exits_2(tmp_path):
+    r = _run(["--model", "sphere", "--style", "boundary", "--svg", str(tmp_path / "no" / "x.svg")], cwd=tmp_path)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert os.listdir(tmp_path) == []
+
+
+def test_boundary_style_from_other_cwd_writes_svg_ps_and_stats(tmp_path):
+    r = _run(["--model", "teapot", "--style", "boundary", "--ortho", "--view", "0", "-1", "0.5",
+              "--page", "A5-landscape", "--opt", "iso=1", "--resolution", "400",
+              "--svg", "t.svg", "--ps", "t.eps", "--stats", "t.json"], cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    st = json.loads((tmp_path / "t.json").read_text())
+    assert st["strokes"] > 50 and st["curves"] > 100 and st["style"] == "boundary"
+    assert st["page_mm"] == [210.0, 148.0]
+    assert {"scene", "render", "write", "total"} <= set(st["seconds"])
+    svg = (tmp_path / "t.svg").read_text()
+    assert 'width="210mm"' in svg and svg.count('inkscape:groupmode="layer"') >= 20
+    assert (tmp_path / "t.eps").read_text().startswith("%!PS-Adobe-3.0 EPSF-3.0")
+    assert sorted(os.listdir(tmp_path)) == ["t.eps", "t.json", "t.svg"]

@@ -1,0 +1,50 @@
+import numpy as np
+import pytest
+
+from textart_addon.core import pipeline
+from textart_addon.core.errors import InputError, OutputError
+from textart_addon.core.drawing import Drawing
+
+
+def test_build_scene_defaults_and_auto_page():
+    sc = pipeline.build_scene(model="teapot")
+    assert sc.page_size == (297.0, 210.0)           # wide teapot -> landscape
+    assert len(sc.surfaces) == 32 and len(sc.names) == 32
+    np.testing.assert_allclose(sc.lights[0].direction,
+                               np.array(pipeline.DEFAULT_LIGHT) / np.linalg.norm(pipeline.DEFAULT_LIGHT))
+    sc = pipeline.build_scene(model="sphere", page="A4", view=(0, 0, 1), ortho=True)
+    assert sc.page_size == (210.0, 297.0) and sc.camera.is_ortho
+    with pytest.raises(InputError):
+        pipeline.build_scene(model="sphere", width=100)
+    with pytest.raises(InputError):
+        pipeline.build_scene()
+
+
+def test_parse_opts_uses_declared_types():
+    o = pipeline.parse_opts(["iso=3", "line-width=0.5", "foo=[1, 2]", "bar=abc", "baz=true"], "boundary")
+    assert o == {"iso": 3, "line_width": 0.5, "foo": [1, 2], "bar": "abc", "baz": True}
+    with pytest.raises(InputError):
+        pipeline.parse_opts(["iso=x"], "boundary")
+    with pytest.raises(InputError):
+        pipeline.parse_opts(["novalue"], "boundary")
+
+
+def test_boundary_sphere_hides_the_back():
+    sc = pipeline.build_scene(model="sphere", view=(0, -1, 0), ortho=True, page=(100, 100))
+    d, st = pipeline.render(sc, "boundary", zbuffer_resolution=300)
+    assert st["strokes"] == len(d) > 0
+    P = np.concatenate([s.points3d for s in d.strokes])
+    assert np.all(P[:, 1] < 0.05)                   # only the front half (y < 0) is drawn
+
+
+def test_write_outputs_all_or_nothing(tmp_path):
+    d = Drawing((50, 50))
+    d.add_polyline([[1, 1], [20, 30]])
+    t = pipeline.write_outputs(d, svg=tmp_path / "a.svg", ps=tmp_path / "a.ps",
+                               stats=tmp_path / "s.json", stats_data={"strokes": np.int64(1)})
+    assert t >= 0 and sorted(p.name for p in tmp_path.iterdir()) == ["a.ps", "a.svg", "s.json"]
+    bad = Drawing((50, 50))
+    bad.add_polyline([[1, 1], [np.nan, 3]])
+    with pytest.raises(OutputError):
+        pipeline.write_outputs(bad, svg=tmp_path / "b.svg", ps=tmp_path / "b.ps")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.ps", "a.svg", "s.json"]
