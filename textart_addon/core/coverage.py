@@ -441,6 +441,17 @@ def patch_points_normals(patches, pid, s, t, _depth=0):
     return X, n
 
 
+def _hash_uniform(seed, a, b):
+    """Deterministic uniform numbers in [0, 1) from integer keys (splitmix64 of the mix)."""
+    with np.errstate(over="ignore"):
+        x = (np.uint64(seed) ^ (a * np.uint64(0x9E3779B97F4A7C15))) + b * np.uint64(0xD1B54A32D192ED03)
+        x = x + np.uint64(0x9E3779B97F4A7C15)
+        x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        x = x ^ (x >> np.uint64(31))
+    return (x >> np.uint64(11)).astype(np.float64) * (1.0 / 9007199254740992.0)
+
+
 def psi_coefficients(X0, X1, dh, gap2, maxgap2=None):
     """Bernstein coefficients of ``Ψ̃`` (sign of ``Ψ = σ − gap² δ̂²``) per item, and the forcing flag.
 
@@ -486,6 +497,7 @@ def cover(surfaces, page_matrix, delta_fn, gap, *, min_level=1, max_level=18, ma
     r = max(q, 2)
     M = np.asarray(page_matrix, dtype=float)
     rng = rng if rng is not None else np.random.default_rng(0)
+    noise_seed = np.uint64(int(rng.integers(0, 2 ** 63)))
     nS = len(surfaces)
     nus = np.array([len(S.u_breaks) - 1 for S in surfaces])
     nvs = np.array([len(S.v_breaks) - 1 for S in surfaces])
@@ -591,14 +603,18 @@ def cover(surfaces, page_matrix, delta_fn, gap, *, min_level=1, max_level=18, ma
         if progress is not None:
             progress(level, it_pair.size)
         # ---- Ψ on every item, restricted to [a, b]
-        stack = np.concatenate([CP[it_cs0], CP[it_cs1], DL[it_cs0][..., None], DL[it_cs1][..., None]],
-                               axis=2)                       # (n, r+1, 10)
+        dh = 0.5 * (DL[it_cs0] + DL[it_cs1])                    # δ̂ of the pair (line (1))
+        if noise > 0:
+            # white noise on δ̂'s B-spline coefficients, one value per (pair, coefficient): the
+            # coefficients shared by neighbouring segments get the same value (δ̂ stays C0)
+            node = it_seg[:, None].astype(np.uint64) * np.uint64(r) + np.arange(r + 1, dtype=np.uint64)
+            u01 = _hash_uniform(noise_seed, it_pair.astype(np.uint64)[:, None], node)
+            dh = dh * (1.0 + noise * (2.0 * u01 - 1.0))
+        stack = np.concatenate([CP[it_cs0], CP[it_cs1], dh[..., None]], axis=2)   # (n, r+1, 9)
         stack = bern_restrict(stack, it_a, it_b)
         X0 = stack[..., 0:4] @ M.T
         X1 = stack[..., 4:8] @ M.T
-        dh = 0.5 * (stack[..., 8] + stack[..., 9])
-        if noise > 0:
-            dh = dh * (1.0 + noise * rng.uniform(-1.0, 1.0, size=dh.shape))
+        dh = stack[..., 8]
         psi, force = psi_coefficients(X0, X1, dh, gap2, maxgap2)
         if level < min_level:
             force[:] = True

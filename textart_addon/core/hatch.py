@@ -30,6 +30,8 @@ output        'polyline' | 'cubic';  tolerance (page mm, default 0.05)
 visibility    True/False; zbuffer_resolution (default 1200)
 shininess, specular, diffuse, ambient, gamma, bias: shader coefficients (ShadingParams)
 field         callable(points (N,3)) -> intensity (N,): a trivariate shader δ(x, y, z)
+point_light   (x, y, z) world position of an extra point light ('point' shader, Fig. 13:
+              intensity (d_ref / d)^point_gamma, point_gamma = 4)
 """
 from __future__ import annotations
 
@@ -52,7 +54,8 @@ _DEFAULTS = dict(direction="u", reverse=(), object_density=None, constant=False,
                  max_gap=None, mode="density", line_width=0.25, max_width=None, width_noise=0.25,
                  wobble=0.0, wobble_length=6.0, output="polyline", tolerance=0.05,
                  visibility=True, zbuffer_resolution=1200, seg_len=0.1, vis_step=0.8,
-                 field=None, color=(0.0, 0.0, 0.0), layer="hatch", point_gamma=4.0)
+                 field=None, color=(0.0, 0.0, 0.0), layer="hatch", point_gamma=4.0,
+                 point_light=None)
 _SHADING_KEYS = ("ambient", "diffuse", "specular", "shininess", "bias", "gamma", "distance_ref")
 
 
@@ -75,6 +78,9 @@ def delta_function(scene, shader="cosine", negative=False, opts=None):
     o.update(opts or {})
     cam = scene.camera
     lights = list(scene.lights)
+    if o.get("point_light") is not None:
+        from .scene import Light
+        lights.append(Light.point(o["point_light"]))
     pkw = {k: o[k] for k in _SHADING_KEYS if k in o and o[k] is not None}
     if shader == "silhouette" and "gamma" not in pkw and "shininess" in o and "c" in o:
         pkw["gamma"] = o["c"]
@@ -459,6 +465,11 @@ CLI_OPTIONS = [
     ("--hatch-wobble", "wobble", dict(type=float, default=None, help="hand-drawn wobble amplitude mm")),
     ("--hatch-output", "output", dict(choices=["polyline", "cubic"], default=None)),
     ("--hatch-no-visibility", "visibility", dict(action="store_false", default=None)),
+    ("--hatch-point-light", "point_light", dict(type=float, nargs=3, default=None,
+                                                metavar=("X", "Y", "Z"),
+                                                help="point light position (world) for --shader point")),
+    ("--hatch-specular", "specular", dict(type=float, default=None, help="β of Eq. 2")),
+    ("--hatch-diffuse", "diffuse", dict(type=float, default=None, help="α of Eqs. 1-2")),
     ("--shininess", "shininess", dict(type=float, default=None, help="specular power c (Eq. 2)")),
     ("--silhouette-power", "gamma", dict(type=float, default=None, help="c of Eq. 4")),
 ]
