@@ -160,3 +160,32 @@ def test_presets(addon):
     assert s.style == 'TEXT' and s.lines == 24
     bpy.ops.textart.apply_preset(preset='ENGRAVING')
     assert s.style == 'HATCH' and s.density == pytest.approx(0.008)
+
+
+def test_half_width_is_bevel_depth_times_radius(addon):
+    """Curve output: half-width in world units = bevel_depth x radius exactly (page plane and 3D)."""
+    bpy = addon
+    from textart_addon.core.camera import Camera
+    from textart_addon.core.drawing import Stroke
+    from textart_addon.ui import output
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    coll = output.ensure_collection(bpy.context.scene)
+    cam = Camera.look_at((0, -10, 0), (0, 0, 0), fov_deg=30, page=(200, 150))
+    P3 = np.array([[-1, 0, 0], [0, 2, 0], [1, 4, 0]], float)          # growing depth
+    w = np.array([0.2, 0.4, 0.6])
+    flat = Stroke(cam.project(P3), widths=w)
+    on3d = Stroke(cam.project(P3), widths=w, points3d=P3)
+    for st, on_surface in ((flat, False), (on3d, True)):
+        obj = output.write_curves([st], cam, "x", "test", coll, on_surface=on_surface)
+        pts = obj.data.splines[0].points
+        r = np.array([p.radius for p in pts])
+        got = obj.data.bevel_depth * r
+        if on_surface:
+            want = w / 2 / cam.mm_per_world(P3)
+            co = np.array([p.co[:3] for p in pts])
+            assert np.allclose(co, P3, atol=1e-6)
+        else:
+            want = w / 2 * output.PAGE_MM
+        assert np.allclose(got, want, rtol=1e-6), (got, want)
+        output.clear_results("x", "test")
+    assert "x" not in [o.get("textart_source") for o in bpy.data.objects]
