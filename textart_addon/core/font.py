@@ -362,7 +362,11 @@ class Font:
             return float(m[0]) if m is not None else 0.5 * self.units_per_em
         if not self._has(name):
             return 0.5 * self.units_per_em
-        return float(self._glyph_set[name].width)
+        cs = self._glyph_set[name]
+        if not hasattr(cs, "width"):            # Type 1: the width is known once interpreted
+            from fontTools.pens.basePen import NullPen
+            cs.draw(NullPen())
+        return float(cs.width)
 
     def kerning(self, left: str, right: str) -> float:
         """Pair kerning (font units, usually negative) from the kern table, GPOS pair

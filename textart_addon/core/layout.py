@@ -43,32 +43,51 @@ class ArcLengthTable:
 
     ``nodes`` (M+1,) sub-divide every knot span into ``sub`` equal parts; ``cum`` (L, M+1) is the
     arc length from the start of the domain to each node (8-point Gauss–Legendre per part),
-    ``speed`` (L, M+1) = ‖∂S/∂t‖ at the nodes.
+    ``speed_l``, ``speed_r`` (L, M) = ‖∂S/∂t‖ at the two ends of every part (one-sided).
     """
 
-    def __init__(self, surface, axis, fixed, sub=6):
+    def __init__(self, surface, axis, fixed, sub=16):
         self.surface = surface
         self.axis = int(axis)
         fixed = np.atleast_1d(np.asarray(fixed, dtype=float))
         self.fixed = fixed
+        # homogeneous control polygons of the iso-curves (1-D evaluation is far cheaper)
+        iso_dir = "v" if self.axis == 0 else "u"
+        polys = [surface.iso_curve(iso_dir, float(f)) for f in fixed]
+        self._Pw = np.stack([p[0] for p in polys]) if polys else np.zeros((0, 1, 4))
+        self._knots = polys[0][1] if polys else None
+        self._deg = int(polys[0][2]) if polys else 1
+        L = fixed.size
+        lines = np.arange(L)
         br = _breakpoints(surface, self.axis)
         parts = [np.linspace(br[i], br[i + 1], sub + 1)[:-1] for i in range(len(br) - 1)]
         self.nodes = np.concatenate(parts + [br[-1:]])
         a, b = self.nodes[:-1], self.nodes[1:]
         half = 0.5 * (b - a)
         x = (0.5 * (a + b))[:, None] + half[:, None] * _GL_X[None, :]        # (M, 8)
-        sp_gl = self._speed(np.broadcast_to(x, (fixed.size,) + x.shape), fixed)  # (L, M, 8)
+        X = np.broadcast_to(x, (L,) + x.shape)
+        sp_gl = self._curve_speed(X, np.broadcast_to(lines[:, None, None], X.shape))
         seg = np.einsum("lmg,g->lm", sp_gl, _GL_W) * half[None, :]
-        self.cum = np.concatenate([np.zeros((fixed.size, 1)), np.cumsum(seg, axis=1)], axis=1)
-        self.speed = self._speed(np.broadcast_to(self.nodes, (fixed.size, self.nodes.size)), fixed)
+        self.cum = np.concatenate([np.zeros((L, 1)), np.cumsum(seg, axis=1)], axis=1)
+        # one-sided speeds at the ends of every part (the speed may jump at a knot)
+        eps = 1e-10 * (b - a)
+        li2 = np.broadcast_to(lines[:, None], (L, a.size))
+        self.speed_l = self._curve_speed(np.broadcast_to(a + eps, (L, a.size)), li2)
+        self.speed_r = self._curve_speed(np.broadcast_to(b - eps, (L, b.size)), li2)
 
-    def _speed(self, t, fixed):
-        """‖∂S/∂t‖ at params t (L, ...) with fixed values (L,)."""
-        f = np.broadcast_to(fixed.reshape((-1,) + (1,) * (t.ndim - 1)), t.shape)
-        if self.axis == 0:
-            d = self.surface.derivatives(t, f)["Su"]
-        else:
-            d = self.surface.derivatives(f, t)["Sv"]
+    def _curve_speed(self, t, li):
+        """‖dC/dt‖ of iso-curves ``li`` at params t (same shapes)."""
+        from .bspline import find_span, basis_funs_derivs
+        p = self._deg
+        t = np.ascontiguousarray(t, dtype=float)
+        span = find_span(self._knots, p, t)
+        D = basis_funs_derivs(self._knots, p, span, t, 1)                   # (..., 2, p+1)
+        idx = span[..., None] - p + np.arange(p + 1)
+        P = self._Pw[np.broadcast_to(np.asarray(li), t.shape)[..., None], idx]   # (..., p+1, 4)
+        A = np.einsum("...kj,...jd->...kd", D, P)                           # (..., 2, 4)
+        w = A[..., 0, 3:4]
+        C = A[..., 0, :3] / w
+        d = (A[..., 1, :3] - A[..., 1, 3:4] * C) / w
         return np.linalg.norm(d, axis=-1)
 
     @property
@@ -78,7 +97,7 @@ class ArcLengthTable:
 
     def _hermite(self, li, k):
         h = self.nodes[k + 1] - self.nodes[k]
-        return (self.cum[li, k], self.cum[li, k + 1], self.speed[li, k] * h, self.speed[li, k + 1] * h)
+        return (self.cum[li, k], self.cum[li, k + 1], self.speed_l[li, k] * h, self.speed_r[li, k] * h)
 
     @staticmethod
     def _h(tau, s0, s1, d0, d1):
@@ -100,8 +119,22 @@ class ArcLengthTable:
         tau = np.clip((t - self.nodes[k]) / h, 0.0, 1.0)
         return self._h(tau, *self._hermite(li, k))
 
-    def t_of_s(self, s, line=0):
-        """Parameter at arc length s on curve(s) ``line`` (monotone inversion; s clamped)."""
+    def s_exact(self, t, line=0):
+        """Arc length at t by Gauss–Legendre from the node below t (no interpolation)."""
+        t, li = np.broadcast_arrays(np.asarray(t, dtype=float), np.asarray(line))
+        shape = t.shape
+        t, li = t.reshape(-1), li.reshape(-1).astype(np.int64)
+        k = np.clip(np.searchsorted(self.nodes, t, side="right") - 1, 0, self.nodes.size - 2)
+        a = self.nodes[k]
+        half = 0.5 * (t - a)
+        x = (a + half)[:, None] + half[:, None] * _GL_X[None, :]
+        sp = self._curve_speed(x, np.broadcast_to(li[:, None], x.shape))
+        return (self.cum[li, k] + (sp @ _GL_W) * half).reshape(shape)
+
+    def t_of_s(self, s, line=0, refine=True):
+        """Parameter at arc length s on curve(s) ``line`` (monotone inversion; s clamped):
+        safeguarded Newton on the Hermite interpolant, then (``refine``) one Newton step on the
+        exact Gauss–Legendre arc length."""
         s, li = np.broadcast_arrays(np.asarray(s, dtype=float), np.asarray(line))
         shape = s.shape
         s, li = s.reshape(-1), li.reshape(-1).astype(np.int64)
@@ -116,7 +149,7 @@ class ArcLengthTable:
         ds = s1 - s0
         tau = np.where(ds > 0, (sc - s0) / np.where(ds > 0, ds, 1.0), 0.0)
         lo, hi = np.zeros_like(tau), np.ones_like(tau)
-        for _ in range(6):                      # safeguarded Newton on the Hermite cubic
+        for _ in range(3):                      # safeguarded Newton on the Hermite cubic
             f = self._h(tau, s0, s1, d0, d1) - sc
             lo = np.where(f < 0, tau, lo)
             hi = np.where(f >= 0, tau, hi)
@@ -126,10 +159,16 @@ class ArcLengthTable:
             bad = ~((new > lo) & (new < hi))
             tau = np.where(bad, 0.5 * (lo + hi), new)
         t = self.nodes[k] + tau * (self.nodes[k + 1] - self.nodes[k])
+        if refine and t.size:
+            err = self.s_exact(t, li) - sc
+            sp = self._curve_speed(t, li)
+            ok = sp > 1e-12 * np.maximum(self.cum[li, -1], 1e-300)
+            tn = t - np.where(ok, err / np.where(ok, sp, 1.0), 0.0)
+            t = np.clip(tn, self.nodes[k], self.nodes[k + 1])
         return t.reshape(shape)
 
 
-def strip_cuts(surface, n, axis_across=1, at=None, sub=6):
+def strip_cuts(surface, n, axis_across=1, at=None, sub=16):
     """Eq. 4.1: parameters (n+1,) along ``axis_across`` cutting ``surface`` into n strips of equal
     arc length on the iso-curve at the middle ``at`` of the other parameter (default its middle)."""
     if n < 1:
@@ -251,7 +290,8 @@ def _as_list(x, n, what):
 
 def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction="u",
                 flip=False, mirror=False, margin=0.25, letter_spacing=0.0, word_spacing=1.0,
-                repeat=True, sub=6, min_line_length=1.0, orient_lines=None):
+                repeat=True, sub=16, min_line_length=1.0, orient_lines=None,
+                refine=False):
     """Lay ``text`` out on ``surfaces`` (list of NurbsSurface) with ``font`` (a Font).
 
     lines: N lines on the tallest surface (default 30 when neither lines nor line_height);
@@ -262,6 +302,8 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
     each glyph; word_spacing multiplies the font's space width; repeat: repeat the text to fill
     every line (else Eq. 4.2 spreads the text once over all lines, stretching it along the lines).
     Lines shorter than ``min_line_length`` line heights are left empty.
+    refine: exact (Gauss–Legendre Newton step) inversion of the glyph positions too (slower;
+    the Hermite inversion with ``sub`` parts per knot span is accurate to ~1e-5 relative).
     orient_lines: optional callable ``(surface_index, along_axis, mid (n,), flip, mirror) ->
     (flip (n,), mirror (n,))`` deciding the orientation of every line of a surface (e.g. from the
     camera, so text reads upright on every visible part of a surface).
@@ -438,11 +480,12 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
             sx = cap / (widths.sum() + gap * (count - 1))
         else:
             sx = cap / natural if natural > 0 else 1.0
-            if repeat:
-                sx = min(sx, 1.0)
+        if repeat and sx > 1.0:
+            sx = 1.0                    # never stretch glyphs: centre a short line instead
+        used = (widths.sum() + gap * (count - 1)) * sx
         line_scale[li] = scale * sx
         line_text[li] = " ".join(words[k] for k in idx)
-        pens = np.concatenate([[0.0], np.cumsum(widths + gap)[:-1]])
+        pens = np.concatenate([[0.0], np.cumsum(widths + gap)[:-1]]) + 0.5 * (cap - used) / sx
         I_line.append(np.full(count, li))
         I_word.append(word_id[idx])
         I_pen.append(pens)
@@ -480,8 +523,8 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
         s0 = np.where(rev_along, lengths[li] - s0, s0)
         s1 = np.where(rev_along, lengths[li] - s1, s1)
         loc = line_local[li]
-        t0 = tab.t_of_s(s0, loc)
-        t1 = tab.t_of_s(s1, loc)
+        t0 = tab.t_of_s(s0, loc, refine=refine)
+        t1 = tab.t_of_s(s1, loc, refine=refine)
         lo_a, hi_a = L_across[li, 0], L_across[li, 1]
         ext_a = (hi_a - lo_a) / extent
         # y = descender -> lo (or -> hi when the across direction is reversed)

@@ -458,6 +458,12 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
         "seconds_total": time.perf_counter() - t_start,
     }
     drawing.meta["text_stats"] = stats
+    # per drawn glyph: page position of its centre, requested ink amount (0..1), width, intensity
+    drawing.meta["text_glyphs"] = {
+        "page": camera.project(centers[keep]) if keep.size else np.zeros((0, 2)),
+        "ink": np.asarray(f, dtype=float), "width": wmin + (wmax - wmin) * np.clip(f, 0, 1),
+        "intensity": np.asarray(inten, dtype=float), "chars": [lay.chars[i] for i in keep],
+    }
     return drawing, stats
 
 
