@@ -239,9 +239,10 @@ def _orient_lines(surface, along, mids, camera, depth_map, f0, m0, user_flip, us
 # ----------------------------------------------------------------------------- main entry
 def fig10_params(params):
     """Colour terms of Fig. 10: blue ambient/diffuse material, red specular highlight."""
-    return params.with_(ambient_color=(0.1, 0.15, 0.6), diffuse_color=(0.15, 0.3, 1.0),
-                        specular_color=(1.0, 0.1, 0.05),
-                        specular=params.specular if params.specular > 0 else 0.6)
+    return params.with_(ambient_color=(0.05, 0.1, 0.4), diffuse_color=(0.1, 0.25, 0.8),
+                        specular_color=(1.0, 0.1, 0.0),
+                        specular=params.specular if params.specular > 0 else 0.9,
+                        shininess=12.0 if params.shininess == 20.0 else params.shininess)
 
 
 def render_text(scene, *, text=None, font=None, lines=None, line_height=None, shader="cosine",
@@ -387,8 +388,10 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     ink = (1.0, 1.0, 1.0) if dark else (0.0, 0.0, 0.0)
     paper = (0.0, 0.0, 0.0) if dark else (1.0, 1.0, 1.0)
     if rgb is not None:
-        # colour ink: the shaded colour (darkened so thin lit strokes stay visible on white)
-        col = rgb if dark else np.clip(rgb * 0.85, 0, 1)
+        # colour ink: the hue of the shaded colour at full strength (the tone is carried by the
+        # width); on white paper slightly darkened so thin lit strokes stay visible
+        hue = rgb / np.maximum(rgb.max(axis=1, keepdims=True), 1e-6)
+        col = hue if dark else np.clip(hue * 0.85, 0, 1)
     else:
         col = None
 

@@ -1,0 +1,203 @@
+"""Text style end to end: exact composition on the surface, culling, shading → widths, ink density."""
+import os
+import shutil
+import subprocess
+import warnings
+
+import numpy as np
+import pytest
+
+from textart_addon.core import models, LayoutError
+from textart_addon.core.camera import Camera
+from textart_addon.core.scene import Scene, Light
+from textart_addon.core.font import load_font, Font
+from textart_addon.core.layout import plan_layout
+from textart_addon.core.text_art import render_text, compose_glyph_segments, _glyph_library
+
+
+def _scene(name="sphere", view=(1.0, -2.0, 1.0), light=(1.0, -1.0, 2.0), ortho=True):
+    S = models.load(name)
+    cam = Camera.from_view(S, view, ortho=ortho)
+    return Scene(S, cam, [Light.directional(light)])
+
+
+def _bez(c, t):
+    """Cubics c (K, 4, 2) at params t (T,) -> (K, T, 2)."""
+    t = np.asarray(t, dtype=float)
+    B = np.stack([(1 - t) ** 3, 3 * t * (1 - t) ** 2, 3 * t ** 2 * (1 - t), t ** 3], -1)
+    return np.einsum("tk,nkd->ntd", B, c)
+
+
+def test_composed_outlines_lie_on_the_surface_within_tolerance():
+    """Output cubics (page mm) match the exact projection of S(C(t)) within tol, and the
+    kernel's exact pieces lie on the unit sphere."""
+    sc = _scene("sphere", ortho=False)
+    s = sc.surfaces[0]
+    f = load_font(None)
+    lay = plan_layout([s], f, "Coral is far more red", lines=6)
+    lib = _glyph_library(f, lay.glyph_names)
+    g = np.arange(min(lay.n_glyphs, 40))
+    gk = lay.glyph[g]
+    nseg = lib["count"][gk]
+    sg = np.repeat(g, nseg)
+    first = np.concatenate([[0], np.cumsum(nseg)[:-1]])
+    src = lib["start"][gk][np.searchsorted(g, sg)] + (np.arange(nseg.sum()) - np.repeat(first, nseg))
+    A = lay.affine[sg]
+    ctrl = np.einsum("sij,skj->ski", A[:, :, :2], lib["ctrl"][src]) + A[:, None, :, 2]
+    deg = lib["degree"][src]
+    tol = 0.005
+    cubs, seg, t0, t1, npieces = compose_glyph_segments(s, ctrl, deg, tol, sc.camera.page_matrix)
+    assert npieces >= ctrl.shape[0] and cubs.shape[0] >= npieces
+    ss = np.linspace(0, 1, 9)
+    approx = _bez(cubs, ss)                                       # (K, 9, 2)
+    tt = t0[:, None] + ss[None, :] * (t1 - t0)[:, None]
+    c = ctrl[seg]
+    B = np.stack([(1 - tt) ** 3, 3 * tt * (1 - tt) ** 2, 3 * tt ** 2 * (1 - tt), tt ** 3], -1)
+    uv = np.einsum("kst,ktd->ksd", B, c)
+    lin = deg[seg] == 1
+    uv[lin] = c[lin, None, 0] + tt[lin, :, None] * (c[lin, None, 1] - c[lin, None, 0])
+    exact = sc.camera.project(s.evaluate(uv[..., 0], uv[..., 1]))
+    err = np.linalg.norm(approx - exact, axis=-1).max()
+    assert err <= tol * 1.01
+    # the exact composed pieces (kernel) lie on the sphere
+    from textart_addon.core.compose import compose_curves
+    b = compose_curves(s, ctrl[deg == 3])
+    P = b.evaluate(np.linspace(0, 1, 7))
+    assert np.abs(np.linalg.norm(P, axis=-1) - 1.0).max() < 1e-9
+
+
+def test_render_sphere_counts_cull_and_stats():
+    sc = _scene()
+    d, st = render_text(sc, lines=12)
+    assert st["glyphs"] > 100 and st["strokes"] >= st["glyphs"]
+    assert 0.3 < st["glyphs"] / st["glyphs_laid_out"] < 0.7          # about half is hidden
+    # every drawn glyph centre is visible: none on the far side (view from -y, +x side)
+    g = d.meta["text_glyphs"]
+    assert g["page"].shape[0] == st["glyphs"]
+    for k in ("layout", "compose+approximate", "drawing"):
+        assert k in st["seconds"]
+    assert all(s.kind == "cubic" and s.closed for s in d.strokes)
+
+
+def test_widths_follow_tone_and_negative_and_dark():
+    sc = _scene()
+    d, st = render_text(sc, lines=10, min_width=0.1, max_width=1.0)
+    g = d.meta["text_glyphs"]
+    np.testing.assert_allclose(g["width"], 0.1 + 0.9 * (1 - g["intensity"]))
+    assert g["intensity"].max() - g["intensity"].min() > 0.5
+    d2, _ = render_text(sc, lines=10, min_width=0.1, max_width=1.0, negative=True)
+    np.testing.assert_allclose(d2.meta["text_glyphs"]["width"], 0.1 + 0.9 * g["intensity"])
+    d3, _ = render_text(sc, lines=10, dark=True)
+    assert d3.background == (0.0, 0.0, 0.0) and d3.strokes[0].color == (1.0, 1.0, 1.0)
+    np.testing.assert_allclose(d3.meta["text_glyphs"]["ink"], g["intensity"])
+
+
+def test_colour_fill_polyline_and_clip_modes():
+    sc = _scene()
+    d, _ = render_text(sc, lines=16, color=True, shader="cosine")
+    cols = np.array([s.color for s in d.strokes])
+    assert cols[:, 2].max() > 0.5 and (cols[:, 0] > cols[:, 2]).any()   # blue, red highlight
+    d, _ = render_text(sc, lines=8, fill=True)
+    assert all(s.fill is not None for s in d.strokes)
+    fills = {s.fill for s in d.strokes}
+    assert (1.0, 1.0, 1.0) in fills and (0.0, 0.0, 0.0) in fills         # counters in paper colour
+    d, st = render_text(sc, lines=8, output_curves="polyline")
+    assert all(s.kind == "polyline" for s in d.strokes)
+    d1, st1 = render_text(sc, lines=8)
+    d2, st2 = render_text(sc, lines=8, clip_partial=True)
+    assert st2["glyphs"] >= st1["glyphs"]
+    assert any(not s.closed for s in d2.strokes)
+
+
+@pytest.mark.parametrize("path", ["/usr/share/fonts/type1/urw-base35/NimbusRoman-Regular.t1",
+                                  "/usr/share/fonts/opentype/urw-base35/NimbusRoman-Regular.otf"])
+def test_render_with_type1_and_cff(path):
+    if not os.path.isfile(path):
+        pytest.skip("font not installed")
+    d, st = render_text(_scene(), lines=8, font=path)
+    assert st["glyphs"] > 50
+
+
+def test_missing_glyphs_warn_not_crash_and_errors():
+    sc = _scene()
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        d, st = render_text(sc, lines=6, text="abc \u4e2d\u6587 def", font=Font(load_font().path))
+    assert st["glyphs"] > 0 and any("U+4E2D" in str(x.message) for x in w)
+    with pytest.raises(LayoutError):
+        render_text(sc, text="  ")
+    with pytest.raises(Exception, match="unknown text option"):
+        render_text(sc, bogus=1)
+
+
+@pytest.mark.skipif(shutil.which("rsvg-convert") is None, reason="rsvg-convert missing")
+def test_ink_density_correlates_with_tone(tmp_path):
+    """Blurred ink coverage of the rasterised SVG around each glyph follows the requested ink
+    amount (cosine shading on the sphere): Pearson and Spearman rho >= 0.85."""
+    from textart_addon.core.writers.svg import write_svg
+    sc = _scene()
+    d, st = render_text(sc, lines=14, min_width=0.05, max_width=1.6)
+    svg = tmp_path / "s.svg"
+    write_svg(d, str(svg))
+    png = tmp_path / "s.png"
+    dpi = 60
+    subprocess.run(["rsvg-convert", "-b", "white", "-d", str(dpi), "-p", str(dpi), "-o", str(png),
+                    str(svg)], check=True)
+    import zlib, struct
+    raw = png.read_bytes()
+    # decode the PNG with the standard library only (8-bit, RGB/RGBA, filter types 0-4)
+    pos, chunks = 8, []
+    w = h = ctype = None
+    while pos < len(raw):
+        ln = struct.unpack(">I", raw[pos:pos + 4])[0]
+        tag = raw[pos + 4:pos + 8]
+        data = raw[pos + 8:pos + 8 + ln]
+        if tag == b"IHDR":
+            w, h, bd, ctype = struct.unpack(">IIBB", data[:10])
+        elif tag == b"IDAT":
+            chunks.append(data)
+        pos += 12 + ln
+    bpp = {2: 3, 6: 4, 0: 1, 4: 2}[ctype]
+    buf = zlib.decompress(b"".join(chunks))
+    img = np.zeros((h, w * bpp), dtype=np.int32)
+    stride = w * bpp
+    prev = np.zeros(stride, dtype=np.int32)
+    for y in range(h):
+        ft = buf[y * (stride + 1)]
+        line = np.frombuffer(buf, dtype=np.uint8, count=stride, offset=y * (stride + 1) + 1).astype(np.int32)
+        out = np.zeros(stride, dtype=np.int32)
+        for x in range(stride):
+            a = out[x - bpp] if x >= bpp else 0
+            b = prev[x]
+            c = prev[x - bpp] if x >= bpp else 0
+            if ft == 0: v = line[x]
+            elif ft == 1: v = line[x] + a
+            elif ft == 2: v = line[x] + b
+            elif ft == 3: v = line[x] + (a + b) // 2
+            else:
+                p = a + b - c
+                pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
+                v = line[x] + (a if pa <= pb and pa <= pc else (b if pb <= pc else c))
+            out[x] = v & 255
+        img[y] = out
+        prev = out
+    gray = img.reshape(h, w, bpp)[..., :3].mean(-1) / 255.0
+    ink = 1.0 - gray
+    # blur by a box of about one line height
+    g = d.meta["text_glyphs"]
+    px_per_mm = dpi / 25.4
+    r = max(1, int(round(0.6 * st["page_line_height_mm"] * px_per_mm)))
+    ii = np.pad(ink, ((1, 0), (1, 0))).cumsum(0).cumsum(1)
+    xs = np.clip(np.round(g["page"][:, 0] * px_per_mm).astype(int), r, w - r - 1)
+    ys = np.clip(np.round((d.page_size[1] - g["page"][:, 1]) * px_per_mm).astype(int), r, h - r - 1)
+    cov = (ii[ys + r + 1, xs + r + 1] - ii[ys - r, xs + r + 1] - ii[ys + r + 1, xs - r] + ii[ys - r, xs - r]) / (2 * r + 1) ** 2
+    # only glyphs away from the silhouette (their neighbourhood is all text)
+    keep = g["intensity"] >= 0                                       # all drawn glyphs
+    rank = lambda a: np.argsort(np.argsort(a))
+    x, y = g["ink"][keep], cov[keep]
+    inner = np.hypot(g["page"][:, 0] - np.median(g["page"][:, 0]), g["page"][:, 1] - np.median(g["page"][:, 1]))
+    sel = inner < np.quantile(inner, 0.7)
+    x, y = x[sel], y[sel]
+    pear = np.corrcoef(x, y)[0, 1]
+    spear = np.corrcoef(rank(x), rank(y))[0, 1]
+    assert pear >= 0.85 and spear >= 0.85, (pear, spear)
