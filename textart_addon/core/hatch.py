@@ -32,6 +32,21 @@ shininess, specular, diffuse, ambient, gamma, bias: shader coefficients (Shading
 field         callable(points (N,3)) -> intensity (N,): a trivariate shader δ(x, y, z)
 point_light   (x, y, z) world position of an extra point light ('point' shader, Fig. 13:
               intensity (d_ref / d)^point_gamma, point_gamma = 4)
+
+Paper figures (``B="python scripts/textart_batch.py --style hatch"``, add ``--svg/--png OUT``):
+
+* Fig. 1  ``$B --model sphere --hatch-constant --hatch-noise 0 --density X``, X = 0.04 0.02 0.01 0.005
+* Fig. 2  ``$B --model sphere --density X``, X = 0.02 0.01 0.005 0.0025
+* Fig. 5/6 ``$B --model teapot --density 0.004 --hatch-noise 0`` / the same without ``--hatch-noise 0``
+* Fig. 7  ``$B --model teapot --density X``, X = 0.008 0.004 0.002 0.001
+* Fig. 8  ``$B --model teapot --density 0.003 --shader specular --hatch-diffuse 0.5
+  --hatch-specular 0.9 --shininess C``, C = 3 12 50 200
+* Fig. 10 ``$B --model cones --density 0.004``
+* Fig. 11 ``$B --model table --density 0.004 --hatch-reverse table.top --hatch-object-density table.top=2``
+* Fig. 12 ``$B --model table --density 0.006 --shader silhouette --hatch-dir uv``
+* Fig. 13 ``$B --model table --density 0.006 --shader point --hatch-point-light 0.8 -0.8 1.6
+  --negative --hatch-dir uv``
+* Fig. 14 ``$B --model table --density 0.004 --hatch-mode width``
 """
 from __future__ import annotations
 
