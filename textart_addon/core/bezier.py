@@ -359,20 +359,23 @@ def roots(coeffs, k=0.0, *, merge=1e-7):
         fz = fhi[mi, ji]
         x = a_ - fa * (z_ - a_) / (fz - fa)
         x = np.where((x > a_) & (x < z_), x, 0.5 * (a_ + z_))
+        act = np.arange(x.size)              # active set: unconverged brackets only
         for _ in range(60):
-            fx, dfx = _scalar_eval(bb, x)
-            same = np.sign(fx) == np.sign(fa)
-            a_ = np.where(same, x, a_)
-            fa = np.where(same, fx, fa)
-            z_ = np.where(same, z_, x)
+            xa, aa, za, faa = x[act], a_[act], z_[act], fa[act]
+            fx, dfx = _scalar_eval(bb[act], xa)
+            same = np.sign(fx) == np.sign(faa)
+            aa = np.where(same, xa, aa)
+            faa = np.where(same, fx, faa)
+            za = np.where(same, za, xa)
             with np.errstate(divide="ignore", invalid="ignore"):
-                xn = x - fx / dfx
-            bad = ~((xn > a_) & (xn < z_))
-            xn = np.where(bad, 0.5 * (a_ + z_), xn)
-            done = (fx == 0) | (np.abs(xn - x) <= 2 * _EPS * np.maximum(np.abs(x), 1e-300)) | \
-                   (z_ - a_ <= 4 * _EPS)
-            x = np.where(fx == 0, x, xn)
-            if done.all():
+                xn = xa - fx / dfx
+            bad = ~((xn > aa) & (xn < za))
+            xn = np.where(bad, 0.5 * (aa + za), xn)
+            done = (fx == 0) | (np.abs(xn - xa) <= 1e-15) | (za - aa <= 4 * _EPS)
+            x[act] = np.where(fx == 0, xa, xn)
+            a_[act], z_[act], fa[act] = aa, za, faa
+            act = act[~done]
+            if act.size == 0:
                 break
         res[mi, ji] = x
     res = np.sort(res, axis=1)
