@@ -13,6 +13,12 @@ Pipeline
    operation by evaluate-and-invert: ``S(C(t_j))`` at ``d + 1`` Chebyshev-Lobatto nodes times the
    precomputed inverse of the Bernstein collocation matrix (endpoint rows exact). For degrees
    above ``_MAX_INTERP_DEGREE`` the symbolic Bernstein-product form (Eq. 4.4-4.5) is used.
+   Accuracy (measured): evaluated pieces match pointwise ``S(u(t), v(t))`` to ~1e-13 of the
+   surface size at degree 15-18 with 'interp' and ~1e-15 with 'symbolic'; individual 'interp'
+   coefficients carry high-frequency noise up to ~1e-9 relative at degree 18 (the collocation
+   inverse has norm ~2e5) that the Bernstein sum cancels. End coefficients are exact (rows of
+   the inverse fixed to unit vectors), so consecutive pieces join exactly; a polynomial patch
+   gives weights exactly 1.
 4. Output approximation: :func:`cubic_approximation` (Hermite cubics, symbolic squared-error
    bound, bisection) and :func:`polyline_approximation` (guaranteed flatness bound), in world
    coordinates or in page coordinates through a ``(3, 4)`` page matrix.
@@ -253,7 +259,9 @@ class ComposedPiece:
 
     points ``(d+1, 3)`` Euclidean control points, weights ``(d+1,)``, homogeneous ``(d+1, 4)``;
     ``t_range = (t0, t1)`` of the source curve; evaluating at local s gives
-    ``S(C(t0 + s (t1 - t0)))``.
+    ``S(C(t0 + s (t1 - t0)))``. For a rational surface the weight *function* is positive, but a
+    piece whose control polygon leaves its patch box may, rarely, have a non-positive weight
+    coefficient; ``homogeneous`` is always valid.
     """
     points: np.ndarray
     weights: np.ndarray
