@@ -284,6 +284,23 @@ def write_outputs(drawing, svg=None, ps=None, png=None, dpi=150, stats=None, sta
     """Write every requested file; all or none: each is written to a temporary file first and
     the set is renamed into place only when every writer succeeded.  ``ps`` ending in ``.eps``
     writes EPS.  Returns the seconds spent."""
+    t0 = time.perf_counter()
+    temps = []
+    try:
+        write_temporaries(drawing, temps, svg=svg, ps=ps, png=png, dpi=dpi, stats=stats,
+                          stats_data=stats_data)
+        commit_temporaries(temps)
+    finally:
+        discard_temporaries(temps)
+    return time.perf_counter() - t0
+
+
+def write_temporaries(drawing, temps, svg=None, ps=None, png=None, dpi=150, stats=None,
+                      stats_data=None):
+    """Write the requested files to temporary files next to their targets, appending
+    ``(tmp, path)`` to ``temps`` (commit with :func:`commit_temporaries`, or
+    :func:`discard_temporaries` on failure).  ``drawing`` may be None when only stats are
+    written."""
     from .writers import write_svg, write_ps, write_png, check_path
     import tempfile
     jobs = []
@@ -291,10 +308,9 @@ def write_outputs(drawing, svg=None, ps=None, png=None, dpi=150, stats=None, sta
         if path:
             jobs.append((check_path(path), kind))
     if not jobs:
-        return 0.0
-    drawing.validate()
-    t0 = time.perf_counter()
-    temps = []
+        return temps
+    if drawing is not None and any(k != "stats" for _, k in jobs):
+        drawing.validate()
     try:
         for path, kind in jobs:
             d = os.path.dirname(os.path.abspath(path)) or "."
@@ -312,18 +328,39 @@ def write_outputs(drawing, svg=None, ps=None, png=None, dpi=150, stats=None, sta
                 with open(tmp, "w", encoding="utf-8") as f:
                     json.dump(_jsonable(data), f, indent=2, sort_keys=True)
                     f.write("\n")
-        for tmp, path in temps:
-            os.replace(tmp, path)
-        temps = []
     except OSError as e:
         raise OutputError(f"cannot write output: {e.strerror or e}.") from None
-    finally:
-        for tmp, _ in temps:
+    return temps
+
+
+def _umask_mode():
+    m = os.umask(0)
+    os.umask(m)
+    return 0o666 & ~m
+
+
+def commit_temporaries(temps):
+    """Rename every ``(tmp, path)`` of ``temps`` into place (normal file permissions)."""
+    mode = _umask_mode()
+    try:
+        for tmp, path in temps:
             try:
-                os.unlink(tmp)
+                os.chmod(tmp, mode)
             except OSError:
                 pass
-    return time.perf_counter() - t0
+            os.replace(tmp, path)
+    except OSError as e:
+        raise OutputError(f"cannot write output: {e.strerror or e}.") from None
+    temps.clear()
+
+
+def discard_temporaries(temps):
+    for tmp, _ in temps:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+    temps.clear()
 
 
 def _jsonable(x):
@@ -344,6 +381,45 @@ def _jsonable(x):
     return str(x)
 
 
+# ---------------------------------------------------------------------------- frames
+def parse_frames(text):
+    """``--frames`` text -> list of frame numbers: ``5``, ``1-24``, ``1-10:2`` (step), or a
+    comma list of those (``1,5,10-12``).  Raises :class:`InputError`."""
+    out = []
+    t = str(text).strip()
+    if not t:
+        raise InputError("--frames needs a frame number or range like 1-24.")
+    for part in t.split(","):
+        p = part.strip()
+        try:
+            rng, _, step = p.partition(":")
+            step = int(step) if step else 1
+            if "-" in rng[1:]:
+                cut = rng.index("-", 1)
+                a, b = int(rng[:cut]), int(rng[cut + 1:])
+            else:
+                a = b = int(rng)
+        except ValueError:
+            raise InputError(f"--frames {text!r} is not a frame number or range like 1-24 or 1-10:2.") from None
+        if step < 1:
+            raise InputError(f"--frames step must be a positive integer, got {step}.")
+        if b < a:
+            raise InputError(f"--frames range {p!r} ends before it starts.")
+        out.extend(range(a, b + 1, step))
+    if len(out) > 100000:
+        raise InputError(f"--frames {text!r} asks for {len(out)} frames; that is too many.")
+    return list(dict.fromkeys(out))
+
+
+def frame_path(path, frame):
+    """``path`` with every run of ``#`` replaced by the zero-padded ``frame`` (Blender's
+    ``####`` convention); unchanged when it has no ``#``."""
+    if not path or "#" not in path:
+        return path
+    import re
+    return re.sub(r"#+", lambda m: f"{int(frame):0{len(m.group(0))}d}", path)
+
+
 # ---------------------------------------------------------------------------- CLI
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
@@ -356,6 +432,10 @@ def build_parser():
     src = ap.add_argument_group("scene")
     src.add_argument("--model", help="built-in model: teapot, sphere, torus, pawn, glass, cones, table")
     src.add_argument("--blend", metavar="FILE", help="a .blend file (needs bpy); every visible SURFACE object")
+    src.add_argument("--frames", metavar="RANGE",
+                     help="with a Blender scene: render frames (5, 1-24, 1-10:2); '####' in output paths = frame")
+    src.add_argument("--save", metavar="OUT.blend",
+                     help="with a Blender scene: save a copy with the result curves in a 'TextArt' collection")
     src.add_argument("--view", nargs=3, type=float, metavar=("X", "Y", "Z"), help="direction toward the viewer")
     src.add_argument("--light", nargs=3, type=float, metavar=("X", "Y", "Z"), help="direction toward the light")
     src.add_argument("--ortho", action="store_true", help="orthographic view (default perspective)")
@@ -414,8 +494,13 @@ def run(args, in_blender=False):
     secs = {}
     if args.model and args.blend:
         raise InputError("give either --model or --blend, not both.")
-    if not (args.svg or args.ps or args.png or args.stats):
-        raise InputError("no output requested: give --svg, --ps, --png or --stats.")
+    blend_mode = bool(args.blend) or (in_blender and not args.model)
+    if (args.frames or args.save) and not blend_mode:
+        flag = "--frames" if args.frames else "--save"
+        raise InputError(f"{flag} needs a Blender scene (--blend FILE, or run inside Blender).")
+    if not (args.svg or args.ps or args.png or args.stats or (blend_mode and args.save)):
+        raise InputError("no output requested: give --svg, --ps, --png or --stats"
+                         + (" or --save." if blend_mode else "."))
     if args.lines is not None and args.lines < 1:
         raise InputError(f"--lines must be a positive integer, got {args.lines}.")
     if args.density is not None and not (np.isfinite(args.density) and args.density > 0):
@@ -427,9 +512,16 @@ def run(args, in_blender=False):
     style = args.style or _default_style()
     fn = style_function(style)                  # fails early for unknown styles
     from .writers import check_path
-    for p in (args.svg, args.ps, args.png, args.stats):
+    frames = parse_frames(args.frames) if args.frames else None
+    if frames is not None and len(frames) > 1:
+        for flag, p in (("svg", args.svg), ("ps", args.ps), ("png", args.png)):
+            if p and "#" not in p:
+                ext = os.path.splitext(p)[1] or "." + flag
+                raise InputError(f"--frames {args.frames} renders {len(frames)} frames: put #### in the "
+                                 f"--{flag} path for the frame number (e.g. out_####{ext}).")
+    for p in (args.svg, args.ps, args.png, args.stats, args.save):
         if p:
-            check_path(p)
+            check_path(frame_path(p, frames[0] if frames else 0))
     text = args.text
     if args.text_file:
         try:
@@ -448,14 +540,11 @@ def run(args, in_blender=False):
         options.update(ofa(args))
     if args.resolution is not None:
         options.setdefault("zbuffer_resolution", args.resolution)
+    if blend_mode:
+        return _run_blend(args, style, text, options, frames, t_start)
     t = time.perf_counter()
-    if args.blend or (in_blender and not args.model):
-        page = None if (args.width is None and args.page in (None, "A4-auto")) else resolve_page(
-            "A4" if args.page == "A4-auto" else args.page, args.width, args.height)
-        scene = scene_from_blend(args.blend, view=args.view, light=args.light, ortho=args.ortho, page=page)
-    else:
-        scene = build_scene(model=args.model, view=args.view, light=args.light, ortho=args.ortho,
-                            page=args.page, width=args.width, height=args.height, margin_mm=args.margin)
+    scene = build_scene(model=args.model, view=args.view, light=args.light, ortho=args.ortho,
+                        page=args.page, width=args.width, height=args.height, margin_mm=args.margin)
     secs["scene"] = time.perf_counter() - t
     t = time.perf_counter()
     drawing, st = render(scene, style, text=text, font=args.font, lines=args.lines, shader=args.shader,
@@ -475,15 +564,124 @@ def run(args, in_blender=False):
     return stats
 
 
+def _blend_session(path):
+    try:
+        import bpy  # noqa: F401
+        from ..ui.batch import BlendSession
+    except ImportError as e:
+        raise InputError(f"--blend needs Blender's bpy module ({e}); run inside 'blender -b' or install bpy.") from None
+    return BlendSession(path)
+
+
+def _run_blend(args, style, text, options, frames, t_start):
+    """The Blender-scene branch of :func:`run`: every visible SURFACE object, the scene camera
+    (or ``--view``) and first light (or ``--light``), at each of ``frames`` (None: the current
+    frame); outputs per frame (``####`` -> frame number), optional ``--save`` copy of the file.
+    All files are written at the end, all or none."""
+    from .visibility import zbuffer
+    secs = {}
+    t = time.perf_counter()
+    session = _blend_session(args.blend)
+    if args.save:
+        session.check_save_path(args.save)
+    session.check(args.view)
+    secs["open"] = time.perf_counter() - t
+    page = None if (args.width is None and args.page in (None, "A4-auto")) else resolve_page(
+        "A4" if args.page == "A4-auto" else args.page, args.width, args.height)
+    if args.page not in (None, "A4-auto") and str(args.page).lower().endswith("auto"):
+        page = resolve_page(str(args.page)[:-4].rstrip("-_ ") or "A4")
+    multi = frames is not None and len(frames) > 1
+    per_frame_stats = bool(args.stats and "#" in args.stats)
+    warned = []
+    frame_stats = []
+    temps = []
+    try:
+        for f in (frames or [None]):
+            t = time.perf_counter()
+            scene, source_of = session.scene_at(f, view=args.view, light=args.light, ortho=args.ortho,
+                                                page=page)
+            fr = int(session.scene.frame_current if f is None else f)
+            for w in scene.meta.get("warnings", []):
+                if w not in warned:
+                    warned.append(w)
+                    print(f"textart: warning: {w}.", file=sys.stderr)
+            fsecs = {"scene": time.perf_counter() - t}
+            dm = None
+            if args.save:        # one depth map for the style and for lifting strokes onto the surfaces
+                t = time.perf_counter()
+                dm = zbuffer(scene.surfaces, scene.camera,
+                             resolution=int(options.get("zbuffer_resolution") or 1200))
+                fsecs["zbuffer"] = time.perf_counter() - t
+            t = time.perf_counter()
+            drawing, st = render(scene, style, text=text, font=args.font, lines=args.lines,
+                                 shader=args.shader, density=args.density, negative=args.negative,
+                                 seed=args.seed, depth_map=dm, **options)
+            fsecs["render"] = time.perf_counter() - t
+            for k, v in (st.get("seconds") or {}).items():
+                fsecs[f"render.{k}"] = v
+            fst = {k: v for k, v in st.items() if k != "seconds"}
+            fst.setdefault("strokes", len(drawing))
+            outs = [frame_path(p, fr) for p in (args.svg, args.ps, args.png)]
+            fst.update(frame=fr, style=style, model=args.blend or session.source_file or "<blender scene>",
+                       page_mm=list(drawing.page_size), outputs=[p for p in outs if p],
+                       camera=scene.meta.get("camera_object"), light=scene.meta.get("light_object"))
+            t = time.perf_counter()
+            write_temporaries(drawing, temps, svg=outs[0], ps=outs[1], png=outs[2], dpi=args.dpi)
+            fsecs["write"] = time.perf_counter() - t
+            if args.save:
+                t = time.perf_counter()
+                session.add_results(drawing, scene.camera, style, source_of, depth_map=dm,
+                                    frame=fr if multi else None)
+                fsecs["objects"] = time.perf_counter() - t
+            fst["seconds"] = fsecs
+            if per_frame_stats:
+                write_temporaries(None, temps, stats=frame_path(args.stats, fr), stats_data=fst)
+            frame_stats.append(fst)
+        total = {"style": style, "model": frame_stats[0]["model"], "frames": [s["frame"] for s in frame_stats],
+                 "page_mm": frame_stats[-1]["page_mm"], "warnings": warned}
+        for key in ("strokes", "glyphs", "curves"):
+            if any(key in s for s in frame_stats):
+                total[key] = int(sum(s.get(key, 0) for s in frame_stats))
+        total["outputs"] = [p for s in frame_stats for p in s["outputs"]]
+        if multi or args.stats and not per_frame_stats:
+            total["per_frame"] = frame_stats
+        stats = dict(frame_stats[0]) if not multi else total
+        if not multi:
+            stats["warnings"] = warned
+        if args.save:
+            t = time.perf_counter()
+            session.save(args.save)
+            secs["save"] = time.perf_counter() - t
+            stats["saved"] = os.path.abspath(args.save)
+        secs["total"] = time.perf_counter() - t_start
+        stats["seconds"] = dict(stats.get("seconds") or {}, **secs)
+        if args.stats and not per_frame_stats:
+            write_temporaries(None, temps, stats=args.stats, stats_data=stats)
+        commit_temporaries(temps)
+    finally:
+        discard_temporaries(temps)       # no-op after a successful commit
+    return stats
+
+
+def in_blender():
+    """True when running inside Blender (``blender -b FILE --python script``) or a process that
+    already imported the bpy module: then the open file is the scene unless --model / --blend."""
+    return "bpy" in sys.modules
+
+
 def cli_argv(argv=None):
-    """Arguments for the CLI: after ``--`` when run inside Blender, else ``sys.argv[1:]``."""
+    """``(arguments, inside_blender)``: after ``--`` when run inside Blender
+    (``blender -b FILE --python scripts/textart_batch.py -- ARGS``), else ``sys.argv[1:]``.
+    ``argv`` given: those arguments (inside Blender when bpy is already imported)."""
+    inside = in_blender()
     if argv is not None:
-        return list(argv), False
-    a = sys.argv
+        return list(argv), inside
+    a = list(sys.argv)
     if "--" in a:
         return a[a.index("--") + 1:], True
-    in_blender = "bpy" in sys.modules and getattr(sys.modules["bpy"].app, "binary_path", "")
-    return a[1:], bool(in_blender and not a[0].endswith(".py"))
+    if inside and a and not a[0].endswith(".py"):
+        return [], True                 # blender ... --python script.py with no '--': no CLI args
+    return a[1:], inside
 
 
 def main(argv=None):

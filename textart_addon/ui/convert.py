@@ -19,7 +19,8 @@ from ..core.surface import NurbsSurface
 
 __all__ = ["blender_knots", "blender_empty_reason", "blender_param_range", "spline_to_surface",
            "surfaces_from_object", "surfaces_from_objects", "camera_from_object", "light_from_object",
-           "page_size_for", "scene_from_context", "scene_from_blend", "Report"]
+           "lights_from_objects", "normalised_energy", "default_light", "first_light", "open_blend",
+           "check_drawable", "page_size_for", "scene_from_context", "scene_from_blend", "Report"]
 
 A4_LONG_MM = 297.0
 
@@ -318,16 +319,23 @@ def camera_from_object(cam_obj, depsgraph, scene, page=None):
     return Camera.from_matrix(camera_matrix(cam_obj, depsgraph, scene), page=page, view_matrix=view)
 
 
-def light_from_object(light_obj, depsgraph=None):
+def light_from_object(light_obj, depsgraph=None, ref_energy=None):
     """Core Light from a Blender light: SUN -> directional (toward the light = the object's +Z),
-    POINT/SPOT/AREA -> point light at the object's location."""
+    POINT/SPOT/AREA -> point light at the object's location.
+
+    Energy: Blender's sun strength (W/m², default 1) and point power (W, default 1000) are on
+    different scales, and the core shaders multiply by ``Light.energy`` directly, so the energy
+    is normalised: ``energy / ref_energy`` (``ref_energy`` None: the light's own, giving 1.0).
+    Pass the first light's energy as ``ref_energy`` for the others (see :func:`lights_from_objects`).
+    Point lights get no distance fall-off here (that is the 'distance' shader's job). The colour
+    passes through."""
     from ..core.scene import Light
     if light_obj is None or light_obj.type != 'LIGHT':
         raise InputError(f"object {getattr(light_obj, 'name', light_obj)!r} is not a light")
     M = _matrix(light_obj, depsgraph)
     data = light_obj.data
     color = tuple(float(c) for c in data.color)
-    energy = float(data.energy)
+    energy = normalised_energy(data, ref_energy)
     if data.type == 'SUN':
         d = M[:3, 2]
         n = np.linalg.norm(d)
@@ -335,6 +343,45 @@ def light_from_object(light_obj, depsgraph=None):
             raise InputError(f"sun {light_obj.name!r} has a degenerate orientation")
         return Light(kind="directional", direction=d / n, color=color, energy=energy)
     return Light(kind="point", position=M[:3, 3].copy(), color=color, energy=energy)
+
+
+def _raw_energy(data):
+    return float(getattr(data, "energy", 1.0))
+
+
+def normalised_energy(data, ref_energy=None):
+    """A Blender light's energy relative to ``ref_energy`` (None: its own -> 1.0); a light of
+    zero (or negative) reference energy counts as 1.0 so nothing divides by zero."""
+    e = max(0.0, _raw_energy(data))
+    ref = e if ref_energy is None else float(ref_energy)
+    if not np.isfinite(ref) or ref <= 0:
+        return 1.0 if ref_energy is None else e
+    return e / ref
+
+
+def lights_from_objects(light_objs, depsgraph=None):
+    """Core lights of Blender lights, energies normalised so the first is 1.0 and the others
+    relative to it (a 1000 W point light and a strength-1 sun each give 1.0 when first)."""
+    light_objs = list(light_objs)
+    if not light_objs:
+        return []
+    ref = max(0.0, _raw_energy(light_objs[0].data)) or 1.0
+    return [light_from_object(o, depsgraph, ref_energy=ref) for o in light_objs]
+
+
+def default_light(camera):
+    """A directional light from the viewer's upper left (used when the scene has no light)."""
+    from ..core.scene import Light
+    fwd = np.asarray(camera.forward, dtype=float)
+    up = getattr(camera, "up", None)
+    up = np.array([0.0, 0.0, 1.0]) if up is None else np.asarray(up, dtype=float)
+    up = up - np.dot(up, fwd) * fwd
+    if np.linalg.norm(up) < 1e-9:
+        up = np.array([0.0, 1.0, 0.0]) - fwd[1] * fwd
+    up /= np.linalg.norm(up)
+    right = np.cross(fwd, up)
+    d = -fwd + 0.6 * up - 0.6 * right
+    return Light(kind="directional", direction=d / np.linalg.norm(d))
 
 
 def _visible(obj, view_layer=None):
@@ -350,7 +397,9 @@ def scene_from_context(context=None, objects=None, light_obj=None, view=None, li
 
     objects: SURFACE objects to draw (default: every visible one). light_obj: a Blender light
     (default: the first visible light). ``view`` (direction toward the viewer) and ``light``
-    (direction toward a directional light) override the scene camera / light.
+    (direction toward a directional light) override the scene camera / light. With no light at
+    all a directional light from the viewer's upper left is used and ``scene.meta['warnings']``
+    says so. Light energies are normalised (the light used has energy 1.0).
     Returns ``(scene, sources)`` where ``sources[i]`` is the Blender object of surface ``i``.
     """
     import bpy
@@ -373,34 +422,76 @@ def scene_from_context(context=None, objects=None, light_obj=None, view=None, li
         camera = Camera.from_view(surfaces, np.asarray(view, dtype=float), ortho=ortho, page=page)
     else:
         camera = camera_from_object(bscene.camera, depsgraph, bscene, page=page)
+    warnings = []
     if light is not None:
         d = np.asarray(light, dtype=float)
         lights = [Light(kind="directional", direction=d / np.linalg.norm(d))]
     else:
         if light_obj is None:
-            light_obj = next((o for o in bscene.objects if o.type == 'LIGHT' and _visible(o, view_layer)),
-                             None)
+            light_obj = first_light(bscene, view_layer)
         if light_obj is not None:
-            lights = [light_from_object(light_obj, depsgraph)]
-        else:       # headlight: a directional light from the viewer
-            fwd = np.asarray(camera.forward, dtype=float)
-            lights = [Light(kind="directional", direction=-fwd / np.linalg.norm(fwd))]
-    return Scene(surfaces, camera, lights, names=names), sources
+            lights = lights_from_objects([light_obj], depsgraph)
+        else:
+            lights = [default_light(camera)]
+            warnings.append("the scene has no light; using a light from the viewer's upper left")
+    meta = {"warnings": warnings, "light_object": getattr(light_obj, "name", None),
+            "camera_object": None if view is not None else bscene.camera.name}
+    return Scene(surfaces, camera, lights, names=names, meta=meta), sources
+
+
+def first_light(bscene, view_layer=None):
+    """The scene's first visible light object (sun or point, in ``scene.objects`` order;
+    spot and area lights count as point lights), or None."""
+    return next((o for o in bscene.objects if o.type == 'LIGHT' and _visible(o, view_layer)), None)
+
+
+def open_blend(path):
+    """Open a .blend file (replacing Blender's current file); clear :class:`InputError` when the
+    file is missing or not a .blend."""
+    import os
+    import bpy
+    if not os.path.isfile(path):
+        raise InputError(f"blend file {path} does not exist")
+    try:
+        with open(path, "rb") as f:
+            head = f.read(12)
+    except OSError as e:
+        raise InputError(f"cannot read blend file {path}: {e.strerror or e}") from None
+    if not (head.startswith(b"BLENDER") or head[:2] == b"\x1f\x8b" or head[:4] == b"\x28\xb5\x2f\xfd"):
+        raise InputError(f"{path} is not a .blend file")
+    try:
+        bpy.ops.wm.open_mainfile(filepath=str(path), load_ui=False)
+    except RuntimeError as e:
+        msg = " ".join(str(e).split()) or "unknown error"
+        raise InputError(f"cannot open blend file {path}: {msg}") from None
+
+
+def check_drawable(bscene, view=None, view_layer=None):
+    """Raise a clear error when the CLI cannot draw this scene: no visible SURFACE object
+    (the message lists the object types found) or no camera and no ``view``."""
+    objs = [o for o in bscene.objects if _visible(o, view_layer)]
+    if not any(o.type == 'SURFACE' for o in objs):
+        from collections import Counter
+        c = Counter(o.type for o in objs)
+        found = ", ".join(f"{n} {t}" for t, n in sorted(c.items())) or "no visible objects"
+        raise InputError(f"the scene has no visible NURBS surface (SURFACE) object; found: {found}")
+    if view is None and (bscene.camera is None or bscene.camera.type != 'CAMERA'):
+        raise RenderError("the scene has no camera; pass --view X Y Z")
 
 
 def scene_from_blend(path_or_none=None, view=None, light=None, ortho=False, page=None, report=None,
                      frame=None):
     """Core Scene for the batch CLI: open ``path_or_none`` (None: the already open file), draw
     every visible SURFACE object, seen by the scene camera (or ``view``) and lit by the first
-    light (or ``light``, a direction toward the light). ``frame`` sets the current frame."""
+    light (or ``light``, a direction toward the light). ``frame`` evaluates the scene at that
+    frame (``scene.frame_set``: animated objects, cameras and lights move)."""
     import bpy
     if path_or_none:
-        import os
-        if not os.path.isfile(path_or_none):
-            raise InputError(f"blend file {path_or_none!r} does not exist")
-        bpy.ops.wm.open_mainfile(filepath=str(path_or_none))
+        open_blend(path_or_none)
+    bscene = bpy.context.scene
     if frame is not None:
-        bpy.context.scene.frame_set(int(frame))
+        bscene.frame_set(int(frame))
+    check_drawable(bscene, view, getattr(bpy.context, "view_layer", None))
     scene, _ = scene_from_context(bpy.context, view=view, light=light, ortho=ortho, page=page,
                                   report=report)
     return scene

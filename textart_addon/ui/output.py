@@ -394,12 +394,14 @@ def object_kdtree(context, objects):
 
 
 def write_results(context, drawing, camera, style, source_of, settings=None, output='CURVES',
-                  min_width=0.0, width_scale=1.0, on_surface=True):
+                  min_width=0.0, width_scale=1.0, on_surface=True, frame=None):
     """Group ``drawing``'s strokes by source object and write one object per source.
 
     ``source_of``: dict surface name -> Blender source object name (strokes whose ``source``
     is unknown go to an object with source ""). Previous results of the same sources and style
-    are replaced. Returns the list of new objects."""
+    are replaced. ``frame`` (int, for animations): only results of the same frame are replaced;
+    the new objects are tagged ``obj["textart_frame"]``, named with the frame number and keyed
+    to be visible (viewport and render) on that frame only. Returns the list of new objects."""
     scene = context.scene
     coll = ensure_collection(scene)
     groups = {}
@@ -413,17 +415,40 @@ def write_results(context, drawing, camera, style, source_of, settings=None, out
         groups.setdefault(src, []).append(st)
     made = []
     for src in sorted(set(source_of.values()) | set(groups)):
-        clear_results(src, style)
+        if frame is None:
+            clear_results(src, style)
+        else:
+            for old in tagged_objects(src, style):
+                if old.get(TAG_FRAME) == int(frame):
+                    _remove_object(old)
         strokes = groups.get(src)
         if not strokes:
             continue
         if output == 'GREASE_PENCIL':
-            obj = write_grease_pencil(strokes, camera, src, style, coll, frame=scene.frame_current,
+            obj = write_grease_pencil(strokes, camera, src, style, coll,
+                                      frame=scene.frame_current if frame is None else int(frame),
                                       min_width=min_width, width_scale=width_scale,
                                       on_surface=on_surface)
         else:
             obj = write_curves(strokes, camera, src, style, coll, min_width=min_width,
                                width_scale=width_scale, on_surface=on_surface)
         if obj is not None:
+            if frame is not None:
+                _key_to_frame(obj, int(frame))
             made.append(obj)
     return made
+
+
+TAG_FRAME = "textart_frame"
+
+
+def _key_to_frame(obj, frame):
+    """Tag ``obj`` with ``frame`` and key it visible on that frame only (constant keys)."""
+    obj[TAG_FRAME] = frame
+    obj.name = f"{obj.name} {frame:04d}"
+    for f, hidden in ((frame - 1, True), (frame, False), (frame + 1, True)):
+        obj.hide_viewport = hidden
+        obj.hide_render = hidden
+        obj.keyframe_insert("hide_viewport", frame=f)
+        obj.keyframe_insert("hide_render", frame=f)
+    obj.hide_viewport = obj.hide_render = False
