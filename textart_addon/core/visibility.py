@@ -10,7 +10,10 @@ Depth-map conventions (the same as Blender's depth pass, so it plugs in unchange
 
 ``DepthMap.visible(points)`` first moves each point toward the viewer by ``offset × scale``
 (``scale`` = model size; the papers' small push that stops a surface hiding itself), then
-compares its depth with the map.
+compares its depth with the map, optionally plus ``slope`` times the map's local depth range (a slope-scaled
+bias, so surfaces seen at grazing angles and near their silhouettes do not hide themselves).
+``slope`` is 0 by default: on the teapot it trades false-hidden for more false-visible points
+(ray-cast agreement 99.3 % at 0, 98.0 % at 1), since the range also spans depth discontinuities.
 """
 from __future__ import annotations
 
@@ -51,7 +54,7 @@ class DepthMap:
     outside the page (default False = hidden)."""
 
     def __init__(self, depth, camera, offset=DEFAULT_OFFSET, scale=None, interpolation="bilinear",
-                 outside=False):
+                 outside=False, slope=0.0):
         d = np.array(depth, dtype=float)
         if d.ndim != 2 or d.shape[0] < 1 or d.shape[1] < 1:
             raise RenderError(f"depth map must be a 2-D array, got shape {d.shape}.")
@@ -63,6 +66,7 @@ class DepthMap:
             raise RenderError(f"interpolation must be 'bilinear' or 'nearest', got {interpolation!r}.")
         self.interpolation = interpolation
         self.outside = bool(outside)
+        self.slope = float(slope)
         if scale is None:
             fin = d[np.isfinite(d)]
             scale = float(fin.max() - fin.min()) if fin.size else 1.0
@@ -88,8 +92,11 @@ class DepthMap:
         sx, sy = self.mm_per_px
         return np.stack([q[..., 0] / sx - 0.5, q[..., 1] / sy - 0.5], axis=-1)
 
-    def lookup(self, page_xy):
-        """Map depth at page points ``(..., 2)`` mm (``inf`` = background, ``nan`` = outside)."""
+    def lookup(self, page_xy, with_range=False):
+        """Map depth at page points ``(..., 2)`` mm (``inf`` = background, ``nan`` = outside).
+
+        With ``with_range=True`` also returns the depth range ``(...,)`` of the covered pixels
+        around each point (bilinear neighbourhood), the map's own local slope."""
         q = np.asarray(page_xy, dtype=float)
         shp = q.shape[:-1]
         q = q.reshape(-1, 2)
@@ -97,12 +104,16 @@ class DepthMap:
         cr = self.page_to_pixel(q)
         c, r = cr[:, 0], cr[:, 1]
         out = np.full(len(q), np.nan)
+        rng = np.zeros(len(q))
         inside = (c >= -0.5) & (c < W - 0.5) & (r >= -0.5) & (r < H - 0.5) & np.isfinite(c) & np.isfinite(r)
         ci, ri = c[inside], r[inside]
         if self.interpolation == "nearest":
             j = np.clip(np.floor(ci + 0.5).astype(np.int64), 0, W - 1)
             i = np.clip(np.floor(ri + 0.5).astype(np.int64), 0, H - 1)
             out[inside] = self.depth[i, j]
+            if with_range:
+                return out.reshape(shp), rng.reshape(shp)
+            return out.reshape(shp)
         else:
             j0 = np.clip(np.floor(ci).astype(np.int64), 0, W - 1)
             i0 = np.clip(np.floor(ri).astype(np.int64), 0, H - 1)
@@ -112,13 +123,22 @@ class DepthMap:
             fy = np.clip(ri - i0, 0.0, 1.0)
             num = np.zeros(len(ci))
             den = np.zeros(len(ci))
+            zmin = np.full(len(ci), np.inf)
+            zmax = np.full(len(ci), -np.inf)
             for ii, jj, wgt in ((i0, j0, (1 - fx) * (1 - fy)), (i0, j1, fx * (1 - fy)),
                                 (i1, j0, (1 - fx) * fy), (i1, j1, fx * fy)):
                 z = self.depth[ii, jj]
                 ok = np.isfinite(z)
                 num += np.where(ok, z * wgt, 0.0)
                 den += np.where(ok, wgt, 0.0)
+                if with_range:
+                    zmin = np.where(ok, np.minimum(zmin, z), zmin)
+                    zmax = np.where(ok, np.maximum(zmax, z), zmax)
             out[inside] = np.where(den >= 0.5 - 1e-12, num / np.maximum(den, 1e-300), np.inf)
+            if with_range:
+                rng[inside] = np.where(np.isfinite(zmax - zmin), zmax - zmin, 0.0)
+        if with_range:
+            return out.reshape(shp), rng.reshape(shp)
         return out.reshape(shp)
 
     def visible(self, points, offset=None):
@@ -132,7 +152,14 @@ class DepthMap:
         pp = p + (off * self.scale) * self.camera.view_dirs(p)
         q = self.camera.project(pp)
         d = self.camera.depth(pp)
-        z = self.lookup(q)
+        if self.slope > 0:
+            # slope-scaled bias: where the map's depth changes fast across a pixel (grazing views,
+            # silhouettes) a point on the surface may sit up to one pixel's depth change behind
+            # the interpolated map; allow ``slope`` times the local depth range.
+            z, zr = self.lookup(q, with_range=True)
+            z = z + self.slope * zr
+        else:
+            z = self.lookup(q)
         res = d <= z                                  # inf background -> True
         res = np.where(np.isnan(z), self.outside, res)
         res &= d > 0
