@@ -2,7 +2,17 @@
 """TextArt batch CLI (see DESIGN.md "Batch CLI").
 
     python scripts/textart_batch.py --model teapot --style text --svg out.svg
+    python scripts/textart_batch.py --blend scene.blend --style hatch --svg out.svg      (bpy module)
+    python scripts/textart_batch.py --blend anim.blend --frames 1-24 --svg f_####.svg --save out.blend
     blender -b scene.blend --python scripts/textart_batch.py -- --style hatch --svg out.svg
+
+With a Blender scene (``--blend FILE``, or inside Blender: the open file): every visible SURFACE
+object, seen by the scene camera, lit by the first light (``--view`` / ``--light`` override them;
+no light: a light from the viewer's upper left and a warning). ``--frames 5 | 1-24 | 1-10:2``
+evaluates the scene at each frame; ``####`` in an output path is the zero-padded frame number
+(required when there are several frames; a ``--stats`` path without ``#`` gets one JSON for all
+frames). ``--save OUT.blend`` saves a copy with the result curves in the "TextArt" collection
+(the input file and the source objects are not modified).
 
 Bad input: exit status 2, one line ``textart: error: ...`` on stderr, no output file.
 """

@@ -45,3 +45,27 @@ def test_boundary_style_from_other_cwd_writes_svg_ps_and_stats(tmp_path):
     assert 'width="210mm"' in svg and svg.count('inkscape:groupmode="layer"') >= 20
     assert (tmp_path / "t.eps").read_text().startswith("%!PS-Adobe-3.0 EPSF-3.0")
     assert sorted(os.listdir(tmp_path)) == ["t.eps", "t.json", "t.svg"]
+
+
+def test_frames_and_frame_paths():
+    from textart_addon.core.pipeline import parse_frames, frame_path
+    from textart_addon.core.errors import InputError
+    assert parse_frames("5") == [5]
+    assert parse_frames("1-24") == list(range(1, 25))
+    assert parse_frames("1-10:2") == [1, 3, 5, 7, 9]
+    assert parse_frames("1,3-4,3") == [1, 3, 4]
+    assert parse_frames("-2-1") == [-2, -1, 0, 1]
+    for bad in ("", "a", "3-1", "1-5:0", "1-"):
+        with pytest.raises(InputError):
+            parse_frames(bad)
+    assert frame_path("out_####.svg", 7) == "out_0007.svg"
+    assert frame_path("f#/x_##.svg", 12) == "f12/x_12.svg"
+    assert frame_path("plain.svg", 3) == "plain.svg" and frame_path(None, 3) is None
+
+
+@pytest.mark.parametrize("args", [["--model", "sphere", "--frames", "1-3", "--svg", "o_####.svg"],
+                                  ["--model", "sphere", "--save", "o.blend", "--svg", "o.svg"]])
+def test_frames_and_save_need_a_blender_scene(tmp_path, args):
+    r = _run(args, cwd=tmp_path)
+    assert r.returncode == 2 and "needs a Blender scene" in r.stderr, r.stderr
+    assert os.listdir(tmp_path) == []
