@@ -155,7 +155,7 @@ def delta_function(scene, shader="cosine", negative=False, opts=None):
 
 
 # ----------------------------------------------------------------------------- coverage
-def hatch_coverage(scene, density=0.02, shader="cosine", negative=False, seed=0, progress=None,
+def hatch_coverage(scene, density=0.004, shader="cosine", negative=False, seed=0, progress=None,
                    **options):
     """Algorithm 1 over every surface of ``scene`` -> ``(list[Coverage], info)``.
 
@@ -324,7 +324,7 @@ def _catmull_rom(P):
 
 
 # ----------------------------------------------------------------------------- entry point
-def render_hatch(scene, *, density=0.02, shader="cosine", negative=False, seed=0, depth_map=None,
+def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=0, depth_map=None,
                  progress=None, **options):
     """Hatch ``scene`` (paper 001) -> ``(Drawing, stats)``; options: see the module docstring.
 

@@ -59,7 +59,7 @@ class TextArtSettings(bpy.types.PropertyGroup):
     ])
 
     # --- hatching
-    density: FloatProperty(name="Density ξ", default=0.02, min=0.001, max=0.5, precision=4,
+    density: FloatProperty(name="Density ξ", default=0.004, min=0.0005, max=0.5, precision=4,
                            description="The paper's ξ: darkest line spacing as a fraction of the "
                                        "picture's larger side (smaller: denser)")
     hatch_direction: EnumProperty(name="Direction", default='U', items=[
