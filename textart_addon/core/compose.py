@@ -30,6 +30,7 @@ Public API
 ``compose_batch(patch_h (m+1, n+1, D), curves (N, k+1, 2), method='auto') -> (N, d+1, D)``
 ``cubic_approximation(h (M, d+1, D+1), tol, projection=None) -> CubicFit``
 ``polyline_approximation(h (M, d+1, D+1), tol, projection=None) -> PolylineFit``
+``compose_to_cubics(surface, curves, tol, projection=None, world=False) -> CubicFit`` (fused)
 """
 from __future__ import annotations
 
@@ -44,7 +45,7 @@ from .knots import patch_grid
 
 __all__ = ["compose_curve", "compose_curves", "compose_batch", "compose_symbolic",
            "ComposedPiece", "ComposedBatch", "cubic_approximation", "polyline_approximation",
-           "CubicFit", "PolylineFit", "project_homogeneous", "split_curves"]
+           "CubicFit", "PolylineFit", "project_homogeneous", "split_curves", "compose_to_cubics"]
 
 _MAX_INTERP_DEGREE = 18          # evaluate-and-invert up to here (||B^-1||_inf ~ 2e5 at 18)
 _SPLIT_EPS = 1e-12               # split parameters closer than this (in t) are merged
@@ -126,26 +127,53 @@ def compose_batch(patch_h, curves, method="auto"):
     out = np.empty((N, d + 1, D))
     if N == 0:
         return out
-    nodes, Bk, Minv = _interp(d, k)
-    # constant last coordinate (the weight of a polynomial patch): composed exactly as that constant
-    Dc = D - 1 if D > 1 and np.all(P[..., D - 1] == P[0, 0, D - 1]) else D
-    Pt = np.ascontiguousarray(P[..., :Dc].transpose(1, 2, 0).reshape((n + 1) * Dc, m + 1))
-    Ct = np.ascontiguousarray(C.transpose(2, 1, 0))                              # (2, k+1, N)
     chunk = max(128, 40000 // (d + 1))          # keep the (n+1) D x chunk (d+1) block in L2
+    prep = _prepare_patch(P)
     for s in range(0, N, chunk):
         e = min(N, s + chunk)
-        u = (Bk @ Ct[0, :, s:e]).ravel()                    # (d+1) nn node values, node-major
-        v = (Bk @ Ct[1, :, s:e]).ravel()
+        out[s:e] = _compose_cm(prep, C[s:e], d).transpose(2, 1, 0)
+    return out
+
+
+def _prepare_patch(P):
+    """Patch ``(m+1, n+1, D)`` -> (transposed varying coordinates ``((n+1) Dv, m+1)``, indices of
+    the varying coordinates, constant coordinates ``{index: value}``, m, n, D)."""
+    m, n, D = P.shape[0] - 1, P.shape[1] - 1, P.shape[2]
+    flat = P.reshape(-1, D)
+    const = np.all(flat == flat[0], axis=0)
+    var = np.flatnonzero(~const)
+    cst = {int(c): float(flat[0, c]) for c in np.flatnonzero(const)}
+    Pt = np.ascontiguousarray(P[..., var].transpose(1, 2, 0).reshape((n + 1) * var.size, m + 1))
+    return Pt, var, cst, m, n, D
+
+
+def _compose_cm(prep, C, d):
+    """Evaluate-and-invert composition of curves C ``(nn, k+1, 2)`` (patch-local) with a
+    prepared patch; returns the Bernstein coefficients *coordinate-major* ``(D, d+1, nn)``.
+    Coordinates that are constant over the patch (the weight of a polynomial patch, W of an
+    orthographic page projection) are composed exactly as that constant."""
+    Pt, var, cst, m, n, D = prep
+    k = C.shape[1] - 1
+    nn = C.shape[0]
+    nodes, Bk, Minv = _interp(d, k)
+    out = np.empty((D, d + 1, nn))
+    Dv = var.size
+    if Dv:
+        Ct = C.transpose(2, 1, 0)                           # (2, k+1, nn)
+        u = (Bk @ Ct[0]).ravel()                            # (d+1) nn node values, node-major
+        v = (Bk @ Ct[1]).ravel()
         Bu = np.stack(_bernstein_values(u, m))              # (m+1, M)
         Bv = _bernstein_values(v, n)                        # n+1 x (M,)
-        T = (Pt @ Bu).reshape(n + 1, Dc, -1)                # (n+1, Dc, M)
+        T = (Pt @ Bu).reshape(n + 1, Dv, -1)                # (n+1, Dv, M)
         S = T[0] * Bv[0]
         for b in range(1, n + 1):
-            S += T[b] * Bv[b]                               # (Dc, M) = S(C(t_j)) homogeneous
-        R = np.matmul(Minv, S.reshape(Dc, d + 1, e - s))    # (Dc, d+1, nn)
-        out[s:e, :, :Dc] = R.transpose(2, 1, 0)
-    if Dc < D:
-        out[..., D - 1] = P[0, 0, D - 1]
+            S += T[b] * Bv[b]                               # (Dv, M) = S(C(t_j)) homogeneous
+        R = np.matmul(Minv, S.reshape(Dv, d + 1, nn))       # (Dv, d+1, nn)
+        if Dv == D:
+            return R
+        out[var] = R
+    for c, val in cst.items():
+        out[c] = val
     return out
 
 
@@ -432,6 +460,9 @@ class CubicFit:
     cubics ``(K, 4, D)`` (D = 3 world or 2 page); piece_index ``(K,)`` input piece of each
     cubic; s_range ``(K, 2)`` its local parameter range on that piece; error_bound ``(K,)``
     guaranteed bound on the distance to the exact curve at equal parameters. Sorted by piece then s.
+    From :func:`compose_to_cubics` also: curve_index, t_range ``(K, 2)`` on the source curve and
+    (when asked) world ``(K, 4, 3)``: the world-space Hermite cubic of the same parameter range
+    (end points exactly on the surface).
     """
     cubics: np.ndarray
     piece_index: np.ndarray
@@ -440,6 +471,8 @@ class CubicFit:
     n_pieces: int
     curve_index: np.ndarray = field(default=None)
     n_curves: int = 0
+    t_range: np.ndarray = field(default=None)
+    world: np.ndarray = field(default=None)
 
     def counts(self):
         """Cubics per input piece ``(n_pieces,)``."""
@@ -451,13 +484,18 @@ class CubicFit:
 
 
 def _sum_squares(E):
-    """Bernstein coefficients of ``||E(s)||^2`` for E ``(K, n+1, D)`` -> ``(K, 2n+1)``.
+    """Bernstein coefficients of ``||E(s)||^2`` for E ``(K, n+1, D)`` -> ``(K, 2n+1)``."""
+    return _sum_squares_cm(np.ascontiguousarray(np.asarray(E, float).transpose(2, 1, 0))).T
+
+
+def _sum_squares_cm(E):
+    """Coordinate-major :func:`_sum_squares`: E ``(D, n+1, K)`` -> ``(2n+1, K)``.
 
     Scaled-Bernstein convolution (``c_l = sum_{i+j=l} C(n,i) C(n,j) E_i.E_j / C(2n,l)``) using the
-    symmetry i <-> j, in coefficient-major layout so that every slice is contiguous."""
-    K, n1, D = E.shape
+    symmetry i <-> j; every slice is contiguous."""
+    D, n1, K = E.shape
     n = n1 - 1
-    X = np.ascontiguousarray((E * bz.binomials(n)[:, None]).transpose(2, 1, 0))   # (D, n+1, K)
+    X = E * bz.binomials(n)[:, None]                                             # (D, n+1, K)
     out = np.zeros((2 * n + 1, K))
     tmp = np.empty((n + 1, K))
     for i in range(n + 1):
@@ -468,7 +506,90 @@ def _sum_squares(E):
         t[1:] *= 2.0
         out[2 * i:i + n + 1] += t
     out /= bz.binomials(2 * n)[:, None]
-    return out.T
+    return out
+
+
+def _hermite_cm(H):
+    """Hermite cubics of homogeneous pieces H ``(D+1, d+1, K)`` (coordinate-major, weight last):
+    end points and end tangents of X/W. Returns cubics ``(D, 4, K)``."""
+    d = H.shape[1] - 1
+    X, W = H[:-1], H[-1]
+    w0, wd = W[0], W[d]
+    P0 = X[:, 0] / w0
+    P3 = X[:, d] / wd
+    cub = np.empty((X.shape[0], 4, X.shape[2]))
+    cub[:, 0] = P0
+    cub[:, 3] = P3
+    if d >= 1:
+        cub[:, 1] = P0 + (d / 3.0) * ((X[:, 1] - X[:, 0]) - P0 * (W[1] - w0)) / w0
+        cub[:, 2] = P3 - (d / 3.0) * ((X[:, d] - X[:, d - 1]) - P3 * (wd - W[d - 1])) / wd
+    else:
+        cub[:, 1] = P0
+        cub[:, 2] = P3
+    return cub
+
+
+def _hermite_error_cm(H, cub):
+    """Bernstein coefficients (degree d+3) of ``E = X - cub * W`` ``(D, d+4, K)``: exact, formed
+    in scaled-Bernstein form (``ê_l = C(d+3, l) e_l``) as ``sum_a C(3, a) (X̂ - c_a Ŵ)`` shifted
+    by a, with ``X̂_i = C(d, i) X_i`` (the elevation of X by 3 is the product with
+    ``1 = sum_a C(3, a) s^a (1-s)^(3-a)``)."""
+    D1, d1, K = H.shape
+    d = d1 - 1
+    bd = bz.binomials(d)[:, None]
+    Xh = H[:-1] * bd                                        # (D, d+1, K)
+    Wh = H[-1] * bd                                         # (d+1, K)
+    E = np.zeros((D1 - 1, d + 4, K))
+    tmp = np.empty_like(Xh)
+    for a, ca in enumerate((1.0, 3.0, 3.0, 1.0)):
+        np.multiply(cub[:, a, None, :], Wh, out=tmp)
+        np.subtract(Xh, tmp, out=tmp)
+        if ca != 1.0:
+            tmp *= ca
+        E[:, a:a + d + 1] += tmp
+    E /= bz.binomials(d + 3)[:, None]
+    return E
+
+
+def _level_test(H, tol):
+    """One approximation level on coordinate-major pieces H ``(D+1, d+1, K)``: Hermite cubics
+    ``(D, 4, K)``, guaranteed error bounds ``(K,)`` and acceptance mask ``(K,)``.
+
+    Cheap test first: ``||E(s)|| <= max_l ||e_l||`` (convex hull); the pieces it rejects get the
+    tighter bound ``sqrt(max coeff ||E||^2)``. Either is divided by ``min_i W_i > 0``."""
+    cub = _hermite_cm(H)
+    E = _hermite_error_cm(H, cub)
+    W = H[-1]
+    wmin = W.min(axis=0)
+    e2 = E[0] * E[0]
+    for c in range(1, E.shape[0]):
+        e2 += E[c] * E[c]
+    err2 = e2.max(axis=0)                                   # (K,) max_l ||e_l||^2
+    tol2w = (tol * tol) * (wmin * wmin)
+    pos = wmin > 0
+    ok = pos & (err2 <= tol2w)
+    hard = np.flatnonzero(pos & ~ok)
+    if hard.size:
+        err2[hard] = np.minimum(err2[hard], _sum_squares_cm(E[:, :, hard]).max(axis=0))
+        ok[hard] = err2[hard] <= tol2w[hard]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = np.where(pos, np.sqrt(np.maximum(err2, 0.0)) / np.where(pos, wmin, 1.0), np.inf)
+    return cub, bound, ok
+
+
+def _halve_cm(H):
+    """de Casteljau at 1/2 along axis 1 of coordinate-major pieces ``(D, d+1, K)``."""
+    d = H.shape[1] - 1
+    L = np.empty_like(H)
+    R = np.empty_like(H)
+    L[:, 0] = H[:, 0]
+    R[:, d] = H[:, d]
+    c = H
+    for r in range(1, d + 1):
+        c = 0.5 * (c[:, :-1] + c[:, 1:])
+        L[:, r] = c[:, 0]
+        R[:, d - r] = c[:, -1]
+    return L, R
 
 
 def _prepare(h, projection):
@@ -511,48 +632,42 @@ def cubic_approximation(h, tol, projection=None, max_depth=30):
 
 
 def _cubic_fit(H, tol, max_depth):
-    M, d1, D1 = H.shape
+    return _cubic_fit_cm(np.ascontiguousarray(H.transpose(2, 1, 0)), tol, max_depth)
+
+
+def _cubic_fit_cm(Hc, tol, max_depth, idx=None):
+    """Level-by-level Hermite fit of coordinate-major pieces ``(D+1, d+1, M)``; ``idx`` (M,)
+    the piece numbers to report (default ``arange(M)``). Returns :class:`CubicFit` sorted by
+    piece then s."""
+    D1, d1, M = Hc.shape
     D = D1 - 1
-    d = d1 - 1
-    work, idx = H, np.arange(M)
+    work = Hc
+    idx = np.arange(M) if idx is None else np.asarray(idx)
     s0, s1 = np.zeros(M), np.ones(M)
     out_c, out_i, out_s, out_e = [], [], [], []
+    split = False
     for depth in range(max_depth + 1):
-        if work.shape[0] == 0:
+        if work.shape[2] == 0:
             break
-        X, W = work[..., :D], work[..., D]
-        P0 = X[:, 0] / W[:, :1]
-        P3 = X[:, -1] / W[:, -1:]
-        if d >= 1:
-            T0 = d * ((X[:, 1] - X[:, 0]) - P0 * (W[:, 1:2] - W[:, :1])) / W[:, :1]
-            T1 = d * ((X[:, -1] - X[:, -2]) - P3 * (W[:, -1:] - W[:, -2:-1])) / W[:, -1:]
-        else:
-            T0 = T1 = np.zeros_like(P0)
-        cub = np.stack([P0, P0 + T0 / 3, P3 - T1 / 3, P3], axis=1)          # (K, 4, D)
-        wmin = W.min(axis=1)
-        wmax = W.max(axis=1)
-        if np.all(wmax - wmin <= 1e-15 * np.abs(wmax)):                     # constant weights
-            top = max(3, d)
-            E = bz.elevate(cub, top - 3) * W[:, :1, None] - bz.elevate(X, top - d)
-        else:
-            E = bz.product(cub, W[..., None]) - bz.elevate(X, 3)
-        err2 = _sum_squares(E).max(axis=1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            bound = np.where(wmin > 0, np.sqrt(np.maximum(err2, 0)) / wmin, np.inf)
-        ok = bound <= tol
+        cub, bound, ok = _level_test(work, tol)
         if depth == max_depth:
             ok[:] = True
+        if ok.all():
+            out_c.append(cub.transpose(2, 1, 0))
+            out_i.append(idx)
+            out_s.append(np.stack([s0, s1], axis=1))
+            out_e.append(bound)
+            break
         if ok.any():
-            out_c.append(cub[ok])
+            out_c.append(cub[:, :, ok].transpose(2, 1, 0))
             out_i.append(idx[ok])
             out_s.append(np.stack([s0[ok], s1[ok]], axis=1))
             out_e.append(bound[ok])
         bad = ~ok
-        if not bad.any():
-            break
-        left, right = bz.subdivide(work[bad], 0.5)
+        split = True
+        left, right = _halve_cm(work[:, :, bad])
         sm = 0.5 * (s0[bad] + s1[bad])
-        work = np.concatenate([left, right])
+        work = np.concatenate([left, right], axis=2)
         idx = np.concatenate([idx[bad], idx[bad]])
         s0, s1 = np.concatenate([s0[bad], sm]), np.concatenate([sm, s1[bad]])
     if out_c:
@@ -560,11 +675,114 @@ def _cubic_fit(H, tol, max_depth):
         pi = np.concatenate(out_i)
         sr = np.concatenate(out_s)
         eb = np.concatenate(out_e)
-        order = np.lexsort((sr[:, 0], pi))
-        cubics, pi, sr, eb = cubics[order], pi[order], sr[order], eb[order]
+        if split or (pi.size > 1 and np.any(pi[1:] < pi[:-1])):
+            order = np.lexsort((sr[:, 0], pi))
+            cubics, pi, sr, eb = cubics[order], pi[order], sr[order], eb[order]
     else:
         cubics, pi, sr, eb = np.zeros((0, 4, D)), np.zeros(0, int), np.zeros((0, 2)), np.zeros(0)
-    return CubicFit(cubics, pi, sr, eb, M)
+    return CubicFit(np.ascontiguousarray(cubics), pi, sr, eb, M)
+
+
+def compose_to_cubics(surface, curves, tol, projection=None, world=False, max_depth=30):
+    """Fused :func:`compose_curves` + :meth:`ComposedBatch.to_cubics`: compose Bézier curves
+    ``(N, k+1, 2)`` (surface parameters) exactly with ``surface`` and approximate the composed
+    pieces by cubics within ``tol`` (world units, or page units through a ``(3, 4)`` page
+    matrix ``projection``), keeping everything in cache-sized, coordinate-major batches.
+
+    The page-projected patch is composed directly (the camera is a projective map of the
+    homogeneous control net, so this is exact). Every piece gets one batched Hermite test; only
+    rejected pieces are bisected. ``world=True`` also composes the world coordinates and
+    returns ``fit.world`` (K, 4, 3) Hermite cubics on the same parameter ranges.
+    Returns :class:`CubicFit` (sorted by curve then t) with curve_index and t_range.
+    """
+    C = _validate_curves(surface, curves)
+    tol = float(tol)
+    if not tol > 0:
+        raise GeometryError(f"approximation tolerance must be positive, got {tol}")
+    grid = patch_grid(surface)
+    k = C.shape[1] - 1
+    d = (grid.degree_u + grid.degree_v) * k
+    N = C.shape[0]
+    Dp = 3 if projection is not None else 4
+    Dout = Dp - 1
+    if N == 0:
+        z = np.zeros(0)
+        return CubicFit(np.zeros((0, 4, Dout)), z.astype(int), np.zeros((0, 2)), z, 0,
+                        z.astype(int), 0, np.zeros((0, 2)), np.zeros((0, 4, 3)) if world else None)
+    ci, tr, patch, local = split_curves(grid, C)
+    M = ci.size
+    PM = None
+    if projection is not None:
+        PM = np.asarray(projection, dtype=float)
+        if PM.shape != (3, 4):
+            raise GeometryError(f"a page matrix must have shape (3, 4), got {PM.shape}")
+    npatch = grid.patches.shape[0]
+    if npatch == 1:
+        groups = [np.arange(M)]
+    else:
+        order = np.argsort(patch, kind="stable")
+        groups = np.split(order, np.flatnonzero(np.diff(patch[order])) + 1)
+    chunk = max(128, 40000 // (d + 1))
+    acc_c, acc_w, acc_i, acc_e = [], [], [], []
+    hard_h, hard_w, hard_i = [], [], []
+    for grp in groups:
+        Ph = grid.patches[patch[grp[0]]]
+        Pp = Ph @ PM.T if PM is not None else Ph
+        Pc = np.concatenate([Pp, Ph], axis=2) if (world and PM is not None) else Pp
+        prep = _prepare_patch(Pc)
+        for s0 in range(0, grp.size, chunk):
+            g = grp[s0:s0 + chunk]
+            Hc = _compose_cm(prep, local[g] if grp.size != M else local[s0:s0 + chunk], d)
+            Hp = Hc[:Dp]
+            cub, bound, ok = _level_test(Hp, tol)
+            Hw = (Hc[Dp:] if PM is not None else Hc) if world else None
+            if ok.all():
+                acc_c.append(cub)
+                acc_i.append(g)
+                acc_e.append(bound)
+                if world:
+                    acc_w.append(_hermite_cm(Hw))
+                continue
+            acc_c.append(cub[:, :, ok])
+            acc_i.append(g[ok])
+            acc_e.append(bound[ok])
+            bad = ~ok
+            hard_h.append(Hp[:, :, bad])
+            hard_i.append(g[bad])
+            if world:
+                acc_w.append(_hermite_cm(Hw[:, :, ok]))
+                hard_w.append(Hw[:, :, bad])
+    cubics = np.concatenate(acc_c, axis=2).transpose(2, 1, 0)
+    pi = np.concatenate(acc_i)
+    eb = np.concatenate(acc_e)
+    sr = np.zeros((pi.size, 2))
+    sr[:, 1] = 1.0
+    wc = np.concatenate(acc_w, axis=2).transpose(2, 1, 0) if world else None
+    resort = npatch > 1
+    if hard_i:
+        hi = np.concatenate(hard_i)
+        Hh = np.concatenate(hard_h, axis=2)
+        # a rejected piece's first test is repeated here (cheap: few pieces)
+        f = _cubic_fit_cm(Hh, tol, max_depth)
+        cubics = np.concatenate([cubics, f.cubics])
+        pi = np.concatenate([pi, hi[f.piece_index]])
+        eb = np.concatenate([eb, f.error_bound])
+        sr = np.concatenate([sr, f.s_range])
+        if world:
+            Wh = np.concatenate(hard_w, axis=2).transpose(2, 1, 0)[f.piece_index]   # (Kh, d+1, 4)
+            segs = bz.segment(Wh, f.s_range[:, 0], f.s_range[:, 1])
+            wc = np.concatenate([wc, _hermite_cm(np.ascontiguousarray(segs.transpose(2, 1, 0)))
+                                 .transpose(2, 1, 0)])
+        resort = True
+    if resort:
+        order = np.lexsort((sr[:, 0], pi))
+        cubics, pi, eb, sr = cubics[order], pi[order], eb[order], sr[order]
+        if world:
+            wc = wc[order]
+    trp = tr[pi]
+    t_range = trp[:, :1] + sr * (trp[:, 1:] - trp[:, :1])
+    return CubicFit(np.ascontiguousarray(cubics), pi, sr, eb, M, ci[pi], N, t_range,
+                    np.ascontiguousarray(wc) if world else None)
 
 
 @dataclass

@@ -48,6 +48,8 @@ TEXT_OPTIONS = {
     "dark": (False, "light text on a dark background (Fig. 11)"),
     "color": (False, "colour shading (Fig. 10: blue material, red specular)"),
     "clip_partial": (False, "draw the visible parts of symbols that cross the visibility boundary"),
+    "points3d": (False, "give every stroke its world control points on the surface (Stroke.points3d; "
+                         "the Blender layer sets this)"),
     "zbuffer_resolution": (500, "core z-buffer resolution (the paper used 500x500)"),
     "light_distance": (1.5, "distance shader with only directional lights: point light this many "
                             "model sizes from the centre, toward the light"),
@@ -104,60 +106,95 @@ def compose_glyph_segments(surface, ctrl_uv, degree, tol, page_matrix, mode="cub
     """Compose glyph segments exactly with ``surface`` and approximate them on the page.
 
     ctrl_uv (S, 4, 2) control points in (u, v) (lines use [:2]); degree (S,) 1|3. Every segment
-    is split at the surface's knot lines and composed exactly by the kernel
-    (:func:`compose.compose_curves`, batched by patch: degree (p+q)k rational Béziers), mapped to
-    the page exactly by the projective ``page_matrix`` (3, 4) and approximated by cubics with a
-    guaranteed bound ``tol`` mm (or by polylines, returned as line-cubics).
+    is split at the surface's knot lines and composed exactly by the kernel (batched by patch:
+    degree (p+q)k rational Béziers), mapped to the page exactly by the projective
+    ``page_matrix`` (3, 4) and approximated by cubics with a guaranteed bound ``tol`` mm (or by
+    polylines, returned as line-cubics).
 
     Returns (cubics (K, 4, 2), segment (K,) source segment, t (K,) start parameter on it,
-    t_end (K,), homogeneous world pieces list for visibility, piece ids) sorted by (segment, t).
+    t_end (K,), number of exact pieces) sorted by (segment, t).
     """
-    from .compose import compose_curves
+    r = _compose_surface(surface, ctrl_uv, degree, tol, page_matrix, mode, False)
+    cubs, seg, t0, t1, _w = _merge_by_segment([r], ctrl_uv.shape[0])
+    return cubs, seg, t0, t1, r["pieces"]
+
+
+def _compose_surface(surface, ctrl_uv, degree, tol, page_matrix, mode="cubic", world=False):
+    """Output cubics of glyph segments on one surface, per degree group (not merged):
+    dict(parts=[(seg (K,), cubics (K,4,2), t (K,2), world (K,4,3)|None), ...], pieces=int)."""
+    from .compose import compose_curves, compose_to_cubics
     (u0, u1), (v0, v1) = surface.domain
     C = ctrl_uv.copy()
-    C[..., 0] = np.clip(C[..., 0], u0, u1)
-    C[..., 1] = np.clip(C[..., 1], v0, v1)
-    res_c, res_seg, res_t, res_t1, n_pieces = [], [], [], [], 0
+    np.clip(C[..., 0], u0, u1, out=C[..., 0])
+    np.clip(C[..., 1], v0, v1, out=C[..., 1])
+    parts, n_pieces = [], 0
     for k in (1, 3):
         sel = np.flatnonzero(degree == k)
         if sel.size == 0:
             continue
+        if mode == "cubic":
+            fit = compose_to_cubics(surface, C[sel, : k + 1], tol, page_matrix, world=world)
+            n_pieces += fit.n_pieces
+            parts.append((sel[fit.curve_index], fit.cubics, fit.t_range, fit.world))
+            continue
         batch = compose_curves(surface, C[sel, : k + 1])
         n_pieces += len(batch)
         tr = batch.t_range
-        if mode == "cubic":
-            fit = batch.to_cubics(tol, projection=page_matrix)
-            pi = fit.piece_index
-            cubs = fit.cubics
-            sr = fit.s_range
-        else:
-            fit = batch.to_polylines(tol, projection=page_matrix)
-            V, st = fit.vertices, fit.starts
-            cnt = np.diff(st) - 1
-            pi = np.repeat(np.arange(cnt.size), cnt)
-            first = np.concatenate([[0], np.cumsum(cnt)[:-1]])
-            local = np.arange(pi.size) - np.repeat(first, cnt)
-            a_idx = st[:-1][pi] + local
-            A, B = V[a_idx], V[a_idx + 1]
-            cubs = np.stack([A, A + (B - A) / 3, A + 2 * (B - A) / 3, B], axis=1)
-            frac = local / np.maximum(cnt[pi], 1)
-            sr = np.stack([frac, frac + 1.0 / np.maximum(cnt[pi], 1)], 1)
-        ci = batch.curve_index[pi]
-        t0 = tr[pi, 0] + sr[:, 0] * (tr[pi, 1] - tr[pi, 0])
-        t1 = tr[pi, 0] + sr[:, 1] * (tr[pi, 1] - tr[pi, 0])
-        res_c.append(cubs)
-        res_seg.append(sel[ci])
-        res_t.append(t0)
-        res_t1.append(t1)
-    if not res_c:
+        fit = batch.to_polylines(tol, projection=page_matrix)
+        V, st = fit.vertices, fit.starts
+        cnt = np.diff(st) - 1
+        pi = np.repeat(np.arange(cnt.size), cnt)
+        first = np.concatenate([[0], np.cumsum(cnt)[:-1]])
+        local = np.arange(pi.size) - np.repeat(first, cnt)
+        a_idx = st[:-1][pi] + local
+        A, B = V[a_idx], V[a_idx + 1]
+        cubs = np.stack([A, A + (B - A) / 3, A + 2 * (B - A) / 3, B], axis=1)
+        frac = local / np.maximum(cnt[pi], 1)
+        sr = np.stack([frac, frac + 1.0 / np.maximum(cnt[pi], 1)], 1)
+        t = tr[pi, :1] + sr * (tr[pi, 1:] - tr[pi, :1])
+        seg = sel[batch.curve_index[pi]]
+        w3 = None
+        if world:                                    # vertices on the surface, straight handles
+            uv = _segment_points(C, degree, np.repeat(seg, 2), t.ravel())
+            X = surface.evaluate(uv[:, 0], uv[:, 1]).reshape(-1, 2, 3)
+            w3 = np.stack([X[:, 0], X[:, 0] + (X[:, 1] - X[:, 0]) / 3,
+                           X[:, 0] + 2 * (X[:, 1] - X[:, 0]) / 3, X[:, 1]], axis=1)
+        parts.append((seg, cubs, t, w3))
+    return {"parts": parts, "pieces": n_pieces}
+
+
+def _merge_by_segment(results, n_segments):
+    """Merge per-group outputs (each sorted by segment then t; a segment lies in one group) into
+    one array sorted by (segment, t) by scattering, without a sort. Returns
+    (cubics (K,4,2), seg (K,), t0 (K,), t1 (K,), world (K,4,3)|None)."""
+    parts = [p for r in results for p in r["parts"]]
+    if not parts:
         z = np.zeros(0)
-        return np.zeros((0, 4, 2)), z.astype(np.int64), z, z, 0
-    cubs = np.concatenate(res_c)
-    seg = np.concatenate(res_seg)
-    t0 = np.concatenate(res_t)
-    t1 = np.concatenate(res_t1)
-    order = np.lexsort((t0, seg))
-    return cubs[order], seg[order], t0[order], t1[order], n_pieces
+        return np.zeros((0, 4, 2)), z.astype(np.int64), z, z, None
+    cnt = np.zeros(n_segments, dtype=np.int64)
+    gcnt = []
+    for seg, *_ in parts:
+        c = np.bincount(seg, minlength=n_segments)
+        gcnt.append(c)
+        cnt += c
+    off = np.cumsum(cnt) - cnt
+    K = int(cnt.sum())
+    cubs = np.empty((K, 4, 2))
+    segk = np.empty(K, dtype=np.int64)
+    tt = np.empty((K, 2))
+    has_w = all(p[3] is not None for p in parts)
+    w3 = np.empty((K, 4, 3)) if has_w else None
+    for (seg, cb, t, w), c in zip(parts, gcnt):
+        if seg.size == 0:
+            continue
+        gfirst = np.cumsum(c) - c                    # first output of each segment in the group
+        pos = off[seg] + (np.arange(seg.size) - gfirst[seg])
+        cubs[pos] = cb
+        segk[pos] = seg
+        tt[pos] = t
+        if has_w:
+            w3[pos] = w
+    return cubs, segk, tt[:, 0], tt[:, 1], w3
 
 
 def _segment_points(ctrl_uv, degree, seg, t):
@@ -410,40 +447,39 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     deg = lib["degree"][seg_src]
     seg_contour = lib["contour"][seg_src]
     seg_surf = lay.surface[keep][seg_glyph]
-    cub_all, seg_all, vis_all = [], [], []
     Pm = camera.page_matrix
-    n_pieces = 0
+    want3d = bool(opt["points3d"])
+    results, n_pieces = [], 0
     for i, s in enumerate(surfaces):
         sel = np.flatnonzero(seg_surf == i)
         if sel.size == 0:
             continue
-        cubs, sg, tt0, tt1, npc = compose_glyph_segments(s, ctrl_uv[sel], deg[sel], tol, Pm,
-                                                         opt["output_curves"])
-        n_pieces += npc
-        cub_all.append(cubs)
-        seg_all.append(sel[sg])
-        if opt["clip_partial"]:
-            # visibility of every output piece at the surface point of its middle
-            uv = _segment_points(ctrl_uv[sel], deg[sel], sg, 0.5 * (tt0 + tt1))
-            (u0, u1), (v0, v1) = s.domain
-            X = s.evaluate(np.clip(uv[:, 0], u0, u1), np.clip(uv[:, 1], v0, v1))
-            vis_all.append(depth_map.visible(X))
+        r = _compose_surface(s, ctrl_uv[sel], deg[sel], tol, Pm, opt["output_curves"], want3d)
+        r["parts"] = [(sel[sg],) + tuple(rest) for sg, *rest in r["parts"]]
+        n_pieces += r["pieces"]
+        results.append(r)
+    cubs, segk, tt0, tt1, w3 = _merge_by_segment(results, S_total)
+    vis_piece = None
+    if opt["clip_partial"] and segk.size:
+        # visibility of every output piece at the surface point of its middle
+        uv = _segment_points(ctrl_uv, deg, segk, 0.5 * (tt0 + tt1))
+        X = np.zeros((segk.size, 3))
+        ss = seg_surf[segk]
+        for i, s in enumerate(surfaces):
+            m = np.flatnonzero(ss == i)
+            if m.size:
+                (u0, u1), (v0, v1) = s.domain
+                X[m] = s.evaluate(np.clip(uv[m, 0], u0, u1), np.clip(uv[m, 1], v0, v1))
+        vis_piece = depth_map.visible(X)
     t0 = tick("compose+approximate", t0)
-    t0 = time.perf_counter()
     report(0.85, "drawing")
     drawing = Drawing(camera.page_size, background=paper if dark else None,
                       title="TextArt text")
     n_strokes = 0
-    if cub_all:
-        cubs = np.concatenate(cub_all)
-        segk = np.concatenate(seg_all)                              # already in segment order
-        order = np.argsort(segk, kind="stable")
-        cubs, segk = cubs[order], segk[order]
-        cid = seg_glyph[segk] * 1000 + seg_contour[segk]           # contour identity
-        g_of = seg_glyph[segk]
-        vis_piece = np.concatenate(vis_all)[order] if opt["clip_partial"] else None
-        n_strokes = _emit(drawing, cubs, cid, g_of, keep, lay, f, wmin, wmax, ink, paper, col,
-                          bool(opt["fill"]), vis_piece, opt["output_curves"], fnt, lib)
+    if segk.size:
+        n_strokes = _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f,
+                          wmin, wmax, ink, paper, col, bool(opt["fill"]), vis_piece,
+                          opt["output_curves"], lib, list(scene_names(scene, surfaces)), w3)
     t0 = tick("drawing", t0)
     report(1.0, "done")
     stats = {
@@ -453,7 +489,7 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
         "lines": int(sum(1 for t in lay.line_text if t)),
         "segments": int(S_total),
         "pieces": int(n_pieces),
-        "cubics": int(sum(c.shape[0] for c in cub_all)),
+        "cubics": int(cubs.shape[0]),
         "line_height": float(lay.line_height),
         "page_line_height_mm": ref_h,
         "widths_mm": [wmin, wmax],
@@ -541,64 +577,144 @@ def _cubic_area2(c):
     return np.einsum("s,ns->n", w, P[..., 0] * dP[..., 1] - P[..., 1] * dP[..., 0])
 
 
-def _emit(drawing, cubs, cid, g_of, keep, lay, f, wmin, wmax, ink, paper, col, fill, vis_piece,
-          mode, fnt, lib):
-    """Turn ordered output cubics into strokes: one closed chain per glyph contour (or open
-    chains of the visible runs when clipping)."""
+def scene_names(scene, surfaces):
+    """Surface/object name of every surface (``scene.names``, else ``surface.name``)."""
+    names = getattr(scene, "names", None)
+    if names is not None and len(names) == len(surfaces):
+        return [str(n) for n in names]
+    return [getattr(s, "name", None) or f"surface{i}" for i, s in enumerate(surfaces)]
+
+
+def _stroke_factory():
+    """A fast constructor for strokes whose attributes are already validated here (plain float
+    widths, colour tuples of floats in 0..1, (n, 2) float arrays): it fills the dataclass
+    without re-validating. Falls back to the normal constructor if Stroke is not a plain
+    dataclass with the expected fields."""
+    import dataclasses
     from .drawing import Stroke
+    try:
+        flds = {f.name: f for f in dataclasses.fields(Stroke)}
+    except TypeError:
+        flds = None
+    need = {"page", "kind", "width", "widths", "color", "fill", "closed", "layer", "source",
+            "style", "points3d", "meta"}
+    if (flds is None or not need <= set(flds) or hasattr(Stroke, "__slots__")
+            or any(f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+                   for f in flds.values() if f.name not in need)):
+        return lambda **kw: Stroke(**kw)
+    base = {}
+    factories = {}
+    for n, f in flds.items():
+        if f.default is not dataclasses.MISSING:
+            base[n] = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            factories[n] = f.default_factory
+    new = object.__new__
+
+    def make(**kw):
+        st = new(Stroke)
+        d = st.__dict__
+        d.update(base)
+        for n, fac in factories.items():
+            d[n] = fac()
+        d.update(kw)
+        return st
+    return make
+
+
+def _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f, wmin, wmax, ink,
+          paper, col, fill, vis_piece, mode, lib, surf_names, w3=None):
+    """Turn output cubics ordered by (segment, t) into strokes: one closed chain per glyph
+    contour (or open chains of the visible runs when clipping). The point arrays of all
+    strokes are built in bulk; each stroke gets a view. Strokes carry ``source`` (the name of
+    the surface the glyph lies on), ``meta['glyph']`` (glyph name), ``meta['char']`` and, with
+    ``w3``, ``points3d`` (world control points: nodes exactly on the surface)."""
+    make = _stroke_factory()
     n = cubs.shape[0]
-    brk = np.flatnonzero(np.diff(cid)) + 1
+    g_of = seg_glyph[segk]
+    cid = g_of * 1000 + seg_contour[segk]                         # contour identity
+    brk = np.flatnonzero(cid[1:] != cid[:-1]) + 1
     starts = np.concatenate([[0], brk])
     ends = np.concatenate([brk, [n]])
     width = wmin + (wmax - wmin) * np.clip(f, 0, 1)                # per kept glyph
-    count = 0
     names = lay.glyph_names
     gid_keep = lay.glyph[keep]
-    # fill mode: the ink fraction of a solid glyph cell (approx) — strokes embolden above it and
-    # erode (paper-coloured stroke) below it
-    for a, b in zip(starts, ends):
-        g = int(g_of[a])
-        c = cubs[a:b]
-        color = tuple(col[g]) if col is not None else ink
-        w = float(width[g])
-        runs = [(0, b - a)]
+    surf_keep = lay.surface[keep]
+    # bulk points: cubic chains [P0 | P1 P2 P3 | P1 P2 P3 ...] per contour
+    if mode == "polyline":
+        big = cubs[:, 0]
+        big3 = w3[:, 0] if w3 is not None else None
+    else:
+        big = np.insert(cubs[:, 1:].reshape(-1, 2), 3 * starts, cubs[starts, 0], axis=0)
+        big3 = (np.insert(w3[:, 1:].reshape(-1, 3), 3 * starts, w3[starts, 0], axis=0)
+                if w3 is not None else None)
+    kind = "polyline" if mode == "polyline" else "cubic"
+    layer = "TextArt text"
+    g_c = g_of[starts].tolist()
+    w_c = width[g_of[starts]].tolist()
+    if col is not None:
+        cols = [tuple(c) for c in np.clip(np.asarray(col, dtype=float)[:, :3], 0.0, 1.0).tolist()]
+    strokes = drawing.strokes
+    count = 0
+    gname = [names[int(i)] for i in gid_keep.tolist()] if len(names) else []
+    chars = lay.chars
+    keep_l = keep.tolist()
+    snames = [surf_names[int(i)] for i in surf_keep.tolist()]
+    st_l, en_l = starts.tolist(), ends.tolist()
+    for ci, (a, b) in enumerate(zip(st_l, en_l)):
+        g = g_c[ci]
+        color = cols[g] if col is not None else ink
+        meta = {"glyph": gname[g], "char": chars[keep_l[g]]}
+        runs = None
         if vis_piece is not None:
             v = vis_piece[a:b]
             if not v.all():
                 runs = _runs(v)
-        closed = len(runs) == 1 and runs[0] == (0, b - a)
-        for r0, r1 in runs:
-            cc = c[r0:r1]
-            if mode == "polyline":
-                pts = np.concatenate([cc[:, 0], cc[-1:, 3]])
-                kind = "polyline"
-                if closed:
-                    pts = pts[:-1]
+        if runs is None:
+            if kind == "cubic":
+                lo, hi = 3 * a + ci, 3 * b + ci + 1
+                pts = big[lo:hi]
+                p3 = big3[lo:hi] if big3 is not None else None
             else:
-                pts = np.concatenate([cc[:1, 0], cc[:, 1:].reshape(-1, 2)])
-                kind = "cubic"
+                pts = big[a:b]                                     # closed polygon
+                p3 = big3[a:b] if big3 is not None else None
+            pieces = [(pts, p3, True)]
+        else:
+            pieces = []
+            for r0, r1 in runs:
+                cc = cubs[a + r0:a + r1]
+                c3 = w3[a + r0:a + r1] if w3 is not None else None
+                if kind == "cubic":
+                    pts = np.concatenate([cc[:1, 0], cc[:, 1:].reshape(-1, 2)])
+                    p3 = np.concatenate([c3[:1, 0], c3[:, 1:].reshape(-1, 3)]) if c3 is not None else None
+                else:
+                    pts = np.concatenate([cc[:, 0], cc[-1:, 3]])
+                    p3 = np.concatenate([c3[:, 0], c3[-1:, 3]]) if c3 is not None else None
+                pieces.append((pts, p3, False))
+        for pts, p3, closed in pieces:
             if fill and closed:
-                contour = int(cid[a] % 1000)
+                contour = int(seg_contour[segk[a]])
                 ar = lib["area"][int(gid_keep[g])]
                 main = ar[np.argmax(np.abs(ar))] if ar.size else 1.0
                 is_ink = np.sign(ar[contour]) == np.sign(main)
                 fcol = color if is_ink else paper
                 fw = float(f[g])
                 # emboldening (ink stroke) for dark glyphs, erosion (paper stroke) for lit ones
-                sw = (wmax * max(0.0, (fw - 0.35) / 0.65)) if True else 0.0
-                ew = (wmax * 0.6 * max(0.0, (0.35 - fw) / 0.35))
+                sw = wmax * max(0.0, (fw - 0.35) / 0.65)
+                ew = wmax * 0.6 * max(0.0, (0.35 - fw) / 0.35)
                 if sw > 0:
-                    st = Stroke(pts, kind=kind, width=sw, color=color if is_ink else paper,
-                                fill=fcol, closed=True, layer="TextArt text", source=names[int(gid_keep[g])],
-                                style="text-fill")
+                    st = make(page=pts, kind=kind, width=float(sw),
+                              color=color if is_ink else paper, fill=fcol, closed=True,
+                              layer=layer, source=snames[g], style="text-fill",
+                              points3d=p3, meta=meta)
                 else:
-                    st = Stroke(pts, kind=kind, width=ew, color=paper, fill=fcol, closed=True,
-                                layer="TextArt text", source=names[int(gid_keep[g])], style="text-fill")
-                drawing.add(st)
+                    st = make(page=pts, kind=kind, width=float(ew), color=paper, fill=fcol,
+                              closed=True, layer=layer, source=snames[g], style="text-fill",
+                              points3d=p3, meta=meta)
             else:
-                drawing.add(Stroke(pts, kind=kind, width=w, color=color, closed=closed,
-                                   layer="TextArt text", source=names[int(gid_keep[g])],
-                                   style="text"))
+                st = make(page=pts, kind=kind, width=w_c[ci], color=color, closed=closed,
+                          layer=layer, source=snames[g], style="text", points3d=p3, meta=meta)
+            strokes.append(st)
             count += 1
     return count
 
