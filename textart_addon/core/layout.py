@@ -37,6 +37,26 @@ def _breakpoints(surface, axis):
     return np.unique(np.concatenate([[a], k, [b]]))
 
 
+def _iso_curves(surface, direction, values):
+    """Homogeneous control polygons of many iso-curves at once (as ``surface.iso_curve``):
+    ``(Pw (L, n, 4), knots, degree)``."""
+    from .bspline import find_span, basis_funs
+    values = np.asarray(values, dtype=float).reshape(-1)
+    Pw = np.asarray(surface.homogeneous, dtype=float)
+    if direction == "u":          # curves v -> S(value, v)
+        ku, p, kc, dc = surface.knots_u, int(surface.degree_u), surface.knots_v, int(surface.degree_v)
+        net = Pw                                                            # (nu, nv, 4)
+    else:                         # curves u -> S(u, value)
+        ku, p, kc, dc = surface.knots_v, int(surface.degree_v), surface.knots_u, int(surface.degree_u)
+        net = Pw.transpose(1, 0, 2)                                         # (nv, nu, 4)
+    if values.size == 0:
+        return np.zeros((0, net.shape[1], 4)), np.asarray(kc, float).copy(), dc
+    span = find_span(ku, p, values)
+    N = basis_funs(ku, p, span, values)                                     # (L, p+1)
+    rows = net[span[:, None] - p + np.arange(p + 1)]                        # (L, p+1, n, 4)
+    return np.einsum("li,lijc->ljc", N, rows), np.asarray(kc, float).copy(), dc
+
+
 class ArcLengthTable:
     """Arc length of iso-curves of ``surface`` along parameter ``axis`` (0 = u, 1 = v) at fixed
     values ``fixed`` (L,) of the other parameter.
@@ -53,10 +73,7 @@ class ArcLengthTable:
         self.fixed = fixed
         # homogeneous control polygons of the iso-curves (1-D evaluation is far cheaper)
         iso_dir = "v" if self.axis == 0 else "u"
-        polys = [surface.iso_curve(iso_dir, float(f)) for f in fixed]
-        self._Pw = np.stack([p[0] for p in polys]) if polys else np.zeros((0, 1, 4))
-        self._knots = polys[0][1] if polys else None
-        self._deg = int(polys[0][2]) if polys else 1
+        self._Pw, self._knots, self._deg = _iso_curves(surface, iso_dir, fixed)
         L = fixed.size
         lines = np.arange(L)
         br = _breakpoints(surface, self.axis)
@@ -65,15 +82,31 @@ class ArcLengthTable:
         a, b = self.nodes[:-1], self.nodes[1:]
         half = 0.5 * (b - a)
         x = (0.5 * (a + b))[:, None] + half[:, None] * _GL_X[None, :]        # (M, 8)
-        X = np.broadcast_to(x, (L,) + x.shape)
-        sp_gl = self._curve_speed(X, np.broadcast_to(lines[:, None, None], X.shape))
-        seg = np.einsum("lmg,g->lm", sp_gl, _GL_W) * half[None, :]
+        # the same parameters on every line: basis functions once, all lines in one product
+        eps = 1e-10 * (b - a)
+        sp = self._shared_speed(np.concatenate([x.ravel(), a + eps, b - eps]))   # (L, 10 M)
+        Mn = a.size
+        sp_gl = sp[:, :8 * Mn].reshape(L, Mn, 8)
+        seg = (sp_gl @ _GL_W) * half[None, :]
         self.cum = np.concatenate([np.zeros((L, 1)), np.cumsum(seg, axis=1)], axis=1)
         # one-sided speeds at the ends of every part (the speed may jump at a knot)
-        eps = 1e-10 * (b - a)
-        li2 = np.broadcast_to(lines[:, None], (L, a.size))
-        self.speed_l = self._curve_speed(np.broadcast_to(a + eps, (L, a.size)), li2)
-        self.speed_r = self._curve_speed(np.broadcast_to(b - eps, (L, b.size)), li2)
+        self.speed_l = sp[:, 8 * Mn:9 * Mn]
+        self.speed_r = sp[:, 9 * Mn:]
+
+    def _shared_speed(self, t):
+        """‖dC/dt‖ of every iso-curve at the same parameters t (T,) -> (L, T)."""
+        from .bspline import find_span, basis_funs_derivs
+        p = self._deg
+        t = np.ascontiguousarray(t, dtype=float)
+        span = find_span(self._knots, p, t)
+        D = basis_funs_derivs(self._knots, p, span, t, 1)                   # (T, 2, p+1)
+        idx = span[:, None] - p + np.arange(p + 1)                          # (T, p+1)
+        P = self._Pw[:, idx]                                                # (L, T, p+1, 4)
+        A = np.matmul(D, P)                                                 # (L, T, 2, 4)
+        w = A[..., 0, 3:4]
+        C = A[..., 0, :3] / w
+        d = (A[..., 1, :3] - A[..., 1, 3:4] * C) / w
+        return np.sqrt(np.einsum("...i,...i->...", d, d))
 
     def _curve_speed(self, t, li):
         """‖dC/dt‖ of iso-curves ``li`` at params t (same shapes)."""
