@@ -683,7 +683,8 @@ def _cubic_fit_cm(Hc, tol, max_depth, idx=None):
     return CubicFit(np.ascontiguousarray(cubics), pi, sr, eb, M)
 
 
-def compose_to_cubics(surface, curves, tol, projection=None, world=False, max_depth=30):
+def compose_to_cubics(surface, curves, tol, projection=None, world=False, max_depth=30,
+                      validate=True):
     """Fused :func:`compose_curves` + :meth:`ComposedBatch.to_cubics`: compose Bézier curves
     ``(N, k+1, 2)`` (surface parameters) exactly with ``surface`` and approximate the composed
     pieces by cubics within ``tol`` (world units, or page units through a ``(3, 4)`` page
@@ -693,9 +694,10 @@ def compose_to_cubics(surface, curves, tol, projection=None, world=False, max_de
     homogeneous control net, so this is exact). Every piece gets one batched Hermite test; only
     rejected pieces are bisected. ``world=True`` also composes the world coordinates and
     returns ``fit.world`` (K, 4, 3) Hermite cubics on the same parameter ranges.
+    ``validate=False`` skips the domain check (for callers that clipped the curves already).
     Returns :class:`CubicFit` (sorted by curve then t) with curve_index and t_range.
     """
-    C = _validate_curves(surface, curves)
+    C = _validate_curves(surface, curves) if validate else np.asarray(curves, dtype=float)
     tol = float(tol)
     if not tol > 0:
         raise GeometryError(f"approximation tolerance must be positive, got {tol}")

@@ -133,7 +133,8 @@ def _compose_surface(surface, ctrl_uv, degree, tol, page_matrix, mode="cubic", w
         if sel.size == 0:
             continue
         if mode == "cubic":
-            fit = compose_to_cubics(surface, C[sel, : k + 1], tol, page_matrix, world=world)
+            fit = compose_to_cubics(surface, C[sel, : k + 1], tol, page_matrix, world=world,
+                                    validate=False)             # clipped to the domain above
             n_pieces += fit.n_pieces
             parts.append((sel[fit.curve_index], fit.cubics, fit.t_range, fit.world))
             continue
@@ -171,24 +172,26 @@ def _merge_by_segment(results, n_segments):
     if not parts:
         z = np.zeros(0)
         return np.zeros((0, 4, 2)), z.astype(np.int64), z, z, None
-    cnt = np.zeros(n_segments, dtype=np.int64)
-    gcnt = []
-    for seg, *_ in parts:
-        c = np.bincount(seg, minlength=n_segments)
-        gcnt.append(c)
-        cnt += c
+    allseg = np.concatenate([p[0] for p in parts])
+    cnt = np.bincount(allseg, minlength=n_segments)
     off = np.cumsum(cnt) - cnt
-    K = int(cnt.sum())
+    K = allseg.size
     cubs = np.empty((K, 4, 2))
     segk = np.empty(K, dtype=np.int64)
     tt = np.empty((K, 2))
     has_w = all(p[3] is not None for p in parts)
     w3 = np.empty((K, 4, 3)) if has_w else None
-    for (seg, cb, t, w), c in zip(parts, gcnt):
-        if seg.size == 0:
+    for seg, cb, t, w in parts:
+        n = seg.size
+        if n == 0:
             continue
-        gfirst = np.cumsum(c) - c                    # first output of each segment in the group
-        pos = off[seg] + (np.arange(seg.size) - gfirst[seg])
+        # rank of each output within its segment (outputs of a segment are consecutive)
+        ar = np.arange(n)
+        change = np.empty(n, dtype=bool)
+        change[0] = True
+        np.not_equal(seg[1:], seg[:-1], out=change[1:])
+        run0 = np.maximum.accumulate(np.where(change, ar, 0))
+        pos = off[seg] + (ar - run0)
         cubs[pos] = cb
         segk[pos] = seg
         tt[pos] = t
@@ -364,18 +367,21 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     report(0.25, "visibility")
     G = lay.n_glyphs
     centers = np.zeros((G, 3))
-    normals = np.zeros((G, 3))
     for i, s in enumerate(surfaces):
         sel = np.flatnonzero(lay.surface == i)
         if sel.size:
-            cu, cv = lay.center_uv[sel, 0], lay.center_uv[sel, 1]
-            centers[sel] = s.evaluate(cu, cv)
-            normals[sel] = s.normal(cu, cv)
+            centers[sel] = s.evaluate(lay.center_uv[sel, 0], lay.center_uv[sel, 1])
     vis = depth_map.visible(centers)
     if opt["clip_partial"]:
         # also compose glyphs whose centre is hidden but a corner of their box is visible
         vis = vis | _corners_visible(lay, surfaces, fnt, depth_map)
     keep = np.flatnonzero(vis)
+    normals = np.zeros((keep.size, 3))                             # of the kept glyphs only
+    ks = lay.surface[keep]
+    for i, s in enumerate(surfaces):
+        sel = np.flatnonzero(ks == i)
+        if sel.size:
+            normals[sel] = s.normal(lay.center_uv[keep[sel], 0], lay.center_uv[keep[sel], 1])
     t0 = tick("cull", t0)
 
     # ---- shading
@@ -387,7 +393,7 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     use_color = bool(opt["color"])
     if use_color and shader in ("cosine", "specular", "distance", "diffuse"):
         params = fig10_params(params)
-    P, N = centers[keep], normals[keep]
+    P, N = centers[keep], normals
     V = camera.view_dirs(P)
     lights = [l for l in scene.lights if getattr(l, "kind", "directional") != "ambient"]
     amb = float(getattr(scene, "ambient_total", 0.0) or 0.0)
@@ -441,9 +447,12 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     seg_glyph = np.repeat(np.arange(keep.size), nseg)             # index into keep
     first = np.concatenate([[0], np.cumsum(nseg)[:-1]])
     seg_src = lib["start"][gk][seg_glyph] + (np.arange(S_total) - first[seg_glyph])
-    A = lay.affine[keep][seg_glyph]                                # (S, 2, 3)
+    A = lay.affine[keep].reshape(-1, 6)[seg_glyph].T               # 6 x (S,)
     ctrl_f = lib["ctrl"][seg_src]                                  # (S, 4, 2)
-    ctrl_uv = np.einsum("sij,skj->ski", A[:, :, :2], ctrl_f) + A[:, None, :, 2]
+    fx, fy = ctrl_f[..., 0], ctrl_f[..., 1]
+    ctrl_uv = np.empty_like(ctrl_f)
+    ctrl_uv[..., 0] = A[0, :, None] * fx + A[1, :, None] * fy + A[2, :, None]
+    ctrl_uv[..., 1] = A[3, :, None] * fx + A[4, :, None] * fy + A[5, :, None]
     deg = lib["degree"][seg_src]
     seg_contour = lib["contour"][seg_src]
     seg_surf = lay.surface[keep][seg_glyph]
