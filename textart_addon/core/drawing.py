@@ -21,10 +21,44 @@ from .errors import OutputError, InputError
 def _color(c, what):
     if c is None:
         return None
+    if type(c) is tuple and len(c) == 3:              # fast path: (r, g, b) already in 0..1
+        try:
+            r, g, b = float(c[0]), float(c[1]), float(c[2])
+        except (TypeError, ValueError):
+            r = g = b = None
+        if r is not None and 0.0 <= r <= 1.0 and 0.0 <= g <= 1.0 and 0.0 <= b <= 1.0:
+            return (r, g, b)
     a = np.asarray(c, dtype=float).reshape(-1)
     if a.shape not in ((3,), (4,)) or not np.all(np.isfinite(a)):
         raise InputError(f"{what} must be (r, g, b) in 0..1, got {c!r}.")
     return tuple(float(x) for x in np.clip(a[:3], 0.0, 1.0))
+
+
+def _colors(c, n, what, allow_none=False):
+    """``(rgb (n, 3), has (n,) bool)`` from one colour, None, or ``(n, 3|4)`` rows (NaN rows or
+    None entries = no colour when ``allow_none``)."""
+    if c is None:
+        if not allow_none:
+            raise InputError(f"{what} must be (r, g, b) in 0..1, got None.")
+        return np.zeros((n, 3)), np.zeros(n, bool)
+    if isinstance(c, (list, tuple)) and len(c) == n and n not in (3, 4) and any(x is None for x in c):
+        has = np.array([x is not None for x in c])
+        rgb = np.zeros((n, 3))
+        if has.any():
+            rgb[has], _ = _colors([x for x in c if x is not None], int(has.sum()), what)
+        if not allow_none and not has.all():
+            raise InputError(f"{what} must be (r, g, b) in 0..1, got None.")
+        return rgb, has
+    a = np.asarray(c, dtype=float)
+    if a.ndim == 1:
+        return np.tile(np.asarray(_color(tuple(a.tolist()) if a.size in (3, 4) else c, what)), (n, 1)), np.ones(n, bool)
+    if a.ndim != 2 or a.shape[0] != n or a.shape[1] not in (3, 4):
+        raise InputError(f"{what} must be (r, g, b) or one (r, g, b) row per stroke ({n}), got shape {a.shape}.")
+    a = a[:, :3]
+    has = ~np.all(np.isnan(a), axis=1) if allow_none else np.ones(n, bool)
+    if not np.all(np.isfinite(a[has])):
+        raise InputError(f"{what} must be finite (r, g, b) rows in 0..1.")
+    return np.where(has[:, None], np.clip(np.nan_to_num(a), 0.0, 1.0), 0.0), has
 
 
 @dataclass
@@ -44,22 +78,30 @@ class Stroke:
     meta: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        self.page = np.asarray(self.page, dtype=float).reshape(-1, 2)
-        if self.kind not in ("polyline", "cubic"):
-            raise InputError(f"stroke kind must be 'polyline' or 'cubic', got {self.kind!r}.")
-        if self.kind == "cubic" and (len(self.page) - 1) % 3 != 0:
-            raise InputError(f"a cubic stroke needs 3k+1 points, got {len(self.page)}.")
-        self.width = float(self.width)
+        p = self.page
+        if type(p) is not np.ndarray or p.dtype != np.float64 or p.ndim != 2 or p.shape[1] != 2:
+            p = np.asarray(p, dtype=float).reshape(-1, 2)
+        self.page = p
+        kind = self.kind
+        if kind != "polyline" and kind != "cubic":
+            raise InputError(f"stroke kind must be 'polyline' or 'cubic', got {kind!r}.")
+        n = len(p)
+        if kind == "cubic" and (n - 1) % 3 != 0:
+            raise InputError(f"a cubic stroke needs 3k+1 points, got {n}.")
+        if type(self.width) is not float:
+            self.width = float(self.width)
         if self.widths is not None:
             self.widths = np.asarray(self.widths, dtype=float).reshape(-1)
-            n = len(self.page)
-            ok = {n} if self.kind == "polyline" else {n, (n - 1) // 3 + 1}
+            ok = (n,) if kind == "polyline" else (n, (n - 1) // 3 + 1)
             if len(self.widths) not in ok:
                 raise InputError(f"stroke has {len(self.widths)} widths for {n} points.")
         self.color = _color(self.color, "stroke colour")
-        self.fill = _color(self.fill, "fill colour")
-        self.closed = bool(self.closed)
-        self.layer = str(self.layer)
+        if self.fill is not None:
+            self.fill = _color(self.fill, "fill colour")
+        if type(self.closed) is not bool:
+            self.closed = bool(self.closed)
+        if type(self.layer) is not str:
+            self.layer = str(self.layer)
         if self.points3d is not None:
             self.points3d = np.asarray(self.points3d, dtype=float)
 
@@ -91,18 +133,7 @@ class Stroke:
 
     def flatten(self, segments_per_cubic=12):
         """``(points (m, 2), widths (m,))`` polyline approximation (cubics sampled uniformly)."""
-        nw = self.node_widths()
-        if self.kind == "polyline" or len(self.page) < 4:
-            return self.page.copy(), np.asarray(nw, dtype=float).copy()
-        k = self.n_segments
-        C = np.stack([self.page[0:-1:3], self.page[1::3], self.page[2::3], self.page[3::3]], 1)  # (k,4,2)
-        t = np.linspace(0, 1, segments_per_cubic + 1)[:-1]
-        b = np.stack([(1 - t) ** 3, 3 * t * (1 - t) ** 2, 3 * t ** 2 * (1 - t), t ** 3], 1)     # (s,4)
-        P = np.einsum("sj,kjd->ksd", b, C).reshape(-1, 2)
-        P = np.vstack([P, self.page[-1]])
-        W = (nw[:-1, None] * (1 - t) + nw[1:, None] * t).reshape(-1)
-        W = np.append(W, nw[-1])
-        return P, W
+        return _flatten(self.page, self.kind == "cubic", self.node_widths(), segments_per_cubic)
 
     def bbox(self):
         """``(2, 2)`` box of the control points grown by half the maximum width."""
@@ -110,8 +141,202 @@ class Stroke:
         return np.stack([self.page.min(0) - hw, self.page.max(0) + hw])
 
 
+def _flatten(page, cubic, nw, segments_per_cubic=12):
+    """Shared by :meth:`Stroke.flatten` and the writers (see there)."""
+    if not cubic or len(page) < 4:
+        return page.copy(), np.asarray(nw, dtype=float).copy()
+    C = np.stack([page[0:-1:3], page[1::3], page[2::3], page[3::3]], 1)  # (k,4,2)
+    t = np.linspace(0, 1, segments_per_cubic + 1)[:-1]
+    b = np.stack([(1 - t) ** 3, 3 * t * (1 - t) ** 2, 3 * t ** 2 * (1 - t), t ** 3], 1)     # (s,4)
+    P = np.einsum("sj,kjd->ksd", b, C).reshape(-1, 2)
+    P = np.vstack([P, page[-1]])
+    W = (nw[:-1, None] * (1 - t) + nw[1:, None] * t).reshape(-1)
+    W = np.append(W, nw[-1])
+    return P, W
+
+
+def _ranges(starts, counts):
+    """Concatenated ``arange(starts[i], starts[i] + counts[i])``."""
+    starts = np.asarray(starts, np.int64)
+    counts = np.asarray(counts, np.int64)
+    tot = int(counts.sum())
+    if tot == 0:
+        return np.zeros(0, np.int64)
+    off = np.cumsum(counts) - counts
+    return np.arange(tot, dtype=np.int64) + np.repeat(starts - off, counts)
+
+
+class Packed:
+    """All strokes of a drawing (or of one bulk block) in flat arrays, in stroke order.
+
+    ``pts (N, 2)`` page points; ``start (S+1,)`` offsets (stroke i = ``pts[start[i]:start[i+1]]``);
+    ``cubic, closed (S,) bool``; ``width (S,)``; ``wvals`` + ``wstart (S+1,)`` the per-vertex
+    widths (empty range = none, see ``has_widths``); ``color (S, 3)``; ``fill (S, 3)`` +
+    ``has_fill (S,)``; ``layer (S,)`` index into ``layer_names`` (first-use order);
+    ``source``, ``style``: lists of str (or one str for all)."""
+
+    __slots__ = ("pts", "start", "cubic", "closed", "width", "wvals", "wstart", "has_widths",
+                 "color", "fill", "has_fill", "layer", "layer_names", "source", "style")
+
+    def __len__(self):
+        return len(self.cubic)
+
+    @property
+    def counts(self):
+        return np.diff(self.start)
+
+    def variable_width(self):
+        """Per stroke: widths given and not constant (as :attr:`Stroke.variable_width`)."""
+        S = len(self)
+        out = np.zeros(S, bool)
+        idx = np.flatnonzero(self.has_widths & (np.diff(self.wstart) > 0))
+        if idx.size:
+            a = self.wstart[idx]
+            mx = np.maximum.reduceat(self.wvals, a)
+            mn = np.minimum.reduceat(self.wvals, a)
+            amax = np.maximum.reduceat(np.abs(self.wvals), a)
+            out[idx] = (mx - mn) > 1e-12 * np.maximum(1.0, amax)
+        return out
+
+    def const_width(self):
+        """Per stroke: the width a constant-width writer uses (first node width or ``width``)."""
+        w = self.width.copy()
+        m = self.has_widths & (np.diff(self.wstart) > 0)
+        w[m] = self.wvals[self.wstart[:-1][m]]
+        return w
+
+    def max_width(self):
+        w = self.width.copy()
+        m = self.has_widths & (np.diff(self.wstart) > 0)
+        if m.any():
+            w[m] = np.maximum.reduceat(self.wvals, self.wstart[:-1][m]) if m.all() else \
+                np.array([self.wvals[a:b].max() for a, b in zip(self.wstart[:-1][m], self.wstart[1:][m])])
+        return w
+
+    def node_widths(self, i):
+        if not self.has_widths[i]:
+            n = int(self.start[i + 1] - self.start[i])
+            return np.full(n if not self.cubic[i] else (n - 1) // 3 + 1, float(self.width[i]))
+        w = self.wvals[self.wstart[i]:self.wstart[i + 1]]
+        if self.cubic[i] and len(w) == self.start[i + 1] - self.start[i] and len(w) > 1:
+            return w[::3]
+        return w
+
+    def page(self, i):
+        return self.pts[self.start[i]:self.start[i + 1]]
+
+    def check_finite(self):
+        """Index of the first stroke with NaN/inf points or widths, or None."""
+        bad = None
+        if not np.all(np.isfinite(self.pts)):
+            r = np.flatnonzero(~np.all(np.isfinite(self.pts), axis=1))[0]
+            bad = int(np.searchsorted(self.start, r, side="right") - 1)
+        if not np.all(np.isfinite(self.width)):
+            i = int(np.flatnonzero(~np.isfinite(self.width))[0])
+            bad = i if bad is None else min(bad, i)
+        if not np.all(np.isfinite(self.wvals)):
+            r = np.flatnonzero(~np.isfinite(self.wvals))[0]
+            i = int(np.searchsorted(self.wstart, r, side="right") - 1)
+            bad = i if bad is None else min(bad, i)
+        return bad
+
+    @staticmethod
+    def from_strokes(strokes, layer_names=None):
+        """Pack a list of :class:`Stroke` (layers indexed in ``layer_names``, extended in place)."""
+        P = Packed()
+        S = len(strokes)
+        names = {} if layer_names is None else {n: i for i, n in enumerate(layer_names)}
+        pages = [s.page for s in strokes]
+        n = np.fromiter(map(len, pages), np.int64, S)
+        P.start = np.zeros(S + 1, np.int64)
+        np.cumsum(n, out=P.start[1:])
+        P.pts = np.concatenate(pages).reshape(-1, 2) if S else np.zeros((0, 2))
+        P.cubic = np.fromiter((s.kind == "cubic" for s in strokes), bool, S)
+        P.closed = np.fromiter((s.closed for s in strokes), bool, S)
+        P.width = np.fromiter((s.width for s in strokes), float, S)
+        ws = [s.widths for s in strokes]
+        P.has_widths = np.fromiter((w is not None for w in ws), bool, S)
+        wn = np.fromiter((0 if w is None else len(w) for w in ws), np.int64, S)
+        P.wstart = np.zeros(S + 1, np.int64)
+        np.cumsum(wn, out=P.wstart[1:])
+        P.wvals = np.concatenate([w for w in ws if w is not None]) if P.has_widths.any() else np.zeros(0)
+        cols = [s.color for s in strokes]
+        P.color = np.array(cols, dtype=float).reshape(S, 3)
+        fills = [s.fill for s in strokes]
+        P.has_fill = np.fromiter((f is not None for f in fills), bool, S)
+        P.fill = np.zeros((S, 3))
+        if P.has_fill.any():
+            P.fill[P.has_fill] = np.array([f for f in fills if f is not None], dtype=float).reshape(-1, 3)
+        lay = np.empty(S, np.int64)
+        for i, s in enumerate(strokes):
+            k = names.get(s.layer)
+            if k is None:
+                k = names[s.layer] = len(names)
+                if layer_names is not None:
+                    layer_names.append(s.layer)
+            lay[i] = k
+        P.layer = lay
+        P.layer_names = list(names) if layer_names is None else layer_names
+        P.source = [s.source for s in strokes]
+        P.style = [s.style for s in strokes]
+        return P
+
+    @staticmethod
+    def concat(parts, layer_names):
+        P = Packed()
+        parts = [p for p in parts if len(p)]
+        if not parts:
+            return Packed.from_strokes([], layer_names)
+        P.pts = np.concatenate([p.pts for p in parts])
+        off = np.cumsum([0] + [len(p.pts) for p in parts])
+        P.start = np.concatenate([[0]] + [p.start[1:] + o for p, o in zip(parts, off)])
+        woff = np.cumsum([0] + [len(p.wvals) for p in parts])
+        P.wstart = np.concatenate([[0]] + [p.wstart[1:] + o for p, o in zip(parts, woff)])
+        P.wvals = np.concatenate([p.wvals for p in parts])
+        for k in ("cubic", "closed", "width", "has_widths", "color", "fill", "has_fill", "layer"):
+            setattr(P, k, np.concatenate([getattr(p, k) for p in parts]))
+        P.layer_names = layer_names
+        P.source = [x for p in parts for x in (p.source if isinstance(p.source, list) else [p.source] * len(p))]
+        P.style = [x for p in parts for x in (p.style if isinstance(p.style, list) else [p.style] * len(p))]
+        return P
+
+    def stroke(self, i):
+        """Stroke object of stroke i (arrays are copies)."""
+        src = self.source[i] if isinstance(self.source, list) else self.source
+        sty = self.style[i] if isinstance(self.style, list) else self.style
+        st = Stroke.__new__(Stroke)
+        st.page = self.pts[self.start[i]:self.start[i + 1]].copy()
+        st.kind = "cubic" if self.cubic[i] else "polyline"
+        st.width = float(self.width[i])
+        st.widths = self.wvals[self.wstart[i]:self.wstart[i + 1]].copy() if self.has_widths[i] else None
+        st.color = tuple(self.color[i].tolist())
+        st.fill = tuple(self.fill[i].tolist()) if self.has_fill[i] else None
+        st.closed = bool(self.closed[i])
+        st.layer = self.layer_names[self.layer[i]]
+        st.source = src
+        st.style = sty
+        st.points3d = None
+        st.meta = {}
+        return st
+
+
+def _per_stroke(x, S, what, dtype=float):
+    a = np.asarray(x, dtype=dtype)
+    if a.ndim == 0:
+        return np.full(S, a.item(), dtype=dtype)
+    a = a.reshape(-1)
+    if len(a) != S:
+        raise InputError(f"{what} needs one value or one per stroke ({S}), got {len(a)}.")
+    return a.copy()
+
+
 class Drawing:
-    """Strokes on a page ``(w_mm, h_mm)``; ``background`` RGB or None (transparent/white paper)."""
+    """Strokes on a page ``(w_mm, h_mm)``; ``background`` RGB or None (transparent/white paper).
+
+    Strokes come from :meth:`add` (a :class:`Stroke`) or in bulk from :meth:`add_many` (kept in
+    packed arrays).  :attr:`strokes` is always the list of :class:`Stroke` in order; reading it
+    turns bulk blocks into Stroke objects once (after that the Stroke objects are authoritative,
+    so editing them is seen by the writers).  Writers use :meth:`packed`."""
 
     def __init__(self, page_size=(210.0, 297.0), background=None, title="TextArt"):
         from .camera import page_size as _ps
@@ -121,19 +346,44 @@ class Drawing:
             raise OutputError(str(e)) from None
         self.background = _color(background, "background colour")
         self.title = str(title)
-        self.strokes: list[Stroke] = []
+        self._segs: list = []          # in order: lists of Stroke, or Packed bulk blocks
         self.meta: dict = {}
 
+    # -- stroke list (compatible view) -------------------------------------------------
+    @property
+    def strokes(self) -> list:
+        segs = self._segs
+        if len(segs) == 1 and isinstance(segs[0], list):
+            return segs[0]
+        out = []
+        for sg in segs:
+            if isinstance(sg, list):
+                out.extend(sg)
+            else:
+                out.extend(sg.stroke(i) for i in range(len(sg)))
+        self._segs = [out]
+        return out
+
+    @strokes.setter
+    def strokes(self, value):
+        self._segs = [list(value)]
+
     def __len__(self):
-        return len(self.strokes)
+        return sum(len(sg) for sg in self._segs)
 
     def __iter__(self):
         return iter(self.strokes)
 
+    def _tail_list(self):
+        if not self._segs or not isinstance(self._segs[-1], list):
+            self._segs.append([])
+        return self._segs[-1]
+
     def add(self, stroke: Stroke) -> Stroke:
         if not isinstance(stroke, Stroke):
             raise InputError(f"Drawing.add expects a Stroke, got {type(stroke).__name__}.")
-        self.strokes.append(stroke)
+        segs = self._segs
+        (segs[-1] if segs and type(segs[-1]) is list else self._tail_list()).append(stroke)
         return stroke
 
     def add_polyline(self, pts, **attrs) -> Stroke:
@@ -146,10 +396,118 @@ class Drawing:
         for s in strokes:
             self.add(s)
 
+    def add_many(self, points, counts=None, *, kind="polyline", width=0.25, widths=None,
+                 color=(0.0, 0.0, 0.0), fill=None, closed=False, layer="TextArt", source="",
+                 style="") -> range:
+        """Add S strokes at once (packed; no Stroke objects are made).  Returns the range of
+        their indices in :attr:`strokes`.
+
+        ``points``: a list of ``(n_i, 2)`` arrays, or one ``(N, 2)`` array with ``counts (S,)``
+        (stroke i = the next ``counts[i]`` rows).  ``kind``: 'polyline' | 'cubic' | bool array
+        (True = cubic) per stroke.  ``width``: scalar or ``(S,)``.  ``widths``: None, a list of
+        per-stroke arrays (None entries allowed), or one flat array aligned with the points
+        (one width per vertex of every stroke).  ``color``: rgb or ``(S, 3)``.  ``fill``: None,
+        rgb, ``(S, 3)`` with NaN rows for no fill, or a list with None entries.  ``closed``:
+        bool or ``(S,)``.  ``layer``/``style``: one str; ``source``: str or list of S str.
+        Validation is the same as :class:`Stroke` (kinds, 3k+1 points, width counts, colours);
+        NaN coordinates are reported by :meth:`validate`, as for single strokes."""
+        if counts is None:
+            chains = [np.asarray(p, dtype=float).reshape(-1, 2) for p in points]
+            counts = np.fromiter(map(len, chains), np.int64, len(chains))
+            pts = np.concatenate(chains) if chains else np.zeros((0, 2))
+        else:
+            pts = np.asarray(points, dtype=float).reshape(-1, 2)
+            counts = np.asarray(counts, dtype=np.int64).reshape(-1)
+            if np.any(counts < 0) or int(counts.sum()) != len(pts):
+                raise InputError(f"add_many: counts sum to {int(counts.sum())} but there are {len(pts)} points.")
+        S = len(counts)
+        if S == 0:
+            return range(len(self), len(self))
+        P = Packed()
+        P.pts = pts
+        P.start = np.zeros(S + 1, np.int64)
+        np.cumsum(counts, out=P.start[1:])
+        if isinstance(kind, str):
+            if kind not in ("polyline", "cubic"):
+                raise InputError(f"stroke kind must be 'polyline' or 'cubic', got {kind!r}.")
+            P.cubic = np.full(S, kind == "cubic")
+        else:
+            P.cubic = _per_stroke(kind, S, "kind", bool)
+        badc = P.cubic & ((counts - 1) % 3 != 0)
+        if badc.any():
+            raise InputError(f"a cubic stroke needs 3k+1 points, got {int(counts[badc][0])}.")
+        P.width = _per_stroke(width, S, "width")
+        if widths is None:
+            P.has_widths = np.zeros(S, bool)
+            P.wvals, P.wstart = np.zeros(0), np.zeros(S + 1, np.int64)
+        elif isinstance(widths, (list, tuple)) and any(w is None or np.ndim(w) > 0 for w in widths):
+            if len(widths) != S:
+                raise InputError(f"add_many: {len(widths)} width arrays for {S} strokes.")
+            ws = [None if w is None else np.asarray(w, dtype=float).reshape(-1) for w in widths]
+            P.has_widths = np.array([w is not None for w in ws])
+            wn = np.array([0 if w is None else len(w) for w in ws], np.int64)
+            P.wstart = np.zeros(S + 1, np.int64)
+            np.cumsum(wn, out=P.wstart[1:])
+            P.wvals = np.concatenate([w for w in ws if w is not None]) if P.has_widths.any() else np.zeros(0)
+            nodes = np.where(P.cubic, (counts - 1) // 3 + 1, counts)
+            bad = P.has_widths & (wn != counts) & ~(P.cubic & (wn == nodes))
+            if bad.any():
+                i = int(np.flatnonzero(bad)[0])
+                raise InputError(f"stroke has {int(wn[i])} widths for {int(counts[i])} points.")
+        else:
+            w = np.asarray(widths, dtype=float).reshape(-1)
+            if len(w) != len(pts):
+                raise InputError(f"add_many: {len(w)} widths for {len(pts)} points (give one per vertex, or a list per stroke).")
+            P.wvals, P.wstart, P.has_widths = w.copy(), P.start.copy(), np.ones(S, bool)
+        P.color, _ = _colors(color, S, "stroke colour")
+        P.fill, P.has_fill = _colors(fill, S, "fill colour", allow_none=True)
+        P.closed = _per_stroke(closed, S, "closed", bool)
+        layer = str(layer)
+        names = self.layers()
+        if layer not in names:
+            names.append(layer)
+        P.layer = np.zeros(S, np.int64)
+        P.layer_names = [layer]
+        if isinstance(source, str):
+            P.source = str(source)
+        else:
+            P.source = [str(x) for x in source]
+            if len(P.source) != S:
+                raise InputError(f"add_many: {len(P.source)} sources for {S} strokes.")
+        P.style = str(style)
+        n0 = len(self)
+        self._segs.append(P)
+        return range(n0, n0 + S)
+
+    def packed(self) -> Packed:
+        """All strokes as one :class:`Packed` (layers in first-use order)."""
+        names = []
+        parts = []
+        for sg in self._segs:
+            if isinstance(sg, list):
+                parts.append(Packed.from_strokes(sg, names))
+            else:
+                p = Packed.__new__(Packed)
+                for k in Packed.__slots__:
+                    setattr(p, k, getattr(sg, k))
+                nm = sg.layer_names[0]
+                if nm not in names:
+                    names.append(nm)
+                p.layer = np.full(len(sg), names.index(nm), np.int64)
+                parts.append(p)
+        if len(parts) == 1:
+            parts[0].layer_names = names
+            return parts[0]
+        return Packed.concat(parts, names)
+
     def layers(self) -> list[str]:
         seen = {}
-        for s in self.strokes:
-            seen.setdefault(s.layer, None)
+        for sg in self._segs:
+            if isinstance(sg, list):
+                for s in sg:
+                    seen.setdefault(s.layer, None)
+            elif len(sg):
+                seen.setdefault(sg.layer_names[0], None)
         return list(seen)
 
     def by_layer(self) -> dict:
@@ -158,34 +516,52 @@ class Drawing:
             out[s.layer].append(s)
         return out
 
-    def bbox(self):
+    def bbox(self, packed=None):
         """``(2, 2)`` ink box in page mm (None for an empty drawing)."""
-        if not self.strokes:
+        P = self.packed() if packed is None else packed
+        S = len(P)
+        if not S:
             return None
-        b = np.array([s.bbox() for s in self.strokes])
-        return np.stack([b[:, 0].min(0), b[:, 1].max(0)])
+        nonempty = np.diff(P.start) > 0
+        if not nonempty.all():
+            raise ValueError("zero-size array to reduction operation minimum which has no identity")
+        lo = np.minimum.reduceat(P.pts, P.start[:-1], axis=0)
+        hi = np.maximum.reduceat(P.pts, P.start[:-1], axis=0)
+        mw = P.max_width()
+        hw = np.where(~P.has_fill | (mw > 0), mw / 2, 0.0)[:, None]
+        return np.stack([(lo - hw).min(0), (hi + hw).max(0)])
 
     def pen(self, transform=None, **attrs):
         """A fontTools-style pen adding one stroke per contour with ``attrs`` (see
         :class:`DrawingPen`)."""
         return DrawingPen(self, transform=transform, **attrs)
 
-    def validate(self):
-        """Raise :class:`OutputError` if the drawing cannot be written."""
+    def validate(self, packed=None):
+        """Raise :class:`OutputError` if the drawing cannot be written; returns :meth:`packed`."""
         w, h = self.page_size
         if not (w > 0 and h > 0):
             raise OutputError("page size must be positive.")
-        if not self.strokes:
+        if not len(self):
             raise OutputError("the drawing is empty: nothing to write.")
-        for i, s in enumerate(self.strokes):
-            if not s.is_finite():
-                raise OutputError(f"stroke {i} (layer {s.layer!r}) has NaN or infinite coordinates or widths.")
-            if len(s.page) < 1:
-                raise OutputError(f"stroke {i} (layer {s.layer!r}) has no points.")
+        P = self.packed() if packed is None else packed
+        i = P.check_finite()
+        if i is not None:
+            raise OutputError(f"stroke {i} (layer {P.layer_names[P.layer[i]]!r}) has NaN or infinite coordinates or widths.")
+        e = np.flatnonzero(np.diff(P.start) < 1)
+        if e.size:
+            i = int(e[0])
+            raise OutputError(f"stroke {i} (layer {P.layer_names[P.layer[i]]!r}) has no points.")
+        return P
 
     def stats(self):
-        return {"strokes": len(self.strokes), "layers": self.layers(),
-                "segments": int(sum(s.n_segments for s in self.strokes))}
+        segs = 0
+        for sg in self._segs:
+            if isinstance(sg, list):
+                segs += sum(s.n_segments for s in sg)
+            else:
+                c = np.diff(sg.start)
+                segs += int(np.where(sg.cubic, (c - 1) // 3, c - 1).sum())
+        return {"strokes": len(self), "layers": self.layers(), "segments": int(segs)}
 
 
 class DrawingPen(BasePen):
@@ -264,4 +640,4 @@ class DrawingPen(BasePen):
         self.added.append(s)
 
 
-__all__ = ["Stroke", "Drawing", "DrawingPen", "RecordingPen"]
+__all__ = ["Stroke", "Drawing", "DrawingPen", "Packed", "RecordingPen"]

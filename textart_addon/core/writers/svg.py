@@ -7,7 +7,10 @@ from __future__ import annotations
 
 from xml.sax.saxutils import escape, quoteattr
 
-from . import fmt, hex_color, stroke_outline, write_text_atomic
+import numpy as np
+
+from . import (PathItems, fmt, fmt_many, hex_color, hex_colors, outline_items, render_items,
+               stroke_outline, write_text_atomic)
 
 
 def _path_d(pts, h, kind, closed):
@@ -49,9 +52,18 @@ def _stroke_elements(s, h):
     return out
 
 
-def svg_string(drawing):
-    """The SVG document of ``drawing`` as a string (validated)."""
-    drawing.validate()
+_PRE = ("", "M", "C", "L", " ")
+
+
+def _svg_codes(l, cubic, closed):
+    x = np.where(l == 0, 1, np.where(cubic, np.where((l - 1) % 3 == 0, 2, 4), np.where(l == 1, 3, 4)))
+    pre = np.stack([x, np.full_like(x, 4)], 1)
+    return pre, np.zeros_like(pre)
+
+
+def svg_bytes(drawing):
+    """The SVG document of ``drawing`` as UTF-8 bytes (validated)."""
+    P = drawing.validate()
     w, h = drawing.page_size
     lines = ['<?xml version="1.0" encoding="UTF-8" standalone="no"?>',
              f'<svg xmlns="http://www.w3.org/2000/svg" '
@@ -61,19 +73,66 @@ def svg_string(drawing):
     if drawing.background is not None:
         lines.append(f'<rect id="background" x="0" y="0" width="{fmt(w)}" height="{fmt(h)}" '
                      f'fill="{hex_color(drawing.background)}" stroke="none"/>')
-    for k, (name, strokes) in enumerate(drawing.by_layer().items()):
-        lines.append(f'<g id="layer{k + 1}" inkscape:groupmode="layer" inkscape:label={quoteattr(name)} '
-                     f'stroke-linecap="round" stroke-linejoin="round">')
-        for s in strokes:
-            lines.extend(_stroke_elements(s, h))
-        lines.append("</g>")
-    lines.append("</svg>")
-    return "\n".join(lines) + "\n"
+    S = len(P)
+    order = np.argsort(P.layer, kind="stable")
+    rank = np.empty(S, np.int64)
+    rank[order] = np.arange(S)
+    var = P.variable_width()
+    cw = P.const_width()
+    col = hex_colors(P.color)
+    fil = hex_colors(P.fill)
+    items = PathItems()
+    # layer groups as empty items around their strokes
+    for k, name in enumerate(P.layer_names):
+        sel = np.flatnonzero(P.layer[order] == k)
+        if not sel.size:
+            continue
+        items.add(int(sel[0]), -1, 0, 0, False, True,
+                  [f'<g id="layer{k + 1}" inkscape:groupmode="layer" inkscape:label={quoteattr(name)} '
+                   f'stroke-linecap="round" stroke-linejoin="round">\n'], [""])
+        items.add(int(sel[-1]), 1 << 40, 0, 0, False, True, [""], ["</g>\n"])
+    # constant width: stroked (with or without fill), or fill only
+    cst = ~var
+    ws = np.flatnonzero(cst & (cw > 0))
+    if ws.size:
+        wstr = fmt_many(cw[ws])
+        z = P.closed[ws].tolist()
+        hf = P.has_fill[ws].tolist()
+        tails = [f'{"Z" if zc else ""}" fill="{fil[i] if f else "none"}" stroke="{col[i]}" stroke-width="{wv}"/>\n'
+                 for i, zc, f, wv in zip(ws.tolist(), z, hf, wstr)]
+        items.add(rank[ws], 0, P.start[ws], np.diff(P.start)[ws], P.cubic[ws], P.closed[ws],
+                  ['<path d="'] * ws.size, tails)
+    fo = np.flatnonzero(cst & ~(cw > 0) & P.has_fill)
+    if fo.size:
+        tails = [f'{"Z" if zc else ""}" fill="{fil[i]}" stroke="none"/>\n'
+                 for i, zc in zip(fo.tolist(), P.closed[fo].tolist())]
+        items.add(rank[fo], 0, P.start[fo], np.diff(P.start)[fo], P.cubic[fo], P.closed[fo],
+                  ['<path d="'] * fo.size, tails)
+    extra = []
+    vi = np.flatnonzero(var)
+    if vi.size:
+        outline_items(P, rank, vi, items,
+                      lambda i: '<path d="', lambda i: f'Z" fill="{fil[i]}" stroke="none"/>\n',
+                      lambda i, j: '<path d="' if j == 0 else "",
+                      lambda i, j, k: "Z" + (f'" fill="{col[i]}" fill-rule="nonzero" stroke="none"/>\n'
+                                             if j == k - 1 else ""),
+                      extra)
+    pts = np.concatenate([P.pts] + extra) if extra else P.pts
+    pre = "\n".join(lines) + "\n"
+    return render_items(items, pts, lambda q: np.stack([q[:, 0], h - q[:, 1]], 1), _PRE, ("",),
+                        _svg_codes, preamble=pre, postamble="</svg>\n")
+
+
+def svg_string(drawing):
+    """The SVG document of ``drawing`` as a string (validated)."""
+    return svg_bytes(drawing).decode("utf-8")
 
 
 def write_svg(drawing, path_or_stream):
     """Write ``drawing`` as SVG to a path (atomically) or a text stream; returns the path."""
-    return write_text_atomic(path_or_stream, svg_string(drawing))
+    if hasattr(path_or_stream, "write"):
+        return write_text_atomic(path_or_stream, svg_string(drawing))
+    return write_text_atomic(path_or_stream, svg_bytes(drawing), binary=True)
 
 
-__all__ = ["write_svg", "svg_string"]
+__all__ = ["write_svg", "svg_string", "svg_bytes"]
