@@ -49,6 +49,7 @@ __all__ = ["compose_curve", "compose_curves", "compose_batch", "compose_symbolic
 
 _MAX_INTERP_DEGREE = 18          # evaluate-and-invert up to here (||B^-1||_inf ~ 2e5 at 18)
 _SPLIT_EPS = 1e-12               # split parameters closer than this (in t) are merged
+_FUSED_CHUNK = 16000           # pieces x (d+1) per batch of compose_to_cubics (cache-sized)
 
 
 # ============================================================================ composition kernels
@@ -724,7 +725,7 @@ def compose_to_cubics(surface, curves, tol, projection=None, world=False, max_de
     else:
         order = np.argsort(patch, kind="stable")
         groups = np.split(order, np.flatnonzero(np.diff(patch[order])) + 1)
-    chunk = max(128, 40000 // (d + 1))
+    chunk = max(64, _FUSED_CHUNK // (d + 1))
     acc_c, acc_w, acc_i, acc_e = [], [], [], []
     hard_h, hard_w, hard_i = [], [], []
     for grp in groups:
