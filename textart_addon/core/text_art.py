@@ -47,6 +47,7 @@ TEXT_OPTIONS = {
     "fill": (False, "filled text: solid glyphs whose ink area follows the tone"),
     "dark": (False, "light text on a dark background (Fig. 11)"),
     "color": (False, "colour shading (Fig. 10: blue material, red specular)"),
+    "color_floor": (0.35, "colour mode: thinnest outline as a fraction of max_width (lit colours stay visible)"),
     "clip_partial": (False, "draw the visible parts of symbols that cross the visibility boundary"),
     "points3d": (False, "give every stroke its world control points on the surface (Stroke.points3d; "
                          "the Blender layer sets this)"),
@@ -410,7 +411,8 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
                   for l in lights]
     if keep.size:
         inten = _sh.shade(shader, P, N, V, lights, params)
-        rgb = _sh.shade_rgb(shader, P, N, V, lights, params) if use_color else None
+        rgb = (_sh.shade_rgb(shader, P, N, V, lights, params.with_(clip=False))
+               if use_color else None)                            # unclipped: keeps the hue
     else:
         inten, rgb = np.zeros(0), None
     t0 = tick("shading", t0)
@@ -430,11 +432,19 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
         f = 1.0 - f
     ink = (1.0, 1.0, 1.0) if dark else (0.0, 0.0, 0.0)
     paper = (0.0, 0.0, 0.0) if dark else (1.0, 1.0, 1.0)
+    wlo = wmin
     if rgb is not None:
-        # colour ink: the hue of the shaded colour at full strength (the tone is carried by the
-        # width); on white paper slightly darkened so thin lit strokes stay visible
-        hue = rgb / np.maximum(rgb.max(axis=1, keepdims=True), 1e-6)
+        # colour ink follows the shaded colour (shade_rgb) at full strength: its hue, scaled so
+        # the brightest channel is 1 (on white paper slightly darkened). The tone is still
+        # carried by the width, but the width has a floor (``color_floor`` x max width) so that
+        # the lit strokes -- where the specular highlight is -- stay wide enough to show colour.
+        sat = rgb - 0.6 * rgb.min(axis=1, keepdims=True)       # more saturated: red reads red
+        hue = sat / np.maximum(sat.max(axis=1, keepdims=True), 1e-6)
         col = hue if dark else np.clip(hue * 0.85, 0, 1)
+        fl = float(opt["color_floor"])
+        if not 0.0 <= fl <= 1.0:
+            raise InputError(f"color_floor must be in [0, 1], got {fl}")
+        wlo = max(wmin, fl * wmax)
     else:
         col = None
 
@@ -487,7 +497,7 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     n_strokes = 0
     if segk.size:
         n_strokes = _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f,
-                          wmin, wmax, ink, paper, col, bool(opt["fill"]), vis_piece,
+                          wlo, wmax, ink, paper, col, bool(opt["fill"]), vis_piece,
                           opt["output_curves"], lib, list(scene_names(scene, surfaces)), w3)
     t0 = tick("drawing", t0)
     report(1.0, "done")
@@ -509,7 +519,7 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     # per drawn glyph: page position of its centre, requested ink amount (0..1), width, intensity
     drawing.meta["text_glyphs"] = {
         "page": camera.project(centers[keep]) if keep.size else np.zeros((0, 2)),
-        "ink": np.asarray(f, dtype=float), "width": wmin + (wmax - wmin) * np.clip(f, 0, 1),
+        "ink": np.asarray(f, dtype=float), "width": wlo + (wmax - wlo) * np.clip(f, 0, 1),
         "intensity": np.asarray(inten, dtype=float), "chars": [lay.chars[i] for i in keep],
     }
     return drawing, stats
