@@ -379,7 +379,8 @@ def _ranges(starts, counts):
 
 
 def outline_items(P, order_rank, var_idx, items, head_fill, tail_fill, head_ol, tail_ol, extra):
-    """Add the items of the variable-width strokes ``var_idx`` (fill path + outline polygons).
+    """Add the items of the variable-width strokes ``var_idx`` (fill path unless ``head_fill``
+    is None, then the outline polygons with sub-keys 1..k).
     Outline points are appended to ``extra`` (list of arrays) after ``len(P.pts)`` + already
     collected ones."""
     from ..drawing import _flatten
@@ -387,7 +388,7 @@ def outline_items(P, order_rank, var_idx, items, head_fill, tail_fill, head_ol, 
     for i in var_idx.tolist():
         r = int(order_rank[i])
         a, b = int(P.start[i]), int(P.start[i + 1])
-        if P.has_fill[i]:
+        if P.has_fill[i] and head_fill is not None:
             items.add(r, 0, a, b - a, bool(P.cubic[i]), True, [head_fill(i)], [tail_fill(i)])
         Pf, Wf = _flatten(P.pts[a:b], bool(P.cubic[i]), P.node_widths(i))
         polys = stroke_outline(Pf, Wf, closed=bool(P.closed[i]))

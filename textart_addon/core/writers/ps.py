@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from . import fmt, stroke_outline, write_text_atomic
+from . import PathItems, fmt, fmt_many, outline_items, render_items, stroke_outline, write_text_atomic
 
 PT_PER_MM = 72.0 / 25.4
 
@@ -35,12 +35,12 @@ def _rgb(c):
     return f"{fmt(c[0], 4)} {fmt(c[1], 4)} {fmt(c[2], 4)} rgb"
 
 
-def ps_string(drawing, eps=False):
-    """The PostScript (or EPS) program of ``drawing`` as a string (validated)."""
-    drawing.validate()
+def ps_bytes(drawing, eps=False):
+    """The PostScript (or EPS) program of ``drawing`` as UTF-8 bytes (validated)."""
+    P = drawing.validate()
     w, h = drawing.page_size
     if eps:
-        bb = drawing.bbox()
+        bb = drawing.bbox(P)
         lo = np.maximum(bb[0], 0.0) if drawing.background is None else np.zeros(2)
         hi = np.minimum(bb[1], [w, h]) if drawing.background is None else np.array([w, h])
         if np.any(hi <= lo):
@@ -67,38 +67,66 @@ def ps_string(drawing, eps=False):
           "1 setlinecap 1 setlinejoin"]
     if drawing.background is not None:
         L += [_rgb(drawing.background), f"0 0 {fmt(w)} {fmt(h)} rectfill"]
-    for name, strokes in drawing.by_layer().items():
-        L.append(f"% layer: {name.replace(chr(10), ' ')}")
-        for s in strokes:
-            if s.variable_width:
-                if s.fill is not None:
-                    L.append(_rgb(s.fill))
-                    L += _path(s.page, s.kind, True)
-                    L.append("f")
-                P, W = s.flatten()
-                polys = stroke_outline(P, W, closed=s.closed)
-                if polys:
-                    L.append(_rgb(s.color))
-                    for poly in polys:
-                        L += _path(poly, "polyline", True)
-                    L.append("f")
-                continue
-            width = s.node_widths()[0] if s.widths is not None and len(s.widths) else s.width
-            if s.fill is not None:
-                L.append(_rgb(s.fill))
-                L += _path(s.page, s.kind, True)
-                L.append("f")
-            if width > 0:
-                L += [_rgb(s.color), f"{fmt(width)} w"]
-                L += _path(s.page, s.kind, s.closed)
-                L.append("s")
-    L += ["grestore", "showpage", "%%Trailer", "%%EOF"]
-    return "\n".join(L) + "\n"
+    S = len(P)
+    order = np.argsort(P.layer, kind="stable")
+    rank = np.empty(S, np.int64)
+    rank[order] = np.arange(S)
+    var = P.variable_width()
+    cw = P.const_width()
+    cs = fmt_many(P.color.reshape(-1), 4)
+    col = [f"{r} {g} {b} rgb\n" for r, g, b in zip(cs[0::3], cs[1::3], cs[2::3])]
+    fl = np.flatnonzero(P.has_fill)
+    fs = fmt_many(P.fill[fl].reshape(-1), 4)
+    fil = dict(zip(fl.tolist(), (f"{r} {g} {b} rgb\n" for r, g, b in zip(fs[0::3], fs[1::3], fs[2::3]))))
+    items = PathItems()
+    for k, name in enumerate(P.layer_names):
+        sel = np.flatnonzero(P.layer[order] == k)
+        if sel.size:
+            items.add(int(sel[0]), -1, 0, 0, False, True, [f"% layer: {name.replace(chr(10), ' ')}\n"], [""])
+    cst = ~var
+    cnt = np.diff(P.start)
+    fi = np.flatnonzero(P.has_fill)                  # fill pass (constant and variable width)
+    if fi.size:
+        items.add(rank[fi], 0, P.start[fi], cnt[fi], P.cubic[fi], True,
+                  [fil[i] for i in fi.tolist()], ["h\nf\n"] * fi.size)
+    ws = np.flatnonzero(cst & (cw > 0))
+    if ws.size:
+        wstr = fmt_many(cw[ws])
+        items.add(rank[ws], 1, P.start[ws], cnt[ws], P.cubic[ws], P.closed[ws],
+                  [f"{col[i]}{wv} w\n" for i, wv in zip(ws.tolist(), wstr)],
+                  ["h\ns\n" if z else "s\n" for z in P.closed[ws].tolist()])
+    extra = []
+    vi = np.flatnonzero(var)
+    if vi.size:
+        outline_items(P, rank, vi, items, None, None,
+                      lambda i, j: col[i] if j == 0 else "",
+                      lambda i, j, k: "h\nf\n" if j == k - 1 else "h\n", extra)
+    pts = np.concatenate([P.pts] + extra) if extra else P.pts
+    body = render_items(items, pts, lambda q: q, ("",), _POST, _ps_codes,
+                        preamble="\n".join(L) + "\n",
+                        postamble="\n".join(["grestore", "showpage", "%%Trailer", "%%EOF"]) + "\n")
+    return body
+
+
+_POST = (" ", " m\n", " c\n", " l\n")
+
+
+def _ps_codes(l, cubic, closed):
+    y = np.where(l == 0, 1, np.where(cubic, np.where(l % 3 == 0, 2, 0), 3))
+    post = np.stack([np.zeros_like(y), y], 1)
+    return np.zeros_like(post), post
+
+
+def ps_string(drawing, eps=False):
+    """The PostScript (or EPS) program of ``drawing`` as a string (validated)."""
+    return ps_bytes(drawing, eps).decode("utf-8")
 
 
 def write_ps(drawing, path_or_stream, eps=False):
     """Write ``drawing`` as PostScript (``eps=True``: EPS) to a path (atomically) or a stream."""
-    return write_text_atomic(path_or_stream, ps_string(drawing, eps=eps))
+    if hasattr(path_or_stream, "write"):
+        return write_text_atomic(path_or_stream, ps_string(drawing, eps=eps))
+    return write_text_atomic(path_or_stream, ps_bytes(drawing, eps=eps), binary=True)
 
 
-__all__ = ["write_ps", "ps_string", "PT_PER_MM"]
+__all__ = ["write_ps", "ps_string", "ps_bytes", "PT_PER_MM"]
