@@ -166,6 +166,10 @@ def _ranges(starts, counts):
     return np.arange(tot, dtype=np.int64) + np.repeat(starts - off, counts)
 
 
+_ATTRS = __import__("operator").attrgetter("page", "kind", "closed", "width", "widths", "color",
+                                           "fill", "layer")
+
+
 class Packed:
     """All strokes of a drawing (or of one bulk block) in flat arrays, in stroke order.
 
@@ -246,36 +250,40 @@ class Packed:
         P = Packed()
         S = len(strokes)
         names = {} if layer_names is None else {n: i for i, n in enumerate(layer_names)}
-        pages = [s.page for s in strokes]
+        if S:
+            pages, kinds, closed, width, ws, cols, fills, lays = zip(*map(_ATTRS, strokes))
+        else:
+            pages = kinds = closed = width = ws = cols = fills = lays = ()
         n = np.fromiter(map(len, pages), np.int64, S)
         P.start = np.zeros(S + 1, np.int64)
         np.cumsum(n, out=P.start[1:])
         P.pts = np.concatenate(pages).reshape(-1, 2) if S else np.zeros((0, 2))
-        P.cubic = np.fromiter((s.kind == "cubic" for s in strokes), bool, S)
-        P.closed = np.fromiter((s.closed for s in strokes), bool, S)
-        P.width = np.fromiter((s.width for s in strokes), float, S)
-        ws = [s.widths for s in strokes]
+        P.cubic = np.array(kinds, dtype=object) == "cubic" if S else np.zeros(0, bool)
+        P.closed = np.array(closed, dtype=bool)
+        P.width = np.array(width, dtype=float)
         P.has_widths = np.fromiter((w is not None for w in ws), bool, S)
-        wn = np.fromiter((0 if w is None else len(w) for w in ws), np.int64, S)
         P.wstart = np.zeros(S + 1, np.int64)
-        np.cumsum(wn, out=P.wstart[1:])
-        P.wvals = np.concatenate([w for w in ws if w is not None]) if P.has_widths.any() else np.zeros(0)
-        cols = [s.color for s in strokes]
+        if P.has_widths.any():
+            wn = np.fromiter((0 if w is None else len(w) for w in ws), np.int64, S)
+            np.cumsum(wn, out=P.wstart[1:])
+            P.wvals = np.concatenate([w for w in ws if w is not None])
+        else:
+            P.wvals = np.zeros(0)
         P.color = np.array(cols, dtype=float).reshape(S, 3)
-        fills = [s.fill for s in strokes]
         P.has_fill = np.fromiter((f is not None for f in fills), bool, S)
         P.fill = np.zeros((S, 3))
         if P.has_fill.any():
             P.fill[P.has_fill] = np.array([f for f in fills if f is not None], dtype=float).reshape(-1, 3)
-        lay = np.empty(S, np.int64)
-        for i, s in enumerate(strokes):
-            k = names.get(s.layer)
+        get = names.get
+        lay = []
+        for nm in lays:
+            k = get(nm)
             if k is None:
-                k = names[s.layer] = len(names)
+                k = names[nm] = len(names)
                 if layer_names is not None:
-                    layer_names.append(s.layer)
-            lay[i] = k
-        P.layer = lay
+                    layer_names.append(nm)
+            lay.append(k)
+        P.layer = np.array(lay, dtype=np.int64)
         P.layer_names = list(names) if layer_names is None else layer_names
         P.source = [s.source for s in strokes]
         P.style = [s.style for s in strokes]
