@@ -261,3 +261,30 @@ def test_cubic_approximation_errors():
         cp.cubic_approximation(np.ones((1, 4, 4)), 0.0)
     with pytest.raises(GeometryError, match=r"page matrix must have shape \(3, 4\)"):
         cp.cubic_approximation(np.ones((1, 4, 4)), 1.0, np.eye(4))
+
+
+@pytest.mark.parametrize("rational", [False, True])
+def test_compose_to_cubics_matches_two_step_path_and_bound(rational):
+    """The fused kernel gives the cubics of compose_curves + to_cubics (same Hermite cubics),
+    within the tolerance of the exact projected composition, and world cubics whose end points
+    are exact surface points."""
+    rng = np.random.default_rng(5 + rational)
+    S = rand_surface(rng, rational=rational)
+    C = to_domain(S, rng.uniform(0, 1, (60, 4, 2)))
+    projection = page_matrix_perspective()
+    tol = 1e-3 * S.size * 3.0
+    B = cp.compose_curves(S, C)
+    ref = B.to_cubics(tol, projection)
+    fit = cp.compose_to_cubics(S, C, tol, projection, world=True)
+    assert fit.cubics.shape == ref.cubics.shape
+    np.testing.assert_allclose(fit.cubics, ref.cubics, atol=1e-9 * S.size * 30)
+    np.testing.assert_array_equal(fit.curve_index, ref.curve_index)
+    err = measured_cubic_error(B.homogeneous, fit, projection)
+    assert err.max() <= tol
+    # t ranges tile every curve's [0, 1]; world end points are S(C(t))
+    for c in range(C.shape[0]):
+        tr = fit.t_range[fit.curve_index == c]
+        assert tr[0, 0] == 0 and tr[-1, 1] == 1 and np.allclose(tr[1:, 0], tr[:-1, 1])
+    t = fit.t_range[:, 0]
+    uv = bz.de_casteljau(C[fit.curve_index], t)
+    np.testing.assert_allclose(fit.world[:, 0], S.evaluate(uv[:, 0], uv[:, 1]), atol=1e-9 * S.size)

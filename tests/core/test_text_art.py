@@ -201,3 +201,63 @@ def test_ink_density_correlates_with_tone(tmp_path):
     pear = np.corrcoef(x, y)[0, 1]
     spear = np.corrcoef(rank(x), rank(y))[0, 1]
     assert pear >= 0.85 and spear >= 0.85, (pear, spear)
+
+
+def test_strokes_carry_source_glyph_and_points3d_on_the_surface():
+    """source = the surface's scene name, glyph name in meta; with points3d=True every stroke's
+    world control points have on-curve nodes exactly on that surface, projecting to the page
+    nodes, and handles that agree with the page cubic."""
+    S = models.load("teapot")[:4]
+    cam = Camera.from_view(S, (1.0, -2.0, 1.0), ortho=False)
+    names = [f"patch{i}" for i in range(len(S))]
+    sc = Scene(S, cam, [Light.directional((1.0, -1.0, 2.0))], names=names)
+    d, st = render_text(sc, lines=10, points3d=True)
+    assert len(d.strokes) > 20
+    by_name = dict(zip(names, S))
+    for stroke in d.strokes[::7]:
+        assert stroke.source in by_name
+        assert stroke.meta["glyph"] and isinstance(stroke.meta["char"], str)
+        P3 = stroke.points3d
+        assert P3.shape == (len(stroke.page), 3)
+        nodes = P3[0::3]
+        # nodes project exactly onto the page nodes (same composed end points)
+        np.testing.assert_allclose(cam.project(nodes), stroke.page[0::3], atol=1e-9)
+    # on the exact (rational) unit sphere the nodes have norm 1 and handles are tangent
+    sp = _scene("sphere", ortho=False)
+    ds, _ = render_text(sp, lines=8, points3d=True)
+    assert ds.strokes[0].source == sp.names[0]
+    P3 = np.concatenate([s.points3d[0::3] for s in ds.strokes])
+    assert np.abs(np.linalg.norm(P3, axis=1) - 1.0).max() < 1e-9
+    st0 = ds.strokes[0]
+    tang = st0.points3d[1] - st0.points3d[0]
+    assert abs(np.dot(tang, st0.points3d[0])) < 1e-6 * np.linalg.norm(tang) + 1e-12
+    d0, _ = render_text(sc, lines=10)
+    assert all(s.points3d is None for s in d0.strokes)
+    assert [len(s.page) for s in d0.strokes] == [len(s.page) for s in d.strokes]
+
+
+def test_zoom_is_a_page_space_crop():
+    sc = _scene("sphere", ortho=False)
+    d1, st1 = render_text(sc, lines=12)
+    w, h = sc.camera.page_size
+    c = (0.5 * w + 10.0, 0.5 * h - 5.0)
+    d2, st2 = render_text(sc, lines=12, zoom=3.0, zoom_center=c)
+    g1, g2 = d1.meta["text_glyphs"]["page"], d2.meta["text_glyphs"]["page"]
+    # glyph centres map by p' = page centre + 3 (p - c); fewer glyphs (off-page ones dropped)
+    assert 0 < st2["glyphs"] < st1["glyphs"]
+    mapped = np.array([0.5 * w, 0.5 * h]) + 3.0 * (g1 - np.array(c))
+    dist = np.sqrt(((g2[:, None] - mapped[None]) ** 2).sum(-1)).min(axis=1)
+    assert np.median(dist) < 1e-6
+    # every kept glyph centre is on the page (grown by a few line heights)
+    assert (g2[:, 0] > -4 * st2["page_line_height_mm"]).all() and (g2[:, 0] < w + 4 * st2["page_line_height_mm"]).all()
+
+
+def test_colour_mode_width_floor_shows_the_highlight():
+    sc = _scene()
+    d, st = render_text(sc, lines=16, color=True, shader="specular", color_floor=0.4)
+    wmin, wmax = st["widths_mm"]
+    w = np.array([s.width for s in d.strokes])
+    assert w.min() >= 0.4 * wmax - 1e-12
+    cols = np.array([s.color for s in d.strokes])
+    red = cols[:, 0] > cols[:, 2]
+    assert red.any() and w[red].min() >= 0.4 * wmax - 1e-12

@@ -28,7 +28,7 @@ from .errors import InputError, LayoutError, RenderError
 from .font import load_font, default_text, Font
 from .layout import plan_layout
 
-__all__ = ["render_text", "TEXT_OPTIONS", "compose_glyph_segments", "fig10_params"]
+__all__ = ["render_text", "TEXT_OPTIONS", "compose_glyph_segments", "fig10_params", "zoomed_camera"]
 
 # extra options of render_text (name: (default, help)); also declared to the CLI pipeline
 TEXT_OPTIONS = {
@@ -51,6 +51,10 @@ TEXT_OPTIONS = {
     "clip_partial": (False, "draw the visible parts of symbols that cross the visibility boundary"),
     "points3d": (False, "give every stroke its world control points on the surface (Stroke.points3d; "
                          "the Blender layer sets this)"),
+    "zoom": (1.0, "close-up (Fig. 12): magnify the picture by this factor about zoom_center, "
+                  "a page-space crop of the camera (exact: the page map stays projective)"),
+    "zoom_center": (None, "page point (x_mm, y_mm) of the un-zoomed picture that becomes the page "
+                          "centre (default: the page centre)"),
     "zbuffer_resolution": (500, "core z-buffer resolution (the paper used 500x500)"),
     "light_distance": (1.5, "distance shader with only directional lights: point light this many "
                             "model sizes from the centre, toward the light"),
@@ -70,6 +74,9 @@ def add_cli_arguments(parser):
     g.add_argument("--min-width", type=float, help="outline width (mm) of the lightest tone")
     g.add_argument("--max-width", type=float, help="outline width (mm) of the darkest tone")
     g.add_argument("--no-repeat", action="store_true", help="lay the text out once (Eq. 4.2) instead of repeating it")
+    g.add_argument("--zoom", type=float, help="close-up: magnify the picture by FACTOR (page-space crop)")
+    g.add_argument("--zoom-center", type=float, nargs=2, metavar=("X_MM", "Y_MM"),
+                   help="page point (mm, origin bottom-left) of the un-zoomed picture to centre the close-up on")
 
 
 def options_from_args(args):
@@ -86,10 +93,37 @@ def options_from_args(args):
             out[key] = True
     if g("no_repeat"):
         out["repeat"] = False
-    for k in ("min_width", "max_width"):
+    for k in ("min_width", "max_width", "zoom"):
         if g(k) is not None:
             out[k] = float(g(k))
+    if g("zoom_center") is not None:
+        out["zoom_center"] = tuple(float(x) for x in g("zoom_center"))
     return out
+
+
+def zoomed_camera(camera, zoom=1.0, center=None):
+    """The camera cropped in page space: page point ``center`` (mm; default the page centre)
+    goes to the page centre and the picture is magnified ``zoom`` times about it. Exact (a
+    similarity applied to the projective page matrix); depth is unchanged."""
+    from .camera import Camera
+    k = float(zoom)
+    if not (np.isfinite(k) and k > 0):
+        raise InputError(f"zoom must be a positive number, got {zoom}")
+    w, h = camera.page_size
+    if center is None:
+        cx, cy = 0.5 * w, 0.5 * h
+    else:
+        try:
+            cx, cy = (float(x) for x in center)
+        except (TypeError, ValueError):
+            raise InputError(f"zoom_center must be (x_mm, y_mm), got {center!r}") from None
+        if not (np.isfinite(cx) and np.isfinite(cy)):
+            raise InputError(f"zoom_center must be finite, got {center!r}")
+    if k == 1.0 and center is None:
+        return camera
+    Z = np.array([[k, 0.0, 0.5 * w - k * cx], [0.0, k, 0.5 * h - k * cy], [0.0, 0.0, 1.0]])
+    return Camera(Z @ camera.page_matrix, camera.depth_row, camera.page_size, camera.is_ortho,
+                  camera.eye, camera.forward, getattr(camera, "up", None))
 
 
 # ----------------------------------------------------------------------------- small helpers
@@ -316,7 +350,8 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
             progress(float(frac), msg)
 
     surfaces = list(scene.surfaces)
-    camera = scene.camera
+    camera = zoomed_camera(scene.camera, options.get("zoom", 1.0) if options.get("zoom") is not None else 1.0,
+                           options.get("zoom_center"))
     if not surfaces:
         raise InputError("the scene has no surfaces to draw")
     fnt = font if isinstance(font, Font) else load_font(font)
@@ -376,6 +411,13 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     if opt["clip_partial"]:
         # also compose glyphs whose centre is hidden but a corner of their box is visible
         vis = vis | _corners_visible(lay, surfaces, fnt, depth_map)
+    # off-page glyphs (close-ups) are not composed: centre farther than 4 line heights outside
+    if G:
+        pg = camera.project(centers)
+        lh_mm = lay.line_height * np.asarray(camera.mm_per_world(centers), dtype=float)
+        pw, ph = camera.page_size
+        mg = 4.0 * lh_mm
+        vis &= ((pg[:, 0] > -mg) & (pg[:, 0] < pw + mg) & (pg[:, 1] > -mg) & (pg[:, 1] < ph + mg))
     keep = np.flatnonzero(vis)
     normals = np.zeros((keep.size, 3))                             # of the kept glyphs only
     ks = lay.surface[keep]
