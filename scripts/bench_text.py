@@ -21,11 +21,11 @@ def add_arguments(parser):
                         help="also run with this many times the glyphs (0 to skip)")
 
 
-def _once(scene, line_height, depth_map, svg_path):
+def _once(scene, line_height, depth_map, svg_path, **kw):
     from textart_addon.core.text_art import render_text
     from textart_addon.core.writers.svg import write_svg
     t = time.perf_counter()
-    d, st = render_text(scene, line_height=line_height, shader="cosine", depth_map=depth_map)
+    d, st = render_text(scene, line_height=line_height, shader="cosine", depth_map=depth_map, **kw)
     t_render = time.perf_counter() - t
     write_svg(d, svg_path)
     return t_render, time.perf_counter() - t, st
@@ -54,6 +54,11 @@ def run(args):
     dm = zbuffer(scene.surfaces, scene.camera, resolution=500)
     t_z = time.perf_counter() - t
     med, med_render, st = _measure(scene, lh, args.runs, svg, dm)
+    # the Blender layer's option: world control points on every stroke (render only)
+    t = time.perf_counter()
+    from textart_addon.core.text_art import render_text
+    render_text(scene, line_height=lh, shader="cosine", depth_map=dm, points3d=True)
+    t_p3 = time.perf_counter() - t
     tracemalloc.start()
     _once(scene, lh, dm, svg)
     peak = tracemalloc.get_traced_memory()[1]
@@ -65,6 +70,8 @@ def run(args):
         "zbuffer_seconds": t_z,
         "seconds_median": med + t_z, "seconds_render_median": med_render,
         "seconds_stages": st["seconds"], "svg_bytes": os.path.getsize(svg),
+        "seconds_render_points3d": t_p3,
+        "seconds_svg_median": med - med_render,
         "peak_memory_mb": peak / 2 ** 20, "goal_seconds": 1.0,
     }
     if args.scale_test and args.scale_test > 1:
