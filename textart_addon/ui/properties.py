@@ -155,7 +155,8 @@ def render_options(settings):
                 font = bpy.path.abspath(prefs.default_font)
         opt.update(text=text_of(settings), font=font,
                    direction=settings.text_direction.lower(), letter_spacing=settings.spacing,
-                   color=bool(settings.colour_shading))
+                   color=bool(settings.colour_shading),
+                   points3d=bool(settings.on_surface))   # strokes carry exact 3D points on the surface
         if settings.lines > 0:
             opt["lines"] = settings.lines
         elif settings.line_height > 0:
