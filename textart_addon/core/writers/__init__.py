@@ -204,107 +204,18 @@ def write_text_atomic(path_or_stream, text, binary=False):
 
 
 # ---------------------------------------------------------------------------- outlines
-def _unit_normals(d):
-    n = np.linalg.norm(d, axis=1, keepdims=True)
-    d = d / np.where(n > 0, n, 1.0)
-    return np.stack([-d[:, 1], d[:, 0]], 1), d
-
-
-def _arc(c, r, a0, a1, n):
-    """Points on a circle from angle a0 to a1 (exclusive ends), n steps."""
-    if n <= 1:
-        return np.zeros((0, 2))
-    t = np.linspace(a0, a1, n + 1)[1:-1]
-    return c + r * np.stack([np.cos(t), np.sin(t)], 1)
-
-
-def stroke_outline(points, widths, closed=False, arc_step_deg=30.0):
-    """Filled outline polygons of a variable-width centreline.
+def stroke_outline(points, widths, closed=False, arc_step_deg=30.0, miter_limit=2.0):
+    """Filled outline polygons of one variable-width centreline (see :mod:`.outline`).
 
     ``points (n, 2)``, ``widths (n,)`` full widths.  Returns a list of ``(m, 2)`` closed polygons
-    (counter-clockwise; fill them with the nonzero rule).  Offsets use per-vertex half-widths with
-    the averaged normal at joins (miter clamped to 2× the half-width), round-ish outer joins at
-    sharp turns, and round caps on open strokes."""
-    P = np.asarray(points, dtype=float)
-    W = np.asarray(widths, dtype=float) / 2.0
-    # drop consecutive duplicates
-    keep = np.ones(len(P), bool)
-    if len(P) > 1:
-        keep[1:] = np.linalg.norm(np.diff(P, axis=0), axis=1) > 1e-9
-    P, W = P[keep], W[keep]
-    if closed and len(P) > 2 and np.linalg.norm(P[0] - P[-1]) < 1e-9:
-        P, W = P[:-1], W[:-1]
-    W = np.maximum(W, 0.0)
-    step = np.radians(arc_step_deg)
-    if len(P) == 1:
-        r = W[0]
-        if r <= 0:
-            return []
-        n = max(8, int(np.ceil(2 * np.pi / step)))
-        t = np.linspace(0, 2 * np.pi, n, endpoint=False)
-        return [P[0] + r * np.stack([np.cos(t), np.sin(t)], 1)]
-    if closed and len(P) >= 3:
-        Pn = np.vstack([P, P[:1]])
-        seg = np.diff(Pn, axis=0)                    # n segments, seg i from P[i] to P[i+1]
-        nrm, tan = _unit_normals(seg)
-        prev = np.roll(np.arange(len(P)), 1)
-        left, right = _joins(P, W, nrm[prev], nrm, tan[prev], tan, step)
-        return [np.vstack(left), np.vstack(right)[::-1]]
-    seg = np.diff(P, axis=0)
-    nrm, tan = _unit_normals(seg)
-    n_in = np.vstack([nrm[:1], nrm])                  # incoming normal at each vertex
-    n_out = np.vstack([nrm, nrm[-1:]])
-    t_in = np.vstack([tan[:1], tan])
-    t_out = np.vstack([tan, tan[-1:]])
-    left, right = _joins(P, W, n_in, n_out, t_in, t_out, step)
-    # caps: start (from right side around the back to left), end (left -> right around the front)
-    a_end = np.arctan2(n_out[-1, 1], n_out[-1, 0])
-    ncap = max(2, int(np.ceil(np.pi / step)))
-    end_cap = _arc(P[-1], W[-1], a_end, a_end - np.pi, ncap)
-    a_st = np.arctan2(-n_in[0, 1], -n_in[0, 0])
-    start_cap = _arc(P[0], W[0], a_st, a_st - np.pi, ncap)
-    poly = np.vstack(left + [end_cap, np.vstack(right)[::-1], start_cap])
-    return [poly]
-
-
-def _joins(P, W, n_in, n_out, t_in, t_out, step):
-    """Per-vertex offset points on the left and right sides (lists of (k, 2) arrays)."""
-    left, right = [], []
-    for i in range(len(P)):
-        p, w = P[i], W[i]
-        a, b = n_in[i], n_out[i]
-        m = a + b
-        mn = np.linalg.norm(m)
-        cross = a[0] * b[1] - a[1] * b[0]          # > 0: turning left
-        cosang = float(np.clip(np.dot(a, b), -1, 1))
-        if mn < 1e-9:                               # 180° turn
-            m = t_in[i]
-            mn = 1.0
-        m = m / mn
-        # miter length 1/cos(half angle), clamped
-        c_half = max(np.dot(m, a), 1e-6)
-        miter = min(1.0 / c_half, 2.0)
-        turn = np.arccos(cosang)
-        if turn < np.radians(35):
-            left.append((p + w * m * miter)[None])
-            right.append((p - w * m * miter)[None])
-            continue
-        n_arc = max(1, int(np.ceil(turn / step)))
-        if cross > 0:          # turning left: outer side is the right
-            left.append((p + w * m * miter)[None])
-            aa = np.arctan2(-a[1], -a[0])
-            bb = np.arctan2(-b[1], -b[0])
-            bb = aa + ((bb - aa + np.pi) % (2 * np.pi) - np.pi)
-            arc = np.vstack([p - w * a, _arc(p, w, aa, bb, n_arc + 1), p - w * b])
-            right.append(arc)
-        else:                  # turning right: outer side is the left
-            aa = np.arctan2(a[1], a[0])
-            bb = np.arctan2(b[1], b[0])
-            bb = aa + ((bb - aa + np.pi) % (2 * np.pi) - np.pi)
-            arc = np.vstack([p + w * a, _arc(p, w, aa, bb, n_arc + 1), p + w * b])
-            left.append(arc)
-            right.append((p - w * m * miter)[None])
-    return left, right
+    (fill them with the nonzero rule): one for an open stroke (sides, round caps), two rings for
+    a closed one, a circle for a single point (none when its width is 0)."""
+    from .outline import outlines
+    P = np.asarray(points, dtype=float).reshape(-1, 2)
+    Wd = np.broadcast_to(np.asarray(widths, dtype=float).reshape(-1), (len(P),))
+    q, ps, _, _ = outlines(P, np.array([0, len(P)]), Wd, np.array([bool(closed)]),
+                           arc_step_deg=arc_step_deg, miter_limit=miter_limit)
+    return [q[ps[j]:ps[j + 1]] for j in range(len(ps) - 1)]
 
 
 def hex_color(c):
@@ -380,30 +291,28 @@ def _ranges(starts, counts):
 
 def outline_items(P, order_rank, var_idx, items, head_fill, tail_fill, head_ol, tail_ol, extra):
     """Add the items of the variable-width strokes ``var_idx`` (fill path unless ``head_fill``
-    is None, then the outline polygons with sub-keys 1..k).
+    is None, then the outline polygons with sub-keys 1..k), all strokes at once.
     Outline points are appended to ``extra`` (list of arrays) after ``len(P.pts)`` + already
     collected ones."""
-    from ..drawing import _flatten
+    from .outline import flatten_packed, outlines
+    var_idx = np.asarray(var_idx, np.int64)
     base = len(P.pts) + sum(len(x) for x in extra)
-    for i in var_idx.tolist():
-        r = int(order_rank[i])
-        a, b = int(P.start[i]), int(P.start[i + 1])
-        if P.has_fill[i] and head_fill is not None:
-            items.add(r, 0, a, b - a, bool(P.cubic[i]), True, [head_fill(i)], [tail_fill(i)])
-        Pf, Wf = _flatten(P.pts[a:b], bool(P.cubic[i]), P.node_widths(i))
-        polys = stroke_outline(Pf, Wf, closed=bool(P.closed[i]))
-        if not polys:
-            continue
-        k = len(polys)
-        starts, cnt = [], []
-        for poly in polys:
-            starts.append(base)
-            cnt.append(len(poly))
-            base += len(poly)
-            extra.append(poly)
-        hs = [head_ol(i, 0)] + [head_ol(i, j) for j in range(1, k)]
-        ts = [tail_ol(i, j, k) for j in range(k)]
-        items.add(r, np.arange(1, k + 1), starts, cnt, False, True, hs, ts)
+    if head_fill is not None:
+        fi = var_idx[P.has_fill[var_idx]]
+        if fi.size:
+            items.add(order_rank[fi], 0, P.start[fi], np.diff(P.start)[fi], P.cubic[fi], True,
+                      [head_fill(i) for i in fi.tolist()], [tail_fill(i) for i in fi.tolist()])
+    Pf, sf, Wf = flatten_packed(P, var_idx)
+    q, ps, owner, sub = outlines(Pf, sf, Wf, P.closed[var_idx])
+    if not len(owner):
+        return
+    extra.append(q)
+    own = var_idx[owner]
+    k = np.bincount(owner, minlength=len(var_idx))[owner]
+    ol, sl, kl = own.tolist(), sub.tolist(), k.tolist()
+    items.add(order_rank[own], sub + 1, base + ps[:-1], np.diff(ps), False, True,
+              [head_ol(i, j) for i, j in zip(ol, sl)],
+              [tail_ol(i, j, kk) for i, j, kk in zip(ol, sl, kl)])
 
 
 from .svg import write_svg, svg_string          # noqa: E402
