@@ -28,6 +28,9 @@ width_noise   relative noise on the widths (width mode, default 0.25)
 wobble        hand-drawn perturbation amplitude in mm (Section V; default 0)
 output        'polyline' | 'cubic';  tolerance (page mm, default 0.05)
 visibility    True/False; zbuffer_resolution (default 1200)
+grazing_bias  slope-scaled depth bias (pixels × tan θ, from the exact normal at each sample) that
+              closes hidden gaps of a curve between visible samples, seen at grazing angles near
+              silhouettes (default 0.5; 0 = the plain depth test); grazing_max_tan (default 20)
 shininess, specular, diffuse, ambient, gamma, bias: shader coefficients (ShadingParams)
 field         callable(points (N,3)) -> intensity (N,): a trivariate shader δ(x, y, z)
 point_light   (x, y, z) world position of an extra point light ('point' shader, Fig. 13:
@@ -70,7 +73,7 @@ _DEFAULTS = dict(direction="u", reverse=(), object_density=None, constant=False,
                  wobble=0.0, wobble_length=6.0, output="polyline", tolerance=0.05,
                  visibility=True, zbuffer_resolution=1200, seg_len=0.1, vis_step=0.8,
                  field=None, color=(0.0, 0.0, 0.0), layer="hatch", point_gamma=4.0,
-                 point_light=None)
+                 point_light=None, grazing_bias=0.5, grazing_max_tan=20.0)
 _SHADING_KEYS = ("ambient", "diffuse", "specular", "shininess", "bias", "gamma", "distance_ref")
 
 
@@ -264,6 +267,52 @@ def _sample_pieces(cov, M, tol, vis_step):
             "n_chains": int(chain[-1]) + 1, "curve": curve[order][0:0]}
 
 
+def _sample_visibility(cov, smp, depth_map, normal_bias=0.5, max_tan=20.0):
+    """Visibility ``bool (P,)`` of the samples of :func:`_sample_pieces`.
+
+    The plain depth test (:meth:`DepthMap.visible`) breaks front curves into dashes where they are
+    seen at grazing angles: the map's interpolated depth there may be less than the true surface
+    depth by up to a pixel's worth of slope.  The exact normal at each sample (its (patch, s, t)
+    are known) gives that slope: a hidden stretch of a chain is made visible when every sample of
+    it passes the test with the slope-scaled bias ``normal_bias × pixel × tan θ`` and it lies
+    between visible samples of the same chain.  Restricting the bias to such gaps keeps it from
+    uncovering back-facing points just behind a silhouette or surfaces just behind an occluder
+    (where the plain test is right).  Returns ``(vis, vis_biased)``."""
+    W = smp["world"]
+    vis = depth_map.visible(W)
+    if normal_bias <= 0 or vis.all() or not vis.any():
+        return vis, vis
+    _, N = cov.points_normals(smp["cs"], smp["t"])
+    vb = depth_map.visible(W, normals=N, normal_bias=normal_bias, max_tan=max_tan)
+    vb |= vis
+    ch = smp["chain"]
+    P = vis.size
+    # maximal hidden runs within a chain
+    hid = ~vis
+    brk = np.ones(P, dtype=bool)
+    brk[1:] = (ch[1:] != ch[:-1]) | vis[:-1]
+    start = hid & brk
+    rid = np.cumsum(start) - 1
+    idx = np.nonzero(hid)[0]
+    if idx.size == 0:
+        return vis, vb
+    r = rid[idx]
+    nr = int(r.max()) + 1
+    first = np.full(nr, P, dtype=np.intp)
+    last = np.full(nr, -1, dtype=np.intp)
+    np.minimum.at(first, r, idx)
+    np.maximum.at(last, r, idx)
+    all_b = np.ones(nr, dtype=bool)
+    np.logical_and.at(all_b, r, vb[idx])
+    left_ok = (first > 0) & (ch[np.maximum(first - 1, 0)] == ch[first]) & vis[np.maximum(first - 1, 0)]
+    right_ok = (last < P - 1) & (ch[np.minimum(last + 1, P - 1)] == ch[last]) \
+        & vis[np.minimum(last + 1, P - 1)]
+    fill = all_b & left_ok & right_ok
+    out = vis.copy()
+    out[idx[fill[r]]] = True
+    return out, vb
+
+
 def _refine_transitions(cov, M, smp, vis, depth_map, iters=7):
     """Bisection between consecutive samples of a chain whose visibility differs.
 
@@ -376,7 +425,8 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
         t0 = time.perf_counter()
         P = smp["page"].shape[0]
         if vis_on:
-            vis = depth_map.visible(smp["world"])
+            vis, _ = _sample_visibility(cov, smp, depth_map, float(o["grazing_bias"]),
+                                        float(o["grazing_max_tan"]))
             k_ins, pg_ins, w_ins = _refine_transitions(cov, M, smp, vis, depth_map)
         else:
             vis = np.ones(P, dtype=bool)
@@ -480,6 +530,9 @@ CLI_OPTIONS = [
     ("--hatch-wobble", "wobble", dict(type=float, default=None, help="hand-drawn wobble amplitude mm")),
     ("--hatch-output", "output", dict(choices=["polyline", "cubic"], default=None)),
     ("--hatch-no-visibility", "visibility", dict(action="store_false", default=None)),
+    ("--hatch-grazing-bias", "grazing_bias", dict(type=float, default=None,
+                                                  help="slope bias (pixels x tan θ) closing gaps "
+                                                       "of curves at grazing angles (default 0.5; 0 off)")),
     ("--hatch-point-light", "point_light", dict(type=float, nargs=3, default=None,
                                                 metavar=("X", "Y", "Z"),
                                                 help="point light position (world) for --shader point")),

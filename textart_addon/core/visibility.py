@@ -141,17 +141,36 @@ class DepthMap:
             return out.reshape(shp), rng.reshape(shp)
         return out.reshape(shp)
 
-    def visible(self, points, offset=None):
+    def visible(self, points, offset=None, normals=None, normal_bias=1.0, max_tan=20.0):
         """``bool (N,)``: True where the points (pushed toward the viewer by ``offset × scale``)
         are not behind the map's surface.  Points outside the page give ``self.outside``;
-        points behind the camera are hidden."""
+        points behind the camera are hidden.
+
+        ``normals (N, 3)`` (optional, the true surface normals at the points): a slope-scaled
+        bias from the point's own surface — the depth may exceed the map by ``normal_bias ×
+        pixel world size × tan θ`` (θ between normal and view direction, ``tan θ`` clamped at
+        ``max_tan``), the most a plane through the point changes its depth across a pixel, so
+        front surfaces seen at grazing angles do not hide themselves.  Default: no such bias."""
         p = np.asarray(points, dtype=float)
         shp = p.shape[:-1]
         p = p.reshape(-1, 3)
         off = self.offset if offset is None else float(offset)
-        pp = p + (off * self.scale) * self.camera.view_dirs(p)
+        vd = self.camera.view_dirs(p)
+        pp = p + (off * self.scale) * vd
         q = self.camera.project(pp)
         d = self.camera.depth(pp)
+        if normals is not None and normal_bias > 0:
+            n = np.asarray(normals, dtype=float).reshape(-1, 3)
+            if n.shape[0] != p.shape[0]:
+                raise RenderError(f"normals must match the points, got {n.shape[0]} normals for "
+                                  f"{p.shape[0]} points.")
+            c = np.abs(np.sum(n * vd, axis=1))
+            c = np.where(np.isfinite(c), c, 1.0)
+            c = np.clip(c, 0.0, 1.0)
+            sn = np.sqrt(np.maximum(1.0 - c * c, 0.0))
+            tan = np.minimum(sn / np.maximum(c, 1e-300), float(max_tan))
+            px_world = max(self.mm_per_px) / self.camera.mm_per_world(p)
+            d = d - float(normal_bias) * px_world * tan
         if self.slope > 0:
             # slope-scaled bias: where the map's depth changes fast across a pixel (grazing views,
             # silhouettes) a point on the surface may sit up to one pixel's depth change behind
