@@ -211,3 +211,91 @@ def test_ghostscript_accepts_eps_of_every_stroke_kind(tmp_path):
     write_ps(d, tmp_path / "e.eps", eps=True)
     img = _gs(tmp_path / "e.eps", tmp_path / "e.pgm", eps=True)
     assert (img < 0.5).mean() > 0.01
+
+
+def _area(poly):
+    x, y = poly[:, 0], poly[:, 1]
+    return 0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+@pytest.mark.parametrize("angle", [0.0, 0.7, 2.0])
+def test_outline_of_straight_constant_width_stroke_has_exact_width(angle):
+    from textart_addon.core.writers import stroke_outline
+    w, L = 1.3, 25.0
+    u = np.array([np.cos(angle), np.sin(angle)])
+    pts = np.array([3.0, 4.0]) + np.linspace(0, L, 9)[:, None] * u
+    polys = stroke_outline(pts, np.full(9, w))
+    assert len(polys) == 1
+    # two round caps of 6 chords each make a regular 12-gon of radius w/2: area 3 (w/2)^2
+    assert _area(polys[0]) == pytest.approx(L * w + 3 * (w / 2) ** 2, rel=1e-12)
+    n = np.array([-u[1], u[0]])
+    off = (polys[0] - pts[0]) @ n
+    assert off.max() == pytest.approx(w / 2, abs=1e-12) and off.min() == pytest.approx(-w / 2, abs=1e-12)
+
+
+def test_outline_honours_per_vertex_widths():
+    from textart_addon.core.writers import stroke_outline
+    # straight: the two sides are exactly w_i apart at vertex i
+    x = np.linspace(0, 40, 21)
+    w = 0.2 + 2 * np.abs(np.sin(x / 7))
+    pts = np.c_[x, 0.5 * x + 1]
+    poly = stroke_outline(pts, w)[0]
+    n = np.array([-0.5, 1.0]) / np.hypot(0.5, 1.0)
+    for p, wi in zip(pts, w):
+        d = poly - p
+        side = d[np.abs(d @ np.array([n[1], -n[0]])) < 1e-9] @ n     # points on the normal through p
+        assert side.max() - side.min() == pytest.approx(wi, abs=1e-9)
+        assert side.max() == pytest.approx(wi / 2, abs=1e-9)
+    # gently curved: left and right offsets of each vertex are w_i / cos(turn/2) apart
+    t = np.linspace(0, 1.5, 31)
+    pts = np.c_[20 * np.cos(t), 20 * np.sin(t)]
+    w = np.linspace(0.3, 2.5, 31)
+    poly = stroke_outline(pts, w)[0]
+    r = np.hypot(poly[:, 0], poly[:, 1])
+    ang = np.arctan2(poly[:, 1], poly[:, 0])
+    half = np.cos((t[1] - t[0]) / 2)
+    for ti, wi in zip(t[1:-1], w[1:-1]):
+        on = np.abs(ang - ti) < 1e-9
+        assert on.sum() == 2
+        assert r[on].max() - r[on].min() == pytest.approx(wi / half, rel=1e-9)
+
+
+def test_packed_outlines_match_single_stroke_outlines_and_have_no_spikes():
+    from textart_addon.core.writers import stroke_outline
+    from textart_addon.core.writers.outline import outlines
+    rng = np.random.default_rng(3)
+    strokes = [(rng.uniform(0, 50, (k, 2)), rng.uniform(0.1, 2.0, k), c)
+               for k, c in ((5, False), (1, False), (7, True), (2, True), (12, False), (3, True))]
+    strokes.append((np.array([[0, 0], [0, 0], [5, 0], [5, 0], [10, 2.0]]), np.array([1, 1, 2, 2, 1.0]), False))
+    strokes.append((np.array([[0, 0], [10, 0], [0, 0.0]]), np.array([1, 1, 1.0]), False))   # 180° turn
+    pts = np.concatenate([s[0] for s in strokes])
+    start = np.cumsum([0] + [len(s[0]) for s in strokes])
+    q, ps, owner, sub = outlines(pts, start, np.concatenate([s[1] for s in strokes]),
+                                 np.array([s[2] for s in strokes]))
+    got = {}
+    for j in range(len(owner)):
+        got.setdefault(int(owner[j]), []).append(q[ps[j]:ps[j + 1]])
+    for i, (p, w, c) in enumerate(strokes):
+        single = stroke_outline(p, w, closed=c)
+        assert len(single) == len(got[i]) == (2 if c and len(p) >= 3 else 1)
+        for a, b in zip(single, got[i]):
+            np.testing.assert_array_equal(a, b)
+        # every outline point is within miter_limit (2) half-widths of the centreline vertices
+        for poly in got[i]:
+            dist = np.min(np.linalg.norm(poly[:, None] - p[None], axis=2) / (w[None] / 2), axis=1)
+            assert dist.max() <= 2.0 + 1e-9
+
+
+def test_flatten_packed_matches_per_stroke_flatten():
+    from textart_addon.core.drawing import _flatten
+    from textart_addon.core.writers.outline import flatten_packed
+    d = _drawing()
+    d.add_cubic([[5, 75], [10, 78], [15, 72], [20, 75], [25, 70], [30, 75], [35, 79]], widths=[0.5, 2.0, 1.0])
+    d.add_cubic([[5, 5], [10, 8], [15, 2], [20, 5]], widths=[0.5, 1, 1.5, 2.0])
+    P = d.validate()
+    idx = np.arange(len(P))
+    pts, start, W = flatten_packed(P, idx)
+    for i in idx.tolist():
+        ep, ew = _flatten(P.page(i), bool(P.cubic[i]), P.node_widths(i))
+        np.testing.assert_allclose(pts[start[i]:start[i + 1]], ep, atol=1e-12)
+        np.testing.assert_allclose(W[start[i]:start[i + 1]], ew, atol=1e-12)
