@@ -31,6 +31,8 @@ visibility    True/False; zbuffer_resolution (default 1200)
 grazing_bias  slope-scaled depth bias (pixels × tan θ, from the exact normal at each sample) that
               closes hidden gaps of a curve between visible samples, seen at grazing angles near
               silhouettes (default 0.5; 0 = the plain depth test); grazing_max_tan (default 20)
+grazing_cos   visible stretches whose samples all see background and have |n·v| below this are
+              dropped (back curves popping out behind a silhouette; default 0.1; 0 = keep)
 shininess, specular, diffuse, ambient, gamma, bias: shader coefficients (ShadingParams)
 field         callable(points (N,3)) -> intensity (N,): a trivariate shader δ(x, y, z)
 point_light   (x, y, z) world position of an extra point light ('point' shader, Fig. 13:
@@ -73,7 +75,8 @@ _DEFAULTS = dict(direction="u", reverse=(), object_density=None, constant=False,
                  wobble=0.0, wobble_length=6.0, output="polyline", tolerance=0.05,
                  visibility=True, zbuffer_resolution=1200, seg_len=0.1, vis_step=0.8,
                  field=None, color=(0.0, 0.0, 0.0), layer="hatch", point_gamma=4.0,
-                 point_light=None, grazing_bias=0.5, grazing_max_tan=20.0)
+                 point_light=None, grazing_bias=0.5, grazing_max_tan=20.0,
+                 grazing_cos=0.1)
 _SHADING_KEYS = ("ambient", "diffuse", "specular", "shininess", "bias", "gamma", "distance_ref")
 
 
@@ -267,46 +270,69 @@ def _sample_pieces(cov, M, tol, vis_step):
             "n_chains": int(chain[-1]) + 1, "curve": curve[order][0:0]}
 
 
-def _sample_visibility(cov, smp, depth_map, normal_bias=0.5, max_tan=20.0):
-    """Visibility ``bool (P,)`` of the samples of :func:`_sample_pieces`.
-
-    The plain depth test (:meth:`DepthMap.visible`) breaks front curves into dashes where they are
-    seen at grazing angles: the map's interpolated depth there may be less than the true surface
-    depth by up to a pixel's worth of slope.  The exact normal at each sample (its (patch, s, t)
-    are known) gives that slope: a hidden stretch of a chain is made visible when every sample of
-    it passes the test with the slope-scaled bias ``normal_bias × pixel × tan θ`` and it lies
-    between visible samples of the same chain.  Restricting the bias to such gaps keeps it from
-    uncovering back-facing points just behind a silhouette or surfaces just behind an occluder
-    (where the plain test is right).  Returns ``(vis, vis_biased)``."""
-    W = smp["world"]
-    vis = depth_map.visible(W)
-    if normal_bias <= 0 or vis.all() or not vis.any():
-        return vis, vis
-    _, N = cov.points_normals(smp["cs"], smp["t"])
-    vb = depth_map.visible(W, normals=N, normal_bias=normal_bias, max_tan=max_tan)
-    vb |= vis
-    ch = smp["chain"]
-    P = vis.size
-    # maximal hidden runs within a chain
-    hid = ~vis
+def _runs(flag, ch):
+    """Maximal runs of ``flag`` within chains: ``(idx, rid, first, last)`` (sample indices, their
+    run ids, first/last sample of each run)."""
+    P = flag.size
     brk = np.ones(P, dtype=bool)
-    brk[1:] = (ch[1:] != ch[:-1]) | vis[:-1]
-    start = hid & brk
-    rid = np.cumsum(start) - 1
-    idx = np.nonzero(hid)[0]
-    if idx.size == 0:
-        return vis, vb
+    brk[1:] = (ch[1:] != ch[:-1]) | ~flag[:-1]
+    rid = np.cumsum(flag & brk) - 1
+    idx = np.nonzero(flag)[0]
     r = rid[idx]
-    nr = int(r.max()) + 1
+    nr = int(r.max()) + 1 if r.size else 0
     first = np.full(nr, P, dtype=np.intp)
     last = np.full(nr, -1, dtype=np.intp)
     np.minimum.at(first, r, idx)
     np.maximum.at(last, r, idx)
-    all_b = np.ones(nr, dtype=bool)
+    return idx, r, first, last
+
+
+def _sample_visibility(cov, smp, depth_map, normal_bias=0.5, max_tan=20.0, grazing_cos=0.1):
+    """Visibility ``bool (P,)`` of the samples of :func:`_sample_pieces`, without the dashes the
+    plain depth test (:meth:`DepthMap.visible`) leaves near silhouettes.  Returns ``(vis, vb)``.
+
+    Two kinds of dashes, both fixed with the exact normal at each sample (its (patch, s, t) are
+    known): (1) curves running on the back just behind a silhouette pop out in short stretches
+    whose samples project outside the rasterised outline (map background) — a maximal visible
+    stretch of a chain whose samples all see background and are all grazing (``|n·v| <
+    grazing_cos``) is dropped (a front curve there is kept: it continues into samples on the
+    map's surface); (2) front curves seen at grazing angles fail the test where the map's
+    interpolated depth is less than the true depth by up to a pixel's worth of slope — a hidden
+    stretch between visible samples of the same chain is made visible when every sample of it
+    passes the test with the slope-scaled bias ``normal_bias × pixel × tan θ`` (``vb``).
+    Restricting the bias to such gaps keeps it from uncovering back-facing points just behind
+    a silhouette or surfaces just behind an occluder, where the plain test is right."""
+    W = smp["world"]
+    vis = depth_map.visible(W)
+    if (normal_bias <= 0 and grazing_cos <= 0) or not vis.any():
+        return vis, vis
+    _, N = cov.points_normals(smp["cs"], smp["t"])
+    ch = smp["chain"]
+    P = vis.size
+    if grazing_cos > 0:
+        vd = depth_map.camera.view_dirs(W)
+        cosv = np.abs(np.sum(N * vd, axis=1))
+        q = depth_map.camera.project(W + (depth_map.offset * depth_map.scale) * vd)
+        z = depth_map.lookup(q)
+        lone = np.isinf(z) & (cosv < grazing_cos)
+        idx, r, first, last = _runs(vis, ch)
+        if idx.size:
+            all_lone = np.ones(first.size, dtype=bool)
+            np.logical_and.at(all_lone, r, lone[idx])
+            vis = vis.copy()
+            vis[idx[all_lone[r]]] = False
+    if normal_bias <= 0 or vis.all() or not vis.any():
+        return vis, vis
+    vb = depth_map.visible(W, normals=N, normal_bias=normal_bias, max_tan=max_tan) | vis
+    idx, r, first, last = _runs(~vis, ch)
+    if idx.size == 0:
+        return vis, vb
+    all_b = np.ones(first.size, dtype=bool)
     np.logical_and.at(all_b, r, vb[idx])
-    left_ok = (first > 0) & (ch[np.maximum(first - 1, 0)] == ch[first]) & vis[np.maximum(first - 1, 0)]
-    right_ok = (last < P - 1) & (ch[np.minimum(last + 1, P - 1)] == ch[last]) \
-        & vis[np.minimum(last + 1, P - 1)]
+    fm = np.maximum(first - 1, 0)
+    lp = np.minimum(last + 1, P - 1)
+    left_ok = (first > 0) & (ch[fm] == ch[first]) & vis[fm]
+    right_ok = (last < P - 1) & (ch[lp] == ch[last]) & vis[lp]
     fill = all_b & left_ok & right_ok
     out = vis.copy()
     out[idx[fill[r]]] = True
@@ -426,7 +452,7 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
         P = smp["page"].shape[0]
         if vis_on:
             vis, _ = _sample_visibility(cov, smp, depth_map, float(o["grazing_bias"]),
-                                        float(o["grazing_max_tan"]))
+                                        float(o["grazing_max_tan"]), float(o["grazing_cos"]))
             k_ins, pg_ins, w_ins = _refine_transitions(cov, M, smp, vis, depth_map)
         else:
             vis = np.ones(P, dtype=bool)
