@@ -299,3 +299,14 @@ def test_flatten_packed_matches_per_stroke_flatten():
         ep, ew = _flatten(P.page(i), bool(P.cubic[i]), P.node_widths(i))
         np.testing.assert_allclose(pts[start[i]:start[i + 1]], ep, atol=1e-12)
         np.testing.assert_allclose(W[start[i]:start[i + 1]], ew, atol=1e-12)
+
+
+def test_writers_reuse_a_given_packed_drawing(monkeypatch):
+    d = _drawing()
+    s, p = svg_string(d), ps_string(d)
+    P = d.packed()
+    calls = []
+    orig = type(d).packed
+    monkeypatch.setattr(type(d), "packed", lambda self: calls.append(1) or orig(self))
+    assert svg_string(d, packed=P) == s and ps_string(d, packed=P) == p and calls == []
+    assert svg_string(d) == s and calls == [1]

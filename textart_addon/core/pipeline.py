@@ -309,8 +309,9 @@ def write_temporaries(drawing, temps, svg=None, ps=None, png=None, dpi=150, stat
             jobs.append((check_path(path), kind))
     if not jobs:
         return temps
+    packed = None
     if drawing is not None and any(k != "stats" for _, k in jobs):
-        drawing.validate()
+        packed = drawing.validate()          # pack once; every writer reuses it
     try:
         for path, kind in jobs:
             d = os.path.dirname(os.path.abspath(path)) or "."
@@ -318,11 +319,12 @@ def write_temporaries(drawing, temps, svg=None, ps=None, png=None, dpi=150, stat
             os.close(fd)
             temps.append((tmp, path))
             if kind == "svg":
-                write_svg(drawing, tmp)
+                write_svg(drawing, tmp, packed=packed)
             elif kind == "ps":
-                write_ps(drawing, tmp, eps=path.lower().endswith((".eps", ".epsf", ".epsi")))
+                write_ps(drawing, tmp, eps=path.lower().endswith((".eps", ".epsf", ".epsi")),
+                         packed=packed)
             elif kind == "png":
-                write_png(drawing, tmp, dpi=dpi)
+                write_png(drawing, tmp, dpi=dpi, packed=packed)
             else:
                 data = dict(stats_data or {})
                 with open(tmp, "w", encoding="utf-8") as f:

@@ -20,7 +20,7 @@ def rsvg_available():
     return shutil.which("rsvg-convert")
 
 
-def write_png(drawing, path, dpi=150, background=None):
+def write_png(drawing, path, dpi=150, background=None, packed=None):
     """Rasterise ``drawing`` to ``path`` at ``dpi`` with rsvg-convert (atomic; raises
     :class:`OutputError` when rsvg-convert is missing or fails).  ``background``: RGB to put
     behind the drawing (default: the drawing's background, else white)."""
@@ -34,7 +34,7 @@ def write_png(drawing, path, dpi=150, background=None):
         raise OutputError(f"PNG resolution must be a number of dots per inch, got {dpi!r}.") from None
     if not (np.isfinite(dpi) and 1 <= dpi <= 4800):
         raise OutputError(f"PNG resolution must be between 1 and 4800 dpi, got {dpi:g}.")
-    text = svg_string(drawing)
+    text = svg_string(drawing, packed)
     p = check_path(path)
     bg = background if background is not None else (drawing.background or (1.0, 1.0, 1.0))
     d = os.path.dirname(os.path.abspath(p)) or "."

@@ -35,9 +35,10 @@ def _rgb(c):
     return f"{fmt(c[0], 4)} {fmt(c[1], 4)} {fmt(c[2], 4)} rgb"
 
 
-def ps_bytes(drawing, eps=False):
-    """The PostScript (or EPS) program of ``drawing`` as UTF-8 bytes (validated)."""
-    P = drawing.validate()
+def ps_bytes(drawing, eps=False, packed=None):
+    """The PostScript (or EPS) program of ``drawing`` as UTF-8 bytes (validated; ``packed``:
+    its :meth:`~..drawing.Drawing.packed` result, when the caller already has it)."""
+    P = drawing.validate(packed)
     w, h = drawing.page_size
     if eps:
         bb = drawing.bbox(P)
@@ -117,16 +118,17 @@ def _ps_codes(l, cubic, closed):
     return np.zeros_like(post), post
 
 
-def ps_string(drawing, eps=False):
+def ps_string(drawing, eps=False, packed=None):
     """The PostScript (or EPS) program of ``drawing`` as a string (validated)."""
-    return ps_bytes(drawing, eps).decode("utf-8")
+    return ps_bytes(drawing, eps, packed).decode("utf-8")
 
 
-def write_ps(drawing, path_or_stream, eps=False):
-    """Write ``drawing`` as PostScript (``eps=True``: EPS) to a path (atomically) or a stream."""
+def write_ps(drawing, path_or_stream, eps=False, packed=None):
+    """Write ``drawing`` as PostScript (``eps=True``: EPS) to a path (atomically) or a stream.
+    ``packed``: ``drawing.packed()`` if the caller has it (saves packing again)."""
     if hasattr(path_or_stream, "write"):
-        return write_text_atomic(path_or_stream, ps_string(drawing, eps=eps))
-    return write_text_atomic(path_or_stream, ps_bytes(drawing, eps=eps), binary=True)
+        return write_text_atomic(path_or_stream, ps_string(drawing, eps=eps, packed=packed))
+    return write_text_atomic(path_or_stream, ps_bytes(drawing, eps=eps, packed=packed), binary=True)
 
 
 __all__ = ["write_ps", "ps_string", "ps_bytes", "PT_PER_MM"]

@@ -61,9 +61,10 @@ def _svg_codes(l, cubic, closed):
     return pre, np.zeros_like(pre)
 
 
-def svg_bytes(drawing):
-    """The SVG document of ``drawing`` as UTF-8 bytes (validated)."""
-    P = drawing.validate()
+def svg_bytes(drawing, packed=None):
+    """The SVG document of ``drawing`` as UTF-8 bytes (validated; ``packed``: its
+    :meth:`~..drawing.Drawing.packed` result, when the caller already has it)."""
+    P = drawing.validate(packed)
     w, h = drawing.page_size
     lines = ['<?xml version="1.0" encoding="UTF-8" standalone="no"?>',
              f'<svg xmlns="http://www.w3.org/2000/svg" '
@@ -123,16 +124,17 @@ def svg_bytes(drawing):
                         _svg_codes, preamble=pre, postamble="</svg>\n")
 
 
-def svg_string(drawing):
+def svg_string(drawing, packed=None):
     """The SVG document of ``drawing`` as a string (validated)."""
-    return svg_bytes(drawing).decode("utf-8")
+    return svg_bytes(drawing, packed).decode("utf-8")
 
 
-def write_svg(drawing, path_or_stream):
-    """Write ``drawing`` as SVG to a path (atomically) or a text stream; returns the path."""
+def write_svg(drawing, path_or_stream, packed=None):
+    """Write ``drawing`` as SVG to a path (atomically) or a text stream; returns the path.
+    ``packed``: ``drawing.packed()`` if the caller has it (saves packing again)."""
     if hasattr(path_or_stream, "write"):
-        return write_text_atomic(path_or_stream, svg_string(drawing))
-    return write_text_atomic(path_or_stream, svg_bytes(drawing), binary=True)
+        return write_text_atomic(path_or_stream, svg_string(drawing, packed))
+    return write_text_atomic(path_or_stream, svg_bytes(drawing, packed), binary=True)
 
 
 __all__ = ["write_svg", "svg_string", "svg_bytes"]
