@@ -285,3 +285,66 @@ def test_progress_callback_can_cancel():
     with pytest.raises(KeyboardInterrupt):
         render_hatch(sc, density=0.01, progress=prog)
     assert all(0 <= f <= 1 for f, _ in seen)
+
+
+def test_depthmap_normal_bias_is_pixel_times_tan():
+    sc = _scene("sphere", ortho=True)
+    dm = zbuffer(sc.surfaces, sc.camera, resolution=400)
+    cam = sc.camera
+    # the sphere point in the middle of the picture, pushed back behind the map by off + 2 px
+    H, W = dm.shape
+    sx, sy = dm.mm_per_px
+    from textart_addon.core.camera import sample_surfaces
+    P = sample_surfaces(sc.surfaces, 40)
+    q = cam.project(P)
+    c = np.array(cam.page_size) / 2
+    p0 = P[np.argmin(np.linalg.norm(q - c, axis=1) + 1e3 * (cam.depth(P) > np.median(cam.depth(P))))]
+    vd = cam.view_dirs(p0[None])[0]
+    px_world = max(sx, sy) / float(cam.mm_per_world(p0[None])[0])
+    p = (p0 - (dm.offset * dm.scale + 2.0 * px_world) * vd)[None]
+    assert not dm.visible(p)[0]
+    n_front = vd[None]                                    # tan θ = 0: no bias
+    assert not dm.visible(p, normals=n_front)[0]
+    side = np.cross(vd, [0.0, 0.0, 1.0])
+    side /= np.linalg.norm(side)
+
+    def normal(tan):
+        n = vd + tan * side
+        return (n / np.linalg.norm(n))[None]
+    assert dm.visible(p, normals=normal(10.0), normal_bias=0.5)[0]       # allowance 5 px
+    assert not dm.visible(p, normals=normal(3.0), normal_bias=0.5)[0]    # 1.5 px
+    assert not dm.visible(p, normals=normal(100.0), normal_bias=0.5, max_tan=3.0)[0]
+    assert dm.visible(p, normals=-normal(10.0), normal_bias=0.5)[0]      # orientation-free
+    np.testing.assert_array_equal(dm.visible(P), dm.visible(P, normals=None))
+
+
+def _speck_stats(sc, **opts):
+    from textart_addon.core.hatch import _sample_pieces, _sample_visibility
+    from textart_addon.core.visibility import raycast_visible
+    covs, info = hatch_coverage(sc, density=0.02, constant=True, noise=0.0)
+    dm = zbuffer(sc.surfaces, sc.camera, resolution=1200)
+    agree, n, fv, specks = 0, 0, 0, 0
+    for cov in covs:
+        smp = _sample_pieces(cov, sc.camera.page_matrix, 0.05, 0.8)
+        v, _ = _sample_visibility(cov, smp, dm, **opts)
+        rc = raycast_visible(sc.surfaces, sc.camera, smp["world"])
+        agree += int((v == rc).sum())
+        fv += int((v & ~rc).sum())
+        n += v.size
+        # visible runs of at most 2 samples (specks / dashes)
+        ch = smp["chain"]
+        brk = np.ones(v.size, bool)
+        brk[1:] = (ch[1:] != ch[:-1]) | ~v[:-1]
+        rid = (np.cumsum(v & brk) - 1)[v]
+        specks += int((np.bincount(rid) <= 2).sum())
+    return agree / n, fv / n, specks
+
+
+def test_grazing_visibility_removes_specks_and_agrees_with_raycast():
+    from textart_addon.core.pipeline import build_scene
+    sc = build_scene(model="sphere")
+    a0, fv0, s0 = _speck_stats(sc, normal_bias=0.0, grazing_cos=0.0)     # the plain depth test
+    a1, fv1, s1 = _speck_stats(sc)                                       # defaults
+    assert a1 >= a0                     # measured 99.55 % -> 99.65 %
+    assert fv1 < 0.5 * fv0              # false-visible 0.195 % -> 0.028 %
+    assert s1 < 0.25 * s0                 # visible runs of <= 2 samples: 22 -> 1
