@@ -87,6 +87,17 @@ def run(args):
         r["svg"], svg = _median(lambda: svg_string(d), args.runs)
         r["ps"], ps = _median(lambda: ps_string(d), args.runs)
         r["eps"], eps = _median(lambda: ps_string(d, eps=True), 1)
+        P = d.validate()
+        vi = np.flatnonzero(P.variable_width())
+        if vi.size:                       # variable-width outline construction alone
+            from textart_addon.core.writers.outline import flatten_packed, outlines
+
+            def ol():
+                q, s0, w = flatten_packed(P, vi)
+                return outlines(q, s0, w, P.closed[vi])
+            r["outline_strokes"] = int(vi.size)
+            r["outline"], o = _median(ol, args.runs)
+            r["outline_points"] = int(len(o[0]))
         if args.png:
             p = os.path.join(args.dir, f"{name}.png")
             r["png"], _ = _median(lambda: write_png(d, p, dpi=150), args.runs)
