@@ -299,43 +299,55 @@ def _sample_visibility(cov, smp, depth_map, normal_bias=0.5, max_tan=20.0, grazi
     map's surface); (2) front curves seen at grazing angles fail the test where the map's
     interpolated depth is less than the true depth by up to a pixel's worth of slope — a hidden
     stretch between visible samples of the same chain is made visible when every sample of it
-    passes the test with the slope-scaled bias ``normal_bias × pixel × tan θ`` (``vb``).
+    passes the test with the slope-scaled bias ``normal_bias × pixel × tan θ`` (``vb``; only
+    computed for the samples of such gaps).
     Restricting the bias to such gaps keeps it from uncovering back-facing points just behind
     a silhouette or surfaces just behind an occluder, where the plain test is right."""
     W = smp["world"]
     vis = depth_map.visible(W)
     if (normal_bias <= 0 and grazing_cos <= 0) or not vis.any():
         return vis, vis
-    _, N = cov.points_normals(smp["cs"], smp["t"])
     ch = smp["chain"]
     P = vis.size
+    cam = depth_map.camera
+
+    def normals(sel):                     # exact unit normals at the samples ``sel``
+        return cov.points_normals(smp["cs"][sel], smp["t"][sel])[1]
     if grazing_cos > 0:
-        vd = depth_map.camera.view_dirs(W)
-        cosv = np.abs(np.sum(N * vd, axis=1))
-        q = depth_map.camera.project(W + (depth_map.offset * depth_map.scale) * vd)
-        z = depth_map.lookup(q)
-        lone = np.isinf(z) & (cosv < grazing_cos)
+        vd = cam.view_dirs(W)
+        z = depth_map.lookup(cam.project(W + (depth_map.offset * depth_map.scale) * vd))
         idx, r, first, last = _runs(vis, ch)
-        if idx.size:
-            all_lone = np.ones(first.size, dtype=bool)
+        all_bg = np.ones(first.size, dtype=bool)
+        np.logical_and.at(all_bg, r, np.isinf(z[idx]))
+        cand = idx[all_bg[r]]
+        if cand.size:
+            cosv = np.abs(np.sum(normals(cand) * vd[cand], axis=1))
+            lone = np.ones(P, dtype=bool)
+            lone[cand] = cosv < grazing_cos
+            all_lone = all_bg.copy()
             np.logical_and.at(all_lone, r, lone[idx])
             vis = vis.copy()
             vis[idx[all_lone[r]]] = False
     if normal_bias <= 0 or vis.all() or not vis.any():
         return vis, vis
-    vb = depth_map.visible(W, normals=N, normal_bias=normal_bias, max_tan=max_tan) | vis
     idx, r, first, last = _runs(~vis, ch)
     if idx.size == 0:
-        return vis, vb
-    all_b = np.ones(first.size, dtype=bool)
-    np.logical_and.at(all_b, r, vb[idx])
+        return vis, vis
     fm = np.maximum(first - 1, 0)
     lp = np.minimum(last + 1, P - 1)
     left_ok = (first > 0) & (ch[fm] == ch[first]) & vis[fm]
     right_ok = (last < P - 1) & (ch[lp] == ch[last]) & vis[lp]
-    fill = all_b & left_ok & right_ok
+    gap = left_ok & right_ok
+    cand = idx[gap[r]]
+    vb = vis.copy()
+    if cand.size == 0:
+        return vis, vb
+    vb[cand] = depth_map.visible(W[cand], normals=normals(cand), normal_bias=normal_bias,
+                                 max_tan=max_tan)
+    all_b = gap.copy()
+    np.logical_and.at(all_b, r, vb[idx])
     out = vis.copy()
-    out[idx[fill[r]]] = True
+    out[idx[all_b[r]]] = True
     return out, vb
 
 
