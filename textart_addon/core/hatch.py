@@ -510,6 +510,8 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
         groups = np.split(sel, bounds)
         names = scene.names
         surf_of_cs = cov.curve_surf[cov.cs_curve[cs_all]]
+        cubic = o["output"] == "cubic"
+        b_pts, b_w, b_src = [], [], []
         for g in groups:
             if g.size < 2:
                 continue
@@ -518,20 +520,15 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
                 continue
             if o["wobble"] > 0:
                 pts = _wobble(pts, float(o["wobble"]), float(o["wobble_length"]), rng)
-            OS = cov.surfaces[surf_of_cs[g[0]]]
-            name = names[OS.index]
-            attrs = dict(color=o["color"], layer=o["layer"], source=name, style="hatch")
+            b_pts.append(_catmull_rom(pts) if cubic else pts)
+            b_src.append(names[cov.surfaces[surf_of_cs[g[0]]].index])
             if width_mode:
-                w = widths[g]
-                if o["output"] == "cubic":
-                    drawing.add_cubic(_catmull_rom(pts), widths=w, **attrs)
-                else:
-                    drawing.add_polyline(pts, widths=w, **attrs)
-            elif o["output"] == "cubic":
-                drawing.add_cubic(_catmull_rom(pts), width=float(o["line_width"]), **attrs)
-            else:
-                drawing.add_polyline(pts, width=float(o["line_width"]), **attrs)
-            n_strokes += 1
+                b_w.append(widths[g])
+        if b_pts:
+            drawing.add_many(b_pts, kind="cubic" if cubic else "polyline",
+                             width=float(o["line_width"]), widths=b_w if width_mode else None,
+                             color=o["color"], layer=o["layer"], source=b_src, style="hatch")
+            n_strokes += len(b_pts)
         tout += time.perf_counter() - t0
     sec["sampling"] = tsamp
     sec["visibility"] = tvis
