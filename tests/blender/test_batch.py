@@ -130,6 +130,7 @@ def test_blend_text_svg(blends, tmp_path):
     assert r.returncode == 0, r.stderr
     st = json.loads((tmp_path / "t.json").read_text())
     assert st["style"] == "text" and st["camera"] == "Camera" and st["light"] == "Sun"
+    assert st["visibility"] == "cycles" and st["seconds"]["depth"] > 0     # the default with bpy
     assert st["strokes"] > 200 and st["glyphs"] > 100, st
     assert _strokes(tmp_path / "t.svg") > 200
     assert _rsvg_ink(tmp_path / "t.svg", tmp_path / "t.png") > 0.01
@@ -177,6 +178,24 @@ def test_blend_hatch_frames_and_save(blends, tmp_path):
     P = np.concatenate([np.array([p.co[:3] for p in s.points]) for o in sph for s in o.data.splines])
     assert np.percentile(np.abs(np.linalg.norm(P, axis=1) - 1.0), 90) < 0.03
     bpy.ops.wm.read_factory_settings(use_empty=True)
+
+
+def test_blend_visibility_cycles_and_bvh_agree(blends, tmp_path):
+    """--visibility cycles (Cycles depth pass) and bvh (ray casts) both draw the scene, and the
+    number of visible glyphs agrees within 3 %; --view with a Blender depth method is refused."""
+    got = {}
+    for vis in ("cycles", "bvh"):
+        r = _cli(["--blend", blends["scene"], "--style", "text", "--visibility", vis, "--resolution", "500",
+                  "--svg", f"{vis}.svg", "--stats", f"{vis}.json"], tmp_path)
+        assert r.returncode == 0, r.stderr
+        got[vis] = json.loads((tmp_path / f"{vis}.json").read_text())
+        assert got[vis]["visibility"] == vis and got[vis]["seconds"]["depth"] > 0
+        assert _strokes(tmp_path / f"{vis}.svg") > 200
+    gc, gb = got["cycles"]["glyphs"], got["bvh"]["glyphs"]
+    assert gc > 500 and abs(gc - gb) <= 0.03 * gc, (gc, gb)
+    r = _cli(["--blend", blends["scene"], "--visibility", "cycles", "--view", "0", "-1", "0",
+              "--svg", "v.svg"], tmp_path)
+    assert r.returncode == 2 and "--view" in r.stderr and not (tmp_path / "v.svg").exists()
 
 
 EMULATE = r"""

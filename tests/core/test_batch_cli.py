@@ -69,3 +69,21 @@ def test_frames_and_save_need_a_blender_scene(tmp_path, args):
     r = _run(args, cwd=tmp_path)
     assert r.returncode == 2 and "needs a Blender scene" in r.stderr, r.stderr
     assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize("vis", ["cycles", "bvh"])
+def test_blender_visibility_needs_a_blender_scene(tmp_path, vis):
+    r = _run(["--model", "sphere", "--visibility", vis, "--svg", "o.svg"], cwd=tmp_path)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1, r.stderr
+    assert f"--visibility {vis} needs a Blender scene" in lines[0] and "zbuffer" in lines[0]
+    assert os.listdir(tmp_path) == []
+
+
+def test_model_visibility_is_zbuffer(tmp_path):
+    r = _run(["--model", "sphere", "--style", "boundary", "--visibility", "zbuffer", "--resolution", "200",
+              "--stats", "s.json"], cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert json.loads((tmp_path / "s.json").read_text())["visibility"] == "zbuffer"
+    r = _run(["--model", "sphere", "--visibility", "raytrace", "--svg", "o.svg"], cwd=tmp_path)
+    assert r.returncode == 2 and "--visibility" in r.stderr and not (tmp_path / "o.svg").exists()

@@ -28,6 +28,8 @@ from .camera import Camera, page_size as _page_size
 from .scene import Light, Scene
 
 DEFAULT_VIEW = (1.0, -2.0, 1.0)
+VISIBILITY_METHODS = ("zbuffer", "cycles", "bvh")
+BLENDER_DEPTH_RESOLUTION = 1000       # default pixels (larger side) of the Cycles / BVH depth map
 DEFAULT_LIGHT = (1.0, -1.0, 1.5)
 
 
@@ -446,7 +448,12 @@ def build_parser():
     src.add_argument("--width", type=float, help="page width in mm (with --height)")
     src.add_argument("--height", type=float, help="page height in mm (with --width)")
     src.add_argument("--margin", type=float, default=10.0, help="page margin in mm (default 10)")
-    src.add_argument("--resolution", type=int, default=None, help="z-buffer resolution in pixels (larger side)")
+    src.add_argument("--resolution", type=int, default=None,
+                     help="depth map resolution in pixels of the larger side (z-buffer, Cycles depth pass, ray casts)")
+    src.add_argument("--visibility", choices=VISIBILITY_METHODS, default=None,
+                     help="hidden-line test: zbuffer (TextArt's numpy z-buffer), cycles (Blender's Cycles "
+                          "depth pass) or bvh (ray casts against Blender's meshes); default cycles for "
+                          "Blender scenes seen by the scene camera, zbuffer otherwise")
     sty = ap.add_argument_group("style")
     sty.add_argument("--style", default=None, help="text | hatch | boundary (default: text if available)")
     sty.add_argument("--shader", default="cosine", help="cosine | specular | silhouette | distance")
@@ -511,6 +518,15 @@ def run(args, in_blender=False):
         raise InputError(f"--resolution must be at least 2 pixels, got {args.resolution}.")
     if args.text and args.text_file:
         raise InputError("give either --text or --text-file, not both.")
+    vis = getattr(args, "visibility", None)
+    if vis not in (None,) + VISIBILITY_METHODS:
+        raise InputError(f"--visibility must be one of {', '.join(VISIBILITY_METHODS)}, got {vis!r}.")
+    if vis in ("cycles", "bvh") and not blend_mode:
+        raise InputError(f"--visibility {vis} needs a Blender scene (--blend FILE, or run inside Blender); "
+                         f"built-in models use --visibility zbuffer.")
+    if vis in ("cycles", "bvh") and args.view is not None:
+        raise InputError(f"--visibility {vis} renders from the scene camera, which --view replaces; "
+                         f"use --visibility zbuffer with --view.")
     style = args.style or _default_style()
     fn = style_function(style)                  # fails early for unknown styles
     from .writers import check_path
@@ -556,7 +572,7 @@ def run(args, in_blender=False):
         secs[f"render.{k}"] = v
     stats = {k: v for k, v in st.items() if k != "seconds"}
     stats.setdefault("strokes", len(drawing))
-    stats.update(style=style, model=args.model or args.blend or "<blender scene>",
+    stats.update(style=style, model=args.model or args.blend or "<blender scene>", visibility="zbuffer",
                  page_mm=list(drawing.page_size), outputs=[p for p in (args.svg, args.ps, args.png) if p])
     secs["write"] = write_outputs(drawing, svg=args.svg, ps=args.ps, png=args.png, dpi=args.dpi)
     secs["total"] = time.perf_counter() - t_start
@@ -592,6 +608,7 @@ def _run_blend(args, style, text, options, frames, t_start):
         "A4" if args.page == "A4-auto" else args.page, args.width, args.height)
     if args.page not in (None, "A4-auto") and str(args.page).lower().endswith("auto"):
         page = resolve_page(str(args.page)[:-4].rstrip("-_ ") or "A4")
+    vis = args.visibility or ("zbuffer" if args.view is not None else "cycles")
     multi = frames is not None and len(frames) > 1
     per_frame_stats = bool(args.stats and "#" in args.stats)
     warned = []
@@ -609,7 +626,12 @@ def _run_blend(args, style, text, options, frames, t_start):
                     print(f"textart: warning: {w}.", file=sys.stderr)
             fsecs = {"scene": time.perf_counter() - t}
             dm = None
-            if args.save:        # one depth map for the style and for lifting strokes onto the surfaces
+            if vis != "zbuffer":  # Blender's own render (or ray casts) through the scene camera
+                t = time.perf_counter()
+                dm = session.depth_map(scene, source_of, vis,
+                                       int(args.resolution or BLENDER_DEPTH_RESOLUTION))
+                fsecs["depth"] = time.perf_counter() - t
+            elif args.save:      # one depth map for the style and for lifting strokes onto the surfaces
                 t = time.perf_counter()
                 dm = zbuffer(scene.surfaces, scene.camera,
                              resolution=int(options.get("zbuffer_resolution") or 1200))
@@ -624,7 +646,7 @@ def _run_blend(args, style, text, options, frames, t_start):
             fst = {k: v for k, v in st.items() if k != "seconds"}
             fst.setdefault("strokes", len(drawing))
             outs = [frame_path(p, fr) for p in (args.svg, args.ps, args.png)]
-            fst.update(frame=fr, style=style, model=args.blend or session.source_file or "<blender scene>",
+            fst.update(frame=fr, style=style, visibility=vis, model=args.blend or session.source_file or "<blender scene>",
                        page_mm=list(drawing.page_size), outputs=[p for p in outs if p],
                        camera=scene.meta.get("camera_object"), light=scene.meta.get("light_object"))
             t = time.perf_counter()
@@ -639,7 +661,7 @@ def _run_blend(args, style, text, options, frames, t_start):
             if per_frame_stats:
                 write_temporaries(None, temps, stats=frame_path(args.stats, fr), stats_data=fst)
             frame_stats.append(fst)
-        total = {"style": style, "model": frame_stats[0]["model"], "frames": [s["frame"] for s in frame_stats],
+        total = {"style": style, "visibility": vis, "model": frame_stats[0]["model"], "frames": [s["frame"] for s in frame_stats],
                  "page_mm": frame_stats[-1]["page_mm"], "warnings": warned}
         for key in ("strokes", "glyphs", "curves"):
             if any(key in s for s in frame_stats):

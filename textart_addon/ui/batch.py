@@ -54,6 +54,18 @@ class BlendSession:
                                                     ortho=ortho, page=page)
         return scene, dict(zip(scene.names, sources))
 
+    def depth_map(self, scene, source_of, method="cycles", resolution=1000):
+        """Core ``DepthMap`` of ``scene`` (built by :meth:`scene_at` with the scene camera) from
+        Blender itself: ``'cycles'`` (the Cycles depth pass) or ``'bvh'`` (ray casts against the
+        evaluated meshes); ``'zbuffer'`` returns None (the core z-buffer)."""
+        from . import depth
+        m = str(method).upper()
+        if m == 'ZBUFFER':
+            return None
+        objs = [self.scene.objects[n] for n in dict.fromkeys(source_of.values())
+                if n in self.scene.objects]
+        return depth.depth_map_for(self.context, m, scene.camera, objs, int(resolution))
+
     def add_results(self, drawing, camera, style, source_of, depth_map=None, frame=None):
         """Curve objects of ``drawing`` in the "TextArt" collection (on the surfaces: strokes
         without 3D points are lifted with ``depth_map``). ``frame`` not None: the objects are
