@@ -328,6 +328,26 @@ class Packed:
         return st
 
 
+class _PackedExtra(Packed):
+    """A bulk block that also carries per-stroke ``meta`` and per-point ``points3d`` (given to
+    :meth:`Drawing.add_many`); they appear on the Stroke objects of :attr:`Drawing.strokes`.
+    Writers never see them (:meth:`Drawing.packed` copies only the :class:`Packed` fields)."""
+
+    __slots__ = ("meta", "p3")
+
+    def stroke(self, i):
+        st = Packed.stroke(self, i)
+        m = self.meta
+        if m is not None:
+            if isinstance(m, dict):
+                st.meta = {k: v[i] for k, v in m.items()}
+            else:
+                st.meta = dict(m[i]) if m[i] is not None else {}
+        if self.p3 is not None:
+            st.points3d = self.p3[self.start[i]:self.start[i + 1]].copy()
+        return st
+
+
 def _per_stroke(x, S, what, dtype=float):
     a = np.asarray(x, dtype=dtype)
     if a.ndim == 0:
@@ -406,7 +426,7 @@ class Drawing:
 
     def add_many(self, points, counts=None, *, kind="polyline", width=0.25, widths=None,
                  color=(0.0, 0.0, 0.0), fill=None, closed=False, layer="TextArt", source="",
-                 style="") -> range:
+                 style="", meta=None, points3d=None) -> range:
         """Add S strokes at once (packed; no Stroke objects are made).  Returns the range of
         their indices in :attr:`strokes`.
 
@@ -418,7 +438,11 @@ class Drawing:
         rgb, ``(S, 3)`` with NaN rows for no fill, or a list with None entries.  ``closed``:
         bool or ``(S,)``.  ``layer``/``style``: one str; ``source``: str or list of S str.
         Validation is the same as :class:`Stroke` (kinds, 3k+1 points, width counts, colours);
-        NaN coordinates are reported by :meth:`validate`, as for single strokes."""
+        NaN coordinates are reported by :meth:`validate`, as for single strokes.
+        ``meta``: None, a list of S dicts, or a dict of per-stroke sequences
+        (``{'glyph': [...S], ...}``: stroke i gets ``{k: v[i]}``) -> :attr:`Stroke.meta`.
+        ``points3d``: None or one ``(N, 3)`` array aligned with the points ->
+        :attr:`Stroke.points3d` (the writers ignore both)."""
         if counts is None:
             chains = [np.asarray(p, dtype=float).reshape(-1, 2) for p in points]
             counts = np.fromiter(map(len, chains), np.int64, len(chains))
@@ -431,7 +455,26 @@ class Drawing:
         S = len(counts)
         if S == 0:
             return range(len(self), len(self))
-        P = Packed()
+        if meta is None and points3d is None:
+            P = Packed()
+        else:
+            P = _PackedExtra()
+            if meta is not None:
+                if isinstance(meta, dict):
+                    meta = {str(k): v for k, v in meta.items()}
+                    bad = [k for k, v in meta.items() if len(v) != S]
+                    if bad:
+                        raise InputError(f"add_many: meta[{bad[0]!r}] needs one value per stroke ({S}).")
+                else:
+                    meta = list(meta)
+                    if len(meta) != S:
+                        raise InputError(f"add_many: {len(meta)} meta dicts for {S} strokes.")
+            P.meta = meta
+            if points3d is not None:
+                points3d = np.asarray(points3d, dtype=float)
+                if points3d.shape != (len(pts), 3):
+                    raise InputError(f"add_many: points3d must have shape ({len(pts)}, 3), got {points3d.shape}.")
+            P.p3 = points3d
         P.pts = pts
         P.start = np.zeros(S + 1, np.int64)
         np.cumsum(counts, out=P.start[1:])

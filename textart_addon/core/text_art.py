@@ -537,10 +537,14 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     drawing = Drawing(camera.page_size, background=paper if dark else None,
                       title="TextArt text")
     n_strokes = 0
+    fill_width = None
+    if opt["fill"] and segk.size:
+        fill_width = _threshold_fill_widths(f, wmax)
     if segk.size:
         n_strokes = _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f,
                           wlo, wmax, ink, paper, col, bool(opt["fill"]), vis_piece,
-                          opt["output_curves"], lib, list(scene_names(scene, surfaces)), w3)
+                          opt["output_curves"], lib, list(scene_names(scene, surfaces)), w3,
+                          fill_width)
     t0 = tick("drawing", t0)
     report(1.0, "done")
     stats = {
@@ -646,138 +650,146 @@ def scene_names(scene, surfaces):
     return [getattr(s, "name", None) or f"surface{i}" for i, s in enumerate(surfaces)]
 
 
-def _stroke_factory():
-    """A fast constructor for strokes whose attributes are already validated here (plain float
-    widths, colour tuples of floats in 0..1, (n, 2) float arrays): it fills the dataclass
-    without re-validating. Falls back to the normal constructor if Stroke is not a plain
-    dataclass with the expected fields."""
-    import dataclasses
-    from .drawing import Stroke
-    try:
-        flds = {f.name: f for f in dataclasses.fields(Stroke)}
-    except TypeError:
-        flds = None
-    need = {"page", "kind", "width", "widths", "color", "fill", "closed", "layer", "source",
-            "style", "points3d", "meta"}
-    if (flds is None or not need <= set(flds) or hasattr(Stroke, "__slots__")
-            or any(f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
-                   for f in flds.values() if f.name not in need)):
-        return lambda **kw: Stroke(**kw)
-    base = {}
-    factories = {}
-    for n, f in flds.items():
-        if f.default is not dataclasses.MISSING:
-            base[n] = f.default
-        elif f.default_factory is not dataclasses.MISSING:
-            factories[n] = f.default_factory
-    new = object.__new__
+def _threshold_fill_widths(f, wmax, threshold=0.35):
+    """The old guessed rule of filled text (signed outline width per glyph): glyphs darker than
+    ``threshold`` are emboldened (ink outline up to ``wmax``), lighter ones eroded (paper
+    outline up to 0.6 ``wmax``)."""
+    f = np.clip(np.asarray(f, dtype=float), 0.0, 1.0)
+    bold = wmax * np.maximum(0.0, (f - threshold) / (1.0 - threshold))
+    erode = wmax * 0.6 * np.maximum(0.0, (threshold - f) / threshold)
+    return np.where(bold > 0, bold, -erode)
 
-    def make(**kw):
-        st = new(Stroke)
-        d = st.__dict__
-        d.update(base)
-        for n, fac in factories.items():
-            d[n] = fac()
-        d.update(kw)
-        return st
-    return make
+
+def _contour_ink_flags(lib):
+    """Per library contour: True when it is ink (same orientation as the glyph's largest
+    contour), False for a counter; and the offset of every library glyph's first contour."""
+    areas = lib["area"]
+    off = np.zeros(len(areas) + 1, dtype=np.int64)
+    np.cumsum([a.size for a in areas], out=off[1:])
+    flags = np.zeros(int(off[-1]), dtype=bool)
+    for i, ar in enumerate(areas):
+        if ar.size:
+            main = ar[np.argmax(np.abs(ar))]
+            flags[off[i]:off[i + 1]] = np.sign(ar) == np.sign(main)
+    return flags, off
 
 
 def _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f, wmin, wmax, ink,
-          paper, col, fill, vis_piece, mode, lib, surf_names, w3=None):
+          paper, col, fill, vis_piece, mode, lib, surf_names, w3=None, fill_width=None):
     """Turn output cubics ordered by (segment, t) into strokes: one closed chain per glyph
-    contour (or open chains of the visible runs when clipping). The point arrays of all
-    strokes are built in bulk; each stroke gets a view. Strokes carry ``source`` (the name of
-    the surface the glyph lies on), ``meta['glyph']`` (glyph name), ``meta['char']`` and, with
-    ``w3``, ``points3d`` (world control points: nodes exactly on the surface)."""
-    make = _stroke_factory()
+    contour (or open chains of the visible runs when clipping), all added with one
+    :meth:`Drawing.add_many` per style (packed arrays; no Stroke objects). Strokes carry
+    ``source`` (the name of the surface the glyph lies on), ``meta['glyph']`` (glyph name),
+    ``meta['char']`` and, with ``w3``, ``points3d`` (world control points: nodes exactly on the
+    surface). With ``fill``: ``fill_width`` (per kept glyph, signed mm) is the outline width,
+    drawn in ink (> 0, emboldening) or in the paper colour (< 0, erosion)."""
     n = cubs.shape[0]
+    cubic = mode != "polyline"
+    kind = "cubic" if cubic else "polyline"
     g_of = seg_glyph[segk]
-    cid = g_of * 1000 + seg_contour[segk]                         # contour identity
-    brk = np.flatnonzero(cid[1:] != cid[:-1]) + 1
-    starts = np.concatenate([[0], brk])
-    ends = np.concatenate([brk, [n]])
-    width = wmin + (wmax - wmin) * np.clip(f, 0, 1)                # per kept glyph
-    names = lay.glyph_names
-    gid_keep = lay.glyph[keep]
-    surf_keep = lay.surface[keep]
+    con = seg_contour[segk]
+    newc = np.empty(n, dtype=bool)
+    newc[0] = True
+    newc[1:] = (g_of[1:] != g_of[:-1]) | (con[1:] != con[:-1])
+    starts = np.flatnonzero(newc)
+    C = starts.size
+    ends = np.append(starts[1:], n)
+    lens = ends - starts
+    gs = g_of[starts]                                              # kept glyph of each contour
     # bulk points: cubic chains [P0 | P1 P2 P3 | P1 P2 P3 ...] per contour
-    if mode == "polyline":
+    if cubic:
+        m = np.ones(3 * n + C, dtype=bool)
+        m[3 * starts + np.arange(C)] = False
+        big = np.empty((3 * n + C, 2))
+        big[m] = cubs[:, 1:].reshape(-1, 2)
+        big[~m] = cubs[starts, 0]
+        counts = 3 * lens + 1
+        if w3 is not None:
+            big3 = np.empty((3 * n + C, 3))
+            big3[m] = w3[:, 1:].reshape(-1, 3)
+            big3[~m] = w3[starts, 0]
+        else:
+            big3 = None
+    else:
         big = cubs[:, 0]
         big3 = w3[:, 0] if w3 is not None else None
-    else:
-        big = np.insert(cubs[:, 1:].reshape(-1, 2), 3 * starts, cubs[starts, 0], axis=0)
-        big3 = (np.insert(w3[:, 1:].reshape(-1, 3), 3 * starts, w3[starts, 0], axis=0)
-                if w3 is not None else None)
-    kind = "polyline" if mode == "polyline" else "cubic"
-    layer = "TextArt text"
-    g_c = g_of[starts].tolist()
-    w_c = width[g_of[starts]].tolist()
-    if col is not None:
-        cols = [tuple(c) for c in np.clip(np.asarray(col, dtype=float)[:, :3], 0.0, 1.0).tolist()]
-    strokes = drawing.strokes
-    count = 0
-    gname = [names[int(i)] for i in gid_keep.tolist()] if len(names) else []
-    chars = lay.chars
-    keep_l = keep.tolist()
-    snames = [surf_names[int(i)] for i in surf_keep.tolist()]
-    st_l, en_l = starts.tolist(), ends.tolist()
-    for ci, (a, b) in enumerate(zip(st_l, en_l)):
-        g = g_c[ci]
-        color = cols[g] if col is not None else ink
-        meta = {"glyph": gname[g], "char": chars[keep_l[g]]}
-        runs = None
-        if vis_piece is not None:
-            v = vis_piece[a:b]
-            if not v.all():
-                runs = _runs(v)
-        if runs is None:
-            if kind == "cubic":
-                lo, hi = 3 * a + ci, 3 * b + ci + 1
-                pts = big[lo:hi]
-                p3 = big3[lo:hi] if big3 is not None else None
-            else:
-                pts = big[a:b]                                     # closed polygon
-                p3 = big3[a:b] if big3 is not None else None
-            pieces = [(pts, p3, True)]
-        else:
-            pieces = []
-            for r0, r1 in runs:
+        counts = lens
+    closed = np.ones(C, dtype=bool)
+    # clipping: replace partly visible contours by open chains of their visible runs
+    if vis_piece is not None and not vis_piece.all():
+        pieces_p, pieces_3, cl, owner = [], [], [], []
+        ok = np.minimum.reduceat(vis_piece.astype(np.int8), starts).astype(bool)
+        cs = np.cumsum(np.concatenate([[0], counts]))
+        for ci in range(C):
+            a, b = int(starts[ci]), int(ends[ci])
+            if ok[ci]:
+                pieces_p.append(big[cs[ci]:cs[ci + 1]])
+                pieces_3.append(big3[cs[ci]:cs[ci + 1]] if big3 is not None else None)
+                cl.append(True)
+                owner.append(ci)
+                continue
+            for r0, r1 in _runs(vis_piece[a:b]):
                 cc = cubs[a + r0:a + r1]
                 c3 = w3[a + r0:a + r1] if w3 is not None else None
-                if kind == "cubic":
-                    pts = np.concatenate([cc[:1, 0], cc[:, 1:].reshape(-1, 2)])
-                    p3 = np.concatenate([c3[:1, 0], c3[:, 1:].reshape(-1, 3)]) if c3 is not None else None
+                if cubic:
+                    pieces_p.append(np.concatenate([cc[:1, 0], cc[:, 1:].reshape(-1, 2)]))
+                    pieces_3.append(np.concatenate([c3[:1, 0], c3[:, 1:].reshape(-1, 3)])
+                                    if c3 is not None else None)
                 else:
-                    pts = np.concatenate([cc[:, 0], cc[-1:, 3]])
-                    p3 = np.concatenate([c3[:, 0], c3[-1:, 3]]) if c3 is not None else None
-                pieces.append((pts, p3, False))
-        for pts, p3, closed in pieces:
-            if fill and closed:
-                contour = int(seg_contour[segk[a]])
-                ar = lib["area"][int(gid_keep[g])]
-                main = ar[np.argmax(np.abs(ar))] if ar.size else 1.0
-                is_ink = np.sign(ar[contour]) == np.sign(main)
-                fcol = color if is_ink else paper
-                fw = float(f[g])
-                # emboldening (ink stroke) for dark glyphs, erosion (paper stroke) for lit ones
-                sw = wmax * max(0.0, (fw - 0.35) / 0.65)
-                ew = wmax * 0.6 * max(0.0, (0.35 - fw) / 0.35)
-                if sw > 0:
-                    st = make(page=pts, kind=kind, width=float(sw),
-                              color=color if is_ink else paper, fill=fcol, closed=True,
-                              layer=layer, source=snames[g], style="text-fill",
-                              points3d=p3, meta=meta)
-                else:
-                    st = make(page=pts, kind=kind, width=float(ew), color=paper, fill=fcol,
-                              closed=True, layer=layer, source=snames[g], style="text-fill",
-                              points3d=p3, meta=meta)
-            else:
-                st = make(page=pts, kind=kind, width=w_c[ci], color=color, closed=closed,
-                          layer=layer, source=snames[g], style="text", points3d=p3, meta=meta)
-            strokes.append(st)
-            count += 1
-    return count
+                    pieces_p.append(np.concatenate([cc[:, 0], cc[-1:, 3]]))
+                    pieces_3.append(np.concatenate([c3[:, 0], c3[-1:, 3]]) if c3 is not None else None)
+                cl.append(False)
+                owner.append(ci)
+        owner = np.asarray(owner, dtype=np.int64)
+        if not owner.size:
+            return 0
+        counts = np.fromiter(map(len, pieces_p), np.int64, len(pieces_p))
+        big = np.concatenate(pieces_p)
+        big3 = np.concatenate(pieces_3) if big3 is not None else None
+        closed = np.asarray(cl, dtype=bool)
+    else:
+        owner = np.arange(C)
+    g = gs[owner]                                                  # kept glyph of every stroke
+    names = lay.glyph_names
+    gid_keep = lay.glyph[keep]
+    gname = [names[i] for i in gid_keep.tolist()]
+    gchar = [lay.chars[i] for i in keep.tolist()]
+    snames = [surf_names[i] for i in lay.surface[keep].tolist()]
+    gl = g.tolist()
+    meta = {"glyph": [gname[i] for i in gl], "char": [gchar[i] for i in gl]}
+    source = [snames[i] for i in gl]
+    color = (np.clip(np.asarray(col, dtype=float)[:, :3], 0.0, 1.0)[g] if col is not None
+             else np.asarray(ink, dtype=float))
+    layer = "TextArt text"
+    if not fill:
+        width = (wmin + (wmax - wmin) * np.clip(f, 0, 1))[g]
+        drawing.add_many(big, counts, kind=kind, width=width, color=color, closed=closed,
+                         layer=layer, source=source, style="text", meta=meta, points3d=big3)
+        return int(counts.size)
+    # filled text: every closed contour is filled (ink, or paper for counters) and outlined
+    flags, off = _contour_ink_flags(lib)
+    is_ink = flags[off[gid_keep[g]] + seg_contour[segk[starts[owner]]]]
+    col3 = np.broadcast_to(color, (g.size, 3))
+    pap = np.broadcast_to(np.asarray(paper, dtype=float), (g.size, 3))
+    fcol = np.where(is_ink[:, None], col3, pap)
+    fw = np.asarray(fill_width, dtype=float)[g]
+    scol = np.where((fw > 0)[:, None], col3, pap)                 # bold: ink; erode: paper
+    width = np.where(closed, np.abs(fw), (wmin + (wmax - wmin) * np.clip(f, 0, 1))[g])
+    scol = np.where(closed[:, None], scol, col3)
+    fcol = np.where(closed[:, None], fcol, np.nan)
+    # one add_many per run of equal style (closed: 'text-fill', open runs: 'text'), in order
+    brk = np.flatnonzero(closed[1:] != closed[:-1]) + 1
+    ra = np.concatenate([[0], brk])
+    rb = np.append(brk, closed.size)
+    cs = np.concatenate([[0], np.cumsum(counts)])
+    for a, b in zip(ra.tolist(), rb.tolist()):
+        p0, p1 = int(cs[a]), int(cs[b])
+        drawing.add_many(big[p0:p1], counts[a:b], kind=kind, width=width[a:b], color=scol[a:b],
+                         fill=fcol[a:b], closed=closed[a:b], layer=layer, source=source[a:b],
+                         style="text-fill" if closed[a] else "text",
+                         meta={k: v[a:b] for k, v in meta.items()},
+                         points3d=big3[p0:p1] if big3 is not None else None)
+    return int(counts.size)
 
 
 def _runs(mask):
