@@ -2,17 +2,12 @@
 from __future__ import annotations
 
 import os
-import threading
 
 import bpy
 from bpy.props import BoolProperty, EnumProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper
 
 from ..core.errors import TextArtError
-
-
-class _Cancelled(Exception):
-    pass
 
 
 def _has_surfaces(context):
@@ -54,12 +49,7 @@ class TEXTART_OT_generate(bpy.types.Operator):
                             description="Run in the background with Esc to cancel when invoked from the UI")
 
     _timer = None
-    _thread = None
-    _job = None
-    _result = None
-    _error = None
-    _cancel = False
-    _fraction = 0.0
+    _run = None                 # run.BackgroundRun of the modal run
 
     @classmethod
     def poll(cls, context):
@@ -99,39 +89,27 @@ class TEXTART_OT_generate(bpy.types.Operator):
     def invoke(self, context, event):
         if bpy.app.background or not self.run_modal or context.window is None:
             return self.execute(context)
+        if self._start(context) != {'RUNNING_MODAL'}:
+            return {'CANCELLED'}
+        context.window_manager.modal_handler_add(self)
+        return {'RUNNING_MODAL'}
+
+    def _start(self, context):
+        """Prepare the job (main thread) and start the worker (:class:`run.BackgroundRun`)."""
         from . import run
         settings = context.scene.textart
         try:
-            self._job = run.prepare(context, settings)
+            job = run.prepare(context, settings)
         except TextArtError as err:
             self.report({'ERROR'}, str(err))
             return {'CANCELLED'}
-        self._cancel = False
-        self._result = self._error = None
-        self._fraction = 0.0
-
-        def progress(f, msg=""):
-            if self._cancel:
-                raise _Cancelled()
-            self._fraction = float(f)
-
-        def work():
-            try:
-                self._result = run.compute(self._job, progress)
-            except _Cancelled:
-                self._error = "cancelled"
-            except TextArtError as err:
-                self._error = str(err)
-            except Exception as err:           # report, never leave the modal hanging
-                self._error = f"{type(err).__name__}: {err}"
-
+        self._run = run.BackgroundRun(job).start()
         wm = context.window_manager
         wm.progress_begin(0, 100)
-        self._thread = threading.Thread(target=work, daemon=True)
-        self._thread.start()
-        self._timer = wm.event_timer_add(0.1, window=context.window)
-        wm.modal_handler_add(self)
-        context.workspace.status_text_set("TextArt: generating… (Esc to cancel)")
+        if context.window is not None:
+            self._timer = wm.event_timer_add(0.1, window=context.window)
+        if context.workspace is not None:
+            context.workspace.status_text_set("TextArt: generating… (Esc to cancel)")
         return {'RUNNING_MODAL'}
 
     def _cleanup(self, context):
@@ -146,32 +124,36 @@ class TEXTART_OT_generate(bpy.types.Operator):
             pass
 
     def modal(self, context, event):
-        if event.type == 'ESC':
-            self._cancel = True
-        if event.type != 'TIMER' and event.type != 'ESC':
+        state = self._run.step(event.type)
+        if state == 'PASS':
             return {'PASS_THROUGH'}
-        context.window_manager.progress_update(int(100 * self._fraction))
-        if self._thread is not None and self._thread.is_alive():
+        if state == 'RUNNING':
+            context.window_manager.progress_update(int(100 * self._run.fraction))
             return {'RUNNING_MODAL'}
         self._cleanup(context)
-        if self._error == "cancelled":
-            self.report({'WARNING'}, "TextArt cancelled")
+        return self._conclude(context, state)
+
+    def _conclude(self, context, state):
+        """The worker has ended in ``state``: report, or write the result objects."""
+        bg = self._run
+        if state == 'CANCELLED':
+            self.report({'WARNING'}, "TextArt cancelled; previous results are kept")
             return {'CANCELLED'}
-        if self._error:
-            self.report({'ERROR'}, self._error)
+        if state == 'ERROR':
+            self.report({'ERROR'}, bg.error)
             return {'CANCELLED'}
         from . import run
         settings = context.scene.textart
-        drawing, stats = self._result
+        drawing, stats = bg.result
         try:
-            objs = run.finish(context, self._job, drawing, settings)
+            objs = run.finish(context, bg.job, drawing, settings)
         except TextArtError as err:
             self.report({'ERROR'}, str(err))
             return {'CANCELLED'}
-        stats["seconds"].update(self._job.seconds)
+        stats["seconds"].update(bg.job.seconds)
         stats["seconds"]["total"] = sum(v for k, v in stats["seconds"].items()
                                         if k in ("convert", "depth", "style", "output"))
-        return self._done(context, settings, objs, stats, self._job)
+        return self._done(context, settings, objs, stats, bg.job)
 
 
 class _ExportBase:

@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import inspect
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -16,7 +17,8 @@ import numpy as np
 
 from ..core.errors import InputError, TextArtError
 
-__all__ = ["Job", "prepare", "compute", "finish", "generate", "outline_style", "last_drawing"]
+__all__ = ["Job", "Cancelled", "BackgroundRun", "prepare", "compute", "finish", "generate",
+           "outline_style", "last_drawing"]
 
 _LAST = {}      # scene name -> (fingerprint, drawing, camera)
 
@@ -146,6 +148,87 @@ def compute(job, progress=None):
     secs["style"] = time.perf_counter() - t0
     stats["seconds"] = secs
     return drawing, stats
+
+
+class Cancelled(Exception):
+    """Raised by a progress callback to stop a style mid-way (Esc in the modal Generate)."""
+
+
+class BackgroundRun:
+    """:func:`compute` of a :class:`Job` in a worker thread, cancellable.
+
+    :meth:`progress` is the callback handed to the core renderer: it records the fraction and
+    message and raises :class:`Cancelled` once :meth:`cancel` was called, so the renderer stops
+    at its next progress call. :meth:`step` is one tick of the operator's modal loop (Blender
+    event type in, state out) and has no bpy in it, so tests drive it headless:
+
+    * ``'PASS'``: not an event we handle (the operator passes it through);
+    * ``'RUNNING'``: the worker is still computing (``'ESC'`` requests cancellation first);
+    * ``'CANCELLED'`` / ``'ERROR'`` (:attr:`error` says why) / ``'DONE'`` (:attr:`result` is
+      ``(Drawing, stats)``): the worker has ended.
+    """
+
+    def __init__(self, job, compute_fn=None):
+        self.job = job
+        self.fraction = 0.0
+        self.message = ""
+        self.result = None
+        self.error = None
+        self.cancelled = False
+        self.calls = []                    # (fraction, message) of every progress call
+        self._cancel = threading.Event()
+        self._compute = compute_fn or compute
+        self._thread = None
+
+    def progress(self, fraction, message=""):
+        self.calls.append((float(fraction), str(message)))
+        if self._cancel.is_set():
+            raise Cancelled()
+        self.fraction = float(fraction)
+        self.message = str(message)
+
+    def _work(self):
+        try:
+            self.result = self._compute(self.job, self.progress)
+        except Cancelled:
+            self.cancelled = True
+        except TextArtError as err:
+            self.error = str(err)
+        except Exception as err:           # report, never leave the modal hanging
+            self.error = f"{type(err).__name__}: {err}"
+
+    def start(self):
+        self._thread = threading.Thread(target=self._work, name="TextArt", daemon=True)
+        self._thread.start()
+        return self
+
+    def cancel(self):
+        self._cancel.set()
+
+    @property
+    def alive(self):
+        return self._thread is not None and self._thread.is_alive()
+
+    def wait(self, timeout=None):
+        if self._thread is not None:
+            self._thread.join(timeout)
+        return not self.alive
+
+    def state(self):
+        if self.alive:
+            return 'RUNNING'
+        if self.cancelled:
+            return 'CANCELLED'
+        if self.error:
+            return 'ERROR'
+        return 'DONE'
+
+    def step(self, event_type):
+        if event_type == 'ESC':
+            self.cancel()
+        elif event_type != 'TIMER':
+            return 'PASS'
+        return self.state()
 
 
 def finish(context, job, drawing, settings):
