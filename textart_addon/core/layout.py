@@ -392,12 +392,13 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
             continue
         H = heights[i]
         cuts_s = np.linspace(0.0, H, n + 1)
-        strips.append((across, tab.t_of_s(cuts_s, 0)))
         pad = 0.5 * (H / n - line_height)
         lo_s, hi_s = cuts_s[:-1] + pad, cuts_s[1:] - pad
-        lo, hi = tab.t_of_s(lo_s, 0), tab.t_of_s(hi_s, 0)
-        # glyph y (descender..ascender) → across parameter, affine: y_mid at strip middle
-        mid = tab.t_of_s(0.5 * (lo_s + hi_s), 0)
+        # one inversion for the cuts, the glyph boxes' edges and the mid-curves (y_mid at the
+        # strip middle; glyph y descender..ascender -> across parameter, affine)
+        tt = tab.t_of_s(np.concatenate([cuts_s, lo_s, hi_s, 0.5 * (lo_s + hi_s)]), 0)
+        strips.append((across, tt[:n + 1]))
+        lo, hi, mid = tt[n + 1:2 * n + 1], tt[2 * n + 1:3 * n + 1], tt[3 * n + 1:]
         order = np.arange(n)
         # reading order: top line first (across decreasing) unless mirrored; flip reverses too
         top_first = not bool(flips[i])
@@ -556,8 +557,9 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
         s0 = np.where(rev_along, lengths[li] - s0, s0)
         s1 = np.where(rev_along, lengths[li] - s1, s1)
         loc = line_local[li]
-        t0 = tab.t_of_s(s0, loc, refine=refine)
-        t1 = tab.t_of_s(s1, loc, refine=refine)
+        m = sel.size
+        tt = tab.t_of_s(np.concatenate([s0, s1]), np.concatenate([loc, loc]), refine=refine)
+        t0, t1 = tt[:m], tt[m:]
         lo_a, hi_a = L_across[li, 0], L_across[li, 1]
         ext_a = (hi_a - lo_a) / extent
         # y = descender -> lo (or -> hi when the across direction is reversed)

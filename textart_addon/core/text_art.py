@@ -289,20 +289,36 @@ def _orient_lines(surface, along, mids, camera, depth_map, f0, m0, user_flip, us
     """Per line (mid-curve at across-parameter ``mids``): (flip, mirror) making the visible part
     of the line read left to right and upright on the page; lines with no visible sample keep the
     surface's choice (f0, m0)."""
+    from .bspline import find_span, basis_funs_derivs
+    from .layout import _iso_curves
     n = mids.size
     a0, a1 = surface.domain[along]
     t = a0 + (a1 - a0) * (np.arange(samples) + 0.5) / samples
-    T = np.broadcast_to(t, (n, samples))
-    M = np.broadcast_to(mids[:, None], (n, samples))
-    U, V = (T, M) if along == 0 else (M, T)
-    d = surface.derivatives(U.ravel(), V.ravel())
-    P = d["S"]
+    # the lines' mid-curves as 1-D rational curves (one shared basis for all lines), and the
+    # neighbouring curves a tiny step across for the across derivative (toward the interior)
+    c0, c1 = surface.domain[1 - along]
+    h = 1e-6 * (c1 - c0) * np.where(mids < 0.5 * (c0 + c1), 1.0, -1.0)
+    iso = "v" if along == 0 else "u"
+    Pw, knots, p = _iso_curves(surface, iso, np.concatenate([mids, mids + h]))
+    span = find_span(knots, p, t)
+    D = basis_funs_derivs(knots, p, span, t, 1)                          # (T, 2, p+1)
+    A = np.matmul(D, Pw[:, span[:, None] - p + np.arange(p + 1)])       # (2n, T, 2, 4)
+    X = A[..., 0, :3] / A[..., 0, 3:4]
+    P = X[:n]
+    d_along = (A[:n, :, 1, :3] - A[:n, :, 1, 3:4] * P) / A[:n, :, 0, 3:4]
+    d_across = (X[n:] - P) / h[:, None, None]
+    P = P.reshape(-1, 3)
     vis = depth_map.visible(P).reshape(n, samples).astype(float)
-    pg = camera.project(P)
+    # page Jacobian of the projective page map: d(x/w, y/w) = (dX w - X dw) / w^2
+    Pm = camera.page_matrix
+    q = P @ Pm[:, :3].T + Pm[:, 3]
     J = []
-    for key in ("Su", "Sv"):
-        g = d[key] / np.maximum(np.linalg.norm(d[key], axis=1, keepdims=True), 1e-300)
-        J.append(((camera.project(P + 1e-4 * g) - pg) / 1e-4).reshape(n, samples, 2))
+    for g in (d_along, d_across):                       # unit tangents: every sample weighs 1
+        g = g.reshape(-1, 3)
+        g = g / np.maximum(np.linalg.norm(g, axis=1, keepdims=True), 1e-300)
+        dq = g @ Pm[:, :3].T
+        J.append(((dq[:, :2] * q[:, 2:] - q[:, :2] * dq[:, 2:]) / (q[:, 2:] ** 2)).reshape(n, samples, 2))
+    J = J if along == 0 else J[::-1]                                     # (J_u, J_v)
     Jx, Jy = (J[0], J[1]) if along == 0 else (J[1], J[0])
     det = Jx[..., 0] * Jy[..., 1] - Jx[..., 1] * Jy[..., 0]
     has = vis.sum(axis=1) > 0
