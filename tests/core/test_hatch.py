@@ -74,7 +74,7 @@ def test_transitions_are_refined_by_bisection():
     M = sc.camera.page_matrix
     smp = _sample_pieces(cov, M, 0.05, 2.0)
     vis = dm.visible(smp["world"])
-    k, pg, w = _refine_transitions(cov, M, smp, vis, dm, iters=8)
+    k, pg, w, _ = _refine_transitions(cov, M, smp, vis, dm, iters=8)
     assert k.size > 50
     # the refined point lies between the two samples and is visible
     a, b = smp["page"][k], smp["page"][k + 1]

@@ -26,7 +26,21 @@ mode          'density' (default) or 'width' (Fig. 14: uniform spacing, per-vert
 line_width    mm (density mode; default 0.25); max_width mm (width mode; default 2.2·ξ·L·0.5)
 width_noise   relative noise on the widths (width mode, default 0.25)
 wobble        hand-drawn perturbation amplitude in mm (Section V; default 0)
-output        'polyline' | 'cubic';  tolerance (page mm, default 0.05)
+output        'polyline' | 'cubic';  tolerance (page mm, default 0.05).  Both are fitted to the exact
+              visible iso-curve pieces (homogeneous Bézier segments restricted to the visible
+              parameter intervals, :func:`compose.cubic_approximation` in page space): cubic
+              output is within ``tolerance`` of the exact projected curve (guaranteed, Hermite
+              cubics at equal parameters); polyline output is those cubics fitted within
+              ``tolerance/2`` and cut into chords within ``tolerance/2`` (guaranteed ``≤
+              tolerance``).  stats['error_bound'] is the largest guaranteed bound.  Not with
+              ``wobble`` > 0 (a deliberate displacement).  In width mode cubic nodes / polyline
+              vertices are at most ``vis_step`` mm apart and carry the tone's width.
+taper_mm      Section V: where Algorithm 1's zero set ends an inserted (partial) isocurve inside
+              the surface (not at visibility cuts or surface boundaries) the width ramps
+              linearly from 0 at the end to its value ``taper_mm`` page mm along the stroke
+              (per-vertex widths; polylines get a vertex where the ramp ends, cubics nodes at
+              most taper/4 apart in the ramp).  Default 0 (off; 2 is a good value): with the
+              default 0.25 mm lines the effect is subtle (compare the PNGs in the report)
 visibility    True/False; zbuffer_resolution (default 1200)
 grazing_bias  slope-scaled depth bias (pixels × tan θ, from the exact normal at each sample) that
               closes hidden gaps of a curve between visible samples, seen at grazing angles near
@@ -60,7 +74,9 @@ import time
 
 import numpy as np
 
+from . import bezier as bz
 from . import shading
+from .compose import cubic_approximation
 from .coverage import (Coverage, bern_restrict, bernstein, bernstein_deriv, cover,
                        orient_surface, patch_points_normals)
 from .drawing import Drawing
@@ -76,7 +92,7 @@ _DEFAULTS = dict(direction="u", reverse=(), object_density=None, constant=False,
                  visibility=True, zbuffer_resolution=1200, seg_len=0.1, vis_step=0.8,
                  field=None, color=(0.0, 0.0, 0.0), layer="hatch", point_gamma=4.0,
                  point_light=None, grazing_bias=0.5, grazing_max_tan=20.0,
-                 grazing_cos=0.1)
+                 grazing_cos=0.1, taper_mm=0.0)
 _SHADING_KEYS = ("ambient", "diffuse", "specular", "shininess", "bias", "gamma", "distance_ref")
 
 
@@ -224,7 +240,11 @@ def hatch_coverage(scene, density=0.004, shader="cosine", negative=False, seed=0
 def _sample_pieces(cov, M, tol, vis_step):
     """Samples of every drawn piece, chained: returns dict of flat arrays.
 
-    chain (P,), cs (P,), t (P,), t_prev (P,), page (P,2), world (P,3)."""
+    chain (P,), cs (P,), t (P,), t_prev (P,), page (P,2), world (P,3), chain_first/chain_last
+    (P,) bool (first/last sample of its chain); per chain: zs_start/zs_end (n_chains,) bool, the
+    chain starts/ends where Algorithm 1's zero set of Ψ ended the (partial) isocurve, i.e. not
+    on the surface's boundary in the curve parameter.  Samples serve the visibility test only;
+    the drawn geometry is fitted to the exact curve (:func:`_fit_runs`)."""
     K = cov.piece_cs.size
     if K == 0:
         return None
@@ -265,9 +285,21 @@ def _sample_pieces(cov, M, tol, vis_step):
     t_prev = a[pidx] + (b[pidx] - a[pidx]) * fprev
     H = cov.eval_cs(cs[pidx], t)
     page_h = H @ M.T
-    return {"chain": chain[pidx], "cs": cs[pidx], "t": t, "t_prev": t_prev,
+    # chain ends where Algorithm 1's zero set (not the surface's v boundary) ended the curve
+    nv = np.array([len(S.v_breaks) - 1 for S in cov.surfaces])[cov.curve_surf[curve]]
+    last_piece = np.ones(K, dtype=bool)
+    last_piece[:-1] = ~cont[1:]
+    zs_start = ~((seg[~cont] == 0) & (a[~cont] < 1e-9))
+    zs_end = ~((seg[last_piece] == nv[last_piece] - 1) & (b[last_piece] > 1 - 1e-9))
+    ch = chain[pidx]
+    first = np.ones(tot, dtype=bool)
+    first[1:] = ch[1:] != ch[:-1]
+    lastf = np.ones(tot, dtype=bool)
+    lastf[:-1] = first[1:]
+    return {"chain": ch, "cs": cs[pidx], "t": t, "t_prev": t_prev,
             "page": page_h[:, :2] / page_h[:, 2:3], "world": H[:, :3] / H[:, 3:4],
-            "n_chains": int(chain[-1]) + 1, "curve": curve[order][0:0]}
+            "n_chains": int(chain[-1]) + 1, "zs_start": zs_start, "zs_end": zs_end,
+            "chain_first": first, "chain_last": lastf}
 
 
 def _runs(flag, ch):
@@ -354,12 +386,13 @@ def _sample_visibility(cov, smp, depth_map, normal_bias=0.5, max_tan=20.0, grazi
 def _refine_transitions(cov, M, smp, vis, depth_map, iters=7):
     """Bisection between consecutive samples of a chain whose visibility differs.
 
-    Returns (insert_after (T,), page (T,2), world (T,3)) of the boundary points (visible side)."""
+    Returns (insert_after (T,), page (T,2), world (T,3), t (T,)) of the boundary points (visible
+    side); ``t`` is the local parameter on the curve segment of sample ``insert_after + 1``."""
     ch = smp["chain"]
     diff = (vis[1:] != vis[:-1]) & (ch[1:] == ch[:-1])
     k = np.nonzero(diff)[0]
     if k.size == 0:
-        return k, np.zeros((0, 2)), np.zeros((0, 3))
+        return k, np.zeros((0, 2)), np.zeros((0, 3)), np.zeros(0)
     cs = smp["cs"][k + 1]
     lo = smp["t_prev"][k + 1].copy()        # parameter of sample k on the segment of sample k+1
     hi = smp["t"][k + 1].copy()
@@ -374,7 +407,7 @@ def _refine_transitions(cov, M, smp, vis, depth_map, iters=7):
     tb = np.where(vis_lo, lo, hi)           # the visible side of the transition
     H = cov.eval_cs(cs, tb)
     ph = H @ M.T
-    return k, ph[:, :2] / ph[:, 2:3], H[:, :3] / H[:, 3:4]
+    return k, ph[:, :2] / ph[:, 2:3], H[:, :3] / H[:, 3:4], tb
 
 
 def _wobble(pts, amp, length, rng):
@@ -394,20 +427,219 @@ def _wobble(pts, amp, length, rng):
     return pts + off[:, None] * nrm
 
 
-def _catmull_rom(P):
-    """Cubic Bézier chain ``(3(n-1)+1, 2)`` interpolating the polyline vertices ``P (n, 2)``."""
-    n = len(P)
-    if n < 2:
-        return P
-    T = np.empty_like(P)
-    T[1:-1] = (P[2:] - P[:-2]) / 2.0
-    T[0] = P[1] - P[0]
-    T[-1] = P[-1] - P[-2]
-    out = np.empty((3 * (n - 1) + 1, 2))
-    out[0::3] = P
-    out[1::3] = P[:-1] + T[:-1] / 3.0
-    out[2::3] = P[1:] - T[1:] / 3.0
-    return out
+def _visible_runs(cov, M, smp, depth_map, o):
+    """Visible runs of the samples ``smp`` as exact parameter intervals (see
+    :func:`_visible_intervals`); ``depth_map=None``: everything is visible."""
+    P = smp["page"].shape[0]
+    if depth_map is not None:
+        vis, _ = _sample_visibility(cov, smp, depth_map, float(o["grazing_bias"]),
+                                    float(o["grazing_max_tan"]), float(o["grazing_cos"]))
+        k_ins, _, _, t_ins = _refine_transitions(cov, M, smp, vis, depth_map)
+    else:
+        vis = np.ones(P, dtype=bool)
+        k_ins = np.zeros(0, dtype=np.intp)
+        t_ins = np.zeros(0)
+    # merge the boundary points into the sample stream (key k + 0.5), visible, exact (cs, t)
+    key = np.concatenate([np.arange(P, dtype=float), k_ins + 0.5])
+    order = np.argsort(key, kind="stable")
+    chain = np.concatenate([smp["chain"], smp["chain"][k_ins]])[order]
+    vv = np.concatenate([vis, np.ones(k_ins.size, dtype=bool)])[order]
+    cs_m = np.concatenate([smp["cs"], smp["cs"][k_ins + 1]])[order]
+    t_m = np.concatenate([smp["t"], t_ins])[order]
+    no = np.zeros(k_ins.size, dtype=bool)
+    cfirst = np.concatenate([smp["chain_first"], no])[order]
+    clast = np.concatenate([smp["chain_last"], no])[order]
+    return _visible_intervals(chain, cs_m, t_m, vv, cfirst, clast, smp["zs_start"], smp["zs_end"])
+
+
+def _visible_intervals(chain, cs, t, vis, chain_first, chain_last, zs_start, zs_end):
+    """Exact parameter intervals of the visible runs of a (merged) sample stream.
+
+    A run is a maximal stretch of visible points of one chain; between two consecutive points
+    ``i-1, i`` the curve is the segment ``cs[i]`` over ``[t[i-1], t[i]]`` (``[0, t[i]]`` when the
+    chain crosses into the next segment).  Returns ``(g_run, g_cs, g_lo, g_hi)`` (G,): one
+    interval per (run, curve segment), in stroke order, and per run ``(run_chain, taper_start,
+    taper_end)`` (R,): the run starts/ends at its chain's zero-set end (not at a visibility cut
+    or the surface boundary)."""
+    idx, r, first, last = _runs(vis, chain)
+    e_ok = idx != first[r] if idx.size else np.zeros(0, dtype=bool)
+    e = idx[e_ok]
+    er = r[e_ok]
+    if e.size == 0:
+        z = np.zeros(0, dtype=np.intp)
+        return z, z, np.zeros(0), np.zeros(0), z, np.zeros(0, bool), np.zeros(0, bool)
+    ecs = cs[e]
+    lo = np.where(cs[e - 1] == ecs, t[e - 1], 0.0)
+    new = np.ones(e.size, dtype=bool)
+    new[1:] = (er[1:] != er[:-1]) | (ecs[1:] != ecs[:-1])
+    gs = np.flatnonzero(new)
+    ge = np.append(gs[1:], e.size) - 1
+    g_run, g_cs, g_lo, g_hi = er[gs], ecs[gs], lo[gs], t[e[ge]]
+    ok = g_hi - g_lo > 1e-12
+    g_run, g_cs, g_lo, g_hi = g_run[ok], g_cs[ok], g_lo[ok], g_hi[ok]
+    used, g_run = np.unique(g_run, return_inverse=True)
+    f, l = first[used], last[used]
+    run_chain = chain[f]
+    taper_start = chain_first[f] & zs_start[run_chain]
+    taper_end = chain_last[l] & zs_end[run_chain]
+    return g_run.astype(np.intp), g_cs, g_lo, g_hi, run_chain, taper_start, taper_end
+
+
+def _poly_len(c):
+    """Arc length estimate of cubics ``(K, 4, 2)``: mean of chord and control polygon."""
+    chord = np.linalg.norm(c[:, 3] - c[:, 0], axis=1)
+    poly = np.linalg.norm(np.diff(c, axis=1), axis=2).sum(axis=1)
+    return 0.5 * (chord + poly)
+
+
+def _run_cumlen(seg_len, run_of_seg, n_runs):
+    """Per element: arc length from its run's start to its start; and run lengths ``(R,)``."""
+    tot = np.bincount(run_of_seg, weights=seg_len, minlength=n_runs)
+    cum = np.cumsum(seg_len) - seg_len
+    off = np.concatenate([[0.0], np.cumsum(tot)[:-1]])
+    return cum - off[run_of_seg], tot
+
+
+def _taper_factor(s, L, ts, te, taper):
+    """Width factor at arc length ``s`` of a stroke of length ``L``: a linear ramp from 0 at a
+    tapered end to 1 at ``taper`` mm from it (both ends tapered and ``L < 2 taper``: the ramps
+    meet in the middle)."""
+    f = np.ones_like(s)
+    if taper > 0:
+        f = np.where(ts, np.minimum(f, s / taper), f)
+        f = np.where(te, np.minimum(f, (L - s) / taper), f)
+    return np.clip(f, 0.0, 1.0)
+
+
+def _emit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol, *, cubic=False, taper=0.0,
+               width_step=0.8, width_fn=None, curve_noise=None, line_width=0.25):
+    """Drawn geometry of the visible runs, fitted to the exact iso-curves.
+
+    Every interval ``(g_cs, [g_lo, g_hi])`` is the exact homogeneous Bézier segment
+    ``bezier.segment(cs_cp, lo, hi)``; :func:`compose.cubic_approximation` fits Hermite cubics to
+    it in page space with a guaranteed error bound.  ``cubic``: the cubics are the output (bound
+    ``≤ tol``); else each cubic (fitted within ``tol/2``) is cut into ``n = ceil(sqrt(1.5
+    max‖Δ²P‖ / tol))`` equal parameter steps (chord error ``≤ tol/2``): polyline bound ``≤ tol``.
+    Widths (``width_fn(X, N, si)`` at the exact surface point of every vertex / cubic node, or
+    ``line_width``) get the taper ramp of :func:`_taper_factor` at runs with ``ts``/``te``;
+    vertices/nodes are at most ``width_step`` apart in width mode.  Splitting a cubic (exact de
+    Casteljau) or adding a vertex on a chord does not change the drawn path, so the bound holds.
+
+    Returns ``(points (N, 2), counts (R,), widths, run_cs (R,), bound)`` or None; ``widths`` is
+    None, a flat per-vertex array or a per-stroke list (None = constant ``line_width``)."""
+    H = bz.segment(cov.cs_cp[g_cs], g_lo, g_hi)                     # (G, r+1, 4) exact
+    fit = cubic_approximation(H, tol if cubic else 0.5 * tol, projection=M)
+    cub, pi, sr = fit.cubics, fit.piece_index, fit.s_range
+    eb = fit.error_bound
+    crun = g_run[pi]
+    R = ts.size
+    len_c = _poly_len(cub)
+    Lr = np.bincount(crun, weights=len_c, minlength=R)
+    keep_run = Lr > 1e-9                                             # drop point-like runs (poles)
+    if not keep_run.all():
+        k = keep_run[crun]
+        cub, pi, sr, eb, crun, len_c = cub[k], pi[k], sr[k], eb[k], crun[k], len_c[k]
+        newid = np.cumsum(keep_run) - 1
+        crun = newid[crun]
+        ts, te = ts[keep_run], te[keep_run]
+        R = ts.size
+    K = cub.shape[0]
+    if K == 0:
+        return None
+    # ---- sub-division counts per cubic
+    if cubic:
+        m = np.ones(K, dtype=np.intp)
+        bound = float(eb.max())
+    else:
+        d2 = np.linalg.norm(np.diff(cub, 2, axis=1), axis=2).max(axis=1)
+        m = np.maximum(1, np.ceil(np.sqrt(1.5 * d2 / tol))).astype(np.intp)
+        bound = float((eb + 0.75 * d2 / m ** 2).max())
+    if width_fn is not None:
+        m = np.maximum(m, np.ceil(len_c / width_step).astype(np.intp))
+    tapered = taper > 0 and bool(ts.any() or te.any())
+    if cubic and tapered:                 # nodes at most taper/4 apart inside the ramps
+        c_s, L = _run_cumlen(len_c, crun, R)
+        zone = (ts[crun] & (c_s < taper)) | (te[crun] & (c_s + len_c > L[crun] - taper))
+        m = np.where(zone, np.maximum(m, np.ceil(len_c / (0.25 * taper)).astype(np.intp)), m)
+    m = np.minimum(m, 10000)
+    cid = np.repeat(np.arange(K), m)
+    first = np.cumsum(m) - m
+    j = np.arange(cid.size) - first[cid]
+    u0 = j / m[cid]
+    sub_run = crun[cid]
+    lastsub = np.ones(cid.size, dtype=bool)
+    lastsub[:-1] = sub_run[1:] != sub_run[:-1]
+    pos_end = np.flatnonzero(lastsub) + 1
+    node_c = np.insert(cid, pos_end, cid[lastsub])
+    node_u = np.insert(u0, pos_end, 1.0)
+    node_run = np.insert(sub_run, pos_end, sub_run[lastsub])
+    nodes = bz.de_casteljau(cub[node_c], node_u)                     # (V, 2)
+    nsub = np.bincount(sub_run, minlength=R)
+    if cubic:
+        u1 = (j + 1) / m[cid]
+        sub = bz.segment(cub[cid], u0, u1) if cid.size != K else cub
+        seg_len = _poly_len(sub)
+    else:
+        nxt = np.arange(cid.size) + np.repeat(np.arange(R), nsub) + 1   # node after each sub
+        seg_len = np.linalg.norm(nodes[nxt] - nodes[nxt - 1], axis=1)
+    s_start, L = _run_cumlen(seg_len, sub_run, R)
+    node_s = np.insert(s_start, pos_end, L[sub_run[lastsub]])
+    # ---- base widths at the exact surface points of the nodes
+    base = None
+    if width_fn is not None:
+        p = pi[node_c]
+        sp = sr[node_c, 0] + (sr[node_c, 1] - sr[node_c, 0]) * node_u
+        tt = g_lo[p] + (g_hi[p] - g_lo[p]) * sp
+        cs = g_cs[p]
+        X, N = cov.points_normals(cs, tt)
+        base = width_fn(X, N, cov.curve_surf[cov.cs_curve[cs]]) * curve_noise[cov.cs_curve[cs]]
+    counts = nsub * (3 if cubic else 1) + 1
+    if not cubic and tapered:
+        # a vertex where each ramp ends (on the chord: the polyline is unchanged)
+        half = np.where(ts & te, 0.5 * L, L)
+        ramp = np.minimum(taper, half)
+        tg_run = np.concatenate([np.flatnonzero(ts), np.flatnonzero(te & ~(ts & (2 * taper >= L)))])
+        tg_s = np.concatenate([ramp[ts], (L - ramp)[te & ~(ts & (2 * taper >= L))]])
+        ok = (tg_s > 1e-9) & (tg_s < L[tg_run] - 1e-9)
+        tg_run, tg_s = tg_run[ok], tg_s[ok]
+        off = np.concatenate([[0.0], np.cumsum(L + 1.0)[:-1]])
+        Sg = node_s + off[node_run]
+        tg = tg_s + off[tg_run]
+        o_ = np.argsort(tg, kind="stable")
+        tg, tg_run, tg_s = tg[o_], tg_run[o_], tg_s[o_]
+        jj = np.searchsorted(Sg, tg, side="left")
+        ok = np.abs(Sg[jj] - tg) > 1e-9
+        jj, tg, tg_run, tg_s = jj[ok], tg[ok], tg_run[ok], tg_s[ok]
+        if jj.size:
+            f = ((tg - Sg[jj - 1]) / (Sg[jj] - Sg[jj - 1]))[:, None]
+            nodes = np.insert(nodes, jj, nodes[jj - 1] + f * (nodes[jj] - nodes[jj - 1]), axis=0)
+            if base is not None:
+                base = np.insert(base, jj, base[jj - 1] + f[:, 0] * (base[jj] - base[jj - 1]))
+            node_s = np.insert(node_s, jj, tg_s)
+            node_run = np.insert(node_run, jj, tg_run)
+            counts = counts + np.bincount(tg_run, minlength=R)
+    # ---- stroke points
+    if cubic:
+        flat = sub[:, 1:].reshape(-1, 2)
+        fsub = np.flatnonzero(np.concatenate([[True], sub_run[1:] != sub_run[:-1]]))
+        pts = np.insert(flat, 3 * fsub, sub[fsub, 0], axis=0)
+    else:
+        pts = nodes
+    # ---- widths
+    widths = None
+    nstart = np.concatenate([[0], np.cumsum(nsub + 1 if cubic else counts)])
+    if tapered:
+        fac = _taper_factor(node_s, L[node_run], ts[node_run], te[node_run], taper)
+    if base is not None:
+        w = base * fac if tapered else base
+        widths = w if not cubic else np.split(w, nstart[1:-1])
+    elif tapered:
+        w = line_width * fac
+        tap = ts | te
+        widths = [w[nstart[i]:nstart[i + 1]] if tap[i] else None for i in range(R)]
+    fcub = np.flatnonzero(np.concatenate([[True], crun[1:] != crun[:-1]]))
+    run_cs = g_cs[pi[fcub]]
+    return pts, counts, widths, run_cs, bound
 
 
 # ----------------------------------------------------------------------------- entry point
@@ -450,6 +682,10 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
     levels = 0
     pairs = 0
     tsamp = tvis = tout = 0.0
+    bound_max = 0.0
+    n_tapered = 0
+    if not (float(o["taper_mm"]) >= 0):
+        raise InputError(f"taper_mm must be >= 0, got {o['taper_mm']}.")
     for cov in covs:
         n_curves += cov.n_curves
         n_pieces += int(cov.piece_cs.size)
@@ -461,74 +697,39 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
         if smp is None:
             continue
         t0 = time.perf_counter()
-        P = smp["page"].shape[0]
-        if vis_on:
-            vis, _ = _sample_visibility(cov, smp, depth_map, float(o["grazing_bias"]),
-                                        float(o["grazing_max_tan"]), float(o["grazing_cos"]))
-            k_ins, pg_ins, w_ins = _refine_transitions(cov, M, smp, vis, depth_map)
-        else:
-            vis = np.ones(P, dtype=bool)
-            k_ins = np.zeros(0, dtype=np.intp)
-            pg_ins = np.zeros((0, 2))
-            w_ins = np.zeros((0, 3))
-        # merge boundary points into the sample stream (key k + 0.5), visible
-        key = np.concatenate([np.arange(P, dtype=float), k_ins + 0.5])
-        order = np.argsort(key, kind="stable")
-        page = np.concatenate([smp["page"], pg_ins])[order]
-        world = np.concatenate([smp["world"], w_ins])[order]
-        chain = np.concatenate([smp["chain"], smp["chain"][k_ins]])[order]
-        vv = np.concatenate([vis, np.ones(k_ins.size, dtype=bool)])[order]
-        cs_all = np.concatenate([smp["cs"], smp["cs"][k_ins + 1]])[order]
-        t_all_ = np.concatenate([smp["t"], np.zeros(k_ins.size)])[order]
+        g_run, g_cs, g_lo, g_hi, run_chain, ts, te = _visible_runs(
+            cov, M, smp, depth_map if vis_on else None, o)
         tvis += time.perf_counter() - t0
         t0 = time.perf_counter()
-        widths = None
-        if width_mode:
-            # per-vertex width from the tone at the sample (exact surface normal there)
-            t_par = t_all_.copy()
-            if k_ins.size:
-                # parameters of inserted points: recompute by nearest neighbour (good enough)
-                ins = np.nonzero(np.concatenate([np.zeros(P, bool), np.ones(k_ins.size, bool)])[order])[0]
-                t_par[ins] = t_all_[np.clip(ins - 1, 0, len(t_par) - 1)]
-            X, N = cov.points_normals(cs_all, t_par)
-            tone = info["tone_fn"](X, N, cov.curve_surf[cov.cs_curve[cs_all]])
-            curve_noise = 1.0 + float(o["width_noise"]) * rng.uniform(-1, 1, cov.curve_u.size)
-            widths = max_w * np.clip(tone, 0.0, 1.0) * curve_noise[cov.cs_curve[cs_all]]
-        # runs: maximal visible stretches of one chain
-        good = vv
-        brk = np.ones(len(good), dtype=bool)
-        brk[1:] = (chain[1:] != chain[:-1]) | ~good[:-1]
-        start = good & brk
-        run_id = np.cumsum(start) - 1
-        run_id = np.where(good, run_id, -1)
-        sel = np.nonzero(good)[0]
-        if sel.size == 0:
+        if g_run.size == 0:
             tout += time.perf_counter() - t0
             continue
-        rid = run_id[sel]
-        bounds = np.nonzero(np.diff(rid))[0] + 1
-        groups = np.split(sel, bounds)
+        curve_noise = None
+        if width_mode:
+            curve_noise = 1.0 + float(o["width_noise"]) * rng.uniform(-1, 1, cov.curve_u.size)
+        out = _emit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol, cubic=o["output"] == "cubic",
+                         taper=float(o["taper_mm"]), width_step=float(o["vis_step"]),
+                         width_fn=(lambda X, N, si: max_w * np.clip(info["tone_fn"](X, N, si), 0, 1))
+                         if width_mode else None, curve_noise=curve_noise,
+                         line_width=float(o["line_width"]))
+        if out is None:
+            tout += time.perf_counter() - t0
+            continue
+        pts, counts, widths, run_cs, bound = out
+        bound_max = max(bound_max, bound)
+        if o["wobble"] > 0:
+            starts = np.concatenate([[0], np.cumsum(counts)])
+            pts = pts.copy()
+            for i in range(counts.size):
+                sl = slice(starts[i], starts[i + 1])
+                pts[sl] = _wobble(pts[sl], float(o["wobble"]), float(o["wobble_length"]), rng)
         names = scene.names
-        surf_of_cs = cov.curve_surf[cov.cs_curve[cs_all]]
-        cubic = o["output"] == "cubic"
-        b_pts, b_w, b_src = [], [], []
-        for g in groups:
-            if g.size < 2:
-                continue
-            pts = page[g]
-            if np.linalg.norm(pts[-1] - pts[0]) < 1e-9 and g.size < 3:
-                continue
-            if o["wobble"] > 0:
-                pts = _wobble(pts, float(o["wobble"]), float(o["wobble_length"]), rng)
-            b_pts.append(_catmull_rom(pts) if cubic else pts)
-            b_src.append(names[cov.surfaces[surf_of_cs[g[0]]].index])
-            if width_mode:
-                b_w.append(widths[g])
-        if b_pts:
-            drawing.add_many(b_pts, kind="cubic" if cubic else "polyline",
-                             width=float(o["line_width"]), widths=b_w if width_mode else None,
-                             color=o["color"], layer=o["layer"], source=b_src, style="hatch")
-            n_strokes += len(b_pts)
+        surf_idx = [cov.surfaces[k].index for k in cov.curve_surf[cov.cs_curve[run_cs]]]
+        drawing.add_many(pts, counts, kind=o["output"], width=float(o["line_width"]),
+                         widths=widths, color=o["color"], layer=o["layer"],
+                         source=[names[i] for i in surf_idx], style="hatch")
+        n_strokes += int(counts.size)
+        n_tapered += int(ts.sum() + te.sum()) if float(o["taper_mm"]) > 0 else 0
         tout += time.perf_counter() - t0
     sec["sampling"] = tsamp
     sec["visibility"] = tvis
@@ -537,7 +738,8 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
     if progress is not None:
         progress(1.0, "done")
     stats = {"strokes": n_strokes, "curves": n_curves, "pieces": n_pieces, "levels": levels,
-             "pairs": pairs, "density": xi, "seconds": sec}
+             "pairs": pairs, "density": xi, "error_bound": bound_max, "tapered_ends": n_tapered,
+             "seconds": sec}
     drawing.meta["hatch"] = stats
     return drawing, stats
 
@@ -564,6 +766,9 @@ CLI_OPTIONS = [
     ("--hatch-max-width", "max_width", dict(type=float, default=None, help="width mode: darkest width mm")),
     ("--hatch-wobble", "wobble", dict(type=float, default=None, help="hand-drawn wobble amplitude mm")),
     ("--hatch-output", "output", dict(choices=["polyline", "cubic"], default=None)),
+    ("--hatch-taper", "taper_mm", dict(type=float, default=None, metavar="MM",
+                                       help="taper the ends of partial isocurves where Algorithm 1 "
+                                            "ends them over MM page mm (Section V; 0 = off)")),
     ("--hatch-no-visibility", "visibility", dict(action="store_false", default=None)),
     ("--hatch-grazing-bias", "grazing_bias", dict(type=float, default=None,
                                                   help="slope bias (pixels x tan θ) closing gaps "
