@@ -245,17 +245,153 @@ def test_shaders_specular_silhouette_point_callable():
     assert calls and sum(c.n_curves for c in cov) > 10
 
 
-def test_cubic_output_and_wobble():
+def _dist_to_polyline(Q, P):
+    """Distance of each point Q (n,2) to the polyline P (m,2)."""
+    A, B = P[:-1], P[1:]
+    AB = B - A
+    L2 = np.maximum((AB ** 2).sum(axis=1), 1e-300)
+    t = np.clip(((Q[:, None] - A[None]) * AB[None]).sum(axis=2) / L2[None], 0.0, 1.0)
+    D = Q[:, None] - (A[None] + t[..., None] * AB[None])
+    return np.sqrt((D ** 2).sum(axis=2)).min(axis=1)
+
+
+def _dense_stroke(pts, cubic, n=64):
+    if not cubic:
+        return pts
+    C = np.stack([pts[0:-1:3], pts[1::3], pts[2::3], pts[3::3]], 1)
+    t = np.linspace(0, 1, n + 1)[:-1]
+    b = np.stack([(1 - t) ** 3, 3 * t * (1 - t) ** 2, 3 * t ** 2 * (1 - t), t ** 3], 1)
+    return np.vstack([np.einsum("sj,kjd->ksd", b, C).reshape(-1, 2), pts[-1]])
+
+
+@pytest.mark.parametrize("name,output,tol", [("sphere", "cubic", 0.05), ("sphere", "polyline", 0.05),
+                                             ("teapot", "cubic", 0.02), ("teapot", "polyline", 0.05)])
+def test_output_within_tolerance_of_exact_projected_isocurve(name, output, tol):
+    """Both outputs lie within ``tolerance`` page mm of the exact projected iso-curve over the same
+    (visible) parameter ranges, both ways (perspective camera; the sphere is rational)."""
+    from textart_addon.core.hatch import _emit_runs, _sample_pieces, _visible_runs
+    sc = _scene(name)
+    dm = zbuffer(sc.surfaces, sc.camera, resolution=600)
+    M = sc.camera.page_matrix
+    d, st = render_hatch(sc, density=0.01, depth_map=dm, output=output, tolerance=tol)
+    assert 0 < st["error_bound"] <= tol
+    covs, info = hatch_coverage(sc, density=0.01)
+    o = info["options"]
+    drawn = np.concatenate([s.page for s in d.strokes])
+    mine, worst, worst_back, n_runs = [], 0.0, 0.0, 0
+    for cov in covs:
+        smp = _sample_pieces(cov, M, tol, 0.8)
+        g_run, g_cs, g_lo, g_hi, _, ts, te = _visible_runs(cov, M, smp, dm, o)
+        pts, counts, _, _, bound = _emit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol,
+                                              cubic=output == "cubic")
+        assert bound <= tol
+        mine.append(pts)
+        starts = np.concatenate([[0], np.cumsum(counts)])
+        for r in range(counts.size):
+            sel = np.flatnonzero(g_run == r)
+            t = np.linspace(0, 1, 200)
+            tt = g_lo[sel, None] + (g_hi - g_lo)[sel, None] * t[None]
+            H = cov.eval_cs(np.repeat(g_cs[sel], t.size), tt.ravel()) @ M.T
+            exact = H[:, :2] / H[:, 2:3]
+            if np.ptp(exact, axis=0).max() < 1e-9:
+                continue
+            stroke = _dense_stroke(pts[starts[r]:starts[r + 1]], output == "cubic")
+            worst = max(worst, _dist_to_polyline(exact, stroke).max())
+            worst_back = max(worst_back, _dist_to_polyline(stroke, exact).max())
+            n_runs += 1
+    np.testing.assert_allclose(np.concatenate(mine), drawn, atol=1e-12)   # what render_hatch drew
+    assert n_runs == len(d) > 50
+    # the dense sampling adds < 1e-3 mm; the fits are not trivially exact (worst > tol / 50)
+    assert tol / 50 < worst <= tol + 1e-3
+    assert worst_back <= tol + 1e-3
+
+
+def test_cubic_output_has_fewer_nodes_and_wobble():
     sc = _scene("sphere", ortho=True)
     dp, _ = render_hatch(sc, density=0.02, seed=1)
-    dc, _ = render_hatch(sc, density=0.02, seed=1, output="cubic")
+    dc, sc_ = render_hatch(sc, density=0.02, seed=1, output="cubic")
     assert len(dp) == len(dc)
     assert all(s.kind == "cubic" for s in dc.strokes)
-    for a, b in zip(dp.strokes, dc.strokes):
-        np.testing.assert_allclose(a.page, b.page[0::3], atol=1e-12)   # interpolates the samples
+    for a, b in zip(dp.strokes, dc.strokes):          # same visible runs, same end points
+        np.testing.assert_allclose(a.page[[0, -1]], b.page[[0, -1]], atol=1e-9)
+    assert sum(len(s.page) for s in dc.strokes) < sum(len(s.page) for s in dp.strokes)
     dw, _ = render_hatch(sc, density=0.02, seed=1, wobble=0.3)
     dev = [np.abs(a.page - b.page).max() for a, b in zip(dp.strokes, dw.strokes)]
     assert 0.05 < max(dev) <= 0.3 + 1e-9
+
+
+@pytest.mark.parametrize("output", ["polyline", "cubic"])
+def test_taper_only_at_zero_set_ends(output):
+    """Tapered ends: width 0 where Algorithm 1's zero set ended a partial curve, full width from
+    ``taper_mm`` on; untapered ends (visibility off) are exactly the surface's v boundary."""
+    from textart_addon.core.hatch import _emit_runs, _sample_pieces, _visible_runs
+    sc = _scene("teapot")
+    M = sc.camera.page_matrix
+    taper, lw = 2.0, 0.3
+    covs, info = hatch_coverage(sc, density=0.006)
+    n_tap = n_checked = 0
+    for cov in covs:
+        smp = _sample_pieces(cov, M, 0.05, 0.8)
+        g_run, g_cs, g_lo, g_hi, _, ts, te = _visible_runs(cov, M, smp, None, info["options"])
+        nv = np.array([len(S.v_breaks) - 1 for S in cov.surfaces])
+        fi = np.flatnonzero(np.r_[True, g_run[1:] != g_run[:-1]])
+        la = np.r_[fi[1:], g_run.size] - 1
+        seg_f, seg_l = cov.cs_seg[g_cs[fi]], cov.cs_seg[g_cs[la]]
+        nv_r = nv[cov.curve_surf[cov.cs_curve[g_cs[fi]]]]
+        at_v0 = (seg_f == 0) & (g_lo[fi] < 1e-9)
+        at_v1 = (seg_l == nv_r - 1) & (g_hi[la] > 1 - 1e-9)
+        np.testing.assert_array_equal(ts, ~at_v0)
+        np.testing.assert_array_equal(te, ~at_v1)
+        lvl0 = cov.curve_level[cov.cs_curve[g_cs[fi]]] == 0
+        assert not (ts[lvl0].any() or te[lvl0].any())          # boundary curves: never
+        pts, counts, widths, _, _ = _emit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, 0.05,
+                                               cubic=output == "cubic", taper=taper, line_width=lw)
+        starts = np.r_[0, np.cumsum(counts)]
+        assert len(widths) == counts.size == ts.size
+        for r in range(counts.size):
+            P = pts[starts[r]:starts[r + 1]]
+            w = widths[r]
+            if not (ts[r] or te[r]):
+                assert w is None
+                continue
+            n_tap += 1
+            nodes = P[::3] if output == "cubic" else P
+            assert w.size == len(nodes)
+            dense = _dense_stroke(P, output == "cubic", 32)
+            arc = np.r_[0, np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))]
+            s_node = arc[::32] if output == "cubic" else arc
+            L = arc[-1]
+            d_end = np.full(w.size, np.inf)
+            if ts[r]:
+                assert w[0] == 0.0
+                d_end = np.minimum(d_end, s_node)
+            if te[r]:
+                assert w[-1] == 0.0
+                d_end = np.minimum(d_end, L - s_node)
+            far = d_end >= taper * 1.01
+            np.testing.assert_allclose(w[far], lw)
+            near = d_end < 0.9 * taper
+            assert np.all(w[near] < lw)
+            if output == "polyline":           # the exact linear ramp, with a vertex at its end
+                np.testing.assert_allclose(w[~far], lw * np.minimum(d_end[~far] / taper, 1), atol=1e-9)
+                if L > 2.5 * taper:
+                    assert np.any(np.abs(d_end - taper) < 1e-6)
+            n_checked += int(far.sum())
+    assert n_tap > 20 and n_checked > 100
+
+
+def test_taper_end_to_end_and_off_by_default(teapot):
+    sc, dm = teapot
+    d0, s0 = render_hatch(sc, density=0.01, depth_map=dm)
+    d2, s2 = render_hatch(sc, density=0.01, depth_map=dm, taper_mm=2.0)
+    assert s0["tapered_ends"] == 0 and all(s.widths is None for s in d0.strokes)
+    assert len(d0) == len(d2) and s2["tapered_ends"] > 20
+    var = [s for s in d2.strokes if s.widths is not None]
+    assert len(var) > 20
+    assert all(min(s.widths[0], s.widths[-1]) == 0.0 for s in var)
+    assert max(s.widths.max() for s in var) == pytest.approx(0.25)
+    with pytest.raises(InputError):
+        render_hatch(sc, density=0.01, depth_map=dm, taper_mm=-1)
 
 
 def test_errors():

@@ -494,10 +494,13 @@ def _poly_len(c):
 
 def _run_cumlen(seg_len, run_of_seg, n_runs):
     """Per element: arc length from its run's start to its start; and run lengths ``(R,)``."""
-    tot = np.bincount(run_of_seg, weights=seg_len, minlength=n_runs)
     cum = np.cumsum(seg_len) - seg_len
-    off = np.concatenate([[0.0], np.cumsum(tot)[:-1]])
-    return cum - off[run_of_seg], tot
+    first = np.flatnonzero(np.concatenate([[True], run_of_seg[1:] != run_of_seg[:-1]]))
+    s = cum - np.repeat(cum[first], np.diff(np.append(first, run_of_seg.size)))   # exact 0 at starts
+    last = np.append(first[1:], run_of_seg.size) - 1
+    tot = np.zeros(n_runs)
+    tot[run_of_seg[last]] = s[last] + seg_len[last]
+    return s, tot
 
 
 def _taper_factor(s, L, ts, te, taper):
