@@ -111,6 +111,10 @@ def test_grease_pencil_output(addon):
     assert len(d.strokes) > 10
     r = np.array([p.radius for p in d.strokes[0].points])
     assert np.all(r > 0)
+    A = _gp_arrays(d)
+    assert np.all(A["radius"] > 0) and np.all(A["opacity"] == 1.0)
+    assert np.allclose(A["vertex_color"], (0, 0, 0, 1)) and "fill_opacity" not in A
+    assert not any(m.grease_pencil.show_fill for m in objs[0].data.materials)
     # switching back to curves replaces the GP results of the same style
     sc.textart.output = 'CURVES'
     bpy.ops.textart.generate()
@@ -189,3 +193,98 @@ def test_half_width_is_bevel_depth_times_radius(addon):
         assert np.allclose(got, want, rtol=1e-6), (got, want)
         output.clear_results("x", "test")
     assert "x" not in [o.get("textart_source") for o in bpy.data.objects]
+
+
+def _gp_arrays(d):
+    """Attribute arrays of a Grease Pencil drawing: {name: ndarray}."""
+    out = {}
+    for a in d.attributes:
+        n = len(a.data)
+        if a.data_type == 'FLOAT_VECTOR':
+            v = np.empty(n * 3, np.float32)
+            a.data.foreach_get("vector", v)
+            v = v.reshape(n, 3)
+        elif a.data_type == 'FLOAT_COLOR':
+            v = np.empty(n * 4, np.float32)
+            a.data.foreach_get("color", v)
+            v = v.reshape(n, 4)
+        elif a.data_type in ('FLOAT', 'INT', 'BOOLEAN', 'INT8'):
+            v = np.empty(n, {'FLOAT': np.float32, 'BOOLEAN': bool}.get(a.data_type, np.int32))
+            a.data.foreach_get("value", v)
+        else:
+            continue
+        out[a.name] = v
+    return out
+
+
+def test_grease_pencil_filled_text(addon):
+    """Filled glyphs as GP fills: materials with show_fill (ink) and fill holdouts (counters),
+    one material per combination reused across objects and runs; per-point radius, vertex
+    colour and opacity; fills after the strokes they cut; points on the surface."""
+    bpy = addon
+    sc, sphere, torus, cube, sun = _scene(bpy, sun_rotation=(np.radians(60), 0, 0))
+    s = sc.textart
+    s.style, s.output, s.text_fill, s.visibility = 'TEXT', 'GREASE_PENCIL', True, 'ZBUFFER'
+    assert bpy.ops.textart.generate() == {'FINISHED'}
+    objs = {o["textart_source"]: o for o in bpy.data.collections["TextArt"].objects}
+    assert set(objs) == {sphere.name, torus.name}
+    gp_mats = sorted(m.name for m in bpy.data.materials if m.name.startswith("TextArt GP"))
+    for src, o in objs.items():
+        assert o.type == 'GREASEPENCIL'
+        d = o.data.layers[0].frames[0].drawing
+        A = _gp_arrays(d)
+        n_pts, n_str = len(A["position"]), len(d.strokes)
+        assert n_str > 50 and n_pts > 20 * n_str          # flattened smooth glyph outlines
+        assert np.all(A["radius"] > 0) and np.all(A["opacity"] == 1.0)
+        mats = list(o.data.materials)
+        g = [m.grease_pencil for m in mats]
+        mi = A["material_index"]
+        assert mi.min() >= 0 and mi.max() < len(mats)
+        # ink strokes carry the line colour per point; paper strokes (erosion) are holdouts
+        ink_line = np.repeat(np.array([gi.show_stroke and not gi.use_stroke_holdout for gi in g])[mi],
+                             [len(st.points) for st in d.strokes])
+        assert ink_line.mean() > 0.2 and np.allclose(A["vertex_color"][ink_line], (0, 0, 0, 1))
+        assert np.allclose(A["vertex_color"][~ink_line], (1, 1, 1, 1))
+        ink_fill = np.array([gi.show_fill and not gi.use_fill_holdout for gi in g])[mi]
+        hole = np.array([gi.show_fill and gi.use_fill_holdout for gi in g])[mi]
+        assert ink_fill.sum() > 0.5 * n_str and hole.sum() > 5      # sonnet: many counters (o, e, a)
+        assert all(tuple(gi.fill_color) == (0, 0, 0, 1) for gi in g if gi.show_fill and not gi.use_fill_holdout)
+        assert np.all(A["fill_opacity"][ink_fill | hole] == 1.0)
+        assert np.allclose(A["fill_color"][ink_fill], (0, 0, 0, 1))
+        assert np.all(np.diff(hole.astype(int)) >= 0)                 # holes drawn last
+        assert np.all(A["cyclic"])                                     # glyph contours are closed
+        if src == sphere.name:
+            r = np.linalg.norm(A["position"], axis=1)
+            assert np.percentile(np.abs(r - 1.0), 90) < 0.02
+    # one material per combination, shared by both objects, reused when regenerating
+    assert len(gp_mats) == len(set(m.name for o in objs.values() for m in o.data.materials))
+    assert bpy.ops.textart.generate() == {'FINISHED'}
+    assert sorted(m.name for m in bpy.data.materials if m.name.startswith("TextArt GP")) == gp_mats
+
+
+def test_flatten_cubics_follows_the_tolerance():
+    from textart_addon.ui.output import flatten_cubics
+    rng = np.random.default_rng(5)
+    k = 12
+    page = np.cumsum(rng.normal(0, 0.6, (3 * k + 1, 2)), axis=0)       # a glyph-sized chain (mm)
+    P3 = np.column_stack([page, 0.5 * page[:, 0]])
+    nw = rng.uniform(0.1, 0.5, k + 1)
+    C = np.stack([page[0:-1:3], page[1::3], page[2::3], page[3::3]], 1)
+    t = np.linspace(0, 1, 400)[:, None, None]
+    dense = ((1 - t) ** 3 * C[:, 0] + 3 * t * (1 - t) ** 2 * C[:, 1] + 3 * t ** 2 * (1 - t) * C[:, 2]
+             + t ** 3 * C[:, 3]).reshape(-1, 2)
+    counts = []
+    for tol in (0.05, 0.01, 0.002):
+        P, W, Q = flatten_cubics(page, tol, nw, P3)
+        assert np.allclose(P[[0, -1]], page[[0, -1]]) and np.allclose(W[[0, -1]], nw[[0, -1]])
+        assert np.allclose(Q[:, :2], P) and np.allclose(Q[:, 2], 0.5 * P[:, 0])
+        # distance of every exact curve point to the polyline
+        a, b = P[:-1], P[1:]
+        ab = b - a
+        s = np.clip(np.einsum("mnd,nd->mn", dense[:, None] - a, ab) / np.maximum((ab ** 2).sum(1), 1e-300), 0, 1)
+        dist = np.linalg.norm(dense[:, None] - (a + s[..., None] * ab), axis=2).min(1)
+        assert dist.max() <= tol * 1.001, (tol, dist.max())
+        assert dist.max() > 0.1 * tol                 # not needlessly fine
+        counts.append(len(P))
+    assert counts[0] < counts[1] < counts[2]
+    assert counts[2] / counts[1] == pytest.approx(np.sqrt(5), rel=0.25)

@@ -17,7 +17,8 @@ import numpy as np
 from ..core.errors import OutputError
 
 __all__ = ["COLLECTION", "ensure_collection", "tagged_objects", "clear_results", "stroke_geometry",
-           "write_curves", "write_grease_pencil", "write_results"]
+           "write_curves", "write_grease_pencil", "write_results", "flatten_cubics",
+           "style_tolerance"]
 
 COLLECTION = "TextArt"
 TAG_SOURCE = "textart_source"
@@ -224,26 +225,127 @@ def write_curves(strokes, camera, source, style, collection, min_width=0.0, widt
     return obj
 
 
+GP_MAX_SEGMENTS = 64          # per cubic when flattening for Grease Pencil
+DEFAULT_TOLERANCE_MM = 0.02
+
+
+def style_tolerance(style, options=None):
+    """Page tolerance (mm) of a style run: its ``tolerance`` option, else the style's default
+    (text: the cubic approximation tolerance; hatch: its output tolerance)."""
+    if options and options.get("tolerance"):
+        return float(options["tolerance"])
+    try:
+        if str(style).lower() == "text":
+            from ..core.text_art import TEXT_OPTIONS
+            return float(TEXT_OPTIONS["tolerance"][0])
+        if str(style).lower() == "hatch":
+            from ..core import hatch
+            return float(hatch._DEFAULTS["tolerance"])
+    except (ImportError, AttributeError, KeyError, TypeError, ValueError):
+        pass
+    return DEFAULT_TOLERANCE_MM
+
+
+def flatten_cubics(page, tol_mm, node_widths=None, points3d=None, max_segments=GP_MAX_SEGMENTS):
+    """Polyline of a cubic Bézier chain ``page (3k+1, 2)`` (page mm) whose chords stay within
+    ``tol_mm`` of the curve: cubic ``i`` gets ``n_i = ceil(sqrt(0.75 M_i / tol))`` chords, where
+    ``M_i`` is the largest second difference of its control points (the chord error on a
+    parameter step h is at most ``h^2/8 max|B''| <= 0.75 M h^2``). ``node_widths (k+1,)`` are
+    interpolated linearly; ``points3d (3k+1, 3)`` (world control points) are sampled at the same
+    parameters. Returns ``(P (m, 2), W (m,) | None, P3 (m, 3) | None)``."""
+    page = np.asarray(page, dtype=float)
+    k = (len(page) - 1) // 3
+    C = np.stack([page[0:3 * k:3], page[1::3][:k], page[2::3][:k], page[3::3][:k]], 1)   # (k,4,2)
+    M = np.maximum(np.linalg.norm(C[:, 0] - 2 * C[:, 1] + C[:, 2], axis=1),
+                   np.linalg.norm(C[:, 1] - 2 * C[:, 2] + C[:, 3], axis=1))
+    n = np.clip(np.ceil(np.sqrt(0.75 * M / max(float(tol_mm), 1e-9))), 1, max_segments).astype(int)
+    seg = np.repeat(np.arange(k), n)
+    first = np.concatenate([[0], np.cumsum(n)[:-1]])
+    t = (np.arange(len(seg)) - first[seg]) / n[seg]
+    s_ = 1.0 - t
+    B = np.stack([s_ ** 3, 3 * t * s_ ** 2, 3 * t ** 2 * s_, t ** 3], 1)                 # (m,4)
+    P = np.vstack([np.einsum("mj,mjd->md", B, C[seg]), page[3 * k]])
+    W = None
+    if node_widths is not None:
+        nw = np.asarray(node_widths, dtype=float).reshape(-1)
+        if len(nw) == k + 1:
+            W = np.append(nw[seg] * s_ + nw[seg + 1] * t, nw[-1])
+    P3 = None
+    if points3d is not None and len(points3d) == len(page):
+        Q = np.asarray(points3d, dtype=float)
+        C3 = np.stack([Q[0:3 * k:3], Q[1::3][:k], Q[2::3][:k], Q[3::3][:k]], 1)
+        P3 = np.vstack([np.einsum("mj,mjd->md", B, C3[seg]), Q[3 * k]])
+    return P, W, P3
+
+
+def _gp_material(stroke_key, fill_key, stroke_holdout=False, fill_holdout=False):
+    """Grease Pencil material (created once per combination, then reused): stroke colour
+    (``None``: no stroke), fill colour (``None``: no fill); a holdout cuts the paper colour out
+    of what lies below (holes of glyphs, eroding paper strokes) instead of painting it."""
+    import bpy
+
+    def part(key, hold):
+        if key is None:
+            return "-"
+        return "holdout" if hold else "{:.3f} {:.3f} {:.3f}".format(*key)
+    name = f"TextArt GP stroke {part(stroke_key, stroke_holdout)} fill {part(fill_key, fill_holdout)}"
+    mat = bpy.data.materials.get(name)
+    if mat is not None and mat.grease_pencil is not None:
+        return mat
+    mat = bpy.data.materials.new(name)
+    mat[TAG_STYLE] = "material"
+    bpy.data.materials.create_gpencil_data(mat)
+    g = mat.grease_pencil
+    g.show_stroke = stroke_key is not None
+    if stroke_key is not None:
+        g.color = (*stroke_key, 1.0)
+        g.use_stroke_holdout = bool(stroke_holdout)
+    g.show_fill = fill_key is not None
+    if fill_key is not None:
+        g.fill_color = (*fill_key, 1.0)
+        g.use_fill_holdout = bool(fill_holdout)
+    mat.diffuse_color = (*(fill_key or stroke_key or (0.0, 0.0, 0.0)), 1.0)
+    return mat
+
+
 def write_grease_pencil(strokes, camera, source, style, collection, frame=1, min_width=0.0,
-                        width_scale=1.0, on_surface=True, opacity=1.0):
-    """One Grease Pencil v3 object holding ``strokes`` (Blender 4.3+); returns it or None."""
+                        width_scale=1.0, on_surface=True, opacity=1.0, tolerance=None,
+                        paper=(1.0, 1.0, 1.0)):
+    """One Grease Pencil v3 object holding ``strokes`` (Blender 4.3+); returns it or None.
+
+    Cubic chains are flattened within ``tolerance`` page mm (default: :func:`style_tolerance`).
+    Per point: ``radius`` (half-width in world units), ``vertex_color``, ``opacity``; per
+    stroke: ``material_index``, ``cyclic`` and, for filled strokes, ``fill_color`` /
+    ``fill_opacity``. Materials: one per (stroke colour, fill colour) combination with
+    ``show_fill`` for filled strokes; the ``paper`` colour is drawn as a holdout (a glyph's
+    counter shows what is behind it). Holdout fills come after the other strokes."""
     import bpy
     if not hasattr(bpy.data, "grease_pencils") or not hasattr(bpy.types, "GreasePencilDrawing"):
         raise OutputError("Grease Pencil output needs Blender 4.3 or newer; use Curves instead")
+    tol = float(tolerance) if tolerance else style_tolerance(style)
+    paper_key = _color_key(paper) if paper is not None else None
     polys = []
     for st in strokes:
         kind, nodes, handles, hw = stroke_geometry(st, camera, min_width, on_surface)
-        if kind == 'BEZIER':                  # flatten cubic chains: GP draws polylines here
-            P, W = st.flatten(8)
-            fake = type(st)(P, kind="polyline", widths=W, color=st.color, closed=st.closed,
-                            points3d=None)
-            if st.points3d is not None and len(st.points3d) == len(st.page) and on_surface:
-                fake.points3d = _flatten_3d(np.asarray(st.points3d, float), 8)
+        if kind == 'BEZIER':                  # flatten cubic chains: GP strokes are polylines here
+            P3 = st.points3d if on_surface else None
+            P, W, Q = flatten_cubics(st.page, tol, st.node_widths(), P3)
+            fake = type(st)(P, kind="polyline", widths=W, color=st.color, closed=st.closed)
+            fake.points3d = Q
             kind, nodes, handles, hw = stroke_geometry(fake, camera, min_width, on_surface)
-        if len(nodes) >= 2:
-            polys.append((st, nodes, hw * width_scale))
+        if st.closed and len(nodes) > 2 and np.allclose(nodes[0], nodes[-1]):
+            nodes, hw = nodes[:-1], hw[:-1]            # cyclic: no doubled end point
+        if len(nodes) < 2:
+            continue
+        skey = _color_key(st.color) if st.max_width > 0 else None
+        fkey = _color_key(st.fill) if st.fill is not None else None
+        if skey is None and fkey is None:
+            skey = _color_key(st.color)
+        mkey = (skey, fkey, skey is not None and skey == paper_key, fkey is not None and fkey == paper_key)
+        polys.append((st, nodes, hw * width_scale, mkey))
     if not polys:
         return None
+    polys.sort(key=lambda p: bool(p[3][3]))           # stable: holes after what they cut
     name = _object_name(source, style)
     gp = bpy.data.grease_pencils.new(name)
     layer = gp.layers.new("Lines")
@@ -252,16 +354,20 @@ def write_grease_pencil(strokes, camera, source, style, collection, frame=1, min
     drawing.add_strokes(sizes)
     pos = np.concatenate([p[1] for p in polys]).astype(np.float32)
     rad = np.concatenate([p[2] for p in polys]).astype(np.float32)
-    colors = []
+    mats = []
     mat_idx = np.empty(len(polys), dtype=np.int32)
     vcol = np.empty((len(pos), 4), dtype=np.float32)
+    fcol = np.zeros((len(polys), 4), dtype=np.float32)
+    fopa = np.zeros(len(polys), dtype=np.float32)
     o = 0
-    for i, (st, nodes, hw) in enumerate(polys):
-        key = _color_key(st.color)
-        if key not in colors:
-            colors.append(key)
-        mat_idx[i] = colors.index(key)
-        vcol[o:o + len(nodes)] = (*key, 1.0)
+    for i, (st, nodes, hw, mkey) in enumerate(polys):
+        if mkey not in mats:
+            mats.append(mkey)
+        mat_idx[i] = mats.index(mkey)
+        vcol[o:o + len(nodes)] = (*_color_key(st.color), 1.0)
+        if mkey[1] is not None:
+            fcol[i] = (*mkey[1], 1.0)
+            fopa[i] = 1.0
         o += len(nodes)
     attrs = drawing.attributes
 
@@ -273,25 +379,19 @@ def write_grease_pencil(strokes, camera, source, style, collection, frame=1, min
     attr("opacity", 'FLOAT', 'POINT').data.foreach_set("value", np.full(len(pos), opacity, np.float32))
     attr("vertex_color", 'FLOAT_COLOR', 'POINT').data.foreach_set("color", vcol.ravel())
     attr("material_index", 'INT', 'CURVE').data.foreach_set("value", mat_idx)
+    if fopa.any():
+        attr("fill_color", 'FLOAT_COLOR', 'CURVE').data.foreach_set("color", fcol.ravel())
+        attr("fill_opacity", 'FLOAT', 'CURVE').data.foreach_set("value", fopa)
     cyc = np.array([bool(p[0].closed) for p in polys])
     if cyc.any():
         attr("cyclic", 'BOOLEAN', 'CURVE').data.foreach_set("value", cyc)
     drawing.tag_positions_changed()
-    for key in colors:
-        gp.materials.append(_material(key, style, gp=True))
+    for mkey in mats:
+        gp.materials.append(_gp_material(*mkey))
     obj = bpy.data.objects.new(name, gp)
     _tag(obj, source, style)
     collection.objects.link(obj)
     return obj
-
-
-def _flatten_3d(P, segs):
-    k = (len(P) - 1) // 3
-    C = np.stack([P[0:-1:3], P[1::3], P[2::3], P[3::3]], 1)
-    t = np.linspace(0, 1, segs + 1)[:-1]
-    b = np.stack([(1 - t) ** 3, 3 * t * (1 - t) ** 2, 3 * t ** 2 * (1 - t), t ** 3], 1)
-    Q = np.einsum("sj,kjd->ksd", b, C).reshape(-1, 3)
-    return np.vstack([Q, P[-1]])
 
 
 def unproject(camera, page_xy, depth):
@@ -394,7 +494,7 @@ def object_kdtree(context, objects):
 
 
 def write_results(context, drawing, camera, style, source_of, settings=None, output='CURVES',
-                  min_width=0.0, width_scale=1.0, on_surface=True, frame=None):
+                  min_width=0.0, width_scale=1.0, on_surface=True, frame=None, tolerance=None):
     """Group ``drawing``'s strokes by source object and write one object per source.
 
     ``source_of``: dict surface name -> Blender source object name (strokes whose ``source``
@@ -428,7 +528,8 @@ def write_results(context, drawing, camera, style, source_of, settings=None, out
             obj = write_grease_pencil(strokes, camera, src, style, coll,
                                       frame=scene.frame_current if frame is None else int(frame),
                                       min_width=min_width, width_scale=width_scale,
-                                      on_surface=on_surface)
+                                      on_surface=on_surface, tolerance=tolerance,
+                                      paper=drawing.background or (1.0, 1.0, 1.0))
         else:
             obj = write_curves(strokes, camera, src, style, coll, min_width=min_width,
                                width_scale=width_scale, on_surface=on_surface)

@@ -66,6 +66,7 @@ class VIEW3D_PT_textart_text(_Base, bpy.types.Panel):
             layout.prop(s, "line_height")
         layout.prop(s, "spacing")
         layout.prop(s, "text_direction")
+        layout.prop(s, "text_fill")
 
 
 class VIEW3D_PT_textart_hatch(_Base, bpy.types.Panel):

@@ -52,6 +52,9 @@ class TextArtSettings(bpy.types.PropertyGroup):
                                description="Line height in surface parameter units (used when Lines is 0)")
     spacing: FloatProperty(name="Letter Spacing", default=0.0, soft_min=-0.5, soft_max=2.0,
                            description="Extra space between letters, as a fraction of the font size")
+    text_fill: BoolProperty(name="Filled Glyphs", default=False,
+                            description="Solid glyphs whose ink area follows the tone (else outlines "
+                                        "whose width follows the tone)")
     text_direction: EnumProperty(name="Direction", default='AUTO', items=[
         ('AUTO', "Auto", "Per surface, the direction that runs more horizontally on the page"),
         ('U', "Along U", "Lines of text run along the surface's u direction"),
@@ -155,7 +158,7 @@ def render_options(settings):
                 font = bpy.path.abspath(prefs.default_font)
         opt.update(text=text_of(settings), font=font,
                    direction=settings.text_direction.lower(), letter_spacing=settings.spacing,
-                   color=bool(settings.colour_shading),
+                   color=bool(settings.colour_shading), fill=bool(settings.text_fill),
                    points3d=bool(settings.on_surface))   # strokes carry exact 3D points on the surface
         if settings.lines > 0:
             opt["lines"] = settings.lines

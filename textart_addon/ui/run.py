@@ -249,7 +249,8 @@ def finish(context, job, drawing, settings):
                                 job.source_of, output=settings.output,
                                 min_width=settings.min_width,
                                 width_scale=settings.world_width_scale,
-                                on_surface=settings.on_surface)
+                                on_surface=settings.on_surface,
+                                tolerance=output.style_tolerance(job.style, job.options))
     _LAST[context.scene.name] = (job.fingerprint, drawing, job.scene.camera)
     job.seconds["output"] = time.perf_counter() - t0
     return objs
