@@ -261,3 +261,118 @@ def test_colour_mode_width_floor_shows_the_highlight():
     cols = np.array([s.color for s in d.strokes])
     red = cols[:, 0] > cols[:, 2]
     assert red.any() and w[red].min() >= 0.4 * wmax - 1e-12
+
+
+def _read_png_gray(path):
+    """Gray (h, w) in 0..1 of an 8-bit PNG (standard library + numpy; filters 0-4)."""
+    import zlib, struct
+    raw = open(path, "rb").read()
+    pos, chunks = 8, []
+    while pos < len(raw):
+        ln = struct.unpack(">I", raw[pos:pos + 4])[0]
+        tag, data = raw[pos + 4:pos + 8], raw[pos + 8:pos + 8 + ln]
+        if tag == b"IHDR":
+            w, h, _, ctype = struct.unpack(">IIBB", data[:10])
+        elif tag == b"IDAT":
+            chunks.append(data)
+        pos += 12 + ln
+    bpp = {2: 3, 6: 4, 0: 1, 4: 2}[ctype]
+    stride = w * bpp
+    buf = np.frombuffer(zlib.decompress(b"".join(chunks)), np.uint8).reshape(h, stride + 1)
+    img = np.zeros((h, stride), np.int64)
+    prev = np.zeros(stride, np.int64)
+    for y in range(h):
+        ft, line = buf[y, 0], buf[y, 1:].astype(np.int64)
+        if ft == 0:
+            out = line
+        elif ft == 1:
+            out = line.reshape(-1, bpp).cumsum(0).reshape(-1) & 255
+        elif ft == 2:
+            out = (line + prev) & 255
+        else:
+            L, Pv, O = line.tolist(), prev.tolist(), [0] * stride
+            for x in range(stride):
+                a = O[x - bpp] if x >= bpp else 0
+                b = Pv[x]
+                if ft == 3:
+                    v = L[x] + ((a + b) >> 1)
+                else:
+                    c = Pv[x - bpp] if x >= bpp else 0
+                    p = a + b - c
+                    pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
+                    v = L[x] + (a if pa <= pb and pa <= pc else (b if pb <= pc else c))
+                O[x] = v & 255
+            out = np.array(O, np.int64)
+        img[y] = out
+        prev = out
+    return img.reshape(h, w, bpp)[..., :min(3, bpp)].mean(-1) / 255.0
+
+
+def _glyph_cell_ink(d, st, png, dpi):
+    """Mean ink in a box of 1.2 line heights around every drawn glyph centre."""
+    ink = 1.0 - _read_png_gray(png)
+    h, w = ink.shape
+    g = d.meta["text_glyphs"]
+    pxmm = dpi / 25.4
+    r = max(1, int(round(0.6 * st["page_line_height_mm"] * pxmm)))
+    ii = np.pad(ink, ((1, 0), (1, 0))).cumsum(0).cumsum(1)
+    xs = np.clip(np.round(g["page"][:, 0] * pxmm).astype(int), r, w - r - 1)
+    ys = np.clip(np.round((d.page_size[1] - g["page"][:, 1]) * pxmm).astype(int), r, h - r - 1)
+    return (ii[ys + r + 1, xs + r + 1] - ii[ys - r, xs + r + 1] - ii[ys + r + 1, xs - r]
+            + ii[ys - r, xs - r]) / (2 * r + 1) ** 2
+
+
+@pytest.mark.skipif(shutil.which("rsvg-convert") is None, reason="rsvg-convert not installed")
+def test_filled_text_ink_follows_tone_better_than_threshold_rule(tmp_path):
+    """--text-fill on the sphere, rasterised: the calibrated rule (outline width solved from each
+    glyph's page area and perimeter) gives blurred ink that follows the requested tone
+    (Pearson/Spearman >= 0.85) with a smaller mean absolute error per glyph cell than the old
+    0.35-threshold rule (measured: about 0.07 vs 0.27 at 14 lines)."""
+    from textart_addon.core.writers.svg import write_svg
+    sc = _scene()
+    dpi = 100
+    res = {}
+    for rule in ("area", "threshold"):
+        d, st = render_text(sc, lines=14, fill=True, fill_rule=rule)
+        svg, png = tmp_path / f"{rule}.svg", tmp_path / f"{rule}.png"
+        write_svg(d, str(svg))
+        subprocess.run(["rsvg-convert", "-b", "white", "-d", str(dpi), "-p", str(dpi), "-o",
+                        str(png), str(svg)], check=True)
+        cov = _glyph_cell_ink(d, st, str(png), dpi)
+        g = d.meta["text_glyphs"]
+        rr = np.hypot(g["page"][:, 0] - np.median(g["page"][:, 0]),
+                      g["page"][:, 1] - np.median(g["page"][:, 1]))
+        sel = rr < np.quantile(rr, 0.7)                       # away from the silhouette
+        x, y = np.clip(g["ink"][sel], 0, 1), cov[sel]
+        rank = lambda a: np.argsort(np.argsort(a))
+        res[rule] = (np.corrcoef(x, y)[0, 1], np.corrcoef(rank(x), rank(y))[0, 1],
+                     np.abs(y - x).mean())
+    pear, spear, mae = res["area"]
+    assert pear >= 0.85 and spear >= 0.85, res
+    assert mae < 0.12 and mae < 0.5 * res["threshold"][2], res
+
+
+def test_fill_widths_solve_the_parallel_body_model():
+    """A unit square glyph (4 line-cubics, one ink contour) in a cell of area 4: the solved
+    outline width reproduces the requested ink fraction by the model (Steiner erosion
+    A - P r + pi r^2, saturating emboldening) and is clamped to the achievable range."""
+    from textart_addon.core.text_art import _fill_widths
+    sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0, 0]], dtype=float)
+    cubs = np.stack([np.stack([a, a + (b - a) / 3, a + 2 * (b - a) / 3, b]) for a, b in zip(sq[:-1], sq[1:])])
+    lib = {"area": [np.array([1.0])]}
+    f = np.array([0.05, 0.2, 0.25, 0.6, 0.999])
+    n = f.size
+    C = np.tile(cubs, (n, 1, 1))
+    g_of = np.repeat(np.arange(n), 4)
+    w, cal = _fill_widths(C, g_of, np.zeros(4 * n, int), n, lib, np.zeros(n, int),
+                          np.full(n, 4.0), f, np.full(n, 5.0), bold_max=0.4, erode_max=0.8)
+    np.testing.assert_allclose(cal["area"], 1.0, rtol=1e-12)
+    np.testing.assert_allclose(cal["perimeter"], 4.0, rtol=1e-12)
+    np.testing.assert_allclose(cal["chi"], 1.0)
+    assert w[2] == pytest.approx(0.0, abs=1e-12)                          # already 1/4 of the cell
+    r = 0.5 * w[1]                                                        # erosion to 0.2: exact
+    assert r < 0 and (1 + 4 * r + np.pi * r * r) / 4 == pytest.approx(0.2, rel=1e-9)
+    assert 1 - 0.75 * np.exp(-w[3] / 1.5) == pytest.approx(0.6, rel=1e-9)  # emboldening model
+    assert w[0] == pytest.approx(-0.8 * 0.5)                              # clamped: 0.8 stem
+    assert w[4] == pytest.approx(2.0)                                     # clamped: 0.4 x 5 mm
+    np.testing.assert_allclose(cal["model_ink"][1:4], f[1:4], rtol=1e-9)

@@ -45,6 +45,12 @@ TEXT_OPTIONS = {
     "tolerance": (0.01, "cubic approximation tolerance in page mm"),
     "output_curves": ("cubic", "'cubic' or 'polyline' output"),
     "fill": (False, "filled text: solid glyphs whose ink area follows the tone"),
+    "fill_rule": ("area", "filled text: 'area' (each glyph's outline width solved from its page area and "
+                          "perimeter so that its ink fills the requested fraction of its cell) or "
+                          "'threshold' (the former guessed rule: embolden above 0.35 ink, erode below)"),
+    "fill_bold_max": (0.4, "filled text: widest emboldening outline, in page line heights"),
+    "fill_erode_max": (0.8, "filled text: deepest erosion, as a fraction of the glyph's mean stem "
+                            "width 2 area / perimeter (1 would erase it)"),
     "dark": (False, "light text on a dark background (Fig. 11)"),
     "color": (False, "colour shading (Fig. 10: blue material, red specular)"),
     "color_floor": (0.35, "colour mode: thinnest outline as a fraction of max_width (lit colours stay visible)"),
@@ -555,7 +561,16 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     n_strokes = 0
     fill_width = None
     if opt["fill"] and segk.size:
-        fill_width = _threshold_fill_widths(f, wmax)
+        if opt["fill_rule"] == "threshold":
+            fill_width = _threshold_fill_widths(f, wmax)
+        elif opt["fill_rule"] == "area":
+            cell = _cell_areas(lay, keep, surfaces, camera, fnt)
+            fill_width, cal = _fill_widths(
+                cubs, seg_glyph[segk], seg_contour[segk], keep.size, lib, lay.glyph[keep], cell, f,
+                page_h, float(opt["fill_bold_max"]), float(opt["fill_erode_max"]))
+            drawing.meta["text_fill"] = cal
+        else:
+            raise InputError(f"fill_rule must be 'area' or 'threshold', got {opt['fill_rule']!r}")
     if segk.size:
         n_strokes = _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f,
                           wlo, wmax, ink, paper, col, bool(opt["fill"]), vis_piece,
@@ -664,6 +679,90 @@ def scene_names(scene, surfaces):
     if names is not None and len(names) == len(surfaces):
         return [str(n) for n in names]
     return [getattr(s, "name", None) or f"surface{i}" for i, s in enumerate(surfaces)]
+
+
+def _cell_areas(lay, keep, surfaces, camera, fnt):
+    """Page area (mm^2) of every kept glyph's cell -- advance x line height, i.e. the font box
+    [0, advance] x [descender, ascender] -- as the quadrilateral of its four corners mapped
+    through the glyph's affine (u, v) map, the surface and the camera."""
+    adv = np.array([max(fnt.outline(n).advance, 1e-3 * fnt.units_per_em) for n in lay.glyph_names])
+    gk = lay.glyph[keep]
+    A = lay.affine[keep]                                             # (K, 2, 3)
+    xs = np.stack([np.zeros(keep.size), adv[gk], adv[gk], np.zeros(keep.size)], 1)   # (K, 4)
+    ys = np.broadcast_to(np.array([fnt.descender, fnt.descender, fnt.ascender, fnt.ascender],
+                                  dtype=float), xs.shape)
+    u = A[:, 0, 0, None] * xs + A[:, 0, 1, None] * ys + A[:, 0, 2, None]
+    v = A[:, 1, 0, None] * xs + A[:, 1, 1, None] * ys + A[:, 1, 2, None]
+    X = np.zeros((keep.size, 4, 3))
+    ks = lay.surface[keep]
+    for i, s in enumerate(surfaces):
+        sel = np.flatnonzero(ks == i)
+        if sel.size:
+            (u0, u1), (v0, v1) = s.domain
+            X[sel] = s.evaluate(np.clip(u[sel], u0, u1), np.clip(v[sel], v0, v1))
+    q = camera.project(X.reshape(-1, 3)).reshape(-1, 4, 2)
+    x, y = q[..., 0], q[..., 1]
+    return 0.5 * np.abs((x * np.roll(y, -1, 1) - np.roll(x, -1, 1) * y).sum(1))
+
+
+def _fill_widths(cubs, g_of, con, n_glyphs, lib, gid, cell, f, line_mm, bold_max=0.4,
+                 erode_max=0.8, steiner=True, samples=8):
+    """Calibrated outline widths of filled glyphs (signed mm per kept glyph: > 0 an ink outline
+    that emboldens, < 0 a paper-coloured outline that erodes).
+
+    From the composed page cubics (sorted by glyph and contour) every glyph's page area ``A``
+    and perimeter ``P`` are measured on the outlines flattened at ``samples`` chords per cubic
+    (vectorised shoelace; counters count negatively). An outline of width ``w = 2 r`` centred on
+    the contours grows the ink to the outer parallel body, ``A(r) = A + P r + chi pi r^2``
+    (Steiner; ``chi`` = ink contours - counters, so the disk term of the round joins is counted
+    once per outer contour), and a paper outline shrinks it to the inner one, ``A(-r)``. The
+    width solves ``A(r) = f C`` for the requested ink fraction ``f`` of the glyph's cell area
+    ``C`` (advance x line height on the page), clamped to ``[-erode_max * 2A/P, bold_max *
+    line height]`` (2A/P is the mean stem width: eroding that much erases the glyph).
+
+    Returns (widths (n_glyphs,), dict of the per-glyph numbers: area, perimeter, cell, chi,
+    achieved model ink fraction, achievable range)."""
+    t = np.arange(samples + 1) / samples
+    B = np.stack([(1 - t) ** 3, 3 * t * (1 - t) ** 2, 3 * t ** 2 * (1 - t), t ** 3], 1)  # (s+1, 4)
+    x = cubs[..., 0] @ B.T                                           # (K, s+1)
+    y = cubs[..., 1] @ B.T
+    cr = (x[:, :-1] * y[:, 1:] - x[:, 1:] * y[:, :-1]).sum(1)
+    ln = np.hypot(np.diff(x, axis=1), np.diff(y, axis=1)).sum(1)
+    A = 0.5 * np.abs(np.bincount(g_of, weights=cr, minlength=n_glyphs))
+    P = np.bincount(g_of, weights=ln, minlength=n_glyphs)
+    # Euler characteristic: ink contours minus counters of every glyph
+    flags, off = _contour_ink_flags(lib)
+    first = np.ones(g_of.size, dtype=bool)
+    first[1:] = (g_of[1:] != g_of[:-1]) | (con[1:] != con[:-1])
+    gc = g_of[first]
+    sign = np.where(flags[off[gid[gc]] + con[first]], 1.0, -1.0)
+    chi = np.bincount(gc, weights=sign, minlength=n_glyphs) if steiner else np.zeros(n_glyphs)
+    rho = np.clip(np.asarray(f, dtype=float), 0.0, 1.0)
+    C = np.maximum(np.asarray(cell, dtype=float), 1e-300)
+    Ps = np.maximum(P, 1e-300)
+    a, pc = A / C, P / C
+    # erosion (rho < a): inner parallel body, chi pi r^2 + P r + (A - rho C) = 0 for r = w/2 < 0
+    c = A - rho * C
+    disc = np.maximum(P * P - 4.0 * np.pi * chi * c, 0.0)
+    r = -2.0 * c / np.maximum(P + np.sqrt(disc), 1e-300)
+    # emboldening (rho > a): the outline's new ink lands on paper with probability (1 - ink),
+    # d ink / dw = (P / 2C) (1 - ink) / (1 - a): ink(w) = 1 - (1 - a) exp(-P w / (2 C (1 - a)))
+    # -- the first-order growth A + P w / 2 that saturates where the outlines overlap
+    free = np.maximum(1.0 - a, 1e-9)
+    wb = -2.0 * free / np.maximum(pc, 1e-300) * np.log(np.clip(1.0 - rho, 1e-6, None) / free)
+    w = np.where(rho > a, wb, 2.0 * r)
+    w_lo = -erode_max * 2.0 * A / Ps
+    w_hi = bold_max * np.asarray(line_mm, dtype=float)
+    w = np.clip(w, w_lo, w_hi)
+
+    def model(ww):
+        grow = 1.0 - free * np.exp(-pc * np.maximum(ww, 0.0) / (2.0 * free))
+        rr = 0.5 * np.minimum(ww, 0.0)
+        return np.where(ww > 0, grow, (A + P * rr + np.pi * chi * rr * rr) / C)
+    cal = {"area": A, "perimeter": P, "cell": C, "chi": chi, "glyph_fraction": A / C,
+           "model_ink": model(w), "achievable": np.stack([model(w_lo), model(w_hi)], 1),
+           "width": w}
+    return w, cal
 
 
 def _threshold_fill_widths(f, wmax, threshold=0.35):
@@ -785,6 +884,20 @@ def _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f, w
     # filled text: every closed contour is filled (ink, or paper for counters) and outlined
     flags, off = _contour_ink_flags(lib)
     is_ink = flags[off[gid_keep[g]] + seg_contour[segk[starts[owner]]]]
+    # every glyph's ink contours before its counters (a counter may come first in the font)
+    order = np.lexsort((np.arange(g.size), ~is_ink, g))
+    if np.any(order != np.arange(g.size)):
+        from .drawing import _ranges
+        cs0 = np.concatenate([[0], np.cumsum(counts)])
+        pidx = _ranges(cs0[:-1][order], counts[order])
+        big = big[pidx]
+        big3 = big3[pidx] if big3 is not None else None
+        counts, closed, g, is_ink = counts[order], closed[order], g[order], is_ink[order]
+        ol = order.tolist()
+        meta = {k: [v[i] for i in ol] for k, v in meta.items()}
+        source = [source[i] for i in ol]
+        if col is not None:
+            color = color[order]
     col3 = np.broadcast_to(color, (g.size, 3))
     pap = np.broadcast_to(np.asarray(paper, dtype=float), (g.size, 3))
     fcol = np.where(is_ink[:, None], col3, pap)
