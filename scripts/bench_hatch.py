@@ -26,6 +26,11 @@ def add_arguments(parser):
     parser.add_argument("--scale", type=float, default=10.0,
                         help="curve-count factor of the growth run (ξ / scale); 0 skips it")
     parser.add_argument("--svg", default=None, help="keep the SVG here (default: a temp file)")
+    parser.add_argument("--output", default="polyline", choices=["polyline", "cubic"],
+                        help="hatch output (both fitted to the exact curves within --tolerance)")
+    parser.add_argument("--tolerance", type=float, default=0.05, help="page mm")
+    parser.add_argument("--taper", type=float, default=None,
+                        help="taper_mm (Section V zero-set tapers; default: render_hatch's)")
     return parser
 
 
@@ -53,18 +58,23 @@ def run(args):
     from textart_addon.core.visibility import zbuffer
     from textart_addon.core.writers.svg import write_svg
     sc = _scene(args.model)
+    kw = {"output": getattr(args, "output", "polyline"), "tolerance": getattr(args, "tolerance", 0.05)}
+    if getattr(args, "taper", None) is not None:
+        kw["taper_mm"] = args.taper
     t_zb, dm = _time(lambda: zbuffer(sc.surfaces, sc.camera, resolution=args.resolution), 1)
-    render_hatch(sc, density=args.density, depth_map=dm)             # warm-up
-    t, (drawing, st) = _time(lambda: render_hatch(sc, density=args.density, depth_map=dm), args.runs)
+    render_hatch(sc, density=args.density, depth_map=dm, **kw)             # warm-up
+    t, (drawing, st) = _time(lambda: render_hatch(sc, density=args.density, depth_map=dm, **kw), args.runs)
     path = args.svg or os.path.join(tempfile.mkdtemp(prefix="bench_hatch_"), "teapot_hatch.svg")
     t_svg, _ = _time(lambda: write_svg(drawing, path), 1)
     tracemalloc.start()
-    render_hatch(sc, density=args.density, depth_map=dm)
+    render_hatch(sc, density=args.density, depth_map=dm, **kw)
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     res = {
         "model": args.model, "density": args.density, "curves": st["curves"],
         "strokes": st["strokes"], "levels": st["levels"], "pairs": st["pairs"],
+        "options": kw, "error_bound_mm": round(st["error_bound"], 5),
+        "tapered_ends": st["tapered_ends"],
         "seconds_median": round(t, 4), "goal_seconds": 0.25, "meets_goal": bool(t <= 0.25),
         "stages": {k: round(v, 4) for k, v in st["seconds"].items()},
         "zbuffer_seconds": round(t_zb, 4), "zbuffer_resolution": args.resolution,
@@ -73,7 +83,7 @@ def run(args):
     }
     if args.scale and args.scale > 0:
         xi2 = args.density / args.scale
-        t2, (_, st2) = _time(lambda: render_hatch(sc, density=xi2, depth_map=dm), max(1, args.runs // 2))
+        t2, (_, st2) = _time(lambda: render_hatch(sc, density=xi2, depth_map=dm, **kw), max(1, args.runs // 2))
         cr = st2["curves"] / max(st["curves"], 1)
         tr = t2 / t
         res["growth"] = {"density": xi2, "curves": st2["curves"], "seconds_median": round(t2, 4),

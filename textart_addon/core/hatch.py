@@ -560,15 +560,32 @@ def _emit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol, *, cubic=False, tap
     if width_fn is not None:
         m = np.maximum(m, np.ceil(len_c / width_step).astype(np.intp))
     tapered = taper > 0 and bool(ts.any() or te.any())
-    if cubic and tapered:                 # nodes at most taper/4 apart inside the ramps
-        c_s, L = _run_cumlen(len_c, crun, R)
-        zone = (ts[crun] & (c_s < taper)) | (te[crun] & (c_s + len_c > L[crun] - taper))
-        m = np.where(zone, np.maximum(m, np.ceil(len_c / (0.25 * taper)).astype(np.intp)), m)
     m = np.minimum(m, 10000)
     cid = np.repeat(np.arange(K), m)
     first = np.cumsum(m) - m
-    j = np.arange(cid.size) - first[cid]
-    u0 = j / m[cid]
+    u0 = (np.arange(cid.size) - first[cid]) / m[cid]
+    if cubic and tapered:
+        # extra cubic nodes in the ramps (every taper/4 of arc, the last where the ramp ends):
+        # splitting a cubic is exact, so the bound holds; arc fraction ~ parameter in a cubic
+        c_s, L = _run_cumlen(len_c, crun, R)
+        Lc = L[crun]
+        ramp = np.minimum(taper, np.where(ts & te, 0.5 * L, L))[crun]
+        ec, eu = [], []
+        for k in (1, 2, 3, 4):
+            for on, arc in ((ts[crun], 0.25 * k * ramp - c_s), (te[crun], Lc - 0.25 * k * ramp - c_s)):
+                sel = on & (arc > 1e-9) & (arc < len_c - 1e-9)
+                ec.append(np.flatnonzero(sel))
+                eu.append(arc[sel] / len_c[sel])
+        bc = np.concatenate([cid] + ec)
+        bu = np.concatenate([u0] + eu)
+        o_ = np.lexsort((bu, bc))
+        bc, bu = bc[o_], bu[o_]
+        dup = np.zeros(bc.size, dtype=bool)
+        dup[1:] = (bc[1:] == bc[:-1]) & (bu[1:] - bu[:-1] < 1e-9)
+        cid, u0 = bc[~dup], bu[~dup]
+    nxt_same = np.zeros(cid.size, dtype=bool)
+    nxt_same[:-1] = cid[1:] == cid[:-1]
+    u1 = np.where(nxt_same, np.roll(u0, -1), 1.0)
     sub_run = crun[cid]
     lastsub = np.ones(cid.size, dtype=bool)
     lastsub[:-1] = sub_run[1:] != sub_run[:-1]
@@ -579,7 +596,6 @@ def _emit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol, *, cubic=False, tap
     nodes = bz.de_casteljau(cub[node_c], node_u)                     # (V, 2)
     nsub = np.bincount(sub_run, minlength=R)
     if cubic:
-        u1 = (j + 1) / m[cid]
         sub = bz.segment(cub[cid], u0, u1) if cid.size != K else cub
         seg_len = _poly_len(sub)
     else:
