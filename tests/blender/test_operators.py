@@ -163,7 +163,7 @@ def test_presets(addon):
     bpy.ops.textart.apply_preset(preset='SONNET')
     assert s.style == 'TEXT' and s.lines == 24
     bpy.ops.textart.apply_preset(preset='ENGRAVING')
-    assert s.style == 'HATCH' and s.density == pytest.approx(0.008)
+    assert s.style == 'HATCH' and s.density == pytest.approx(0.0015)
 
 
 def test_half_width_is_bevel_depth_times_radius(addon):
@@ -288,3 +288,34 @@ def test_flatten_cubics_follows_the_tolerance():
         counts.append(len(P))
     assert counts[0] < counts[1] < counts[2]
     assert counts[2] / counts[1] == pytest.approx(np.sqrt(5), rel=0.25)
+
+
+def test_every_preset_generates(addon):
+    """Each built-in preset, applied to the NURBS sphere + torus scene, generates results of its
+    style on both surfaces (Cycles depth pass, the default visibility)."""
+    bpy = addon
+    from textart_addon.ui.presets import PRESETS
+    seen = {}
+    for key, (label, _desc, values) in PRESETS.items():
+        sc, sphere, torus, cube, sun = _scene(bpy, sun_rotation=(np.radians(60), 0, 0))
+        assert bpy.ops.textart.apply_preset(preset=key) == {'FINISHED'}
+        s = sc.textart
+        assert s.style == values["style"] and s.visibility == 'CYCLES'
+        assert bpy.ops.textart.generate() == {'FINISHED'}, label
+        objs = {o["textart_source"]: o for o in bpy.data.collections["TextArt"].objects}
+        assert set(objs) == {sphere.name, torus.name}, label
+        assert all(o["textart_style"] == values["style"].lower() for o in objs.values())
+        n = sum(len(o.data.splines) for o in objs.values())
+        assert n > 250, (label, n)               # dense enough to read as a tone
+        # the line colour of the preset reaches the materials
+        col = tuple(round(c, 3) for c in values["color"])
+        assert all(tuple(round(c, 3) for c in m.diffuse_color[:3]) == col
+                   for o in objs.values() for m in o.data.materials), label
+        seen[key] = (n, s.last_stats)
+    assert "glyphs" in seen["SONNET"][1] and "curves" in seen["ENGRAVING"][1]
+    # Sonnet writes 24 lines: more glyphs than the 12-line default on the same scene
+    sc = _scene(bpy, sun_rotation=(np.radians(60), 0, 0))[0]
+    bpy.ops.textart.generate()
+    g12 = int(sc.textart.last_stats.split(" glyphs")[0].split(", ")[-1])
+    g24 = int(seen["SONNET"][1].split(" glyphs")[0].split(", ")[-1])
+    assert g24 > 2.5 * g12, (g12, g24)

@@ -6,7 +6,7 @@ from bpy.props import EnumProperty
 
 PRESETS = {
     'ENGRAVING': ("Engraving", "Dense single-direction hatching, engraved look", dict(
-        style='HATCH', density=0.008, hatch_direction='V', cross_hatch=False, noise=0.0,
+        style='HATCH', density=0.0015, hatch_direction='V', cross_hatch=False, noise=0.0,
         min_subdivision=3, width_mode='DENSITY', shader='specular', ambient=0.05, diffuse=0.85,
         specular=0.4, shininess=30.0, bias=1.0, negative=False, color=(0.05, 0.05, 0.1),
         min_width=0.05, max_width=0.35)),
@@ -15,7 +15,7 @@ PRESETS = {
         text_direction='AUTO', shader='cosine', ambient=0.05, diffuse=0.95, specular=0.0, bias=1.0,
         negative=False, color=(0.0, 0.0, 0.0), min_width=0.05, max_width=0.6)),
     'CROSS_HATCH': ("Cross-hatch", "Hatching with cross lines in the shadows", dict(
-        style='HATCH', density=0.015, hatch_direction='V', cross_hatch=True, noise=0.15,
+        style='HATCH', density=0.003, hatch_direction='V', cross_hatch=True, noise=0.15,
         min_subdivision=2, width_mode='DENSITY', shader='cosine', ambient=0.05, diffuse=0.95,
         specular=0.0, bias=1.0, negative=False, color=(0.0, 0.0, 0.0), min_width=0.05,
         max_width=0.5)),
