@@ -147,6 +147,9 @@ def cycles_depth(context, resolution=1000, surface_objects=(), hide_collection="
     """
     import bpy
     scene = context.scene
+    if not hasattr(scene, "compositing_node_group"):
+        raise RenderError("the Cycles depth pass needs Blender 5.0 or newer (its compositor API); "
+                          "choose Visibility: Ray Cast or Z-Buffer")
     view_layer = context.view_layer
     W, H = depth_resolution(scene, resolution)
     depsgraph = context.evaluated_depsgraph_get()
