@@ -52,7 +52,15 @@ def run(args):
         if res != {'FINISHED'}:
             return {"error": f"generate returned {sorted(res)}"}
     # one more run through the Python pipeline for the stage breakdown
-    objs, drawing, stats, job = tr.generate(bpy.context, s)
+    # (its progress calls give the worst Esc latency: the longest stretch without a call)
+    calls = []
+    t_start = time.perf_counter()
+    objs, drawing, stats, job = tr.generate(
+        bpy.context, s, progress=lambda f, m="": calls.append((time.perf_counter(), f, m)))
+    t_end = time.perf_counter()
+    marks = [(t_start, None, "start")] + calls + [(t_end, None, "end")]
+    gaps = [(b[0] - a[0], f"{a[2]} -> {b[2]}") for a, b in zip(marks, marks[1:])]
+    worst = max(gaps) if gaps else (0.0, "")
     coll = bpy.data.collections["TextArt"]
     n_splines = sum(len(o.data.splines) for o in coll.objects if o.type == 'CURVE')
     surfaces = sum(1 for o in bpy.context.scene.objects if o.type == 'SURFACE')
@@ -65,6 +73,8 @@ def run(args):
         "seconds_median": statistics.median(times), "seconds_all": times,
         "stages": {k: round(v, 4) for k, v in stats.get("seconds", {}).items()},
         "goal_seconds": 3.0,
+        "progress_calls": len(calls),
+        "cancel_latency_worst_s": round(worst[0], 4), "cancel_latency_worst_stage": worst[1],
     }
 
 
