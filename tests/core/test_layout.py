@@ -119,3 +119,37 @@ def test_layout_errors():
     with pytest.raises(LayoutError):
         plan_layout([s], f, "text", line_height=100.0)
     assert words_of("a  b\nc") == ["a", "b", "c"]
+
+
+def test_word_gaps_alignment_and_max_word_gap():
+    """A plane strip about 1.8 long words wide: 'justify' with a generous max_word_gap sets the
+    line flush at both margins; with max_word_gap=1 the gap stays one space and the line is
+    centred; 'left' starts at the margin; 'center' has equal margins."""
+    from textart_addon.core.surface import NurbsSurface
+    P = np.array([[[0, 0, 0], [0, 1, 0]], [[12, 0, 0], [12, 1, 0]]], dtype=float)
+    s = NurbsSurface(P, [0, 0, 1, 1], [0, 0, 1, 1], 1, 1)
+    font = load_font()
+    text = "mmmmm i"
+
+    def ends(**kw):
+        lay = plan_layout([s], font, text, line_height=1.0, direction="u", margin=0.25, **kw)
+        adv = np.array([font.outline(n).advance for n in lay.glyph_names])[lay.glyph]
+        a = lay.affine
+        u0 = a[:, 0, 2]
+        u1 = a[:, 0, 0] * adv + a[:, 0, 2]
+        x = 12.0 * np.array([u0.min(), u1.max()])
+        gaps = np.sort(12.0 * (u0[1:] - u1[:-1]))[-1]                   # widest glyph gap
+        return x, gaps, lay
+    space = font.advance(font.glyph_name(" ")) * (1.0 / font.line_extent)
+    x, gap, lay = ends(align="justify", max_word_gap=100.0)
+    assert x[0] == pytest.approx(0.25, abs=1e-6) and x[1] == pytest.approx(12 - 0.25, abs=1e-6)
+    assert gap > 3 * space
+    x, gap, _ = ends(align="justify", max_word_gap=1.0)
+    assert gap == pytest.approx(space, rel=1e-6)
+    assert x[0] - 0.25 == pytest.approx(12 - 0.25 - x[1], abs=1e-6) and x[0] > 1.0
+    x, gap, _ = ends(align="left")
+    assert x[0] == pytest.approx(0.25, abs=1e-6) and gap == pytest.approx(space, rel=1e-6)
+    x, _, _ = ends(align="center")
+    assert x[0] - 0.25 == pytest.approx(12 - 0.25 - x[1], abs=1e-6)
+    with pytest.raises(Exception):
+        plan_layout([s], font, text, line_height=1.0, align="right")

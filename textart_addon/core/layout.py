@@ -189,7 +189,7 @@ class ArcLengthTable:
             df = self._dh(tau, s0, s1, d0, d1)
             step = np.where(df > 1e-14 * np.maximum(ds, 1e-300), f / np.where(df > 0, df, 1.0), np.inf)
             new = tau - step
-            bad = ~((new > lo) & (new < hi))
+            bad = ~((new >= lo) & (new <= hi))  # inclusive: an exact root (f = 0) is kept
             tau = np.where(bad, 0.5 * (lo + hi), new)
         t = self.nodes[k] + tau * (self.nodes[k + 1] - self.nodes[k])
         if refine and t.size:
@@ -324,7 +324,7 @@ def _as_list(x, n, what):
 def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction="u",
                 flip=False, mirror=False, margin=0.25, letter_spacing=0.0, word_spacing=1.0,
                 repeat=True, sub=16, min_line_length=1.0, orient_lines=None,
-                refine=False):
+                refine=False, max_word_gap=3.0, align="justify"):
     """Lay ``text`` out on ``surfaces`` (list of NurbsSurface) with ``font`` (a Font).
 
     lines: N lines on the tallest surface (default 30 when neither lines nor line_height);
@@ -337,6 +337,11 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
     Lines shorter than ``min_line_length`` line heights are left empty.
     refine: exact (Gauss–Legendre Newton step) inversion of the glyph positions too (slower;
     the Hermite inversion with ``sub`` parts per knot span is accurate to ~1e-5 relative).
+    max_word_gap: widest inter-word gap of a justified line, in (word_spacing-scaled) spaces;
+    align: 'justify' (repeated text fills every line edge to edge by widening the gaps up to
+    ``max_word_gap``; a line that would need wider gaps keeps normal spaces and is centred),
+    'left' or 'center' (normal spaces, ragged; gaps shrink to 0.4 space only on an overfull
+    line).
     orient_lines: optional callable ``(surface_index, along_axis, mid (n,), flip, mirror) ->
     (flip (n,), mirror (n,))`` deciding the orientation of every line of a surface (e.g. from the
     camera, so text reads upright on every visible part of a surface).
@@ -486,6 +491,11 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
     g_adv, g_cen = np.asarray(g_adv), np.asarray(g_cen, dtype=float).reshape(-1, 2)
     wwidth = W_width[word_id]
     space = font.advance(font.glyph_name(" ")) * word_spacing + ls
+    if align not in ("justify", "left", "center"):
+        raise InputError(f"align must be 'justify', 'left' or 'center', got {align!r}")
+    if not (np.isfinite(max_word_gap) and max_word_gap >= 1.0):
+        raise InputError(f"max_word_gap must be a number >= 1 (in spaces), got {max_word_gap}")
+    max_gap = float(max_word_gap) * space
 
     act_idx = np.flatnonzero(active)
     if act_idx.size == 0:
@@ -509,17 +519,22 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
         # keep glyph proportions: spread the slack into the inter-word gaps, within limits;
         # compress/stretch along the line only when the gaps cannot absorb it
         gap = space
+        ragged = align != "justify"
         if repeat and count > 1:
-            gap = min(max((cap - widths.sum()) / (count - 1), 0.4 * space), 3.0 * space)
+            need = (cap - widths.sum()) / (count - 1)
+            if align == "justify" and need > max_gap:
+                ragged = True           # too few words for the strip: normal spaces, centred
+            gap = max(need, 0.4 * space) if not ragged else max(min(need, space), 0.4 * space)
             sx = cap / (widths.sum() + gap * (count - 1))
         else:
             sx = cap / natural if natural > 0 else 1.0
         if repeat and sx > 1.0:
-            sx = 1.0                    # never stretch glyphs: centre a short line instead
+            sx = 1.0                    # never stretch glyphs: place a short line instead
         used = (widths.sum() + gap * (count - 1)) * sx
         line_scale[li] = scale * sx
         line_text[li] = " ".join(words[k] for k in idx)
-        pens = np.concatenate([[0.0], np.cumsum(widths + gap)[:-1]]) + 0.5 * (cap - used) / sx
+        lead = 0.0 if align == "left" else 0.5 * (cap - used) / sx
+        pens = np.concatenate([[0.0], np.cumsum(widths + gap)[:-1]]) + lead
         I_line.append(np.full(count, li))
         I_word.append(word_id[idx])
         I_pen.append(pens)

@@ -39,6 +39,9 @@ TEXT_OPTIONS = {
     "margin": (0.25, "left/right margin of every line, in line heights"),
     "letter_spacing": (0.0, "extra space after each glyph, in em"),
     "word_spacing": (1.0, "multiplier of the font's space width"),
+    "max_word_gap": (3.0, "widest inter-word gap of a justified line, in spaces (wider: the line "
+                          "keeps normal spaces and is centred)"),
+    "align": ("justify", "'justify' (up to max_word_gap), 'left' or 'center' (ragged)"),
     "repeat": (True, "repeat the text to fill every line (False: spread it once by Eq. 4.2)"),
     "min_width": (None, "outline width (mm) of the lightest tone (default: 0.6% of the line height on the page)"),
     "max_width": (None, "outline width (mm) of the darkest tone (default: 7% of the line height on the page)"),
@@ -418,7 +421,8 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     lay = plan_layout(surfaces, fnt, text, orient_lines=orient_cb, lines=lines, line_height=line_height, direction=dirs,
                       flip=flips, mirror=mirrors, margin=float(opt["margin"]),
                       letter_spacing=float(opt["letter_spacing"]),
-                      word_spacing=float(opt["word_spacing"]), repeat=bool(opt["repeat"]))
+                      word_spacing=float(opt["word_spacing"]), repeat=bool(opt["repeat"]),
+                      max_word_gap=float(opt["max_word_gap"]), align=str(opt["align"]))
     t0 = tick("layout", t0)
 
     # ---- cull: centre of every glyph's parametric bounding box
