@@ -484,3 +484,19 @@ def test_grazing_visibility_removes_specks_and_agrees_with_raycast():
     assert a1 >= a0                     # measured 99.55 % -> 99.65 %
     assert fv1 < 0.5 * fv0              # false-visible 0.195 % -> 0.028 %
     assert s1 < 0.25 * s0                 # visible runs of <= 2 samples: 22 -> 1
+
+
+def test_no_specks_shorter_than_min_run():
+    """Dots (runs a fraction of a millimetre long: curves wrapping over a plate's rim, tiny
+    Algorithm-1 insertions) are dropped; ``min_run_mm=0`` keeps them."""
+    sc = _scene("table", view=(1, -2, 1))
+
+    def lengths(**kw):
+        d, _ = render_hatch(sc, density=0.004, seed=1, **kw)
+        return np.array([np.linalg.norm(np.diff(np.asarray(s.page), axis=0), axis=1).sum()
+                         for s in d.strokes])
+    kept = lengths(min_run_mm=0.0)
+    cleaned = lengths()
+    assert (kept < 0.3).sum() > 20           # the table really has specks
+    assert cleaned.min() >= 0.3 - 1e-9
+    assert cleaned.size < kept.size

@@ -117,3 +117,27 @@ def test_raycast_simple_occluder_and_view_cosines():
     np.testing.assert_array_equal(vis, [True, False, True, True, False])
     c = view_cosines(cam, pts[:2], np.array([[0, -1, 0], [0, 1, 0]], float))
     assert c[0] > 0.99 and c[1] < -0.99
+
+
+def test_per_surface_push_sees_thin_parts_right():
+    """A push of 1 % of the *scene* lets the underside of a plate (thinner than that) show through
+    its top; a push of 1 % of each point's own surface does not.  Truth: exact ray casts with a
+    tiny offset."""
+    from textart_addon.core.camera import Camera as _Cam
+    scene = models.load("table")
+    cam = _Cam.from_view(scene, (1, -2, 1), page=(297, 210))
+    dm = zbuffer(scene, cam, resolution=1200)
+    rng = np.random.default_rng(3)
+    pts, sizes = [], []
+    for s in scene:
+        (u0, u1), (v0, v1) = s.domain
+        pts.append(s.evaluate(rng.uniform(u0, u1, 150), rng.uniform(v0, v1, 150)))
+        sizes.append(np.full(150, s.size))
+    P, sz = np.concatenate(pts), np.concatenate(sizes)
+    truth = raycast_visible(scene, cam, P, offset=0.002)
+    plain = np.mean(dm.visible(P) == truth)
+    push = dm.push_distances(P, sz)
+    assert np.all(push <= dm.offset * dm.scale + 1e-15) and np.all(push > 0)
+    per_surface = np.mean(dm.visible(P, push=push) == truth)
+    assert per_surface >= 0.95, per_surface
+    assert per_surface > plain + 0.05, (plain, per_surface)

@@ -92,7 +92,7 @@ _DEFAULTS = dict(direction="u", reverse=(), object_density=None, constant=False,
                  visibility=True, zbuffer_resolution=1200, seg_len=0.1, vis_step=0.8,
                  field=None, color=(0.0, 0.0, 0.0), layer="hatch", point_gamma=4.0,
                  point_light=None, grazing_bias=0.5, grazing_max_tan=20.0,
-                 grazing_cos=0.1, taper_mm=0.0)
+                 grazing_cos=0.1, taper_mm=0.0, min_run_mm=0.3)
 _SHADING_KEYS = ("ambient", "diffuse", "specular", "shininess", "bias", "gamma", "distance_ref")
 
 
@@ -319,6 +319,22 @@ def _runs(flag, ch):
     return idx, r, first, last
 
 
+def _cs_push(cov, depth_map, cs, world):
+    """Per-sample world push distances of the depth test: a fraction of the size of the surface
+    each sample lies on (see :meth:`DepthMap.push_distances`)."""
+    sizes = getattr(cov, "_surface_sizes", None)
+    if sizes is None:
+        sizes = np.empty(len(cov.surfaces))
+        for k, S in enumerate(cov.surfaces):     # control-net box diagonal (contains the surface)
+            X = S.patches[..., :3].reshape(-1, 3) / S.patches[..., 3:].reshape(-1, 1)
+            sizes[k] = float(np.linalg.norm(X.max(axis=0) - X.min(axis=0)))
+        try:
+            cov._surface_sizes = sizes
+        except AttributeError:
+            pass
+    return depth_map.push_distances(world, sizes[cov.curve_surf[cov.cs_curve[cs]]])
+
+
 def _sample_visibility(cov, smp, depth_map, normal_bias=0.5, max_tan=20.0, grazing_cos=0.1):
     """Visibility ``bool (P,)`` of the samples of :func:`_sample_pieces`, without the dashes the
     plain depth test (:meth:`DepthMap.visible`) leaves near silhouettes.  Returns ``(vis, vb)``.
@@ -336,7 +352,8 @@ def _sample_visibility(cov, smp, depth_map, normal_bias=0.5, max_tan=20.0, grazi
     Restricting the bias to such gaps keeps it from uncovering back-facing points just behind
     a silhouette or surfaces just behind an occluder, where the plain test is right."""
     W = smp["world"]
-    vis = depth_map.visible(W)
+    push = _cs_push(cov, depth_map, smp["cs"], W)
+    vis = depth_map.visible(W, push=push)
     if (normal_bias <= 0 and grazing_cos <= 0) or not vis.any():
         return vis, vis
     ch = smp["chain"]
@@ -347,7 +364,7 @@ def _sample_visibility(cov, smp, depth_map, normal_bias=0.5, max_tan=20.0, grazi
         return cov.points_normals(smp["cs"][sel], smp["t"][sel])[1]
     if grazing_cos > 0:
         vd = cam.view_dirs(W)
-        z = depth_map.lookup(cam.project(W + (depth_map.offset * depth_map.scale) * vd))
+        z = depth_map.lookup(cam.project(W + push[:, None] * vd))
         idx, r, first, last = _runs(vis, ch)
         all_bg = np.ones(first.size, dtype=bool)
         np.logical_and.at(all_bg, r, np.isinf(z[idx]))
@@ -375,7 +392,7 @@ def _sample_visibility(cov, smp, depth_map, normal_bias=0.5, max_tan=20.0, grazi
     if cand.size == 0:
         return vis, vb
     vb[cand] = depth_map.visible(W[cand], normals=normals(cand), normal_bias=normal_bias,
-                                 max_tan=max_tan)
+                                 max_tan=max_tan, push=push[cand])
     all_b = gap.copy()
     np.logical_and.at(all_b, r, vb[idx])
     out = vis.copy()
@@ -400,7 +417,8 @@ def _refine_transitions(cov, M, smp, vis, depth_map, iters=7):
     for _ in range(iters):
         mid = 0.5 * (lo + hi)
         H = cov.eval_cs(cs, mid)
-        vm = depth_map.visible(H[:, :3] / H[:, 3:4])
+        X = H[:, :3] / H[:, 3:4]
+        vm = depth_map.visible(X, push=_cs_push(cov, depth_map, cs, X))
         same = vm == vis_lo
         lo = np.where(same, mid, lo)
         hi = np.where(same, hi, mid)
@@ -427,6 +445,30 @@ def _wobble(pts, amp, length, rng):
     return pts + off[:, None] * nrm
 
 
+def _drop_specks(vis, chain, page, min_mm):
+    """Drop visible runs shorter than ``min_mm`` on the page: specks.  They come from the depth
+    test where a curve wraps over a silhouette (plate rims, the pedestal's edge: foreshortening
+    packs several samples into a fraction of a millimetre) and from Algorithm 1 itself, which
+    inserts a partial iso-curve wherever Ψ > 0, however small the interval; a dot there adds
+    no tone, only noise.  ``min_mm`` (option ``min_run_mm``, default 0.3: about a line width) 0 keeps everything."""
+    if min_mm <= 0 or vis.size == 0:
+        return vis
+    idx, r, first, last = _runs(vis, chain)
+    if idx.size == 0:
+        return vis
+    seg = np.zeros(vis.size)
+    seg[1:] = np.linalg.norm(np.diff(page, axis=0), axis=1)
+    inner = idx[idx != first[r]]                  # samples after the first of their run
+    length = np.zeros(first.size)
+    np.add.at(length, r[idx != first[r]], seg[inner])
+    drop = length < min_mm
+    if not drop.any():
+        return vis
+    out = vis.copy()
+    out[idx[drop[r]]] = False
+    return out
+
+
 def _visible_runs(cov, M, smp, depth_map, o):
     """Visible runs of the samples ``smp`` as exact parameter intervals (see
     :func:`_visible_intervals`); ``depth_map=None``: everything is visible."""
@@ -434,9 +476,11 @@ def _visible_runs(cov, M, smp, depth_map, o):
     if depth_map is not None:
         vis, _ = _sample_visibility(cov, smp, depth_map, float(o["grazing_bias"]),
                                     float(o["grazing_max_tan"]), float(o["grazing_cos"]))
+        vis = _drop_specks(vis, smp["chain"], smp["page"], float(o["min_run_mm"]))
         k_ins, _, _, t_ins = _refine_transitions(cov, M, smp, vis, depth_map)
     else:
-        vis = np.ones(P, dtype=bool)
+        vis = _drop_specks(np.ones(P, dtype=bool), smp["chain"], smp["page"],
+                           float(o["min_run_mm"]))
         k_ins = np.zeros(0, dtype=np.intp)
         t_ins = np.zeros(0)
     # merge the boundary points into the sample stream (key k + 0.5), visible, exact (cs, t)

@@ -433,10 +433,14 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
         sel = np.flatnonzero(lay.surface == i)
         if sel.size:
             centers[sel] = s.evaluate(lay.center_uv[sel, 0], lay.center_uv[sel, 1])
-    vis = depth_map.visible(centers)
+    # push toward the viewer by a fraction of the glyph's own surface size (thin parts of
+    # small objects in a big scene must not see through themselves)
+    sizes = np.array([s.size for s in surfaces], dtype=float)
+    push = depth_map.push_distances(centers, sizes[lay.surface]) if G else None
+    vis = depth_map.visible(centers, push=push)
     if opt["clip_partial"]:
         # also compose glyphs whose centre is hidden but a corner of their box is visible
-        vis = vis | _corners_visible(lay, surfaces, fnt, depth_map)
+        vis = vis | _corners_visible(lay, surfaces, fnt, depth_map, push)
     # off-page glyphs (close-ups) are not composed: centre farther than 4 line heights outside
     if G:
         pg = camera.project(centers)
@@ -610,7 +614,7 @@ _SHADING_FIELDS = ("ambient", "diffuse", "specular", "shininess", "bias", "gamma
                    "distance_ref", "two_sided", "ambient_color", "diffuse_color", "specular_color")
 
 
-def _corners_visible(lay, surfaces, fnt, depth_map):
+def _corners_visible(lay, surfaces, fnt, depth_map, push=None):
     G = lay.n_glyphs
     vis = np.zeros(G, dtype=bool)
     lib_bb = {}
@@ -626,7 +630,7 @@ def _corners_visible(lay, surfaces, fnt, depth_map):
             if sel.size:
                 (u0, u1), (v0, v1) = s.domain
                 P[sel] = s.evaluate(np.clip(uv[sel, 0], u0, u1), np.clip(uv[sel, 1], v0, v1))
-        vis |= depth_map.visible(P)
+        vis |= depth_map.visible(P, push=push)
     return vis
 
 

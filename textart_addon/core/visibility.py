@@ -141,7 +141,25 @@ class DepthMap:
             return out.reshape(shp), rng.reshape(shp)
         return out.reshape(shp)
 
-    def visible(self, points, offset=None, normals=None, normal_bias=1.0, max_tan=20.0):
+    def push_distances(self, points, sizes=None, min_px=1.0):
+        """World distances ``(N,)`` by which :meth:`visible` pushes each point toward the viewer.
+
+        ``offset × scale`` by default; with ``sizes (N,)`` (the size of the object each point lies
+        on) ``offset × min(scale, size)`` — so thin parts of small objects in a big scene (a plate
+        on a table, the wall of a glass) do not see through themselves — but never less than
+        ``min_px`` depth-map pixels (world size at the point), below which the tessellation's own
+        depth error would make surfaces hide themselves."""
+        p = np.asarray(points, dtype=float).reshape(-1, 3)
+        if sizes is None:
+            return np.full(p.shape[0], self.offset * self.scale)
+        sz = np.broadcast_to(np.asarray(sizes, dtype=float), (p.shape[0],))
+        base = self.offset * np.minimum(self.scale, np.where(sz > 0, sz, self.scale))
+        if min_px > 0:
+            px = max(self.mm_per_px) / np.maximum(self.camera.mm_per_world(p), 1e-300)
+            base = np.maximum(base, min_px * px)
+        return np.minimum(base, self.offset * self.scale)
+
+    def visible(self, points, offset=None, normals=None, normal_bias=1.0, max_tan=20.0, push=None):
         """``bool (N,)``: True where the points (pushed toward the viewer by ``offset × scale``)
         are not behind the map's surface.  Points outside the page give ``self.outside``;
         points behind the camera are hidden.
@@ -150,13 +168,19 @@ class DepthMap:
         bias from the point's own surface — the depth may exceed the map by ``normal_bias ×
         pixel world size × tan θ`` (θ between normal and view direction, ``tan θ`` clamped at
         ``max_tan``), the most a plane through the point changes its depth across a pixel, so
-        front surfaces seen at grazing angles do not hide themselves.  Default: no such bias."""
+        front surfaces seen at grazing angles do not hide themselves.  Default: no such bias.
+
+        ``push (N,)`` (optional): per-point world push distances (see :meth:`push_distances`),
+        replacing ``offset × scale``."""
         p = np.asarray(points, dtype=float)
         shp = p.shape[:-1]
         p = p.reshape(-1, 3)
         off = self.offset if offset is None else float(offset)
         vd = self.camera.view_dirs(p)
-        pp = p + (off * self.scale) * vd
+        if push is None:
+            pp = p + (off * self.scale) * vd
+        else:
+            pp = p + np.broadcast_to(np.asarray(push, dtype=float).reshape(-1), (p.shape[0],))[:, None] * vd
         q = self.camera.project(pp)
         d = self.camera.depth(pp)
         if normals is not None and normal_bias > 0:
