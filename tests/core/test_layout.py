@@ -153,3 +153,13 @@ def test_word_gaps_alignment_and_max_word_gap():
     assert x[0] - 0.25 == pytest.approx(12 - 0.25 - x[1], abs=1e-6)
     with pytest.raises(Exception):
         plan_layout([s], font, text, line_height=1.0, align="right")
+
+
+def test_absurd_line_counts_fail_fast_with_a_clear_error():
+    from textart_addon.core import models
+    from textart_addon.core.errors import LayoutError
+    from textart_addon.core.font import load_font
+    from textart_addon.core.layout import plan_layout
+    # refused from an estimate before any work (the layout itself would run for hours)
+    with pytest.raises(LayoutError, match=r"100000 lines of text would place about .* glyphs"):
+        plan_layout(models.load("sphere"), load_font(), "a few words", lines=100000)

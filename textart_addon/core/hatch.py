@@ -228,7 +228,7 @@ def hatch_coverage(scene, density=0.004, shader="cosine", negative=False, seed=0
     for key in sorted(groups):
         def prog(level, n, _k=key):
             if progress is not None:
-                progress(min(0.9, 0.05 + 0.05 * level), f"hatching level {level}: {n} pairs")
+                progress(min(0.6, 0.05 + 0.04 * level), f"hatching level {level}: {n} pairs")
         covs.append(cover(groups[key], cam.page_matrix, delta_fn, 2.0 * xi * Lpage,
                           min_level=int(o["min_level"]), max_level=int(o["max_level"]),
                           max_gap=max_gap_mm, noise=float(o["noise"]), rng=rng, progress=prog))
@@ -729,7 +729,7 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
     if not (tol > 0):
         raise InputError(f"tolerance must be positive, got {tol}.")
     if progress is not None:
-        progress(0.9, "visibility")
+        progress(0.6, "depth map")
     vis_on = bool(o["visibility"])
     if vis_on and depth_map is None:
         t0 = time.perf_counter()
@@ -749,20 +749,27 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
     n_tapered = 0
     if not (float(o["taper_mm"]) >= 0):
         raise InputError(f"taper_mm must be >= 0, got {o['taper_mm']}.")
-    for cov in covs:
+    ncov = max(len(covs), 1)
+    for kc, cov in enumerate(covs):
         n_curves += cov.n_curves
         n_pieces += int(cov.piece_cs.size)
         levels = max(levels, cov.stats["levels"])
         pairs += cov.stats["items"]
+        if progress is not None:
+            progress(0.7 + 0.3 * kc / ncov, "sampling")
         t0 = time.perf_counter()
         smp = _sample_pieces(cov, M, tol, float(o["vis_step"]))
         tsamp += time.perf_counter() - t0
+        if progress is not None:
+            progress(0.7 + 0.3 * (kc + 0.3) / ncov, "visibility")
         if smp is None:
             continue
         t0 = time.perf_counter()
         g_run, g_cs, g_lo, g_hi, run_chain, ts, te = _visible_runs(
             cov, M, smp, depth_map if vis_on else None, o)
         tvis += time.perf_counter() - t0
+        if progress is not None:
+            progress(0.7 + 0.3 * (kc + 0.6) / ncov, "output curves")
         t0 = time.perf_counter()
         if g_run.size == 0:
             tout += time.perf_counter() - t0

@@ -324,7 +324,7 @@ def _as_list(x, n, what):
 def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction="u",
                 flip=False, mirror=False, margin=0.25, letter_spacing=0.0, word_spacing=1.0,
                 repeat=True, sub=16, min_line_length=1.0, orient_lines=None,
-                refine=False, max_word_gap=3.0, align="justify"):
+                refine=False, max_word_gap=3.0, align="justify", max_glyphs=3_000_000):
     """Lay ``text`` out on ``surfaces`` (list of NurbsSurface) with ``font`` (a Font).
 
     lines: N lines on the tallest surface (default 30 when neither lines nor line_height);
@@ -342,6 +342,8 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
     ``max_word_gap``; a line that would need wider gaps keeps normal spaces and is centred),
     'left' or 'center' (normal spaces, ragged; gaps shrink to 0.4 space only on an overfull
     line).
+    max_glyphs: a layout estimated to place more glyph slots than this raises
+    :class:`LayoutError` at once (instead of running for hours on, say, 100,000 lines).
     orient_lines: optional callable ``(surface_index, along_axis, mid (n,), flip, mirror) ->
     (flip (n,), mirror (n,))`` deciding the orientation of every line of a surface (e.g. from the
     camera, so text reads upright on every visible part of a surface).
@@ -383,6 +385,24 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
     if not (line_height > 0 and np.isfinite(line_height)):
         raise InputError(f"the line height must be a positive number, got {line_height}")
     scale = line_height / extent                       # world units per font unit
+
+    # refuse absurd layouts before doing the work: lines x line length / glyph width
+    n_lines = np.floor(heights / line_height * (1 + 1e-9))
+    if n_lines.sum() > 0 and max_glyphs:
+        along_len = np.zeros(ns)
+        for i, s in enumerate(surfaces):
+            if n_lines[i] < 1:
+                continue
+            along = 0 if dirs[i] == "u" else 1
+            mid_across = 0.5 * sum(s.domain[1 - along])
+            along_len[i] = ArcLengthTable(s, along, [mid_across], sub=2).length[0]
+        em = line_height * upm / extent
+        estimate = float(np.sum(n_lines * along_len) / max(0.5 * em, 1e-300))
+        if estimate > max_glyphs:
+            raise LayoutError(
+                f"{int(n_lines.sum())} lines of text would place about {estimate:.3g} glyphs, "
+                f"more than the limit of {int(max_glyphs):,}; use fewer lines or a larger line "
+                f"height (or raise max_glyphs)")
 
     # strips and line mid-curves of every surface
     L_surf, L_across, L_mid, L_rev = [], [], [], []

@@ -42,6 +42,7 @@ TEXT_OPTIONS = {
     "max_word_gap": (3.0, "widest inter-word gap of a justified line, in spaces (wider: the line "
                           "keeps normal spaces and is centred)"),
     "align": ("justify", "'justify' (up to max_word_gap), 'left' or 'center' (ragged)"),
+    "max_glyphs": (3_000_000, "refuse layouts estimated to place more glyph slots than this"),
     "repeat": (True, "repeat the text to fill every line (False: spread it once by Eq. 4.2)"),
     "min_width": (None, "outline width (mm) of the lightest tone (default: 0.6% of the line height on the page)"),
     "max_width": (None, "outline width (mm) of the darkest tone (default: 7% of the line height on the page)"),
@@ -422,7 +423,8 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
                       flip=flips, mirror=mirrors, margin=float(opt["margin"]),
                       letter_spacing=float(opt["letter_spacing"]),
                       word_spacing=float(opt["word_spacing"]), repeat=bool(opt["repeat"]),
-                      max_word_gap=float(opt["max_word_gap"]), align=str(opt["align"]))
+                      max_word_gap=float(opt["max_word_gap"]), align=str(opt["align"]),
+                      max_glyphs=int(opt["max_glyphs"]))
     t0 = tick("layout", t0)
 
     # ---- cull: centre of every glyph's parametric bounding box
@@ -541,10 +543,12 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     Pm = camera.page_matrix
     want3d = bool(opt["points3d"])
     results, n_pieces = [], 0
+    nsurf = max(len(surfaces), 1)
     for i, s in enumerate(surfaces):
         sel = np.flatnonzero(seg_surf == i)
         if sel.size == 0:
             continue
+        report(0.4 + 0.45 * i / nsurf, f"composition: surface {i + 1} of {nsurf}")
         r = _compose_surface(s, ctrl_uv[sel], deg[sel], tol, Pm, opt["output_curves"], want3d)
         r["parts"] = [(sel[sg],) + tuple(rest) for sg, *rest in r["parts"]]
         n_pieces += r["pieces"]
