@@ -282,6 +282,20 @@ def render(scene, style="boundary", *, text=None, font=None, lines=None, shader=
     return fn(scene, **kw)
 
 
+def add_outline(drawing, scene, depth_map=None, width=0.35, resolution=None, **options):
+    """``--outline``: append the visible silhouettes and boundaries of the scene
+    (:func:`textart_addon.core.outline.outline_drawing`) to ``drawing`` as the layer 'outline'.
+    Returns the outline stats (without seconds)."""
+    from .outline import outline_drawing, merge_outline
+    if not (np.isfinite(width) and width > 0):
+        raise InputError(f"--outline-width must be a positive number of mm, got {width}.")
+    if resolution is not None:
+        options.setdefault("zbuffer_resolution", int(resolution))
+    od, ost = outline_drawing(scene, depth_map, width=float(width), **options)
+    merge_outline(drawing, od)
+    return {k: v for k, v in ost.items() if k != "seconds"}
+
+
 def write_outputs(drawing, svg=None, ps=None, png=None, dpi=150, stats=None, stats_data=None):
     """Write every requested file; all or none: each is written to a temporary file first and
     the set is renamed into place only when every writer succeeded.  ``ps`` ending in ``.eps``
@@ -466,6 +480,10 @@ def build_parser():
     sty.add_argument("--seed", type=int, default=0, help="random seed")
     sty.add_argument("--opt", action="append", default=[], metavar="KEY=VALUE",
                      help="style-specific option passed to the style (repeatable)")
+    sty.add_argument("--outline", action="store_true",
+                     help="also draw the visible silhouettes and patch boundaries (layer 'outline')")
+    sty.add_argument("--outline-width", type=float, default=0.35, metavar="MM",
+                     help="line width of --outline in mm (default 0.35)")
     out = ap.add_argument_group("output")
     out.add_argument("--svg", metavar="OUT")
     out.add_argument("--ps", metavar="OUT", help="PostScript (EPS when the name ends in .eps)")
@@ -570,6 +588,11 @@ def run(args, in_blender=False):
     secs["render"] = time.perf_counter() - t
     for k, v in (st.get("seconds") or {}).items():
         secs[f"render.{k}"] = v
+    if getattr(args, "outline", False):
+        t = time.perf_counter()
+        st["outline"] = add_outline(drawing, scene, width=args.outline_width,
+                                    resolution=args.resolution)
+        secs["outline"] = time.perf_counter() - t
     stats = {k: v for k, v in st.items() if k != "seconds"}
     stats.setdefault("strokes", len(drawing))
     stats.update(style=style, model=args.model or args.blend or "<blender scene>", visibility="zbuffer",
@@ -641,6 +664,11 @@ def _run_blend(args, style, text, options, frames, t_start):
                                  shader=args.shader, density=args.density, negative=args.negative,
                                  seed=args.seed, depth_map=dm, **options)
             fsecs["render"] = time.perf_counter() - t
+            if getattr(args, "outline", False):
+                t = time.perf_counter()
+                st["outline"] = add_outline(drawing, scene, depth_map=dm, width=args.outline_width,
+                                            resolution=args.resolution)
+                fsecs["outline"] = time.perf_counter() - t
             for k, v in (st.get("seconds") or {}).items():
                 fsecs[f"render.{k}"] = v
             fst = {k: v for k, v in st.items() if k != "seconds"}
@@ -744,4 +772,4 @@ def _one_line(e):
 
 __all__ = ["STYLES", "StyleSpec", "register_style", "style_function", "style_options", "parse_opts",
            "parse_option_value", "build_scene", "scene_from_blend", "render", "render_boundary",
-           "write_outputs", "build_parser", "run", "main", "BOUNDARY_OPTIONS", "resolve_page"]
+           "write_outputs", "add_outline", "build_parser", "run", "main", "BOUNDARY_OPTIONS", "resolve_page"]
