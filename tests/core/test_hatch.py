@@ -500,3 +500,9 @@ def test_no_specks_shorter_than_min_run():
     assert (kept < 0.3).sum() > 20           # the table really has specks
     assert cleaned.min() >= 0.3 - 1e-9
     assert cleaned.size < kept.size
+
+
+def test_absurd_density_is_refused_up_front():
+    sc = _scene("sphere")
+    with pytest.raises(InputError, match=r"would need about .* iso-curves, more than the limit"):
+        render_hatch(sc, density=1e-6)

@@ -92,7 +92,8 @@ _DEFAULTS = dict(direction="u", reverse=(), object_density=None, constant=False,
                  visibility=True, zbuffer_resolution=1200, seg_len=0.1, vis_step=0.8,
                  field=None, color=(0.0, 0.0, 0.0), layer="hatch", point_gamma=4.0,
                  point_light=None, grazing_bias=0.5, grazing_max_tan=20.0,
-                 grazing_cos=0.1, taper_mm=0.0, min_run_mm=0.3)
+                 grazing_cos=0.1, taper_mm=0.0, min_run_mm=0.3,
+                 max_curves=200_000)
 _SHADING_KEYS = ("ambient", "diffuse", "specular", "shininess", "bias", "gamma", "distance_ref")
 
 
@@ -216,6 +217,20 @@ def hatch_coverage(scene, density=0.004, shader="cosine", negative=False, seed=0
             dd = {"u": "v", "v": "u"}[d] if swap else d
             oriented.append(orient_surface(S, i, dd, cam.page_matrix, float(o["seg_len"]) * Lpage,
                                            reverse=swap, scale=factor))
+    # refuse absurd densities up front: the darkest tone needs one curve per 2ξ of the page
+    # across each surface's projected extent (an upper estimate of Algorithm 1's count)
+    est = 0.0
+    for OS in oriented:
+        X = OS.patches.reshape(-1, 4) @ cam.page_matrix.T
+        w = X[:, 2]
+        ok = w > 0
+        if ok.any():
+            q = X[ok, :2] / w[ok, None]
+            est += float(np.linalg.norm(q.max(axis=0) - q.min(axis=0))) / (2.0 * xi * Lpage / OS.scale)
+    max_curves = int(o["max_curves"])
+    if max_curves > 0 and est > max_curves:
+        raise InputError(f"density ξ = {xi:g} would need about {est:,.0f} iso-curves, more than the "
+                         f"limit of {max_curves:,}; use a larger density (or raise max_curves)")
     groups = {}
     for OS in oriented:
         groups.setdefault(OS.degrees, []).append(OS)
