@@ -48,3 +48,25 @@ def test_write_outputs_all_or_nothing(tmp_path):
     with pytest.raises(OutputError):
         pipeline.write_outputs(bad, svg=tmp_path / "b.svg", ps=tmp_path / "b.ps")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.ps", "a.svg", "s.json"]
+
+
+def test_degenerate_surfaces_give_clear_errors_and_are_skipped_among_good_ones():
+    import numpy as np
+    from textart_addon.core import NurbsSurface, models
+    from textart_addon.core.errors import LayoutError, RenderError
+    from textart_addon.core.pipeline import build_scene
+    from textart_addon.core.text_art import render_text
+    from textart_addon.core.hatch import render_hatch
+    k = [0, 0, 0, 0, 1, 1, 1, 1]
+    point = NurbsSurface(np.zeros((4, 4, 3)) + [0, 0, 1.0], k, k, 3, 3, name="point")
+    u = np.linspace(0, 1, 4)[:, None].repeat(4, 1)
+    curve = NurbsSurface(np.stack([u, np.zeros((4, 4)), np.ones((4, 4))], -1), k, k, 3, 3, name="curve")
+    with pytest.raises(RenderError, match="no extent"):
+        build_scene(surfaces=[point])
+    with pytest.raises(LayoutError, match="no surface has any height"):
+        render_text(build_scene(surfaces=[curve]))
+    sc = build_scene(surfaces=models.load("sphere") + [point, curve])
+    d, st = render_text(sc)
+    assert st["glyphs"] > 100 and {s.source for s in d.strokes} <= set(sc.names)
+    d, st = render_hatch(sc)
+    assert st["curves"] > 10

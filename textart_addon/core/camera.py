@@ -202,6 +202,10 @@ class Camera:
         pts = sample_surfaces(surfaces, samples)
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         centre = (lo + hi) / 2
+        size = float(np.linalg.norm(hi - lo))
+        if not np.isfinite(size) or size <= 1e-12 * max(1.0, float(np.abs(centre).max())):
+            raise RenderError("the surfaces have no extent (every one collapses to a point): "
+                              "nothing to draw.")
         radius = max(float(np.linalg.norm(pts - centre, axis=1).max()), 1e-9)
         up = np.array([0, 0, 1.0]) if abs(v[2]) < 0.999 else np.array([0, 1.0, 0])
         avail_w, avail_h = w - 2 * margin_mm, h - 2 * margin_mm

@@ -375,6 +375,9 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
         tab = ArcLengthTable(s, across, [mid], sub=sub)
         across_tabs.append(tab)
         heights[i] = tab.length[0]
+    if not heights.max() > 0:
+        raise LayoutError("no surface has any height across the text direction (degenerate "
+                          "surfaces: a point or a curve); nothing to lay text on")
     if line_height is None:
         if lines is None:
             lines = 30
