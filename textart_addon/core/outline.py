@@ -32,7 +32,8 @@ import numpy as np
 from .drawing import Drawing
 
 OUTLINE_DEFAULTS = dict(grid_mm=1.0, min_per_span=4, max_grid=1200, step_mm=0.3, min_run_mm=0.3,
-                        silhouette_push_px=2.0, nudge_px=1.5, zbuffer_resolution=1200)
+                        silhouette_push_px=2.0, nudge_px=1.5, zbuffer_resolution=1200,
+                        join_mm=0.02)
 
 
 # ---------------------------------------------------------------------------- helpers
@@ -282,14 +283,33 @@ def _nudge_inside(surface, camera, uv, X, px_mm, nudge_px):
     q0 = camera.project(X)
     lo = np.array([u0, v0])
     hi = np.array([u1, v1])
+    closed = _closed(surface)
+
+    def step(t):                    # wrap across a seam where the surface closes, else clip
+        P = uv + t[:, None] * k
+        for ax in (0, 1):
+            if closed[ax]:
+                P[:, ax] = lo[ax] + np.mod(P[:, ax] - lo[ax], hi[ax] - lo[ax])
+        return np.clip(P, lo, hi)
+
     for _ in range(3):
-        P = np.clip(uv + t[:, None] * k, lo, hi)
+        P = step(t)
         dq = np.linalg.norm(camera.project(surface.evaluate(P[:, 0], P[:, 1])) - q0, axis=1)
         dq = np.where(np.isfinite(dq) & (dq > 1e-9), dq, target)
         t = t * np.clip(np.sqrt(target / dq), 0.25, 4.0)
-    P = np.clip(uv + t[:, None] * k, lo, hi)
+    P = step(t)
     P = np.where(ok[:, None], P, uv)
     return surface.evaluate(P[:, 0], P[:, 1]), P
+
+
+def _closed(surface, samples=17):
+    """``(closed_u, closed_v)``: the surface meets itself across ``u0 = u1`` / ``v0 = v1``."""
+    (u0, u1), (v0, v1) = surface.domain
+    t = np.linspace(0.0, 1.0, samples)
+    tol = 1e-6 * surface.size
+    cu = np.abs(surface.evaluate(u0, v0 + t * (v1 - v0)) - surface.evaluate(u1, v0 + t * (v1 - v0))).max() < tol
+    cv = np.abs(surface.evaluate(u0 + t * (u1 - u0), v0) - surface.evaluate(u0 + t * (u1 - u0), v1)).max() < tol
+    return bool(cu), bool(cv)
 
 
 def _visible_runs(q, vis, min_run_mm):
@@ -303,6 +323,58 @@ def _visible_runs(q, vis, min_run_mm):
         if np.linalg.norm(np.diff(r, axis=0), axis=1).sum() >= min_run_mm:
             out.append(r)
     return out
+
+
+def _is_duplicate(X, drawn, tol):
+    """True when the curve samples ``X (n, 3)`` coincide (either direction) with one in ``drawn``."""
+    for Y in drawn:
+        if len(Y) == len(X) and (np.abs(Y - X).max() < tol or np.abs(Y[::-1] - X).max() < tol):
+            return True
+    return False
+
+
+def _join_runs(polys, srcs, tol):
+    """Join polylines whose ends meet within ``tol`` page mm (a contour cut by a seam or patch
+    boundary becomes one stroke).  Greedy; keeps the source of the first piece."""
+    polys = [p for p in polys]
+    if len(polys) < 2 or tol <= 0:
+        return polys, srcs
+    srcs = list(srcs)
+    alive = [True] * len(polys)
+    changed = True
+    while changed:
+        changed = False
+        idx = [i for i in range(len(polys)) if alive[i]]
+        if len(idx) < 2:
+            break
+        E = np.array([[polys[i][0], polys[i][-1]] for i in idx])          # (m, 2 ends, 2)
+        closed = np.linalg.norm(E[:, 0] - E[:, 1], axis=1) < tol
+        flat = E.reshape(-1, 2)
+        for a in range(len(idx)):
+            i = idx[a]
+            if not alive[i] or closed[a]:
+                continue
+            for end in (1, 0):
+                p = polys[i][-1] if end == 1 else polys[i][0]
+                dd = np.linalg.norm(flat - p, axis=1)
+                dd[2 * a:2 * a + 2] = np.inf
+                for b2 in np.flatnonzero(dd < tol).tolist():
+                    j = idx[b2 // 2]
+                    if not alive[j] or j == i:
+                        continue
+                    q = polys[j] if b2 % 2 == 0 else polys[j][::-1]       # q starts at the meeting end
+                    if end == 1:
+                        polys[i] = np.concatenate([polys[i], q[1:]])
+                    else:
+                        polys[i] = np.concatenate([q[::-1], polys[i][1:]])
+                    alive[j] = False
+                    changed = True
+                    break
+                if changed:
+                    break
+            if changed:
+                break
+    return [p for p, a in zip(polys, alive) if a], [s for s, a in zip(srcs, alive) if a]
 
 
 # ---------------------------------------------------------------------------- entry point
@@ -330,7 +402,10 @@ def outline_drawing(scene, depth_map=None, *, silhouettes=True, boundaries=True,
         sec["zbuffer"] = time.perf_counter() - t0
     px_mm = max(depth_map.mm_per_px)
     d = Drawing(cam.page_size)
-    st = {"silhouettes": 0, "boundaries": 0, "samples": 0, "visible_samples": 0}
+    st = {"silhouettes": 0, "boundaries": 0, "shared_boundaries": 0, "samples": 0,
+          "visible_samples": 0}
+    shared = []                                   # (65, 3) samples of the boundaries drawn
+    scene_size = float(np.linalg.norm(np.ptp(scene.bbox(), axis=0)))
     t_sil = t_bnd = t_vis = 0.0
     polys, srcs = [], []
     n_s = len(scene.surfaces)
@@ -345,6 +420,11 @@ def outline_drawing(scene, depth_map=None, *, silhouettes=True, boundaries=True,
         if boundaries:
             t = time.perf_counter()
             for _, c in boundary_curves(s, cam, tolerance):
+                Xb = s.evaluate(c[:, 0], c[:, 1])
+                if _is_duplicate(Xb, shared, 1e-4 * scene_size):
+                    st["shared_boundaries"] += 1     # drawn already by the neighbouring patch
+                    continue
+                shared.append(Xb)
                 curves.append(("boundary", c))
             t_bnd += time.perf_counter() - t
         t = time.perf_counter()
@@ -369,6 +449,9 @@ def outline_drawing(scene, depth_map=None, *, silhouettes=True, boundaries=True,
         t_vis += time.perf_counter() - t
         if progress is not None:
             progress((si + 1) / n_s, f"outline {name}")
+    n_runs = len(polys)
+    polys, srcs = _join_runs(polys, srcs, o["join_mm"])
+    st["joined"] = n_runs - len(polys)
     if polys:
         d.add_many(polys, width=float(width), color=color, layer=layer, source=srcs, style="outline")
     sec.update(silhouettes=t_sil, boundaries=t_bnd, visibility=t_vis)
