@@ -148,3 +148,20 @@ def test_non_surface_objects_and_curve_splines(blank):
     u, v = np.meshgrid(np.linspace(u0, u1, 9), np.linspace(v0, v1, 13))
     r = np.linalg.norm(S.evaluate(u, v) - np.array(sphere.location), axis=-1)
     assert np.abs(r - 1.0).max() < 1e-5
+
+
+def test_nan_control_point_is_reported_and_skipped_not_fatal(blank):
+    import bpy
+    from textart_addon.ui import convert
+    bpy.ops.surface.primitive_nurbs_surface_sphere_add()
+    bad = bpy.context.active_object
+    bad.data.splines[0].points[3].co = (float("nan"), 0.0, 0.0, 1.0)
+    bpy.ops.surface.primitive_nurbs_surface_torus_add(location=(3, 0, 0))
+    good = bpy.context.active_object
+    report = []
+    surfs, names, sources = convert.surfaces_from_objects([bad, good], report=report)
+    assert sources == [good.name]
+    msgs = " ".join(r for n, r in report if n.startswith(bad.name))
+    assert "NaN" in msgs and "skipped" in msgs
+    # the user's object is untouched (still NaN, not "repaired")
+    assert np.isnan(bad.data.splines[0].points[3].co[0])

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.errors import InputError, RenderError
+from ..core.errors import GeometryError, InputError, RenderError
 from ..core.surface import NurbsSurface
 
 __all__ = ["blender_knots", "blender_empty_reason", "blender_param_range", "spline_to_surface",
@@ -252,8 +252,8 @@ def surfaces_from_object(obj, depsgraph=None, report=None, world=True):
         label = obj.name if len(obj.data.splines) == 1 else f"{obj.name}[{i}]"
         try:
             out.append(spline_to_surface(spline, M, name=label))
-        except InputError as err:
-            _report(report, label, str(err))
+        except (InputError, GeometryError) as err:     # unsupported or broken (NaN) splines
+            _report(report, label, f"skipped: {err}")
     return out
 
 
