@@ -136,3 +136,19 @@ def test_cli_outline_width_must_be_positive(tmp_path):
                         "--svg", str(tmp_path / "x.svg")], capture_output=True, text=True)
     assert r.returncode == 2 and "outline-width" in r.stderr
     assert not (tmp_path / "x.svg").exists()
+
+
+def test_sphere_silhouette_is_one_wholly_visible_stroke_across_the_seam():
+    sc = pipeline.build_scene(model="sphere")           # perspective, default view
+    d, st = outline_drawing(sc)
+    assert st["samples"] > 1000 and st["visible_samples"] == st["samples"]
+    assert len(d) == 1
+    P = d.strokes[0].page
+    assert np.linalg.norm(P[0] - P[-1]) < 0.02           # closed loop
+
+
+def test_teapot_shared_patch_boundaries_are_drawn_once():
+    sc = pipeline.build_scene(model="teapot")
+    d, st = outline_drawing(sc, silhouettes=False)
+    assert st["shared_boundaries"] >= 40 and st["boundaries"] + st["shared_boundaries"] == 120
+    assert st["silhouettes"] == 0 and len(d) > 0
