@@ -2,6 +2,7 @@
 """TextArt batch CLI (see DESIGN.md "Batch CLI").
 
     python scripts/textart_batch.py --model teapot --style text --svg out.svg
+    python scripts/textart_batch.py --model table --style hatch --outline --png out.png (+ silhouettes/boundaries)
     python scripts/textart_batch.py --blend scene.blend --style hatch --svg out.svg      (bpy module)
     python scripts/textart_batch.py --blend anim.blend --frames 1-24 --svg f_####.svg --save out.blend
     blender -b scene.blend --python scripts/textart_batch.py -- --style hatch --svg out.svg
