@@ -29,9 +29,13 @@ FIGURES = [
     ("text_fig07", "a", "000", f"{T} --model teapot --negative --lines 40"),
     ("text_fig07", "b", "000", f"{T} --model teapot --lines 40"),
     ("text_fig08", "a", "000", f"{T} --model teapot --shader silhouette --lines 40"),
+    ("text_fig08", "b", "000", f"{T} --model teapot --shader silhouette --lines 40 --zoom 4 "
+                               "--zoom-center 75 100"),
     ("text_fig09", "a", "000", f"{T} --model pawn --shader silhouette --lines 40"),
     ("text_fig09", "b", "000", f"{T} --model glass --shader distance --lines 40"),
     ("text_fig10", "a", "000", f"{T} --model teapot --lines 40 --text-color"),
+    ("text_fig10", "b", "000", f"{T} --model teapot --lines 40 --text-color --zoom 4 "
+                               "--zoom-center 150 120"),
     ("text_fig11", "a", "000", f"{T} --model teapot --lines 40 --text-dark"),
     ("text_fig12", "a", "000", f"{T} --model teapot --lines 12"),
     # --- paper 001: Line Art Rendering via a Coverage of Isoparametric Curves

@@ -147,8 +147,13 @@ def test_sphere_silhouette_is_one_wholly_visible_stroke_across_the_seam():
     assert np.linalg.norm(P[0] - P[-1]) < 0.02           # closed loop
 
 
-def test_teapot_shared_patch_boundaries_are_drawn_once():
+def test_teapot_shared_patch_boundaries_are_drawn_once_and_smooth_seams_not_at_all():
     sc = pipeline.build_scene(model="teapot")
-    d, st = outline_drawing(sc, silhouettes=False)
+    d, st = outline_drawing(sc, silhouettes=False, crease_deg=0.0)   # 0: every shared edge is drawn
     assert st["shared_boundaries"] >= 40 and st["boundaries"] + st["shared_boundaries"] == 120
-    assert st["silhouettes"] == 0 and len(d) > 0
+    assert st["smooth_seams"] == 0 and st["silhouettes"] == 0 and len(d) > 0
+    d2, st2 = outline_drawing(sc, silhouettes=False)                    # default: 30 degrees
+    # the teapot's patches meet smoothly (G1) except along the rim/lid, spout and handle joins
+    assert st2["smooth_seams"] >= 30
+    assert st2["boundaries"] == st["boundaries"] - st2["smooth_seams"]
+    assert 0 < len(d2) < len(d)

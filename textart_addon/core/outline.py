@@ -33,7 +33,7 @@ from .drawing import Drawing
 
 OUTLINE_DEFAULTS = dict(grid_mm=1.0, min_per_span=4, max_grid=1200, step_mm=0.3, min_run_mm=0.3,
                         silhouette_push_px=2.0, nudge_px=1.5, zbuffer_resolution=1200,
-                        join_mm=0.02)
+                        join_mm=0.02, crease_deg=30.0)
 
 
 # ---------------------------------------------------------------------------- helpers
@@ -404,11 +404,45 @@ def outline_drawing(scene, depth_map=None, *, silhouettes=True, boundaries=True,
     d = Drawing(cam.page_size)
     st = {"silhouettes": 0, "boundaries": 0, "shared_boundaries": 0, "samples": 0,
           "visible_samples": 0}
-    shared = []                                   # (65, 3) samples of the boundaries drawn
     scene_size = float(np.linalg.norm(np.ptp(scene.bbox(), axis=0)))
     t_sil = t_bnd = t_vis = 0.0
     polys, srcs = [], []
     n_s = len(scene.surfaces)
+    # boundaries first, for every surface: an edge two surfaces share is drawn once, and only
+    # where they meet at a crease (normals more than ``crease_deg`` apart somewhere along it);
+    # a smooth seam between patches (the teapot's) is no edge of the drawn object
+    bnd = [[] for _ in range(n_s)]
+    st["smooth_seams"] = 0
+    if boundaries:
+        t = time.perf_counter()
+        cos_crease = float(np.cos(np.radians(float(o["crease_deg"]))))
+        drawn = []                               # (X (n,3), N (n,3), surface, uv) of kept edges
+        for si, s in enumerate(scene.surfaces):
+            for _, c in boundary_curves(s, cam, tolerance):
+                Xb = s.evaluate(c[:, 0], c[:, 1])
+                Nb = s.normal(c[:, 0], c[:, 1])
+                hit = None
+                for j, (Y, NY, sj, _cj) in enumerate(drawn):
+                    if len(Y) != len(Xb):
+                        continue
+                    if np.abs(Y - Xb).max() < 1e-4 * scene_size:
+                        hit = (j, NY)
+                    elif np.abs(Y[::-1] - Xb).max() < 1e-4 * scene_size:
+                        hit = (j, NY[::-1])
+                    if hit is not None:
+                        break
+                if hit is None:
+                    drawn.append((Xb, Nb, si, c))
+                    continue
+                st["shared_boundaries"] += 1
+                j, NY = hit
+                if float(o["crease_deg"]) > 0 and np.abs(np.sum(NY * Nb, axis=1)).min() >= cos_crease:
+                    st["smooth_seams"] += 1
+                    drawn[j] = (drawn[j][0], drawn[j][1], -1, drawn[j][3])   # drop both sides
+        for Xb, Nb, si, c in drawn:
+            if si >= 0:
+                bnd[si].append(c)
+        t_bnd += time.perf_counter() - t
     for si, (s, name) in enumerate(zip(scene.surfaces, scene.names)):
         size = s.size
         curves = []
@@ -417,16 +451,7 @@ def outline_drawing(scene, depth_map=None, *, silhouettes=True, boundaries=True,
             for c in silhouette_curves(s, cam, o["grid_mm"], o["min_per_span"], o["max_grid"]):
                 curves.append(("silhouette", c))
             t_sil += time.perf_counter() - t
-        if boundaries:
-            t = time.perf_counter()
-            for _, c in boundary_curves(s, cam, tolerance):
-                Xb = s.evaluate(c[:, 0], c[:, 1])
-                if _is_duplicate(Xb, shared, 1e-4 * scene_size):
-                    st["shared_boundaries"] += 1     # drawn already by the neighbouring patch
-                    continue
-                shared.append(Xb)
-                curves.append(("boundary", c))
-            t_bnd += time.perf_counter() - t
+        curves.extend(("boundary", c) for c in bnd[si])
         t = time.perf_counter()
         for kind, c in curves:
             uv, X, q = _resample(s, cam, c, o["step_mm"])

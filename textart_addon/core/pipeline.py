@@ -282,6 +282,21 @@ def render(scene, style="boundary", *, text=None, font=None, lines=None, shader=
     return fn(scene, **kw)
 
 
+def _zoomed(scene, args):
+    """The scene seen through the ``--zoom`` / ``--zoom-center`` close-up camera (exact crop)."""
+    zoom, center = getattr(args, "zoom", None), getattr(args, "zoom_center", None)
+    if zoom is None and center is None:
+        return scene
+    zoom = 1.0 if zoom is None else float(zoom)
+    if not (np.isfinite(zoom) and zoom > 0):
+        raise InputError(f"--zoom must be a positive number, got {zoom}.")
+    if center is not None and not np.all(np.isfinite(center)):
+        raise InputError(f"--zoom-center must be two numbers (mm), got {list(center)}.")
+    from dataclasses import replace
+    from .text_art import zoomed_camera
+    return replace(scene, camera=zoomed_camera(scene.camera, zoom, center))
+
+
 def add_outline(drawing, scene, depth_map=None, width=0.35, resolution=None, **options):
     """``--outline``: append the visible silhouettes and boundaries of the scene
     (:func:`textart_addon.core.outline.outline_drawing`) to ``drawing`` as the layer 'outline'.
@@ -462,6 +477,11 @@ def build_parser():
     src.add_argument("--width", type=float, help="page width in mm (with --height)")
     src.add_argument("--height", type=float, help="page height in mm (with --width)")
     src.add_argument("--margin", type=float, default=10.0, help="page margin in mm (default 10)")
+    src.add_argument("--zoom", type=float, default=None,
+                     help="close-up (papers' enlarged regions, Fig. 8b/12): magnify the picture FACTOR times")
+    src.add_argument("--zoom-center", type=float, nargs=2, default=None, metavar=("X_MM", "Y_MM"),
+                     help="with --zoom: page point (mm, origin bottom-left) of the un-zoomed picture "
+                          "that becomes the page centre")
     src.add_argument("--resolution", type=int, default=None,
                      help="depth map resolution in pixels of the larger side (z-buffer, Cycles depth pass, ray casts)")
     src.add_argument("--visibility", choices=VISIBILITY_METHODS, default=None,
@@ -581,16 +601,26 @@ def run(args, in_blender=False):
     t = time.perf_counter()
     scene = build_scene(model=args.model, view=args.view, light=args.light, ortho=args.ortho,
                         page=args.page, width=args.width, height=args.height, margin_mm=args.margin)
+    scene = _zoomed(scene, args)
     secs["scene"] = time.perf_counter() - t
+    depth_map = None
+    if getattr(args, "outline", False) and style != "boundary":
+        # one depth map for the style and its outlines
+        from .visibility import zbuffer
+        t = time.perf_counter()
+        depth_map = zbuffer(scene.surfaces, scene.camera,
+                            resolution=int(options.get("zbuffer_resolution") or 1200))
+        secs["zbuffer"] = time.perf_counter() - t
     t = time.perf_counter()
     drawing, st = render(scene, style, text=text, font=args.font, lines=args.lines, shader=args.shader,
-                         density=args.density, negative=args.negative, seed=args.seed, **options)
+                         density=args.density, negative=args.negative, seed=args.seed,
+                         depth_map=depth_map, **options)
     secs["render"] = time.perf_counter() - t
     for k, v in (st.get("seconds") or {}).items():
         secs[f"render.{k}"] = v
     if getattr(args, "outline", False):
         t = time.perf_counter()
-        st["outline"] = add_outline(drawing, scene, width=args.outline_width,
+        st["outline"] = add_outline(drawing, scene, depth_map=depth_map, width=args.outline_width,
                                     resolution=args.resolution)
         secs["outline"] = time.perf_counter() - t
     stats = {k: v for k, v in st.items() if k != "seconds"}

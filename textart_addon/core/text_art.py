@@ -84,9 +84,6 @@ def add_cli_arguments(parser):
     g.add_argument("--min-width", type=float, help="outline width (mm) of the lightest tone")
     g.add_argument("--max-width", type=float, help="outline width (mm) of the darkest tone")
     g.add_argument("--no-repeat", action="store_true", help="lay the text out once (Eq. 4.2) instead of repeating it")
-    g.add_argument("--zoom", type=float, help="close-up: magnify the picture by FACTOR (page-space crop)")
-    g.add_argument("--zoom-center", type=float, nargs=2, metavar=("X_MM", "Y_MM"),
-                   help="page point (mm, origin bottom-left) of the un-zoomed picture to centre the close-up on")
 
 
 def options_from_args(args):
@@ -103,12 +100,10 @@ def options_from_args(args):
             out[key] = True
     if g("no_repeat"):
         out["repeat"] = False
-    for k in ("min_width", "max_width", "zoom"):
+    for k in ("min_width", "max_width"):
         if g(k) is not None:
             out[k] = float(g(k))
-    if g("zoom_center") is not None:
-        out["zoom_center"] = tuple(float(x) for x in g("zoom_center"))
-    return out
+    return out          # --zoom / --zoom-center are the pipeline's (every style, and outlines)
 
 
 def zoomed_camera(camera, zoom=1.0, center=None):
