@@ -319,3 +319,22 @@ def test_every_preset_generates(addon):
     g12 = int(sc.textart.last_stats.split(" glyphs")[0].split(", ")[-1])
     g24 = int(seen["SONNET"][1].split(" glyphs")[0].split(", ")[-1])
     assert g24 > 2.5 * g12, (g12, g24)
+
+
+def test_outlines_option_adds_silhouette_strokes(addon):
+    bpy = addon
+    sc, sphere, torus, cube, sun = _scene(bpy, sun_rotation=(np.radians(60), 0, 0))
+    sc.textart.style = 'HATCH'
+    sc.textart.output = 'CURVES'
+    sc.textart.outline = False
+    assert bpy.ops.textart.generate() == {'FINISHED'}
+    coll = bpy.data.collections["TextArt"]
+    plain = sum(len(o.data.splines) for o in coll.objects)
+    sc.textart.outline = True
+    assert bpy.ops.textart.generate() == {'FINISHED'}
+    with_outline = sum(len(o.data.splines) for o in coll.objects)
+    assert with_outline > plain
+    # the added strokes (silhouette, boundaries) still sit on the surfaces
+    objs = {o["textart_source"]: o for o in coll.objects}
+    P, _ = _radii(objs[sphere.name])
+    assert np.percentile(np.abs(np.linalg.norm(P, axis=1) - 1.0), 90) < 0.03

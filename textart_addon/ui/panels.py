@@ -146,6 +146,10 @@ class VIEW3D_PT_textart_output(_Base, bpy.types.Panel):
         layout.prop(s, "page_long")
         layout.prop(s, "world_width_scale")
         layout.prop(s, "on_surface")
+        layout.prop(s, "outline")
+        row = layout.row()
+        row.active = s.outline
+        row.prop(s, "outline_width")
 
 
 classes = (VIEW3D_PT_textart, VIEW3D_PT_textart_text, VIEW3D_PT_textart_hatch,

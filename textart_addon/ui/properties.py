@@ -129,6 +129,11 @@ class TextArtSettings(bpy.types.PropertyGroup):
                                      description="Multiplier of line widths in the 3D objects")
     on_surface: BoolProperty(name="On Surface", default=True,
                              description="Place lines on the surfaces in 3D (else on a page plane)")
+    outline: BoolProperty(name="Outlines", default=False,
+                          description="Also draw the visible silhouettes and open or creased "
+                                      "boundaries of the surfaces")
+    outline_width: FloatProperty(name="Outline Width", default=0.35, min=0.01, soft_max=3.0,
+                                 description="Width of the outline strokes, in mm on the page")
     last_stats: StringProperty(name="Last Run", default="", options={'SKIP_SAVE'})
 
 

@@ -37,6 +37,7 @@ class Job:
     report: list = field(default_factory=list)
     fingerprint: tuple = ()
     line_color: tuple = (0.0, 0.0, 0.0)
+    outline: float = 0.0                # outline stroke width in mm; 0: no outlines
 
 
 def _recolour(drawing, color):
@@ -101,7 +102,8 @@ def prepare(context, settings, objects=None):
                visibility=settings.visibility, resolution=settings.resolution,
                seconds={"convert": t1 - t0, "depth": t2 - t1}, report=report,
                fingerprint=_settings_fingerprint(settings),
-               line_color=tuple(settings.color))
+               line_color=tuple(settings.color),
+               outline=float(settings.outline_width) if settings.outline else 0.0)
 
 
 def _call_style(func, scene, options, depth_map, progress):
@@ -141,6 +143,11 @@ def compute(job, progress=None):
         stats["fallback"] = f"core style {job.style.lower()} is not available; drew outlines"
     else:
         drawing, stats = _call_style(func, job.scene, job.options, job.depth_map, progress)
+        if job.outline > 0:
+            from ..core.pipeline import add_outline
+            stats = dict(stats or {})
+            stats["outline"] = add_outline(drawing, job.scene, depth_map=job.depth_map,
+                                           width=job.outline)
         _recolour(drawing, job.line_color)
     stats = dict(stats or {})
     secs = dict(stats.get("seconds") or {})
