@@ -57,6 +57,12 @@ FIGURES = [
     ("hatch_fig13", "a", "001", f"{H} --model table --density 0.006 --shader point "
                                 "--hatch-point-light 0.8 -0.8 1.6 --negative --hatch-dir uv"),
     ("hatch_fig14", "a", "001", f"{H} --model table --density 0.004 --hatch-mode width"),
+    # --- beyond the papers
+    ("extra_outline", "a", "-", f"{H} --model table --density 0.004 --outline"),
+    ("extra_outline", "b", "-", f"{T} --model teapot --outline"),
+    ("extra_fill", "a", "-", f"{T} --model sphere --lines 30 --text-fill"),
+    ("extra_taper", "a", "-", f"{H} --model teapot --density 0.003 --hatch-taper 2 --hatch-width 0.4"),
+    ("extra_pawn", "a", "-", f"{H} --model pawn --density 0.003 --hatch-dir uv --outline"),
 ]
 
 
@@ -110,7 +116,7 @@ def rasterise(svg, png, dpi):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[1].strip())
     ap.add_argument("--out", default=os.path.join(ROOT, "out", "gallery"))
-    ap.add_argument("--only", nargs="*", help="'text', 'hatch' or figure names (e.g. hatch_fig07)")
+    ap.add_argument("--only", nargs="*", help="'text', 'hatch', 'extra' or figure names (e.g. hatch_fig07)")
     ap.add_argument("--dpi", type=int, default=100)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--readme", help="also write small sheets (PNG, 40 dpi) into this folder")
