@@ -10,15 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def _ranges(starts, counts):
-    starts = np.asarray(starts, np.int64)
-    counts = np.asarray(counts, np.int64)
-    tot = int(counts.sum())
-    if tot == 0:
-        return np.zeros(0, np.int64)
-    off = np.cumsum(counts) - counts
-    return np.arange(tot, dtype=np.int64) + np.repeat(starts - off, counts)
+from ..drawing import _ranges
 
 
 def flatten_packed(P, idx, segments_per_cubic=12):
