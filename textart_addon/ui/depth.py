@@ -336,10 +336,18 @@ def _core_orientation(depth):
     return depth[::-1].copy() if row0 == "top" else depth
 
 
-def depth_map_for(context, method, camera, objects, resolution=1000):
-    """Core DepthMap (or None for the core z-buffer) by ``method`` 'CYCLES' | 'BVH' | 'ZBUFFER'."""
+def depth_map_for(context, method, camera, objects, resolution=1000, report=None):
+    """Core DepthMap (or None for the core z-buffer) by ``method`` 'CYCLES' | 'BVH' | 'ZBUFFER'.
+
+    Before Blender 5.0 (no ``scene.compositing_node_group``) 'CYCLES' falls back to BVH ray
+    casts, and ``report`` (a list, if given) receives a ``(topic, message)`` pair saying so."""
     if method == 'ZBUFFER':
         return None
+    if method == 'CYCLES' and not hasattr(context.scene, "compositing_node_group"):
+        if report is not None:
+            report.append(("Visibility", "the Cycles depth pass needs Blender 5.0; used BVH ray "
+                                         "casts instead"))
+        method = 'BVH'
     if method == 'CYCLES':
         img = cycles_depth(context, resolution, surface_objects=objects)
     elif method == 'BVH':

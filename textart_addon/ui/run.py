@@ -95,7 +95,7 @@ def prepare(context, settings, objects=None):
     surf_objs = [context.scene.objects[n] for n in dict.fromkeys(sources)]
     t1 = time.perf_counter()
     dm = depth.depth_map_for(context, settings.visibility, scene.camera, surf_objs,
-                             settings.resolution)
+                             settings.resolution, report=report)
     t2 = time.perf_counter()
     return Job(scene=scene, source_of=source_of, objects=[o.name for o in surf_objs], depth_map=dm,
                style=settings.style, options=render_options(settings),
