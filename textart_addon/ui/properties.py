@@ -70,7 +70,7 @@ class TextArtSettings(bpy.types.PropertyGroup):
         ('V', "V lines", "Iso-curves of constant v"),
     ])
     cross_hatch: BoolProperty(name="Cross-Hatching", default=False,
-                              description="Add the other family of iso-curves in dark regions")
+                              description="Hatch with both families of iso-curves (u and v), each by Algorithm 1 (Fig. 12)")
     noise: FloatProperty(name="Noise", default=0.3, min=0.0, max=1.0,
                          description="Random variation of the hatching density")
     seed: IntProperty(name="Seed", default=0, min=0, description="Random seed (noise, layout)")
