@@ -208,6 +208,12 @@ class Camera:
                               "nothing to draw.")
         radius = max(float(np.linalg.norm(pts - centre, axis=1).max()), 1e-9)
         up = np.array([0, 0, 1.0]) if abs(v[2]) < 0.999 else np.array([0, 1.0, 0])
+        try:
+            margin_mm = float(margin_mm)
+        except (TypeError, ValueError):
+            raise RenderError(f"the page margin must be a number of mm, got {margin_mm!r}.") from None
+        if not (np.isfinite(margin_mm) or margin_mm == np.inf) or margin_mm < 0:
+            raise RenderError(f"the page margin must be zero or a positive number of mm, got {margin_mm}.")
         avail_w, avail_h = w - 2 * margin_mm, h - 2 * margin_mm
         if avail_w <= 0 or avail_h <= 0:
             raise RenderError(f"margin {margin_mm} mm leaves no room on a {w:g}x{h:g} mm page.")

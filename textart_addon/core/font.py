@@ -146,6 +146,21 @@ class _SegmentPen(BasePen):
         return ctrl, deg, cont
 
 
+def _have_brotli():
+    try:
+        import brotli  # noqa: F401
+        return True
+    except ImportError:
+        return False
+
+
+def _check_font_path(path):
+    if os.path.isdir(path):
+        raise FontError(f"Font path {path!r} is a directory, not a font file.")
+    if not os.path.isfile(path):
+        raise FontError(f"Font file {path!r} does not exist.")
+
+
 def _detect_format(path: str) -> str:
     try:
         with open(path, "rb") as fh:
@@ -170,8 +185,7 @@ class Font:
 
     def __init__(self, path: str | None = None):
         path = os.fspath(path) if path is not None else DEFAULT_FONT
-        if not os.path.isfile(path):
-            raise FontError(f"Font file {path!r} does not exist.")
+        _check_font_path(path)
         self.path = path
         kind = _detect_format(path)
         self._outlines: dict[str, GlyphOutline] = {}
@@ -187,7 +201,9 @@ class Font:
         except FontError:
             raise
         except Exception as exc:        # fontTools raises many kinds of errors on bad files
-            raise FontError(f"Cannot read font {os.path.basename(path)!r}: {exc}.") from None
+            why = str(exc).strip().rstrip(".") or type(exc).__name__
+            raise FontError(f"Cannot read font {os.path.basename(path)!r}: the file is damaged or "
+                            f"truncated ({why}).") from None
         if self.units_per_em <= 0:
             raise FontError(f"Font {os.path.basename(path)!r} has a non-positive em size.")
 
@@ -201,7 +217,7 @@ class Font:
             tt = TTFont(data, fontNumber=0)
             _ = tt["head"], tt["hmtx"], tt["cmap"]
         except Exception as exc:
-            if "brotli" in str(exc).lower():
+            if "brotli" in str(exc).lower() and not _have_brotli():
                 raise FontError("Reading WOFF2 fonts needs the 'brotli' Python package.") from None
             raise
         if "glyf" in tt:
@@ -468,8 +484,7 @@ def load_font(path: str | os.PathLike | None = None) -> Font:
     if isinstance(path, Font):
         return path
     p = os.fspath(path) if path is not None else DEFAULT_FONT
-    if not os.path.isfile(p):
-        raise FontError(f"Font file {p!r} does not exist.")
+    _check_font_path(p)
     return _load_cached(os.path.abspath(p), os.path.getmtime(p))
 
 

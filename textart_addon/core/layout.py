@@ -21,6 +21,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import re
+
 import numpy as np
 
 from .errors import LayoutError, InputError
@@ -214,9 +216,33 @@ def strip_cuts(surface, n, axis_across=1, at=None, sub=16):
 
 
 # ----------------------------------------------------------------------------- text stream
+_BREAKING_SPACE = re.compile(r"[^\S\u00a0\u2007\u202f]+")   # white space except no-break spaces
+_INVISIBLE = None
+
+
+def clean_text(text):
+    """``text`` without the characters that draw nothing: control characters other than white
+    space (NUL, BEL, ...) and format characters (zero-width space / joiners, BOM, soft hyphen,
+    bidi marks); lone surrogates become U+FFFD."""
+    global _INVISIBLE
+    if _INVISIBLE is None:
+        import unicodedata
+        import sys
+        drop, repl = {}, {}
+        for cp in range(sys.maxunicode + 1):
+            cat = unicodedata.category(chr(cp))
+            if (cat == "Cc" and not chr(cp).isspace()) or cat == "Cf":
+                drop[cp] = None
+            elif cat == "Cs":
+                repl[cp] = "\ufffd"
+        _INVISIBLE = {**drop, **repl}
+    return text.translate(_INVISIBLE)
+
+
 def words_of(text):
-    """Words of ``text`` split at white space (line ends count as spaces; no hyphenation)."""
-    return [w for w in text.split() if w]
+    """Words of ``text`` split at white space (line ends count as spaces; no hyphenation; no-break
+    spaces stay inside words), after :func:`clean_text`."""
+    return [w for w in _BREAKING_SPACE.split(clean_text(text)) if w]
 
 
 def break_lines(word_widths, space, capacities, repeat=False):
@@ -523,6 +549,19 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
     act_idx = np.flatnonzero(active)
     if act_idx.size == 0:
         raise LayoutError("every line is shorter than the margins: use a smaller line height")
+    longest = float(cap_font[act_idx].max())
+    fits = wwidth <= longest
+    if not fits.all():      # a word wider than every line could only be squeezed to a smear
+        if not fits.any():
+            raise LayoutError(f"every word of the text is wider than the longest line (the shortest "
+                              f"word has {min(len(w) for w in words)} characters); use shorter words, "
+                              f"fewer lines or a smaller line height")
+        import warnings
+        drop = sorted({words[k] for k in np.flatnonzero(~fits)}, key=len)
+        warnings.warn(f"{len(drop)} word(s) wider than the longest line are left out (e.g. "
+                      f"{drop[0][:20] + ('…' if len(drop[0]) > 20 else '')!r}).", stacklevel=2)
+        words = [w for w, f in zip(words, fits) if f]
+        word_id, wwidth = word_id[fits], wwidth[fits]
     brk = break_lines(wwidth, space, cap_font[act_idx], repeat=repeat)
 
     # word instances of every line: line, word, pen position (font units), along-scale

@@ -332,7 +332,7 @@ def write_temporaries(drawing, temps, svg=None, ps=None, png=None, dpi=150, stat
     ``(tmp, path)`` to ``temps`` (commit with :func:`commit_temporaries`, or
     :func:`discard_temporaries` on failure).  ``drawing`` may be None when only stats are
     written."""
-    from .writers import write_svg, write_ps, write_png, check_path
+    from .writers import write_svg, write_ps, write_png, check_path, temp_dir_for
     import tempfile
     jobs = []
     for path, kind in ((svg, "svg"), (ps, "ps"), (png, "png"), (stats, "stats")):
@@ -345,8 +345,7 @@ def write_temporaries(drawing, temps, svg=None, ps=None, png=None, dpi=150, stat
         packed = drawing.validate()          # pack once; every writer reuses it
     try:
         for path, kind in jobs:
-            d = os.path.dirname(os.path.abspath(path)) or "."
-            fd, tmp = tempfile.mkstemp(prefix=".textart-", suffix="." + kind, dir=d)
+            fd, tmp = tempfile.mkstemp(prefix=".textart-", suffix="." + kind, dir=temp_dir_for(path))
             os.close(fd)
             temps.append((tmp, path))
             if kind == "svg":
@@ -374,6 +373,7 @@ def _umask_mode():
 
 def commit_temporaries(temps):
     """Rename every ``(tmp, path)`` of ``temps`` into place (normal file permissions)."""
+    from .writers import replace_into
     mode = _umask_mode()
     try:
         for tmp, path in temps:
@@ -381,7 +381,7 @@ def commit_temporaries(temps):
                 os.chmod(tmp, mode)
             except OSError:
                 pass
-            os.replace(tmp, path)
+            replace_into(tmp, path)
     except OSError as e:
         raise OutputError(f"cannot write output: {e.strerror or e}.") from None
     temps.clear()
@@ -554,6 +554,11 @@ def run(args, in_blender=False):
         raise InputError(f"--density must be a positive number, got {args.density}.")
     if args.resolution is not None and args.resolution < 2:
         raise InputError(f"--resolution must be at least 2 pixels, got {args.resolution}.")
+    from .visibility import MAX_RESOLUTION
+    if args.resolution is not None and args.resolution > MAX_RESOLUTION:
+        raise InputError(f"--resolution must be at most {MAX_RESOLUTION} pixels, got {args.resolution}.")
+    if not (np.isfinite(args.margin) and args.margin >= 0):
+        raise InputError(f"--margin must be zero or a positive number of mm, got {args.margin}.")
     if args.text and args.text_file:
         raise InputError("give either --text or --text-file, not both.")
     vis = getattr(args, "visibility", None)
@@ -578,6 +583,14 @@ def run(args, in_blender=False):
     for p in (args.svg, args.ps, args.png, args.stats, args.save):
         if p:
             check_path(frame_path(p, frames[0] if frames else 0))
+    seen = {}
+    for flag, p in (("--svg", args.svg), ("--ps", args.ps), ("--png", args.png), ("--stats", args.stats),
+                    ("--save", args.save)):
+        if p:
+            key = os.path.realpath(frame_path(p, frames[0] if frames else 0))
+            if key in seen:
+                raise InputError(f"{seen[key]} and {flag} name the same file {p}; give each output its own path.")
+            seen[key] = flag
     text = args.text
     if args.text_file:
         try:
@@ -587,6 +600,8 @@ def run(args, in_blender=False):
             raise InputError(f"cannot read --text-file {args.text_file}: {e.strerror or e}.") from None
         except UnicodeDecodeError:
             raise InputError(f"--text-file {args.text_file} is not UTF-8 text.") from None
+    if args.font and os.path.isdir(args.font):
+        raise InputError(f"--font {args.font} is a directory, not a font file.")
     if args.font and not os.path.isfile(args.font):
         raise InputError(f"font file {args.font} does not exist.")
     options = parse_opts(args.opt, style)

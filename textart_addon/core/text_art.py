@@ -378,7 +378,10 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     fnt = font if isinstance(font, Font) else load_font(font)
     if text is None:
         text = default_text()
-    if not isinstance(text, str) or not text.split():
+    if not isinstance(text, str):
+        raise InputError(f"the text must be a string, got {type(text).__name__}")
+    from .layout import words_of
+    if not words_of(text):
         raise LayoutError("the text is empty: nothing to lay out")
     if opt["output_curves"] not in ("cubic", "polyline"):
         raise InputError(f"output_curves must be 'cubic' or 'polyline', got {opt['output_curves']!r}")

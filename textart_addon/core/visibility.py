@@ -27,19 +27,29 @@ BACKGROUND = 1e9      # depths at or above this count as "nothing there"
 DEFAULT_OFFSET = 0.01
 
 
+MAX_RESOLUTION = 16384     # pixels of a depth-map side (16384² float64 = 2 GiB)
+
+
 def map_shape(page_size, resolution):
     """``(H, W)`` for a page and a resolution (int: pixels of the larger side, or ``(W, H)``)."""
     w, h = page_size
     if np.ndim(resolution) == 0:
-        r = int(resolution)
+        try:
+            r = int(resolution)
+        except (TypeError, ValueError, OverflowError):
+            raise RenderError(f"depth-map resolution must be a whole number of pixels, got {resolution!r}.") from None
         if r < 2:
             raise RenderError(f"depth-map resolution must be at least 2 pixels, got {resolution}.")
+        if r > MAX_RESOLUTION:
+            raise RenderError(f"depth-map resolution {r} is above the limit of {MAX_RESOLUTION} pixels.")
         if w >= h:
             return max(1, int(round(r * h / w))), r
         return r, max(1, int(round(r * w / h)))
     W, H = (int(x) for x in resolution)
     if W < 2 or H < 2:
         raise RenderError(f"depth-map resolution must be at least 2x2 pixels, got {resolution}.")
+    if max(W, H) > MAX_RESOLUTION:
+        raise RenderError(f"depth-map resolution {W}x{H} is above the limit of {MAX_RESOLUTION} pixels a side.")
     return H, W
 
 

@@ -174,20 +174,53 @@ def check_path(path):
     return p
 
 
+def is_special(path):
+    """True when ``path`` exists and is not a regular file (a device such as /dev/stdout or
+    /dev/null, a FIFO): it must be written into, never replaced by a renamed temporary file."""
+    try:
+        return os.path.exists(path) and not os.path.isfile(path)
+    except (OSError, ValueError):
+        return False
+
+
+def temp_dir_for(path):
+    """Directory for the temporary file of ``path``: next to it (same file system, so the rename
+    is atomic), or the system temp directory for special files (:func:`is_special`)."""
+    if is_special(path):
+        return tempfile.gettempdir()
+    return os.path.dirname(os.path.abspath(path)) or "."
+
+
+def replace_into(tmp, path):
+    """Move the finished temporary file ``tmp`` to ``path``: an atomic rename for regular files;
+    for special files (devices, FIFOs) the bytes are copied into it.  Raises ``OSError``."""
+    if not is_special(path):
+        os.replace(tmp, path)
+        return
+    import shutil
+    try:
+        with open(tmp, "rb") as src, open(path, "wb") as dst:
+            shutil.copyfileobj(src, dst)
+    finally:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+
+
 def write_text_atomic(path_or_stream, text, binary=False):
     """Write ``text`` (str, or bytes with ``binary``) to a stream or atomically to a path."""
     if hasattr(path_or_stream, "write"):
         path_or_stream.write(text)
         return None
     p = check_path(path_or_stream)
-    d = os.path.dirname(os.path.abspath(p)) or "."
-    fd, tmp = tempfile.mkstemp(prefix=".textart-", suffix=".tmp", dir=d)
+    fd, tmp = tempfile.mkstemp(prefix=".textart-", suffix=".tmp", dir=temp_dir_for(p))
     try:
         with os.fdopen(fd, "wb" if binary else "w", encoding=None if binary else "utf-8",
                        **({} if binary else {"newline": "\n"})) as f:
             f.write(text)
         os.chmod(tmp, 0o644)
-        os.replace(tmp, p)
+        replace_into(tmp, p)
     except OSError as e:
         try:
             os.unlink(tmp)

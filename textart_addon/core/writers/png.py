@@ -12,7 +12,7 @@ import zlib
 import numpy as np
 
 from ..errors import OutputError
-from . import check_path, hex_color, write_text_atomic
+from . import check_path, hex_color, write_text_atomic, temp_dir_for, replace_into
 
 
 def rsvg_available():
@@ -37,8 +37,7 @@ def write_png(drawing, path, dpi=150, background=None, packed=None):
     text = svg_string(drawing, packed)
     p = check_path(path)
     bg = background if background is not None else (drawing.background or (1.0, 1.0, 1.0))
-    d = os.path.dirname(os.path.abspath(p)) or "."
-    fd, tmp = tempfile.mkstemp(prefix=".textart-", suffix=".png", dir=d)
+    fd, tmp = tempfile.mkstemp(prefix=".textart-", suffix=".png", dir=temp_dir_for(p))
     os.close(fd)
     try:
         r = subprocess.run([exe, "-d", f"{dpi:g}", "-p", f"{dpi:g}", "-f", "png",
@@ -46,11 +45,13 @@ def write_png(drawing, path, dpi=150, background=None, packed=None):
                            input=text.encode("utf-8"), capture_output=True, timeout=300)
         if r.returncode != 0:
             msg = r.stderr.decode("utf-8", "replace").strip().splitlines()
-            raise OutputError(f"rsvg-convert failed: {msg[0] if msg else 'exit code %d' % r.returncode}.")
+            raise OutputError(f"rsvg-convert failed: {msg[0].rstrip('.') if msg else 'exit code %d' % r.returncode}.")
         os.chmod(tmp, 0o644)
-        os.replace(tmp, p)
+        replace_into(tmp, p)
     except subprocess.TimeoutExpired:
         raise OutputError("rsvg-convert took more than 300 s.") from None
+    except OSError as e:
+        raise OutputError(f"cannot write {p}: {e.strerror or e}.") from None
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
