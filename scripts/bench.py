@@ -19,6 +19,10 @@ for p in (HERE, ROOT):
     if p not in sys.path:
         sys.path.insert(0, p)
 
+import _venv  # noqa: E402
+
+_venv.ensure()
+
 NAMES = ("compose", "zbuffer", "text", "hatch", "blender")
 
 

@@ -78,7 +78,8 @@ def run(args):
         "seconds_median": round(t, 4), "goal_seconds": 0.25, "meets_goal": bool(t <= 0.25),
         "stages": {k: round(v, 4) for k, v in st["seconds"].items()},
         "zbuffer_seconds": round(t_zb, 4), "zbuffer_resolution": args.resolution,
-        "svg_seconds": round(t_svg, 4), "svg_bytes": os.path.getsize(path), "svg": path,
+        "svg_seconds": round(t_svg, 4), "svg_bytes": os.path.getsize(path),
+        "svg": path if args.svg else None,
         "peak_memory_mb": round(peak / 2 ** 20, 2), "runs": args.runs,
     }
     if args.scale and args.scale > 0:
@@ -89,6 +90,9 @@ def run(args):
         res["growth"] = {"density": xi2, "curves": st2["curves"], "seconds_median": round(t2, 4),
                          "curve_ratio": round(cr, 2), "time_ratio": round(tr, 2),
                          "time_per_curve_ratio": round(tr / cr, 3)}
+    if not args.svg:                      # the temporary SVG was only written to time it
+        import shutil
+        shutil.rmtree(os.path.dirname(path), ignore_errors=True)
     return res
 
 

@@ -21,6 +21,10 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, os.path.join(str(ROOT), "scripts"))
+import _venv  # noqa: E402
+
+_venv.ensure(("numpy", "bpy"))
 MANIFEST = ROOT / "blender_manifest.toml"
 ADDON = ROOT / "textart_addon"
 WHEELS = ROOT / "wheels"

@@ -15,6 +15,11 @@ import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import _venv  # noqa: E402
+
+_venv.ensure()
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 
@@ -123,10 +128,13 @@ def main(argv=None):
     ap.add_argument("--list", action="store_true", help="print the commands and exit")
     args = ap.parse_args(argv)
     todo = [f for f in FIGURES if not args.only or any(
-        o == f[0] or f[0].startswith(o + "_") for o in args.only)]
+        o in (f[0], f[0] + f[1]) or f[0].startswith(o + "_") for o in args.only)]
+    if args.only and not todo:
+        print(f"gallery: no figure matches {' '.join(args.only)} (see --list)", file=sys.stderr)
+        return 2
     if args.list:
         for fig, panel, _, a in todo:
-            print(f"{fig}{panel}: python scripts/textart_batch.py {a} --svg OUT.svg --png OUT.png")
+            print(f"{fig}{panel}: .venv/bin/python scripts/textart_batch.py {a} --svg OUT.svg --png OUT.png")
         return 0
     os.makedirs(args.out, exist_ok=True)
 

@@ -15,6 +15,10 @@ import sys
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
+sys.path.insert(0, os.path.join(str(ROOT), "scripts"))
+import _venv  # noqa: E402
+
+_venv.ensure(("numpy", "bpy"))
 
 
 def build_teapot_scene(resolution=4, render_size=(1200, 900)):
@@ -62,7 +66,7 @@ def build_teapot_scene(resolution=4, render_size=(1200, 900)):
 def main(argv=None):
     if argv is None:
         argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--output", default=os.path.join(ROOT, "out", "teapot.blend"))
     ap.add_argument("--resolution", type=int, default=4, help="surface resolution u/v per patch")
     a = ap.parse_args(argv)

@@ -24,6 +24,11 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
+sys.path.insert(0, os.path.join(ROOT, "scripts"))
+import _venv  # noqa: E402
+
+_venv.ensure()
+
 from textart_addon.core.pipeline import main  # noqa: E402
 
 if __name__ == "__main__":

@@ -490,7 +490,10 @@ def build_parser():
                           "Blender scenes seen by the scene camera, zbuffer otherwise")
     sty = ap.add_argument_group("style")
     sty.add_argument("--style", default=None, help="text | hatch | boundary (default: text if available)")
-    sty.add_argument("--shader", default="cosine", help="cosine | specular | silhouette | distance")
+    sty.add_argument("--shader", default="cosine",
+                     help="cosine | specular | silhouette | distance | diffuse (both styles); "
+                          "point (hatch: distance^4 point light, with --hatch-point-light) "
+                          "(default cosine)")
     sty.add_argument("--text", help="the text to lay out")
     sty.add_argument("--text-file", metavar="FILE", help="read the text from a UTF-8 file")
     sty.add_argument("--font", metavar="FILE", help="font file (TTF/OTF/WOFF/WOFF2/Type 1)")
