@@ -125,3 +125,40 @@ def test_word_longer_than_every_line():
     with pytest.warns(UserWarning, match="wider than the longest line are left out"):
         d, st = _sphere_text(text="hello world " + "x" * 3000 + " more words here")
     assert st["glyphs"] >= 20          # the other words still fill the lines (was 5)
+
+
+# ------------------------------------------------------------------------------------ geometry
+def test_non_numeric_geometry_is_a_geometry_error():
+    from textart_addon.core import NurbsSurface, GeometryError, compose_curve, models
+    k = [0, 0, 1, 1]
+    with pytest.raises(GeometryError, match="control points must be numbers"):
+        NurbsSurface("abc", k, k, 1, 1)
+    with pytest.raises(GeometryError, match="knots_u must be numbers"):
+        NurbsSurface(np.zeros((2, 2, 3)), ["a", "b", "c", "d"], k, 1, 1)
+    with pytest.raises(GeometryError, match="weights must be numbers"):
+        NurbsSurface(np.zeros((2, 2, 3)), k, k, 1, 1, weights=[["x", 1], [1, 1]])
+    with pytest.raises(GeometryError, match="must be numbers"):
+        compose_curve(models.load("sphere")[0], [["a", "b"], [0, 0]])
+
+
+def test_negative_stroke_width_is_refused_by_writers(tmp_path):
+    from textart_addon.core import OutputError
+    from textart_addon.core.drawing import Drawing
+    from textart_addon.core.writers import write_svg
+    d = Drawing((100, 100))
+    d.add_polyline(np.array([[0, 0], [1, 1.0]]), width=-1)
+    with pytest.raises(OutputError, match="negative width"):
+        write_svg(d, str(tmp_path / "o.svg"))
+    assert os.listdir(tmp_path) == []
+
+
+def test_styles_leave_the_source_surfaces_unchanged():
+    from textart_addon.core.hatch import render_hatch
+    from textart_addon.core.text_art import render_text
+    sc = build_scene(model="sphere")
+    before = [(s.points.copy(), s.weights.copy(), s.knots_u.copy(), s.knots_v.copy()) for s in sc.surfaces]
+    render_text(sc, lines=4, zbuffer_resolution=100)
+    render_hatch(sc, density=0.05, zbuffer_resolution=100)
+    for s, (P, W, ku, kv) in zip(sc.surfaces, before):
+        assert np.array_equal(s.points, P) and np.array_equal(s.weights, W)
+        assert np.array_equal(s.knots_u, ku) and np.array_equal(s.knots_v, kv)

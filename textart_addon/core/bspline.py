@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import GeometryError
+from .errors import GeometryError, as_float_array
 
 __all__ = [
     "validate_knots", "find_span", "basis_funs", "basis_funs_derivs", "clamped_knots",
@@ -34,7 +34,7 @@ def validate_knots(knots, degree, n_points, what="knot vector"):
     if n_points < degree + 1:
         raise GeometryError(
             f"a degree-{degree} B-spline needs at least {degree + 1} control points, got {n_points}")
-    k = np.asarray(knots, dtype=float)
+    k = as_float_array(knots, what)
     if k.ndim != 1:
         raise GeometryError(f"{what} must be one-dimensional, got shape {k.shape}")
     want = n_points + degree + 1

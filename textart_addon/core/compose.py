@@ -40,7 +40,7 @@ from functools import lru_cache
 import numpy as np
 
 from . import bezier as bz
-from .errors import GeometryError
+from .errors import GeometryError, as_float_array
 from .knots import patch_grid
 
 __all__ = ["compose_curve", "compose_curves", "compose_batch", "compose_symbolic",
@@ -438,7 +438,7 @@ def compose_curve(surface, control_points_uv):
     ``(d+1, 3)``, ``.weights`` ``(d+1,)``, ``.t_range`` ``(t0, t1)``; evaluated at local
     s in [0, 1] a piece equals ``S(C(t0 + s (t1 - t0)))`` to float rounding.
     """
-    C = np.asarray(control_points_uv, dtype=float)
+    C = as_float_array(control_points_uv, "the curve's control points")
     if C.ndim != 2 or C.shape[1] != 2:
         raise GeometryError(f"a curve to compose needs control points of shape (k+1, 2), got {C.shape}")
     return compose_curves(surface, C[None]).pieces()

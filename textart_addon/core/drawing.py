@@ -229,6 +229,17 @@ class Packed:
     def page(self, i):
         return self.pts[self.start[i]:self.start[i + 1]]
 
+    def first_negative_width(self):
+        """Index of the first stroke with a negative width (scalar or per vertex), or None."""
+        bad = None
+        if np.any(self.width < 0):
+            bad = int(np.flatnonzero(self.width < 0)[0])
+        if self.wvals.size and np.any(self.wvals < 0):
+            r = np.flatnonzero(self.wvals < 0)[0]
+            i = int(np.searchsorted(self.wstart, r, side="right") - 1)
+            bad = i if bad is None else min(bad, i)
+        return bad
+
     def check_finite(self):
         """Index of the first stroke with NaN/inf points or widths, or None."""
         bad = None
@@ -598,6 +609,9 @@ class Drawing:
         i = P.check_finite()
         if i is not None:
             raise OutputError(f"stroke {i} (layer {P.layer_names[P.layer[i]]!r}) has NaN or infinite coordinates or widths.")
+        neg = P.first_negative_width()
+        if neg is not None:
+            raise OutputError(f"stroke {neg} (layer {P.layer_names[P.layer[neg]]!r}) has a negative width.")
         e = np.flatnonzero(np.diff(P.start) < 1)
         if e.size:
             i = int(e[0])

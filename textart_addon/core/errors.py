@@ -34,5 +34,16 @@ class InputError(TextArtError):
     """Bad options or wrong object types given to the engine."""
 
 
+def as_float_array(values, what, error=None, copy=False):
+    """``values`` as a float64 array; anything that is not numbers raises ``error`` (default
+    :class:`GeometryError`) naming ``what``."""
+    import numpy as np
+    try:
+        return np.array(values, dtype=float) if copy else np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise (error or GeometryError)(f"{what} must be numbers, got {type(values).__name__} "
+                                       f"{str(values)[:40]!r}") from None
+
+
 __all__ = ["TextArtError", "GeometryError", "FontError", "LayoutError", "RenderError",
-           "OutputError", "InputError"]
+           "OutputError", "InputError", "as_float_array"]

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import bspline
-from .errors import GeometryError
+from .errors import GeometryError, as_float_array
 
 __all__ = ["NurbsSurface"]
 
@@ -31,7 +31,7 @@ class NurbsSurface:
     """
 
     def __init__(self, points, knots_u, knots_v, degree_u, degree_v, weights=None, name=None):
-        P = np.array(points, dtype=float)
+        P = as_float_array(points, "surface control points", copy=True)
         if P.ndim != 3 or P.shape[2] != 3:
             raise GeometryError(f"surface control points must have shape (nu, nv, 3), got {P.shape}")
         nu, nv = P.shape[:2]
@@ -50,7 +50,7 @@ class NurbsSurface:
             W = np.ones((nu, nv))
             self.is_rational = False
         else:
-            W = np.array(weights, dtype=float)
+            W = as_float_array(weights, "surface weights", copy=True)
             if W.shape != (nu, nv):
                 raise GeometryError(f"surface weights must have shape ({nu}, {nv}), got {W.shape}")
             if not np.all(np.isfinite(W)):
