@@ -139,7 +139,7 @@ class DepthMap:
                                 (i1, j0, (1 - fx) * fy), (i1, j1, fx * fy)):
                 z = self.depth[ii, jj]
                 ok = np.isfinite(z)
-                num += np.where(ok, z * wgt, 0.0)
+                num += np.where(ok, z, 0.0) * wgt          # background (inf) x weight 0 is no NaN
                 den += np.where(ok, wgt, 0.0)
                 if with_range:
                     zmin = np.where(ok, np.minimum(zmin, z), zmin)
