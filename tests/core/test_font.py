@@ -131,3 +131,15 @@ def test_unreadable_fonts_raise_font_error(tmp_path):
     empty.write_bytes(b"")
     with pytest.raises(FontError):
         Font(str(empty))
+
+
+def test_many_missing_glyphs_warn_a_few_times_not_thousands():
+    from textart_addon.core.font import Font
+    f = Font()                      # a fresh instance (load_font's is shared and cached)
+    cjk = "".join(chr(0x4E00 + i) for i in range(200))
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        names = [f.glyph_name(c) for c in cjk]
+    assert set(names) == {".notdef"}
+    assert 2 <= len(w) <= 6 and "without further warnings" in str(w[-1].message)
+    assert len(f.missing) >= 200

@@ -23,6 +23,7 @@ import numpy as np
 
 from .errors import FontError
 
+_MAX_MISSING_WARNINGS = 5      # distinct missing characters warned about one by one
 FONTS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fonts")
 DEFAULT_FONT = os.path.join(FONTS_DIR, "DejaVuSerif-Latin1.ttf")
 DEFAULT_TEXT_FILE = os.path.join(FONTS_DIR, "sonnet130.txt")
@@ -343,6 +344,11 @@ class Font:
         """ascender − descender in font units: the height one line of text occupies."""
         return float(self.ascender - self.descender)
 
+    @property
+    def missing(self) -> list:
+        """The characters asked for that the font has no glyph for (drawn as .notdef)."""
+        return sorted(self._warned)
+
     def glyph_name(self, char: str) -> str:
         """Glyph name for one character; a missing one gives '.notdef' and a warning."""
         cp = ord(char)
@@ -353,8 +359,13 @@ class Font:
         if name is None or not self._has(name):
             if char not in self._warned:
                 self._warned.add(char)
-                warnings.warn(f"Font {self.name!r} has no glyph for {char!r} (U+{cp:04X}); "
-                              f"drawing .notdef instead.", stacklevel=2)
+                n = len(self._warned)
+                if n <= _MAX_MISSING_WARNINGS:
+                    warnings.warn(f"Font {self.name!r} has no glyph for {char!r} (U+{cp:04X}); "
+                                  f"drawing .notdef instead.", stacklevel=2)
+                elif n == _MAX_MISSING_WARNINGS + 1:     # CJK text in a Latin font: one line, not thousands
+                    warnings.warn(f"Font {self.name!r} lacks more glyphs; they are drawn as .notdef "
+                                  f"without further warnings (Font.missing lists them).", stacklevel=2)
             return ".notdef"
         return name
 

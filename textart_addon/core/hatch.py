@@ -130,7 +130,8 @@ def delta_function(scene, shader="cosine", negative=False, opts=None):
     if shader == "point" or (shader == "distance" and params.distance_ref is None):
         pts = [l for l in real_lights if l.kind == "point"]
         if not pts and field is None:
-            raise RenderError(f"the {shader} shader needs a point light in the scene.")
+            raise RenderError(f"the {shader} shader needs a point light: give one with "
+                              f"--hatch-point-light X Y Z (option point_light) or a point light in the scene.")
         if pts:
             # a fixed reference distance for every batch: the nearest scene sample
             from .camera import sample_surfaces
@@ -230,7 +231,7 @@ def hatch_coverage(scene, density=0.004, shader="cosine", negative=False, seed=0
     max_curves = int(o["max_curves"])
     if max_curves > 0 and est > max_curves:
         raise InputError(f"density ξ = {xi:g} would need about {est:,.0f} iso-curves, more than the "
-                         f"limit of {max_curves:,}; use a larger density (or raise max_curves)")
+                         f"limit of {max_curves:,}; use a larger density (or raise the limit: --opt max_curves=N)")
     groups = {}
     for OS in oriented:
         groups.setdefault(OS.degrees, []).append(OS)

@@ -431,7 +431,7 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
             raise LayoutError(
                 f"{int(n_lines.sum())} lines of text would place about {estimate:.3g} glyphs, "
                 f"more than the limit of {int(max_glyphs):,}; use fewer lines or a larger line "
-                f"height (or raise max_glyphs)")
+                f"height (or raise the limit: --opt max_glyphs=N)")
 
     # strips and line mid-curves of every surface
     L_surf, L_across, L_mid, L_rev = [], [], [], []
