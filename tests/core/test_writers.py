@@ -310,3 +310,23 @@ def test_writers_reuse_a_given_packed_drawing(monkeypatch):
     monkeypatch.setattr(type(d), "packed", lambda self: calls.append(1) or orig(self))
     assert svg_string(d, packed=P) == s and ps_string(d, packed=P) == p and calls == []
     assert svg_string(d) == s and calls == [1]
+
+
+def test_svg_sublayers_per_source_object_inside_style_layers():
+    import xml.dom.minidom as minidom
+    d = Drawing((100, 80))
+    for k, (src, lay) in enumerate([("cup", "hatch"), ("saucer", "hatch"), ("cup", "hatch"),
+                                    ("cup", "outline")]):
+        d.add_polyline([[10, 10 + k], [90, 10 + k]], width=0.3, layer=lay, source=src)
+    s = svg_string(d)
+    doc = minidom.parseString(s)
+    layers = [g for g in doc.getElementsByTagName("g")
+              if g.getAttribute("inkscape:groupmode") == "layer"]
+    top = [g.getAttribute("inkscape:label") for g in layers if g.parentNode.tagName == "svg"]
+    assert top == ["hatch", "outline"]
+    hatch = next(g for g in layers if g.getAttribute("inkscape:label") == "hatch")
+    subs = [g.getAttribute("inkscape:label") for g in hatch.getElementsByTagName("g")]
+    assert subs == ["cup", "saucer"]
+    cup = hatch.getElementsByTagName("g")[0]
+    assert len(cup.getElementsByTagName("path")) == 2          # both cup strokes, in order
+    assert len(doc.getElementsByTagName("path")) == 4

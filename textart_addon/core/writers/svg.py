@@ -75,7 +75,12 @@ def svg_bytes(drawing, packed=None):
         lines.append(f'<rect id="background" x="0" y="0" width="{fmt(w)}" height="{fmt(h)}" '
                      f'fill="{hex_color(drawing.background)}" stroke="none"/>')
     S = len(P)
-    order = np.argsort(P.layer, kind="stable")
+    # Inkscape layers per style (the drawing's layers) with a sub-layer per source object
+    src = P.source if isinstance(P.source, list) else [P.source] * S
+    src_names = list(dict.fromkeys(src))
+    src_idx = np.array([src_names.index(x) for x in src] if len(src_names) > 1 else [0] * S,
+                       dtype=np.int64) if S else np.zeros(0, np.int64)
+    order = np.lexsort((src_idx, P.layer)) if S else np.zeros(0, np.int64)   # stable per key
     rank = np.empty(S, np.int64)
     rank[order] = np.arange(S)
     var = P.variable_width()
@@ -84,14 +89,26 @@ def svg_bytes(drawing, packed=None):
     fil = hex_colors(P.fill)
     items = PathItems()
     # layer groups as empty items around their strokes
+    lay_sorted = P.layer[order]
+    src_sorted = src_idx[order]
     for k, name in enumerate(P.layer_names):
-        sel = np.flatnonzero(P.layer[order] == k)
+        sel = np.flatnonzero(lay_sorted == k)
         if not sel.size:
             continue
-        items.add(int(sel[0]), -1, 0, 0, False, True,
+        items.add(int(sel[0]), -3, 0, 0, False, True,
                   [f'<g id="layer{k + 1}" inkscape:groupmode="layer" inkscape:label={quoteattr(name)} '
                    f'stroke-linecap="round" stroke-linejoin="round">\n'], [""])
-        items.add(int(sel[-1]), 1 << 40, 0, 0, False, True, [""], ["</g>\n"])
+        items.add(int(sel[-1]), 1 << 41, 0, 0, False, True, [""], ["</g>\n"])
+        subs = np.unique(src_sorted[sel])
+        for j in subs.tolist():
+            sname = src_names[j] if src_names else ""
+            if not sname or sname == name or len(subs) < 2 and len(src_names) < 2:
+                continue
+            ss = sel[src_sorted[sel] == j]
+            items.add(int(ss[0]), -2, 0, 0, False, True,
+                      [f'<g id="layer{k + 1}-{j + 1}" inkscape:groupmode="layer" '
+                       f'inkscape:label={quoteattr(sname)}>\n'], [""])
+            items.add(int(ss[-1]), 1 << 40, 0, 0, False, True, [""], ["</g>\n"])
     # constant width: stroked (with or without fill), or fill only
     cst = ~var
     ws = np.flatnonzero(cst & (cw > 0))
