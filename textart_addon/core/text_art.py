@@ -885,7 +885,7 @@ def _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f, w
     source = [snames[i] for i in gl]
     color = (np.clip(np.asarray(col, dtype=float)[:, :3], 0.0, 1.0)[g] if col is not None
              else np.asarray(ink, dtype=float))
-    layer = "TextArt text"
+    layer = "text"                         # Inkscape layer, like "hatch" and "outline"
     if not fill:
         width = (wmin + (wmax - wmin) * np.clip(f, 0, 1))[g]
         drawing.add_many(big, counts, kind=kind, width=width, color=color, closed=closed,
