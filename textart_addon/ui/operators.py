@@ -75,8 +75,6 @@ class TEXTART_OT_generate(bpy.types.Operator):
     def _done(self, context, settings, objs, stats, job):
         for line in stats.get("skipped", []) or [f"{n}: {r}" for n, r in job.report]:
             self.report({'WARNING'}, f"TextArt: {line}")     # "<object>: skipped: <why>", ...
-        if stats.get("fallback"):
-            self.report({'WARNING'}, stats["fallback"])
         line = _stats_line(stats)
         settings.last_stats = line
         if not objs:

@@ -13,12 +13,11 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-import numpy as np
 
 from ..core.errors import InputError, TextArtError
 
 __all__ = ["Job", "Cancelled", "BackgroundRun", "prepare", "compute", "finish", "generate",
-           "outline_style", "last_drawing"]
+           "last_drawing"]
 
 _LAST = {}      # scene name -> (fingerprint, drawing, camera)
 
@@ -121,34 +120,24 @@ def _call_style(func, scene, options, depth_map, progress):
 
 
 def _style_function(style):
-    try:
-        if style == 'TEXT':
-            from ..core.text_art import render_text as f
-        else:
-            from ..core.hatch import render_hatch as f
-        return f
-    except ImportError:
-        return None
+    if style == 'TEXT':
+        from ..core.text_art import render_text
+        return render_text
+    from ..core.hatch import render_hatch
+    return render_hatch
 
 
 def compute(job, progress=None):
     """Run the style on the job's core scene -> ``(Drawing, stats)``. Pure core (no bpy)."""
     t0 = time.perf_counter()
     func = _style_function(job.style)
-    if func is None:
-        drawing, stats = outline_style(job.scene, depth_map=job.depth_map, progress=progress,
-                                       shader=job.options.get("shader", "cosine"),
-                                       negative=job.options.get("negative", False),
-                                       color=job.line_color)
-        stats["fallback"] = f"core style {job.style.lower()} is not available; drew outlines"
-    else:
-        drawing, stats = _call_style(func, job.scene, job.options, job.depth_map, progress)
-        if job.outline > 0:
-            from ..core.pipeline import add_outline
-            stats = dict(stats or {})
-            stats["outline"] = add_outline(drawing, job.scene, depth_map=job.depth_map,
-                                           width=job.outline)
-        _recolour(drawing, job.line_color)
+    drawing, stats = _call_style(func, job.scene, job.options, job.depth_map, progress)
+    if job.outline > 0:
+        from ..core.pipeline import add_outline
+        stats = dict(stats or {})
+        stats["outline"] = add_outline(drawing, job.scene, depth_map=job.depth_map,
+                                       width=job.outline)
+    _recolour(drawing, job.line_color)
     stats = dict(stats or {})
     secs = dict(stats.get("seconds") or {})
     secs.update(job.seconds)
@@ -295,51 +284,3 @@ def drawing_for_export(context, settings):
     return drawing
 
 
-# ----------------------------------------------------------------------------- built-in style
-def outline_style(scene, depth_map=None, progress=None, shader="cosine", params=None,
-                  negative=False, color=(0, 0, 0), min_width=0.05, max_width=0.6, isos=6,
-                  samples=96):
-    """A simple built-in style: boundary and a few interior iso-curves of every surface, split
-    into visible runs, width from the shade. Used when the core text / hatch styles are missing.
-    Returns ``(Drawing, stats)``."""
-    from ..core.drawing import Drawing, Stroke
-    from ..core.shading import shade
-    from ..core.visibility import zbuffer
-    cam = scene.camera
-    if depth_map is None:
-        depth_map = zbuffer(scene.surfaces, cam, resolution=600)
-    d = Drawing(page_size=cam.page_size)
-    n_curves = 0
-    for si, (S, name) in enumerate(zip(scene.surfaces, scene.names)):
-        if progress is not None:
-            progress(si / max(1, len(scene.surfaces)), f"outline {name}")
-        (u0, u1), (v0, v1) = S.domain
-        fam = []
-        for a in np.linspace(0.0, 1.0, isos):
-            uu = np.full(samples, u0 + a * (u1 - u0))
-            fam.append((uu, np.linspace(v0, v1, samples)))
-            vv = np.full(samples, v0 + a * (v1 - v0))
-            fam.append((np.linspace(u0, u1, samples), vv))
-        for uu, vv in fam:
-            P = S.evaluate(uu, vv)
-            N = S.normal(uu, vv)
-            vis = depth_map.visible(P)
-            I = shade(shader, P, N, cam.view_dirs(P), scene.lights, params)
-            if negative:
-                I = 1.0 - I
-            W = min_width + (max_width - min_width) * (1.0 - I)
-            page = cam.project(P)
-            # visible runs
-            idx = np.flatnonzero(vis)
-            if len(idx) < 2:
-                continue
-            cuts = np.flatnonzero(np.diff(idx) > 1) + 1
-            for run in np.split(idx, cuts):
-                if len(run) < 2:
-                    continue
-                d.add(Stroke(page[run], widths=W[run], color=color, source=name, style="outline",
-                             points3d=P[run]))
-                n_curves += 1
-    if progress is not None:
-        progress(1.0, "outline done")
-    return d, {"strokes": len(d.strokes), "curves": n_curves}
