@@ -144,31 +144,23 @@ def _basis_matrix(knots, degree, t):
 
 
 def _insert(H, knots, degree, new_knots):
-    """Boehm knot insertion of every value in ``new_knots`` (repeats allowed).
+    """Boehm knot insertion of every value in ``new_knots`` (repeats allowed) strictly inside the
+    domain, never beyond multiplicity = degree; delegates to :func:`..knots.refine_knots`.
 
     ``H (n, d)`` homogeneous control points. Returns ``(H', knots')``; the curve is unchanged.
     """
-    H = np.array(H, dtype=float)
+    from ..knots import refine_knots
     K = np.array(knots, dtype=float)
     p = degree
     a, b = K[p], K[-p - 1]
-    for u in np.sort(np.asarray(new_knots, dtype=float).reshape(-1)):
+    new = np.sort(np.asarray(new_knots, dtype=float).reshape(-1))
+    for u in np.unique(new):
         if not (a < u < b):
             raise GeometryError(f"cannot insert knot {u} outside the open domain ({a}, {b})")
-        k = int(np.searchsorted(K, u, side="right")) - 1        # K[k] <= u < K[k+1]
-        s = int(np.sum(K == u))
-        if s >= p:
-            raise GeometryError(f"knot {u} already has multiplicity {s} = degree {p}")
-        n = len(H)
-        Q = np.empty((n + 1, H.shape[1]))
-        Q[: k - p + 1] = H[: k - p + 1]
-        Q[k - s + 1:] = H[k - s:]
-        for i in range(k - p + 1, k - s + 1):
-            alpha = (u - K[i]) / (K[i + p] - K[i])
-            Q[i] = (1.0 - alpha) * H[i - 1] + alpha * H[i]
-        H = Q
-        K = np.insert(K, k + 1, u)
-    return H, K
+        s = int(np.sum(K == u)) + int(np.sum(new == u))
+        if s > p:
+            raise GeometryError(f"knot {u} would get multiplicity {s}, more than the degree {p}")
+    return refine_knots(np.array(H, dtype=float), K, p, new)
 
 
 def _elevate(H, knots, degree, times=1):
