@@ -230,7 +230,8 @@ def merge_patches(surfaces, tol=1e-9, *, names=None, maps=False):
             W = pt.Pw[..., 3]
             rational = any(surfaces[k].is_rational for k in idx)
             out.append(NurbsSurface(_points(pt.Pw), pt.ku, pt.kv, pt.p, pt.q,
-                                    W if rational else None, name=merged_name(pt.names)))
+                                    W if rational else None,
+                                    name=merged_name([names[k] for k in sorted(idx)])))
         groups.append(idx)
         mp.append([(i, A.copy(), c.copy()) for i, A, c in pt.members])
     if maps:
