@@ -211,9 +211,15 @@ def test_strokes_carry_source_glyph_and_points3d_on_the_surface():
     cam = Camera.from_view(S, (1.0, -2.0, 1.0), ortho=False)
     names = [f"patch{i}" for i in range(len(S))]
     sc = Scene(S, cam, [Light.directional((1.0, -1.0, 2.0))], names=names)
-    d, st = render_text(sc, lines=10, points3d=True)
+    d, st = render_text(sc, lines=10, points3d=True, merge=False)
     assert len(d.strokes) > 20
     by_name = dict(zip(names, S))
+    # merged (default): the 4 rim patches are one surface named after its inputs
+    dm, stm = render_text(sc, lines=10)
+    assert stm["surfaces"] == 1 and sorted(stm["merged"][0]) == [0, 1, 2, 3]
+    assert {s.source for s in dm.strokes} == {"patch0+patch1+patch2+patch3"}
+    sc1 = Scene(S, cam, sc.lights, names=["Teapot"] * 4)           # patches of one object
+    assert {s.source for s in render_text(sc1, lines=10)[0].strokes} == {"Teapot"}
     for stroke in d.strokes[::7]:
         assert stroke.source in by_name
         assert stroke.meta["glyph"] and isinstance(stroke.meta["char"], str)
@@ -231,7 +237,7 @@ def test_strokes_carry_source_glyph_and_points3d_on_the_surface():
     st0 = ds.strokes[0]
     tang = st0.points3d[1] - st0.points3d[0]
     assert abs(np.dot(tang, st0.points3d[0])) < 1e-6 * np.linalg.norm(tang) + 1e-12
-    d0, _ = render_text(sc, lines=10)
+    d0, _ = render_text(sc, lines=10, merge=False)
     assert all(s.points3d is None for s in d0.strokes)
     assert [len(s.page) for s in d0.strokes] == [len(s.page) for s in d.strokes]
 

@@ -65,6 +65,11 @@ TEXT_OPTIONS = {
                   "a page-space crop of the camera (exact: the page map stays projective)"),
     "zoom_center": (None, "page point (x_mm, y_mm) of the un-zoomed picture that becomes the page "
                           "centre (default: the page centre)"),
+    "merge": (True, "join surfaces that share a whole boundary (multi-patch models such as the "
+                    "teapot) into bigger surfaces, exactly, so the lines of text run across the "
+                    "seams (core/merge.py)"),
+    "merge_tol": (1e-9, "merge: boundary control points must agree within this fraction of the "
+                        "patches' size"),
     "zbuffer_resolution": (500, "core z-buffer resolution (the paper used 500x500)"),
     "light_distance": (1.5, "distance shader with only directional lights: point light this many "
                             "model sizes from the centre, toward the light"),
@@ -389,13 +394,25 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     if not tol > 0:
         raise InputError(f"tolerance must be positive, got {tol}")
 
-    # ---- visibility map
+    # ---- visibility map (of the input surfaces: merging does not change the geometry)
     t0 = time.perf_counter()
     report(0.0, "depth map")
     if depth_map is None:
         from .visibility import zbuffer
         depth_map = zbuffer(surfaces, camera, resolution=int(opt["zbuffer_resolution"]))
     t0 = tick("zbuffer", t0)
+
+    # ---- merge patches sharing whole boundaries: text flows across the seams
+    in_names = list(scene_names(scene, surfaces))
+    in_sizes = [s.size for s in surfaces]
+    groups = [[i] for i in range(len(surfaces))]
+    from .merge import merge_patches, merged_name
+    if opt["merge"] and len(surfaces) > 1:
+        surfaces, groups = merge_patches(surfaces, tol=float(opt["merge_tol"]), names=in_names)
+    surf_names = [merged_name([in_names[k] for k in sorted(g)]) or in_names[g[0]] for g in groups]
+    # visibility push: the size of the largest input patch (as without merging)
+    sizes = np.array([max(in_sizes[k] for k in g) for g in groups], dtype=float)
+    t0 = tick("merge", t0)
 
     # ---- orientation and layout
     report(0.1, "layout")
@@ -435,7 +452,6 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
             centers[sel] = s.evaluate(lay.center_uv[sel, 0], lay.center_uv[sel, 1])
     # push toward the viewer by a fraction of the glyph's own surface size (thin parts of
     # small objects in a big scene must not see through themselves)
-    sizes = np.array([s.size for s in surfaces], dtype=float)
     push = depth_map.push_distances(centers, sizes[lay.surface]) if G else None
     vis = depth_map.visible(centers, push=push)
     if opt["clip_partial"]:
@@ -584,7 +600,7 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     if segk.size:
         n_strokes = _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f,
                           wlo, wmax, ink, paper, col, bool(opt["fill"]), vis_piece,
-                          opt["output_curves"], lib, list(scene_names(scene, surfaces)), w3,
+                          opt["output_curves"], lib, surf_names, w3,
                           fill_width)
     t0 = tick("drawing", t0)
     report(1.0, "done")
@@ -593,6 +609,9 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
         "glyphs": int(keep.size),
         "glyphs_laid_out": int(G),
         "lines": int(sum(1 for t in lay.line_text if t)),
+        "surfaces": len(surfaces),
+        "surfaces_in": int(sum(len(g) for g in groups)),
+        "merged": [list(map(int, g)) for g in groups if len(g) > 1],
         "segments": int(S_total),
         "pieces": int(n_pieces),
         "cubics": int(cubs.shape[0]),
