@@ -173,8 +173,35 @@ def _compose_surface(surface, ctrl_uv, degree, tol, page_matrix, mode="cubic", w
     np.clip(C[..., 0], u0, u1, out=C[..., 0])
     np.clip(C[..., 1], v0, v1, out=C[..., 1])
     parts, n_pieces = [], 0
+    # segments crossing an interior knot line are composed apart from the others: the splitting
+    # cost then falls on the few crossing ones only (merged surfaces have many knot lines)
+    lines_u = np.unique(surface.knots_u[(surface.knots_u > u0) & (surface.knots_u < u1)])
+    lines_v = np.unique(surface.knots_v[(surface.knots_v > v0) & (surface.knots_v < v1)])
+    crossing = np.zeros(C.shape[0], dtype=bool)
+    if lines_u.size or lines_v.size:
+        for k in (1, 3):
+            m = degree == k
+            if not m.any():
+                continue
+            for ax, ln in ((0, lines_u), (1, lines_v)):
+                if ln.size:
+                    cols = [C[m, j, ax] for j in range(k + 1)]
+                    lo = cols[0].copy()
+                    hi = cols[0].copy()
+                    for c in cols[1:]:
+                        np.minimum(lo, c, out=lo)
+                        np.maximum(hi, c, out=hi)
+                    a = np.searchsorted(ln, lo, side="right")
+                    b = np.searchsorted(ln, hi, side="left")
+                    crossing[np.flatnonzero(m)[b > a]] = True
+    groups = []
     for k in (1, 3):
-        sel = np.flatnonzero(degree == k)
+        sk = degree == k
+        if crossing.any() and not crossing.all():
+            groups += [(k, np.flatnonzero(sk & crossing)), (k, np.flatnonzero(sk & ~crossing))]
+        else:
+            groups.append((k, np.flatnonzero(sk)))
+    for k, sel in groups:
         if sel.size == 0:
             continue
         if mode == "cubic":
