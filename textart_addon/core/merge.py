@@ -116,6 +116,11 @@ def _turns(b, rots):
 
 def _join(a, b, axis, rots, tol_abs, tol_rel):
     """Try b (turned by any of ``rots`` quarter turns) after a along ``axis``; or None."""
+    # quick rejection: a corner of a's joining edge must be one of b's corners
+    ca = _points(a.Pw[-1, 0] if axis == 0 else a.Pw[0, -1])
+    cb = _points(b.Pw[[0, 0, -1, -1], [0, -1, 0, -1]])
+    if np.min(np.max(np.abs(cb - ca), axis=1)) > tol_abs:
+        return None
     for bt in _turns(b, rots):
         if axis == 0:
             r = _try_join_u(a, bt, tol_abs, tol_rel)
