@@ -136,5 +136,7 @@ def test_rational_surfaces_merge_only_with_equal_weights():
 def test_merged_names():
     assert merged_name(["teapot.body.0", "teapot.body.1"]) == "teapot.body"
     assert merged_name(["Teapot", "Teapot"]) == "Teapot"
+    assert merged_name(["Teapot[0]", "Teapot[3]"]) == "Teapot"        # splines of one object
+    assert merged_name(["A[0]", "B[1]"]) == "A[0]+B[1]"
     assert merged_name(["teapot.rim.0", "teapot.body.2"]) == "teapot.rim+body"
     assert merged_name(["p0", "p1"]) == "p0+p1"

@@ -133,14 +133,19 @@ def _join(a, b, axis, rots, tol_abs, tol_rel):
 
 
 def merged_name(names):
-    """Name of a merged surface: the shared name if all inputs have the same one (patches of one
-    object), else the longest common dot-separated prefix ("teapot.body.0", "teapot.body.1" ->
+    """Name of a merged surface: the shared name if all inputs have the same one, or the same one
+    but for a "[i]" suffix (the splines "Obj[0]", "Obj[1]" of one Blender object -> "Obj"), else the longest common dot-separated prefix ("teapot.body.0", "teapot.body.1" ->
     "teapot.body"), else the names joined by '+'."""
+    import re
     names = [str(n) for n in names if n]
     if not names:
         return None
     if all(n == names[0] for n in names):
         return names[0]
+    # splines of one Blender object are labelled "Obj[0]", "Obj[1]", ...: the object's name
+    base = [re.sub(r"\[\d+\]$", "", n) for n in names]
+    if all(b == base[0] for b in base) and base[0]:
+        return base[0]
     parts = [n.split(".") for n in names]
     pre = []
     for tok in zip(*parts):
