@@ -382,3 +382,32 @@ def test_fill_widths_solve_the_parallel_body_model():
     assert w[0] == pytest.approx(-0.8 * 0.5)                              # clamped: 0.8 stem
     assert w[4] == pytest.approx(2.0)                                     # clamped: 0.4 x 5 mm
     np.testing.assert_allclose(cal["model_ink"][1:4], f[1:4], rtol=1e-9)
+
+
+def test_merged_teapot_lines_cross_seams_and_strokes_know_their_patch():
+    """Default merge: the teapot's 32 patches are laid out as 5 surfaces; strokes carry the
+    merged name as source and their input patch (meta 'patch' / 'object'), which is the patch
+    their glyph lies on."""
+    S = models.load("teapot")
+    cam = Camera.from_view(S, (1.0, -2.0, 1.0), ortho=False)
+    sc = Scene(S, cam, [Light.directional((1.0, -1.0, 2.0))], names=[s.name for s in S])
+    d, st = render_text(sc, lines=8, points3d=True)
+    assert st["surfaces"] == 5 and st["surfaces_in"] == 32
+    assert {s.source for s in d.strokes} <= {"teapot.rim+body", "teapot.handle", "teapot.spout",
+                                             "teapot.lid", "teapot.bottom"}
+    by_name = {s.name: s for s in S}
+    g = np.linspace(0, 1, 41)
+    U, V = np.meshgrid(g, g, indexing="ij")
+    clouds = {n: s.evaluate(U, V).reshape(-1, 3) for n, s in by_name.items()}
+    far = 0
+    for stroke in d.strokes[::25]:
+        p = stroke.meta["patch"]
+        assert p in by_name and stroke.meta["object"] == p
+        assert p.startswith(stroke.source.split("+")[0].rsplit(".", 1)[0])
+        x = stroke.points3d[len(stroke.points3d) // 2]
+        dist = np.linalg.norm(clouds[p] - x, axis=1).min()
+        far += dist > 2 * st["line_height"]
+    assert far == 0
+    # one merged body surface: its strokes lie on many of its 12 input patches
+    body = [s for s in d.strokes if s.source == "teapot.rim+body"]
+    assert len({s.meta["patch"] for s in body}) >= 6

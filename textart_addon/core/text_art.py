@@ -433,9 +433,12 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     in_names = list(scene_names(scene, surfaces))
     in_sizes = [s.size for s in surfaces]
     groups = [[i] for i in range(len(surfaces))]
+    merge_maps = None
+    in_domains = [s.domain for s in surfaces]
     from .merge import merge_patches, merged_name
     if opt["merge"] and len(surfaces) > 1:
-        surfaces, groups = merge_patches(surfaces, tol=float(opt["merge_tol"]), names=in_names)
+        surfaces, groups, merge_maps = merge_patches(surfaces, tol=float(opt["merge_tol"]),
+                                                     names=in_names, maps=True)
     surf_names = [merged_name([in_names[k] for k in sorted(g)]) or in_names[g[0]] for g in groups]
     # visibility push: the size of the largest input patch (as without merging)
     sizes = np.array([max(in_sizes[k] for k in g) for g in groups], dtype=float)
@@ -498,6 +501,26 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
         sel = np.flatnonzero(ks == i)
         if sel.size:
             normals[sel] = s.normal(lay.center_uv[keep[sel], 0], lay.center_uv[keep[sel], 1])
+    # merged surfaces spanning several input names: every kept glyph's input patch (its name
+    # goes to the strokes' meta['patch'] and, "[i]" stripped, meta['object'])
+    patch_of = None
+    if merge_maps is not None and any(len({in_names[k] for k in g}) > 1 for g in groups):
+        patch_of = np.full(keep.size, -1, dtype=np.int64)
+        for i, members in enumerate(merge_maps):
+            sel = np.flatnonzero(ks == i)
+            if sel.size == 0 or len(members) == 1:
+                patch_of[sel] = members[0][0]
+                continue
+            uv = lay.center_uv[keep[sel]]
+            left = np.ones(sel.size, dtype=bool)
+            for k, A, c in members:
+                (a0, a1), (b0, b1) = in_domains[k]
+                box = A @ np.array([[a0, a1], [b0, b1]]) + c[:, None]
+                lo, hi = box.min(axis=1), box.max(axis=1)
+                m = left & np.all((uv >= lo) & (uv <= hi), axis=1)
+                patch_of[sel[m]] = k
+                left &= ~m
+            patch_of[sel[left]] = members[0][0]
     t0 = tick("cull", t0)
 
     # ---- shading
@@ -628,7 +651,7 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
         n_strokes = _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f,
                           wlo, wmax, ink, paper, col, bool(opt["fill"]), vis_piece,
                           opt["output_curves"], lib, surf_names, w3,
-                          fill_width)
+                          fill_width, None if patch_of is None else [in_names[k] for k in patch_of])
     t0 = tick("drawing", t0)
     report(1.0, "done")
     stats = {
@@ -846,7 +869,8 @@ def _contour_ink_flags(lib):
 
 
 def _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f, wmin, wmax, ink,
-          paper, col, fill, vis_piece, mode, lib, surf_names, w3=None, fill_width=None):
+          paper, col, fill, vis_piece, mode, lib, surf_names, w3=None, fill_width=None,
+          patch_names=None):
     """Turn output cubics ordered by (segment, t) into strokes: one closed chain per glyph
     contour (or open chains of the visible runs when clipping), all added with one
     :meth:`Drawing.add_many` per style (packed arrays; no Stroke objects). Strokes carry
@@ -928,6 +952,11 @@ def _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f, w
     snames = [surf_names[i] for i in lay.surface[keep].tolist()]
     gl = g.tolist()
     meta = {"glyph": [gname[i] for i in gl], "char": [gchar[i] for i in gl]}
+    if patch_names is not None:            # merged surface of several inputs: the input patch
+        import re
+        meta["patch"] = [patch_names[i] for i in gl]
+        objn = {n: re.sub(r"\[\d+\]$", "", n) for n in set(patch_names)}
+        meta["object"] = [objn[n] for n in meta["patch"]]
     source = [snames[i] for i in gl]
     color = (np.clip(np.asarray(col, dtype=float)[:, :3], 0.0, 1.0)[g] if col is not None
              else np.asarray(ink, dtype=float))
