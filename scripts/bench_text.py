@@ -76,6 +76,7 @@ def run(args):
     }
     if args.scale_test and args.scale_test > 1:
         lh2 = lh / np.sqrt(args.scale_test)
+        _once(scene, lh2, dm, svg)            # warm-up at this size too, as for the baseline
         med2, med2_render, st2 = _measure(scene, lh2, 1, svg, dm)
         out["scaled"] = {"line_height": lh2, "glyphs": st2["glyphs"], "seconds": med2,
                          "seconds_render": med2_render,
