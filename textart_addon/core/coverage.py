@@ -299,17 +299,8 @@ def orient_surface(surface, index, direction, page_matrix, seg_len, reverse=Fals
     su = np.linspace(0.0, 1.0, p + 1)
     sv = np.linspace(0.0, 1.0, q + 1)
     Nu = _dense_basis(ku, p, nu, ub, su)
-    # v: evaluate each sub-segment with its parent span's polynomial
-    rows = []
-    for j in range(len(vb) - 1):
-        a, b = vb[j], vb[j + 1]
-        span = int(np.searchsorted(kvv, a + 0.5 * (b - a), side="right") - 1)
-        t = a + sv * (b - a)
-        N = bspline.basis_funs(kvv, q, np.full(t.shape, span), t)
-        R = np.zeros((t.size, nv))
-        R[:, span - q: span + 1] = N
-        rows.append(R)
-    Nv = np.concatenate(rows)
+    # v: each sub-segment evaluated with its parent span's polynomial
+    Nv = _dense_basis(kvv, q, nv, vb, sv)
     H = np.einsum("ai,ijc,bj->abc", Nu, Pw, Nv)
     n_u, n_v = len(ub) - 1, len(vb) - 1
     H = H.reshape(n_u, p + 1, n_v, q + 1, 4)
