@@ -23,9 +23,6 @@ def add_arguments(parser):
 
 
 def run(args):
-    for p in (HERE, ROOT):
-        if p not in sys.path:
-            sys.path.insert(0, p)
     try:
         import bpy
     except ImportError as exc:
@@ -43,7 +40,7 @@ def run(args):
     s.output = args.output_type.upper()
     s.visibility = args.visibility.upper()
     s.resolution = args.resolution
-    from textart_addon.ui import run as tr
+    from textart_addon.blender import run as tr
     times, last = [], None
     for _ in range(max(1, args.repeat)):
         t0 = time.perf_counter()

@@ -19,10 +19,10 @@ import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+import _venv  # noqa: E402,F401  (this checkout's textart_addon)
 
-from textart_addon.core import bezier as bz  # noqa: E402
-from textart_addon.core import compose as cp  # noqa: E402
+from textart_addon.core.geometry import bezier as bz  # noqa: E402
+from textart_addon.core.geometry import compose as cp  # noqa: E402
 
 
 def _teapot():
@@ -31,7 +31,7 @@ def _teapot():
         return models.load("teapot")
     except ImportError:
         pass
-    from textart_addon.core.surface import NurbsSurface
+    from textart_addon.core.geometry.surface import NurbsSurface
     path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "data",
                         "teapot.txt")
     rows = [ln.strip() for ln in open(path) if ln.strip() and not ln.startswith("#")]

@@ -16,8 +16,6 @@ import time
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if ROOT not in sys.path:
-    sys.path.insert(0, ROOT)
 
 CASES = {
     "text": ["--model", "teapot", "--style", "text", "--lines", "40"],
@@ -38,20 +36,20 @@ def add_arguments(parser):
 
 
 def make(dirname):
-    from textart_addon.core import pipeline
-    orig = pipeline.write_outputs
+    from textart_addon.cli import command as cli_main
+    orig = cli_main.write_outputs
     try:
         for name, argv in CASES.items():
             cap = {}
-            pipeline.write_outputs = lambda drawing, **kw: (cap.setdefault("d", drawing), 0.0)[1]
-            pipeline.main(argv + ["--svg", os.path.join(dirname, "unused.svg")])
+            cli_main.write_outputs = lambda drawing, **kw: (cap.setdefault("d", drawing), 0.0)[1]
+            cli_main.main(argv + ["--svg", os.path.join(dirname, "unused.svg")])
             d = cap["d"]
             data = dict(page_size=d.page_size, background=d.background, title=d.title,
                         strokes=[{k: getattr(s, k) for k in FIELDS} for s in d.strokes])
             with open(os.path.join(dirname, f"{name}.pkl"), "wb") as f:
                 pickle.dump(data, f)
     finally:
-        pipeline.write_outputs = orig
+        cli_main.write_outputs = orig
 
 
 def _median(fn, runs):

@@ -13,8 +13,6 @@ import tracemalloc
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-if ROOT not in sys.path:
-    sys.path.insert(0, ROOT)
 
 
 def add_arguments(parser):
@@ -36,8 +34,8 @@ def add_arguments(parser):
 
 def _scene(model):
     from textart_addon.core import models
-    from textart_addon.core.camera import Camera
-    from textart_addon.core.scene import Light, Scene
+    from textart_addon.core.scene.camera import Camera
+    from textart_addon.core.scene.lights import Light, Scene
     S = models.load(model)
     cam = Camera.from_view(S, (1, -1.5, 0.8))
     return Scene(S, cam, [Light.directional((1, -0.5, 1))])
@@ -54,8 +52,8 @@ def _time(fn, runs):
 
 
 def run(args):
-    from textart_addon.core.hatch import render_hatch
-    from textart_addon.core.visibility import zbuffer
+    from textart_addon.core.styles.hatch.render import render_hatch
+    from textart_addon.core.scene.visibility import zbuffer
     from textart_addon.core.writers.svg import write_svg
     sc = _scene(args.model)
     kw = {"output": getattr(args, "output", "polyline"), "tolerance": getattr(args, "tolerance", 0.05)}

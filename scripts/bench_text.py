@@ -9,8 +9,6 @@ import tracemalloc
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if ROOT not in sys.path:
-    sys.path.insert(0, ROOT)
 
 
 def add_arguments(parser):
@@ -22,7 +20,7 @@ def add_arguments(parser):
 
 
 def _once(scene, line_height, depth_map, svg_path, **kw):
-    from textart_addon.core.text_art import render_text
+    from textart_addon.core.styles.text.render import render_text
     from textart_addon.core.writers.svg import write_svg
     t = time.perf_counter()
     d, st = render_text(scene, line_height=line_height, shader="cosine", depth_map=depth_map, **kw)
@@ -43,7 +41,7 @@ def _measure(scene, line_height, runs, svg_path, depth_map):
 def run(args):
     from textart_addon.core import models
     from textart_addon.core.pipeline import build_scene
-    from textart_addon.core.visibility import zbuffer
+    from textart_addon.core.scene.visibility import zbuffer
     scene = build_scene(model=args.model)
     bb = scene.bbox()
     height = float(bb[1, 2] - bb[0, 2])
@@ -56,7 +54,7 @@ def run(args):
     med, med_render, st = _measure(scene, lh, args.runs, svg, dm)
     # the Blender layer's option: world control points on every stroke (render only)
     t = time.perf_counter()
-    from textart_addon.core.text_art import render_text
+    from textart_addon.core.styles.text.render import render_text
     render_text(scene, line_height=lh, shader="cosine", depth_map=dm, points3d=True)
     t_p3 = time.perf_counter() - t
     tracemalloc.start()

@@ -4,8 +4,6 @@ import sys
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if ROOT not in sys.path:
-    sys.path.insert(0, ROOT)
 
 
 def add_arguments(parser):
@@ -18,9 +16,9 @@ def add_arguments(parser):
 def run(args):
     import numpy as np
     from textart_addon.core import models
-    from textart_addon.core.camera import Camera
-    from textart_addon.core.tessellate import tessellate
-    from textart_addon.core.visibility import rasterize, zbuffer, raycast_visible, map_shape
+    from textart_addon.core.scene.camera import Camera
+    from textart_addon.core.geometry.tessellate import tessellate
+    from textart_addon.core.scene.visibility import rasterize, zbuffer, raycast_visible, map_shape
     S = models.load(args.model)
     cam = Camera.from_view(S, (1, -2, 1), page=(200, 200))
     shape = map_shape(cam.page_size, args.resolution)

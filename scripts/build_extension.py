@@ -21,10 +21,6 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, os.path.join(str(ROOT), "scripts"))
-import _venv  # noqa: E402
-
-_venv.ensure(("numpy", "bpy"))
 MANIFEST = ROOT / "blender_manifest.toml"
 ADDON = ROOT / "textart_addon"
 WHEELS = ROOT / "wheels"
@@ -144,4 +140,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
+    import _venv  # noqa: E402  (run as a script: the project's interpreter)
+    _venv.ensure(("numpy", "bpy"))
     sys.exit(main())

@@ -13,9 +13,6 @@ import os
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if ROOT not in sys.path:
-    sys.path.insert(0, ROOT)
-sys.path.insert(0, os.path.join(str(ROOT), "scripts"))
 import _venv  # noqa: E402
 
 _venv.ensure(("numpy", "bpy"))
@@ -27,7 +24,7 @@ def build_teapot_scene(resolution=4, render_size=(1200, 900)):
     import numpy as np
     from mathutils import Vector
     from textart_addon.core import models
-    from textart_addon.ui.convert import object_from_surface
+    from textart_addon.blender.convert import object_from_surface
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
     coll = bpy.data.collections.new("Teapot")

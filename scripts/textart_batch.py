@@ -17,19 +17,18 @@ frames). ``--save OUT.blend`` saves a copy with the result curves in the "TextAr
 
 Bad input: exit status 2, one line ``textart: error: ...`` on stderr, no output file.
 """
+import importlib.util
 import os
 import sys
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if ROOT not in sys.path:
-    sys.path.insert(0, ROOT)
-
-sys.path.insert(0, os.path.join(ROOT, "scripts"))
-import _venv  # noqa: E402
-
+# scripts/_venv.py by its path: inside the blender program the script's folder is not importable
+_spec = importlib.util.spec_from_file_location(
+    "_venv", os.path.join(os.path.dirname(os.path.abspath(__file__)), "_venv.py"))
+_venv = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_venv)
 _venv.ensure()
 
-from textart_addon.core.pipeline import main  # noqa: E402
+from textart_addon.cli import main  # noqa: E402
 
 if __name__ == "__main__":
     status = main()

@@ -1,7 +1,7 @@
-"""Shared test setup: the repository root is importable (``import textart_addon``)."""
+"""Shared test setup.  ``pytest.ini``'s ``pythonpath = .`` makes this checkout's ``textart_addon``
+the one imported; child processes (CLI runs, bpy emulations) get the same through PYTHONPATH."""
 import os
-import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if ROOT not in sys.path:
-    sys.path.insert(0, ROOT)
+os.environ["PYTHONPATH"] = os.pathsep.join(
+    [ROOT] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p and p != ROOT])

@@ -222,16 +222,15 @@ def test_inside_blender_uses_the_open_file(blends, tmp_path):
 
 ERRORS = r"""
 import io, json, os, sys
-sys.path.insert(0, sys.argv[1])
 import bpy  # noqa: F401  (inside Blender)
-from textart_addon.core import pipeline
+from textart_addon.cli import command as cli_main
 cases = json.loads(sys.argv[2])
 out = []
 for args in cases:
     err = io.StringIO()
     old, sys.stderr = sys.stderr, err
     try:
-        rc = pipeline.main(args)
+        rc = cli_main.main(args)
     finally:
         sys.stderr = old
     out.append([rc, err.getvalue()])
@@ -281,8 +280,8 @@ def test_bad_input(blends, tmp_path):
 
 # ----------------------------------------------------------------------------- in process
 def test_light_energy_is_normalised(bpy_mod):
-    from textart_addon.ui import convert
-    from textart_addon.core.shading import shade
+    from textart_addon.blender import convert
+    from textart_addon.core.scene.shading import shade
     bpy = bpy_mod
     sc = _base(bpy, light='POINT')
     bpy.ops.object.light_add(type='SUN')
@@ -311,8 +310,9 @@ def test_ortho_camera_depth_agrees_with_bvh(bpy_mod):
     """An orthographic scene camera: the core z-buffer and the Cycles depth pass (both through
     the core camera of ``camera_from_object``) agree with BVH ray casts toward the viewer."""
     from mathutils import Vector
-    from textart_addon.ui import convert, depth
-    from textart_addon.core.visibility import zbuffer
+    from textart_addon.blender import convert
+    from textart_addon.blender import depth
+    from textart_addon.core.scene.visibility import zbuffer
     bpy = bpy_mod
     sc = _base(bpy, ortho=True)
     objs = [o for o in sc.objects if o.type == 'SURFACE']

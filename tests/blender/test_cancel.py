@@ -27,7 +27,7 @@ def _snapshot(bpy):
 
 @pytest.mark.parametrize("style", ["TEXT", "HATCH"])
 def test_progress_raising_cancelled_stops_the_renderer(addon, style):
-    from textart_addon.ui import run
+    from textart_addon.blender import run
     bpy = addon
     sc = _scene(bpy)[0]
     s = sc.textart
@@ -53,7 +53,8 @@ def test_progress_raising_cancelled_stops_the_renderer(addon, style):
 
 
 def test_modal_esc_cancels_then_a_run_finishes(addon, monkeypatch):
-    from textart_addon.ui import operators, run
+    from textart_addon.ui import operators
+    from textart_addon.blender import run
     bpy = addon
     Op = operators.TEXTART_OT_generate
     sc = _scene(bpy)[0]

@@ -47,7 +47,7 @@ def _mesh_verts(obj, dg):
 @pytest.fixture(scope="module")
 def sweep():
     import bpy
-    from textart_addon.ui import convert
+    from textart_addon.blender import convert
     bpy.ops.wm.read_factory_settings(use_empty=True)
     nets = [_net(bpy), _net(bpy, 1, drop_row_col=True), _net(bpy, 1)]
     rng = np.random.default_rng(7)
@@ -115,7 +115,7 @@ def test_empty_cases_are_reported_not_crashed(sweep):
 
 
 def test_knots_match_blender_examples():
-    from textart_addon.ui.convert import blender_knots, blender_param_range
+    from textart_addon.blender.convert import blender_knots, blender_param_range
     assert blender_knots(4, 4).tolist() == list(range(8))
     assert blender_knots(4, 4, endpoint=True).tolist() == [0, 0, 0, 0, 1, 1, 1, 1]
     assert blender_knots(7, 4, bezier=True).tolist() == [0, 0, 1, 1, 1, 2, 2, 2, 3, 3, 3]
@@ -127,7 +127,7 @@ def test_knots_match_blender_examples():
 def test_non_surface_objects_and_curve_splines(blank):
     import bpy
     from textart_addon.core.errors import InputError
-    from textart_addon.ui import convert
+    from textart_addon.blender import convert
     bpy.ops.mesh.primitive_cube_add()
     cube = bpy.context.active_object
     bpy.ops.surface.primitive_nurbs_surface_curve_add()       # a 4x1 "surface": Blender draws a curve
@@ -152,7 +152,7 @@ def test_non_surface_objects_and_curve_splines(blank):
 
 def test_nan_control_point_is_reported_and_skipped_not_fatal(blank):
     import bpy
-    from textart_addon.ui import convert
+    from textart_addon.blender import convert
     bpy.ops.surface.primitive_nurbs_surface_sphere_add()
     bad = bpy.context.active_object
     bad.data.splines[0].points[3].co = (float("nan"), 0.0, 0.0, 1.0)

@@ -20,7 +20,7 @@ def _scene(bpy, ortho):
 
 @pytest.mark.parametrize("ortho", [False, True])
 def test_cycles_depth_agrees_with_bvh(bpy_mod, ortho):
-    from textart_addon.ui import depth
+    from textart_addon.blender import depth
     bpy = bpy_mod
     sc, objs = _scene(bpy, ortho)
     before = dict(engine=sc.render.engine, rx=sc.render.resolution_x, ry=sc.render.resolution_y,
@@ -59,7 +59,8 @@ def test_cycles_depth_agrees_with_bvh(bpy_mod, ortho):
 
 def test_depth_map_matches_core_camera(bpy_mod):
     """The core DepthMap from Cycles says the front of the sphere is visible, the back hidden."""
-    from textart_addon.ui import convert, depth
+    from textart_addon.blender import convert
+    from textart_addon.blender import depth
     bpy = bpy_mod
     sc, objs = _scene(bpy, False)
     scene, _ = convert.scene_from_context(bpy.context, objects=objs)

@@ -43,8 +43,11 @@ print("RESULT" + json.dumps(out))
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
-    sys.path.insert(0, os.path.join(ROOT, "scripts"))
-    import build_extension
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("build_extension",
+                                                  os.path.join(ROOT, "scripts", "build_extension.py"))
+    build_extension = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(build_extension)
     out = tmp_path_factory.mktemp("dist")
     return build_extension.build(out), build_extension
 
@@ -54,7 +57,7 @@ def test_zip_layout(built):
     assert zip_path.name == f"textart-{be.manifest_version()}.zip"
     names = zipfile.ZipFile(zip_path).namelist()
     assert "blender_manifest.toml" in names and "__init__.py" in names   # manifest beside __init__
-    assert "core/surface.py" in names and "ui/convert.py" in names
+    assert "core/geometry/surface.py" in names and "ui/convert.py" in names and "blender/convert.py" in names
     assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc") or n.startswith("tests/")]
     assert any(n.startswith("wheels/fonttools-") for n in names)
     # the builder's own validator accepts the zip
@@ -108,8 +111,7 @@ def test_teapot_blend_roundtrip(tmp_path):
     assert proc.returncode == 0 and out.is_file(), proc.stderr[-2000:]
     code = (
         "import sys, json, numpy as np\n"
-        f"sys.path.insert(0, {ROOT!r})\n"
-        "from textart_addon.ui.convert import scene_from_blend\n"
+        "from textart_addon.blender.convert import scene_from_blend\n"
         "from textart_addon.core import models\n"
         f"sc = scene_from_blend({str(out)!r})\n"
         "ref = {s.name: s for s in models.load('teapot')}\n"

@@ -169,9 +169,9 @@ def test_presets(addon):
 def test_half_width_is_bevel_depth_times_radius(addon):
     """Curve output: half-width in world units = bevel_depth x radius exactly (page plane and 3D)."""
     bpy = addon
-    from textart_addon.core.camera import Camera
+    from textart_addon.core.scene.camera import Camera
     from textart_addon.core.drawing import Stroke
-    from textart_addon.ui import output
+    from textart_addon.blender import output
     bpy.ops.wm.read_factory_settings(use_empty=True)
     coll = output.ensure_collection(bpy.context.scene)
     cam = Camera.look_at((0, -10, 0), (0, 0, 0), fov_deg=30, page=(200, 150))
@@ -263,7 +263,7 @@ def test_grease_pencil_filled_text(addon):
 
 
 def test_flatten_cubics_follows_the_tolerance():
-    from textart_addon.ui.output import flatten_cubics
+    from textart_addon.blender.output import flatten_cubics
     rng = np.random.default_rng(5)
     k = 12
     page = np.cumsum(rng.normal(0, 0.6, (3 * k + 1, 2)), axis=0)       # a glyph-sized chain (mm)

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from textart_addon.core import bezier as bz
+from textart_addon.core.geometry import bezier as bz
 from textart_addon.core.errors import GeometryError, TextArtError
 
 RNG = np.random.default_rng(1234)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from textart_addon.core import NurbsSurface, GeometryError
-from textart_addon.core import bspline
+from textart_addon.core.geometry import bspline
 
 
 def cox_de_boor(k, deg, i, t):
@@ -151,7 +151,7 @@ def test_bad_input_messages():
 
 
 def test_core_import_does_not_pull_bpy():
-    code = ("import sys; import textart_addon.core, textart_addon.core.surface; "
+    code = ("import sys; import textart_addon.core, textart_addon.core.geometry.surface; "
             "import importlib, pkgutil, textart_addon.core as c\n"
             "for m in pkgutil.walk_packages(c.__path__, 'textart_addon.core.'):\n"
             "    importlib.import_module(m.name)\n"

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from textart_addon.core.camera import Camera, page_size
+from textart_addon.core.scene.camera import Camera, page_size
 from textart_addon.core.errors import RenderError
 
 

@@ -2,11 +2,11 @@
 import numpy as np
 import pytest
 
-from textart_addon.core import bezier as bz
-from textart_addon.core import compose as cp
+from textart_addon.core.geometry import bezier as bz
+from textart_addon.core.geometry import compose as cp
 from textart_addon.core import compose_curve as public_compose_curve
 from textart_addon.core.errors import GeometryError
-from textart_addon.core.surface import NurbsSurface
+from textart_addon.core.geometry.surface import NurbsSurface
 
 S_DENSE = np.linspace(0.0, 1.0, 57)
 

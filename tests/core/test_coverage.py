@@ -3,11 +3,11 @@ import numpy as np
 import pytest
 
 from textart_addon.core import models
-from textart_addon.core.camera import Camera
-from textart_addon.core.coverage import (bern_elevate, bern_mul, bern_restrict, bernstein,
+from textart_addon.core.scene.camera import Camera
+from textart_addon.core.styles.hatch.coverage import (bern_elevate, bern_mul, bern_restrict, bernstein,
                                          positive_intervals, psi_coefficients)
-from textart_addon.core.hatch import hatch_coverage, _sample_pieces
-from textart_addon.core.scene import Light, Scene
+from textart_addon.core.styles.hatch.render import hatch_coverage, _sample_pieces
+from textart_addon.core.scene.lights import Light, Scene
 
 
 def _ev(c, t):

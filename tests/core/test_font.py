@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from textart_addon.core import FontError
-from textart_addon.core.font import Font, load_font, default_font_path, default_text
+from textart_addon.core.styles.text.font import Font, load_font, default_font_path, default_text
 
 URW = "/usr/share/fonts/type1/urw-base35"
 T1 = os.path.join(URW, "NimbusRoman-Regular.t1")
@@ -134,7 +134,7 @@ def test_unreadable_fonts_raise_font_error(tmp_path):
 
 
 def test_many_missing_glyphs_warn_a_few_times_not_thousands():
-    from textart_addon.core.font import Font
+    from textart_addon.core.styles.text.font import Font
     f = Font()                      # a fresh instance (load_font's is shared and cached)
     cjk = "".join(chr(0x4E00 + i) for i in range(200))
     with warnings.catch_warnings(record=True) as w:

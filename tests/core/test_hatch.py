@@ -3,11 +3,11 @@ import numpy as np
 import pytest
 
 from textart_addon.core import models
-from textart_addon.core.camera import Camera
+from textart_addon.core.scene.camera import Camera
 from textart_addon.core.errors import InputError, RenderError, TextArtError
-from textart_addon.core.hatch import render_hatch, hatch_coverage
-from textart_addon.core.scene import Light, Scene
-from textart_addon.core.visibility import zbuffer
+from textart_addon.core.styles.hatch.render import render_hatch, hatch_coverage
+from textart_addon.core.scene.lights import Light, Scene
+from textart_addon.core.scene.visibility import zbuffer
 
 
 def _scene(name, view=(1, -1.5, 0.8), ortho=False, light=(1, -0.5, 1), lights=None):
@@ -58,7 +58,7 @@ def test_visible_points_only(teapot):
     # inner vertices of visible strokes pass the depth test (ends are refined transitions)
     # page points are 2-D; check via the coverage's own samples instead: end points lie on
     # transitions, so their distance to an invisible sample is small -> count hidden interiors
-    from textart_addon.core.hatch import hatch_coverage, _sample_pieces
+    from textart_addon.core.styles.hatch.render import hatch_coverage, _sample_pieces
     covs, _ = hatch_coverage(sc, density=0.01, noise=0.0)
     smp = _sample_pieces(covs[0], sc.camera.page_matrix, 0.05, 0.8)
     vis = dm.visible(smp["world"])
@@ -68,7 +68,7 @@ def test_visible_points_only(teapot):
 def test_transitions_are_refined_by_bisection():
     sc = _scene("teapot")
     dm = zbuffer(sc.surfaces, sc.camera, resolution=600)
-    from textart_addon.core.hatch import _refine_transitions, _sample_pieces
+    from textart_addon.core.styles.hatch.render import _refine_transitions, _sample_pieces
     covs, _ = hatch_coverage(sc, density=0.01, noise=0.0)
     cov = covs[0]
     M = sc.camera.page_matrix
@@ -269,7 +269,7 @@ def _dense_stroke(pts, cubic, n=64):
 def test_output_within_tolerance_of_exact_projected_isocurve(name, output, tol):
     """Both outputs lie within ``tolerance`` page mm of the exact projected iso-curve over the same
     (visible) parameter ranges, both ways (perspective camera; the sphere is rational)."""
-    from textart_addon.core.hatch import _emit_runs, _sample_pieces, _visible_runs
+    from textart_addon.core.styles.hatch.render import _emit_runs, _sample_pieces, _visible_runs
     sc = _scene(name)
     dm = zbuffer(sc.surfaces, sc.camera, resolution=600)
     M = sc.camera.page_matrix
@@ -324,7 +324,7 @@ def test_cubic_output_has_fewer_nodes_and_wobble():
 def test_taper_only_at_zero_set_ends(output):
     """Tapered ends: width 0 where Algorithm 1's zero set ended a partial curve, full width from
     ``taper_mm`` on; untapered ends (visibility off) are exactly the surface's v boundary."""
-    from textart_addon.core.hatch import _emit_runs, _sample_pieces, _visible_runs
+    from textart_addon.core.styles.hatch.render import _emit_runs, _sample_pieces, _visible_runs
     sc = _scene("teapot")
     M = sc.camera.page_matrix
     taper, lw = 2.0, 0.3
@@ -430,7 +430,7 @@ def test_depthmap_normal_bias_is_pixel_times_tan():
     # the sphere point in the middle of the picture, pushed back behind the map by off + 2 px
     H, W = dm.shape
     sx, sy = dm.mm_per_px
-    from textart_addon.core.camera import sample_surfaces
+    from textart_addon.core.scene.camera import sample_surfaces
     P = sample_surfaces(sc.surfaces, 40)
     q = cam.project(P)
     c = np.array(cam.page_size) / 2
@@ -455,8 +455,8 @@ def test_depthmap_normal_bias_is_pixel_times_tan():
 
 
 def _speck_stats(sc, **opts):
-    from textart_addon.core.hatch import _sample_pieces, _sample_visibility
-    from textart_addon.core.visibility import raycast_visible
+    from textart_addon.core.styles.hatch.render import _sample_pieces, _sample_visibility
+    from textart_addon.core.scene.visibility import raycast_visible
     covs, info = hatch_coverage(sc, density=0.02, constant=True, noise=0.0)
     dm = zbuffer(sc.surfaces, sc.camera, resolution=1200)
     agree, n, fv, specks = 0, 0, 0, 0

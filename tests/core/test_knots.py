@@ -2,11 +2,11 @@
 import numpy as np
 import pytest
 
-from textart_addon.core import bezier as bz
-from textart_addon.core import bspline as bs
-from textart_addon.core import knots as kn
+from textart_addon.core.geometry import bezier as bz
+from textart_addon.core.geometry import bspline as bs
+from textart_addon.core.geometry import knots as kn
 from textart_addon.core.errors import GeometryError
-from textart_addon.core.surface import NurbsSurface
+from textart_addon.core.geometry.surface import NurbsSurface
 
 RNG = np.random.default_rng(99)
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from textart_addon.core import models, LayoutError
-from textart_addon.core.font import load_font, default_text, Font
-from textart_addon.core.layout import ArcLengthTable, strip_cuts, break_lines, plan_layout, words_of
+from textart_addon.core.styles.text.font import load_font, default_text, Font
+from textart_addon.core.styles.text.layout import ArcLengthTable, strip_cuts, break_lines, plan_layout, words_of
 
 
 def _polyline_length(surface, axis, fixed, t0, t1, n=4001):
@@ -125,7 +125,7 @@ def test_word_gaps_alignment_and_max_word_gap():
     """A plane strip about 1.8 long words wide: 'justify' with a generous max_word_gap sets the
     line flush at both margins; with max_word_gap=1 the gap stays one space and the line is
     centred; 'left' starts at the margin; 'center' has equal margins."""
-    from textart_addon.core.surface import NurbsSurface
+    from textart_addon.core.geometry.surface import NurbsSurface
     P = np.array([[[0, 0, 0], [0, 1, 0]], [[12, 0, 0], [12, 1, 0]]], dtype=float)
     s = NurbsSurface(P, [0, 0, 1, 1], [0, 0, 1, 1], 1, 1)
     font = load_font()
@@ -158,8 +158,8 @@ def test_word_gaps_alignment_and_max_word_gap():
 def test_absurd_line_counts_fail_fast_with_a_clear_error():
     from textart_addon.core import models
     from textart_addon.core.errors import LayoutError
-    from textart_addon.core.font import load_font
-    from textart_addon.core.layout import plan_layout
+    from textart_addon.core.styles.text.font import load_font
+    from textart_addon.core.styles.text.layout import plan_layout
     # refused from an estimate before any work (the layout itself would run for hours)
     with pytest.raises(LayoutError, match=r"100000 lines of text would place about .* glyphs"):
         plan_layout(models.load("sphere"), load_font(), "a few words", lines=100000)

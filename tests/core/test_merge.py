@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from textart_addon.core import models
-from textart_addon.core.merge import merge_patches, merged_name
-from textart_addon.core.surface import NurbsSurface
+from textart_addon.core.geometry.merge import merge_patches, merged_name
+from textart_addon.core.geometry.surface import NurbsSurface
 
 B3 = [0, 0, 0, 0, 1, 1, 1, 1]
 

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from textart_addon.core import pipeline
-from textart_addon.core.outline import (outline_drawing, silhouette_curves, boundary_curves,
+from textart_addon.core.styles.outline import (outline_drawing, silhouette_curves, boundary_curves,
                                         merge_outline)
 from textart_addon.core.drawing import Drawing
-from textart_addon.core.visibility import zbuffer
+from textart_addon.core.scene.visibility import zbuffer
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -90,8 +90,8 @@ def test_hidden_silhouettes_are_removed():
     # sphere seen from +z: its silhouette is the equator z = 0; the back half of a
     # sphere behind another one (two spheres along the view axis) is hidden
     from textart_addon.core.models import load
-    from textart_addon.core.scene import Scene
-    from textart_addon.core.camera import Camera
+    from textart_addon.core.scene.lights import Scene
+    from textart_addon.core.scene.camera import Camera
     a = load("sphere")[0]
     b = a.transformed(np.diag([0.5, 0.5, 0.5, 1.0]) @ np.array(
         [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, -3.0], [0, 0, 0, 1]]))   # small sphere behind

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from textart_addon.core import pipeline
+from textart_addon.cli import command as cli_main
 from textart_addon.core.errors import InputError, OutputError
 from textart_addon.core.drawing import Drawing
 
@@ -21,12 +22,12 @@ def test_build_scene_defaults_and_auto_page():
 
 
 def test_parse_opts_uses_declared_types():
-    o = pipeline.parse_opts(["iso=3", "line-width=0.5", "foo=[1, 2]", "bar=abc", "baz=true"], "boundary")
+    o = cli_main.parse_opts(["iso=3", "line-width=0.5", "foo=[1, 2]", "bar=abc", "baz=true"], "boundary")
     assert o == {"iso": 3, "line_width": 0.5, "foo": [1, 2], "bar": "abc", "baz": True}
     with pytest.raises(InputError):
-        pipeline.parse_opts(["iso=x"], "boundary")
+        cli_main.parse_opts(["iso=x"], "boundary")
     with pytest.raises(InputError):
-        pipeline.parse_opts(["novalue"], "boundary")
+        cli_main.parse_opts(["novalue"], "boundary")
 
 
 def test_boundary_sphere_hides_the_back():
@@ -55,8 +56,8 @@ def test_degenerate_surfaces_give_clear_errors_and_are_skipped_among_good_ones()
     from textart_addon.core import NurbsSurface, models
     from textart_addon.core.errors import LayoutError, RenderError
     from textart_addon.core.pipeline import build_scene
-    from textart_addon.core.text_art import render_text
-    from textart_addon.core.hatch import render_hatch
+    from textart_addon.core.styles.text.render import render_text
+    from textart_addon.core.styles.hatch.render import render_hatch
     k = [0, 0, 0, 0, 1, 1, 1, 1]
     point = NurbsSurface(np.zeros((4, 4, 3)) + [0, 0, 1.0], k, k, 3, 3, name="point")
     u = np.linspace(0, 1, 4)[:, None].repeat(4, 1)

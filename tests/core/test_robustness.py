@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 from textart_addon.core import TextArtError, FontError, LayoutError, InputError, RenderError
-from textart_addon.core.font import load_font, default_font_path
-from textart_addon.core.layout import words_of
-from textart_addon.core.pipeline import main, build_scene
-from textart_addon.core.visibility import map_shape
+from textart_addon.core.styles.text.font import load_font, default_font_path
+from textart_addon.core.styles.text.layout import words_of
+from textart_addon.cli import main
+from textart_addon.core.pipeline import build_scene
+from textart_addon.core.scene.visibility import map_shape
 
 
 # ------------------------------------------------------------------------------------ CLI
@@ -100,8 +101,8 @@ def test_invisible_characters_are_dropped_and_nbsp_does_not_break():
 
 
 def _sphere_text(**kw):
-    from textart_addon.core.text_art import render_text
-    from textart_addon.core.visibility import zbuffer
+    from textart_addon.core.styles.text.render import render_text
+    from textart_addon.core.scene.visibility import zbuffer
     sc = build_scene(model="sphere")
     return render_text(sc, depth_map=zbuffer(sc.surfaces, sc.camera, resolution=100), lines=6, **kw)
 
@@ -153,8 +154,8 @@ def test_negative_stroke_width_is_refused_by_writers(tmp_path):
 
 
 def test_styles_leave_the_source_surfaces_unchanged():
-    from textart_addon.core.hatch import render_hatch
-    from textart_addon.core.text_art import render_text
+    from textart_addon.core.styles.hatch.render import render_hatch
+    from textart_addon.core.styles.text.render import render_text
     sc = build_scene(model="sphere")
     before = [(s.points.copy(), s.weights.copy(), s.knots_u.copy(), s.knots_v.copy()) for s in sc.surfaces]
     render_text(sc, lines=4, zbuffer_resolution=100)

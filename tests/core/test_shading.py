@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from textart_addon.core.errors import InputError, RenderError
-from textart_addon.core.shading import ShadingParams, shade, shade_rgb
+from textart_addon.core.scene.shading import ShadingParams, shade, shade_rgb
 
 
 def sun(d):

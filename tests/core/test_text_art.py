@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from textart_addon.core import models, LayoutError
-from textart_addon.core.camera import Camera
-from textart_addon.core.scene import Scene, Light
-from textart_addon.core.font import load_font, Font
-from textart_addon.core.layout import plan_layout
-from textart_addon.core.text_art import render_text, compose_glyph_segments, _glyph_library
+from textart_addon.core.scene.camera import Camera
+from textart_addon.core.scene.lights import Scene, Light
+from textart_addon.core.styles.text.font import load_font, Font
+from textart_addon.core.styles.text.layout import plan_layout
+from textart_addon.core.styles.text.render import render_text, compose_glyph_segments, _glyph_library
 
 
 def _scene(name="sphere", view=(1.0, -2.0, 1.0), light=(1.0, -1.0, 2.0), ortho=True):
@@ -60,7 +60,7 @@ def test_composed_outlines_lie_on_the_surface_within_tolerance():
     err = np.linalg.norm(approx - exact, axis=-1).max()
     assert err <= tol * 1.01
     # the exact composed pieces (kernel) lie on the sphere
-    from textart_addon.core.compose import compose_curves
+    from textart_addon.core.geometry.compose import compose_curves
     b = compose_curves(s, ctrl[deg == 3])
     P = b.evaluate(np.linspace(0, 1, 7))
     assert np.abs(np.linalg.norm(P, axis=-1) - 1.0).max() < 1e-9
@@ -362,7 +362,7 @@ def test_fill_widths_solve_the_parallel_body_model():
     """A unit square glyph (4 line-cubics, one ink contour) in a cell of area 4: the solved
     outline width reproduces the requested ink fraction by the model (Steiner erosion
     A - P r + pi r^2, saturating emboldening) and is clamped to the achievable range."""
-    from textart_addon.core.text_art import _fill_widths
+    from textart_addon.core.styles.text.render import _fill_widths
     sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0, 0]], dtype=float)
     cubs = np.stack([np.stack([a, a + (b - a) / 3, a + 2 * (b - a) / 3, b]) for a, b in zip(sq[:-1], sq[1:])])
     lib = {"area": [np.array([1.0])]}

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 
 from textart_addon.core import models
-from textart_addon.core.camera import Camera
-from textart_addon.core.tessellate import tessellate, choose_resolution
-from textart_addon.core.visibility import (DepthMap, zbuffer, raycast_visible, map_shape,
+from textart_addon.core.scene.camera import Camera
+from textart_addon.core.geometry.tessellate import tessellate, choose_resolution
+from textart_addon.core.scene.visibility import (DepthMap, zbuffer, raycast_visible, map_shape,
                                            view_cosines)
 from textart_addon.core.errors import RenderError
 
@@ -123,7 +123,7 @@ def test_per_surface_push_sees_thin_parts_right():
     """A push of 1 % of the *scene* lets the underside of a plate (thinner than that) show through
     its top; a push of 1 % of each point's own surface does not.  Truth: exact ray casts with a
     tiny offset."""
-    from textart_addon.core.camera import Camera as _Cam
+    from textart_addon.core.scene.camera import Camera as _Cam
     scene = models.load("table")
     cam = _Cam.from_view(scene, (1, -2, 1), page=(297, 210))
     dm = zbuffer(scene, cam, resolution=1200)

@@ -378,7 +378,7 @@ class Drawing:
     so editing them is seen by the writers).  Writers use :meth:`packed`."""
 
     def __init__(self, page_size=(210.0, 297.0), background=None, title="TextArt"):
-        from .camera import page_size as _ps
+        from .scene.camera import page_size as _ps
         try:
             self.page_size = _ps(page_size)
         except Exception as e:  # RenderError from page_size -> the writers' error kind

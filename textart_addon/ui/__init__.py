@@ -4,7 +4,11 @@
 """
 import bpy
 
-from . import properties, operators, panels, presets, preferences
+from . import properties
+from . import operators
+from . import panels
+from . import presets
+from . import preferences
 
 _classes = (properties.classes + presets.classes + operators.classes + panels.classes
             + preferences.classes)

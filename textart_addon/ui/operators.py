@@ -57,7 +57,7 @@ class TEXTART_OT_generate(bpy.types.Operator):
 
     # ---- synchronous (scripts, background mode)
     def execute(self, context):
-        from . import run
+        from ..blender import run
         settings = context.scene.textart
         wm = context.window_manager
         wm.progress_begin(0, 100)
@@ -94,7 +94,7 @@ class TEXTART_OT_generate(bpy.types.Operator):
 
     def _start(self, context):
         """Prepare the job (main thread) and start the worker (:class:`run.BackgroundRun`)."""
-        from . import run
+        from ..blender import run
         settings = context.scene.textart
         try:
             job = run.prepare(context, settings)
@@ -140,7 +140,7 @@ class TEXTART_OT_generate(bpy.types.Operator):
         if state == 'ERROR':
             self.report({'ERROR'}, bg.error)
             return {'CANCELLED'}
-        from . import run
+        from ..blender import run
         settings = context.scene.textart
         drawing, stats = bg.result
         try:
@@ -162,7 +162,7 @@ class _ExportBase:
         return _poll_common(cls, context)
 
     def _write(self, context, writer):
-        from . import run
+        from ..blender import run
         settings = context.scene.textart
         path = bpy.path.abspath(self.filepath)
         if not path or os.path.isdir(path):
@@ -220,14 +220,14 @@ class TEXTART_OT_clear(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        from .output import tagged_objects
+        from ..blender.output import tagged_objects
         if not tagged_objects():
             cls.poll_message_set("There are no TextArt results to clear")
             return False
         return True
 
     def execute(self, context):
-        from .output import clear_results
+        from ..blender.output import clear_results
         n = clear_results(style=None if self.style == 'ALL' else self.style.lower())
         self.report({'INFO'}, f"TextArt: removed {n} object(s)")
         return {'FINISHED'}

@@ -25,7 +25,7 @@ import os
 import numpy as np
 
 from ..errors import GeometryError, InputError
-from ..surface import NurbsSurface
+from ..geometry.surface import NurbsSurface
 from . import constructors as C
 from .constructors import Curve
 

@@ -21,9 +21,9 @@ import math
 
 import numpy as np
 
-from .. import bspline
+from ..geometry import bspline
 from ..errors import GeometryError
-from ..surface import NurbsSurface
+from ..geometry.surface import NurbsSurface
 
 __all__ = ["Curve", "circle_arc", "revolve", "extrude", "ruled", "plane", "transform",
            "translation", "scaling", "rotation", "translate", "scale", "rotate",
@@ -149,7 +149,7 @@ def _insert(H, knots, degree, new_knots):
 
     ``H (n, d)`` homogeneous control points. Returns ``(H', knots')``; the curve is unchanged.
     """
-    from ..knots import refine_knots
+    from ..geometry.knots import refine_knots
     K = np.array(knots, dtype=float)
     p = degree
     a, b = K[p], K[-p - 1]

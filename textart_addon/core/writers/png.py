@@ -12,7 +12,11 @@ import zlib
 import numpy as np
 
 from ..errors import OutputError
-from . import check_path, hex_color, write_text_atomic, temp_dir_for, replace_into
+from . import check_path
+from . import hex_color
+from . import write_text_atomic
+from . import temp_dir_for
+from . import replace_into
 
 
 def rsvg_available():

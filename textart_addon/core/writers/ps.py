@@ -10,7 +10,13 @@ import math
 
 import numpy as np
 
-from . import PathItems, fmt, fmt_many, outline_items, render_items, stroke_outline, write_text_atomic
+from . import PathItems
+from . import fmt
+from . import fmt_many
+from . import outline_items
+from . import render_items
+from . import stroke_outline
+from . import write_text_atomic
 
 PT_PER_MM = 72.0 / 25.4
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import GeometryError
+from ..errors import GeometryError
 
 __all__ = ["insert_knot", "refine_knots", "insert_knot_surface", "bezier_segments",
            "bezier_patches", "PatchGrid", "patch_grid"]

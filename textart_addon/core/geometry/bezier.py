@@ -24,7 +24,7 @@ from math import comb
 
 import numpy as np
 
-from .errors import GeometryError
+from ..errors import GeometryError
 
 __all__ = [
     "binomials", "bernstein_matrix", "evaluate", "de_casteljau", "subdivide", "segment",

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import RenderError
+from ..errors import RenderError
 
 MM_PER_INCH = 25.4
 

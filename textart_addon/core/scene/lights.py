@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import RenderError, InputError
+from ..errors import RenderError, InputError
 
 
 def _vec3(v, what, unit=False):

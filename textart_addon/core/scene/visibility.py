@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import RenderError
-from .tessellate import tessellate
+from ..errors import RenderError
+from ..geometry.tessellate import tessellate
 
 BACKGROUND = 1e9      # depths at or above this count as "nothing there"
 
@@ -235,7 +235,7 @@ def rasterize(vertices, triangles, camera, shape, boundary=None, dilate=0.35, ch
     Vectorised over triangles: triangles are grouped by their pixel bounding-box size and each
     group is rasterised as one ``(T_k, k, k)`` array of candidate pixels (edge functions,
     exact edges, except the edges flagged in ``boundary (T, 3)`` (patch seams, see
-    :class:`~textart_addon.core.tessellate.Mesh`) which are pushed out by ``dilate`` pixels so
+    :class:`~textart_addon.core.geometry.tessellate.Mesh`) which are pushed out by ``dilate`` pixels so
     independently tessellated neighbours leave no pin-holes).  Perspective-correct: ``1/depth`` is interpolated in screen
     space (``depth`` itself for ortho).  Reduction with ``np.minimum.at``."""
     H, W = shape

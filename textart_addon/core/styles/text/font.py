@@ -21,7 +21,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .errors import FontError
+from ...errors import FontError
 
 _MAX_MISSING_WARNINGS = 5      # distinct missing characters warned about one by one
 FONTS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fonts")

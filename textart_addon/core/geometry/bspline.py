@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import GeometryError, as_float_array
+from ..errors import GeometryError, as_float_array
 
 __all__ = [
     "validate_knots", "find_span", "basis_funs", "basis_funs_derivs", "clamped_knots",

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import GeometryError
+from ..errors import GeometryError
 
 
 @dataclass

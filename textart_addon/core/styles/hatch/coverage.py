@@ -33,8 +33,8 @@ from math import comb
 
 import numpy as np
 
-from . import bspline
-from .errors import GeometryError, InputError, RenderError
+from ...geometry import bspline
+from ...errors import GeometryError, InputError, RenderError
 
 __all__ = ["bernstein", "bern_mul", "bern_elevate", "bern_restrict", "positive_intervals",
            "psi_coefficients", "OrientedSurface", "orient_surface", "Coverage", "cover"]

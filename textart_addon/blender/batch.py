@@ -3,7 +3,7 @@
 
 :class:`BlendSession` opens the file (or takes the one already open), evaluates the scene at
 each requested frame (``scene.frame_set``, so animated objects, cameras and lights move), builds
-the core :class:`~textart_addon.core.scene.Scene` of every visible SURFACE object, and for
+the core :class:`~textart_addon.core.scene.lights.Scene` of every visible SURFACE object, and for
 ``--save`` writes the drawings as curve objects into the "TextArt" collection (via
 :mod:`.output`) and saves a *copy* of the file: the input file and the user's objects are never
 modified. Errors are :class:`~textart_addon.core.errors.TextArtError` with one sentence.

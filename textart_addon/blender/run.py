@@ -79,8 +79,9 @@ def _source_objects(context, settings):
 
 def prepare(context, settings, objects=None):
     """Core scene + depth map for the current Blender scene and settings -> :class:`Job`."""
-    from . import convert, depth
-    from .properties import render_options
+    from . import convert
+    from . import depth
+    from ..ui.properties import render_options
     t0 = time.perf_counter()
     report = []
     objs = objects if objects is not None else _source_objects(context, settings)
@@ -121,9 +122,9 @@ def _call_style(func, scene, options, depth_map, progress):
 
 def _style_function(style):
     if style == 'TEXT':
-        from ..core.text_art import render_text
+        from ..core.styles.text.render import render_text
         return render_text
-    from ..core.hatch import render_hatch
+    from ..core.styles.hatch.render import render_hatch
     return render_hatch
 
 
@@ -234,7 +235,7 @@ def finish(context, job, drawing, settings):
     if settings.on_surface and any(st.points3d is None for st in drawing.strokes):
         dm = job.depth_map
         if dm is None:
-            from ..core.visibility import zbuffer
+            from ..core.scene.visibility import zbuffer
             dm = zbuffer(job.scene.surfaces, job.scene.camera, resolution=job.resolution)
         output.lift_strokes(drawing.strokes, job.scene.camera, dm)
         known = set(job.source_of) | set(job.source_of.values())

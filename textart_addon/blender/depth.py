@@ -314,7 +314,7 @@ def to_depth_map(img, camera):
     (``camera.depth`` of the reconstructed world hit points), so any convention of the core
     camera (eye placement for orthographic views) is respected.
     """
-    from ..core.visibility import DepthMap
+    from ..core.scene.visibility import DepthMap
     H, W = img.depth.shape
     hit = np.isfinite(img.depth)
     depth = np.full((H, W), np.inf)

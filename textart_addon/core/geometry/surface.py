@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import bspline
-from .errors import GeometryError, as_float_array
+from ..errors import GeometryError, as_float_array
 
 __all__ = ["NurbsSurface"]
 

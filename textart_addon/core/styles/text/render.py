@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 
-from .errors import InputError, LayoutError, RenderError
+from ...errors import InputError, LayoutError, RenderError
 from .font import load_font, default_text, Font
 from .layout import plan_layout
 
@@ -115,7 +115,7 @@ def zoomed_camera(camera, zoom=1.0, center=None):
     """The camera cropped in page space: page point ``center`` (mm; default the page centre)
     goes to the page centre and the picture is magnified ``zoom`` times about it. Exact (a
     similarity applied to the projective page matrix); depth is unchanged."""
-    from .camera import Camera
+    from ...scene.camera import Camera
     k = float(zoom)
     if not (np.isfinite(k) and k > 0):
         raise InputError(f"zoom must be a positive number, got {zoom}")
@@ -167,7 +167,7 @@ def compose_glyph_segments(surface, ctrl_uv, degree, tol, page_matrix, mode="cub
 def _compose_surface(surface, ctrl_uv, degree, tol, page_matrix, mode="cubic", world=False):
     """Output cubics of glyph segments on one surface, per degree group (not merged):
     dict(parts=[(seg (K,), cubics (K,4,2), t (K,2), world (K,4,3)|None), ...], pieces=int)."""
-    from .compose import compose_curves, compose_to_cubics
+    from ...geometry.compose import compose_curves, compose_to_cubics
     (u0, u1), (v0, v1) = surface.domain
     C = ctrl_uv.copy()
     np.clip(C[..., 0], u0, u1, out=C[..., 0])
@@ -326,7 +326,7 @@ def _orient_lines(surface, along, mids, camera, depth_map, f0, m0, user_flip, us
     """Per line (mid-curve at across-parameter ``mids``): (flip, mirror) making the visible part
     of the line read left to right and upright on the page; lines with no visible sample keep the
     surface's choice (f0, m0)."""
-    from .bspline import find_span, basis_funs_derivs
+    from ...geometry.bspline import find_span, basis_funs_derivs
     from .layout import _iso_curves
     n = mids.size
     a0, a1 = surface.domain[along]
@@ -384,8 +384,8 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     depth_map: a DepthMap (None: the core z-buffer at ``zbuffer_resolution``). Other options:
     :data:`TEXT_OPTIONS` plus ``shading`` (a ShadingParams) and any ShadingParams field by name.
     """
-    from . import shading as _sh
-    from .drawing import Drawing
+    from ...scene import shading as _sh
+    from ...drawing import Drawing
     unknown = [k for k in options if k not in TEXT_OPTIONS and k not in _SHADING_FIELDS
                and k not in ("shading", "params", "light_color")]
     if unknown:
@@ -425,7 +425,7 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     t0 = time.perf_counter()
     report(0.0, "depth map")
     if depth_map is None:
-        from .visibility import zbuffer
+        from ...scene.visibility import zbuffer
         depth_map = zbuffer(surfaces, camera, resolution=int(opt["zbuffer_resolution"]))
     t0 = tick("zbuffer", t0)
 
@@ -435,7 +435,7 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     groups = [[i] for i in range(len(surfaces))]
     merge_maps = None
     in_domains = [s.domain for s in surfaces]
-    from .merge import merge_patches, merged_name
+    from ...geometry.merge import merge_patches, merged_name
     if opt["merge"] and len(surfaces) > 1:
         surfaces, groups, merge_maps = merge_patches(surfaces, tol=float(opt["merge_tol"]),
                                                      names=in_names, maps=True)
@@ -540,7 +540,7 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
         params = params.with_(ambient=params.ambient + amb)
     if shader == "distance" and not any(getattr(l, "kind", "") == "point" for l in lights):
         # Eq. 4.9 needs a point light: put one toward each directional light
-        from .scene import Light
+        from ...scene.lights import Light
         bb = np.array([s.bbox() for s in surfaces])
         lo, hi = bb[:, 0].min(axis=0), bb[:, 1].max(axis=0)
         c, size = 0.5 * (lo + hi), float(np.linalg.norm(hi - lo))
@@ -972,7 +972,7 @@ def _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f, w
     # every glyph's ink contours before its counters (a counter may come first in the font)
     order = np.lexsort((np.arange(g.size), ~is_ink, g))
     if np.any(order != np.arange(g.size)):
-        from .drawing import _ranges
+        from ...drawing import _ranges
         cs0 = np.concatenate([[0], np.cumsum(counts)])
         pidx = _ranges(cs0[:-1][order], counts[order])
         big = big[pidx]

@@ -29,7 +29,7 @@ import time
 
 import numpy as np
 
-from .drawing import Drawing
+from ..drawing import Drawing
 
 OUTLINE_DEFAULTS = dict(grid_mm=1.0, min_per_span=4, max_grid=1200, step_mm=0.3, min_run_mm=0.3,
                         silhouette_push_px=2.0, nudge_px=1.5, zbuffer_resolution=1200,
@@ -388,7 +388,7 @@ def outline_drawing(scene, depth_map=None, *, silhouettes=True, boundaries=True,
     the API but not implemented (interior C0 knot lines are not drawn).  Other options (see
     :data:`OUTLINE_DEFAULTS`): ``grid_mm, min_per_span, max_grid, step_mm, min_run_mm,
     silhouette_push_px, nudge_px, zbuffer_resolution``."""
-    from .errors import InputError
+    from ..errors import InputError
     bad = set(options) - set(OUTLINE_DEFAULTS)
     if bad:
         raise InputError(f"unknown outline option {sorted(bad)[0]!r}; valid: {', '.join(sorted(OUTLINE_DEFAULTS))}.")
@@ -397,7 +397,7 @@ def outline_drawing(scene, depth_map=None, *, silhouettes=True, boundaries=True,
     t0 = time.perf_counter()
     cam = scene.camera
     if depth_map is None:
-        from .visibility import zbuffer
+        from ..scene.visibility import zbuffer
         depth_map = zbuffer(scene.surfaces, cam, resolution=int(o["zbuffer_resolution"]))
         sec["zbuffer"] = time.perf_counter() - t0
     px_mm = max(depth_map.mm_per_px)

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .errors import InputError, RenderError
+from ..errors import InputError, RenderError
 
 __all__ = ["ShadingParams", "SHADERS", "shade", "shade_rgb", "light_vectors"]
 

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import GeometryError
+from ..errors import GeometryError
 from .surface import NurbsSurface
 
 __all__ = ["merge_patches", "merged_name"]

@@ -3,7 +3,7 @@
 
 Pipeline
 --------
-1. The surface is cut into Bézier patches once (:func:`textart_addon.core.knots.patch_grid`).
+1. The surface is cut into Bézier patches once (:func:`textart_addon.core.geometry.knots.patch_grid`).
 2. Each degree-k curve ``C(t) = (u(t), v(t))`` (k = 1, 2, 3) is split at every interior knot line
    it crosses: the roots of ``u(t) = u_k`` and ``v(t) = v_l`` (:func:`bezier.roots`).
 3. Each piece is mapped affinely into its patch's local ``[0, 1]^2`` (control points only) and
@@ -40,7 +40,7 @@ from functools import lru_cache
 import numpy as np
 
 from . import bezier as bz
-from .errors import GeometryError, as_float_array
+from ..errors import GeometryError, as_float_array
 from .knots import patch_grid
 
 __all__ = ["compose_curve", "compose_curves", "compose_batch", "compose_symbolic",

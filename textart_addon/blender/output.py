@@ -236,7 +236,7 @@ def style_tolerance(style, options=None):
         return float(options["tolerance"])
     try:
         if str(style).lower() == "text":
-            from ..core.text_art import TEXT_OPTIONS
+            from ..core.styles.text.render import TEXT_OPTIONS
             return float(TEXT_OPTIONS["tolerance"][0])
         if str(style).lower() == "hatch":
             from ..core import hatch

@@ -74,13 +74,13 @@ import time
 
 import numpy as np
 
-from . import bezier as bz
-from . import shading
-from .compose import cubic_approximation
+from ...geometry import bezier as bz
+from ...scene import shading
+from ...geometry.compose import cubic_approximation
 from .coverage import (Coverage, bern_restrict, bernstein, bernstein_deriv, cover,
                        orient_surface, patch_points_normals)
-from .drawing import Drawing
-from .errors import InputError, RenderError
+from ...drawing import Drawing
+from ...errors import InputError, RenderError
 
 __all__ = ["render_hatch", "hatch_coverage", "delta_function", "CLI_OPTIONS", "add_cli_arguments",
            "options_from_args"]
@@ -117,7 +117,7 @@ def delta_function(scene, shader="cosine", negative=False, opts=None):
     cam = scene.camera
     lights = list(scene.lights)
     if o.get("point_light") is not None:
-        from .scene import Light
+        from ...scene.lights import Light
         lights.append(Light.point(o["point_light"]))
     pkw = {k: o[k] for k in _SHADING_KEYS if k in o and o[k] is not None}
     if shader == "silhouette" and "gamma" not in pkw and "shininess" in o and "c" in o:
@@ -134,7 +134,7 @@ def delta_function(scene, shader="cosine", negative=False, opts=None):
                               f"--hatch-point-light X Y Z (option point_light) or a point light in the scene.")
         if pts:
             # a fixed reference distance for every batch: the nearest scene sample
-            from .camera import sample_surfaces
+            from ...scene.camera import sample_surfaces
             P = sample_surfaces(scene.surfaces, 16)
             dref = float(np.linalg.norm(P - np.asarray(pts[0].position)[None], axis=1).min())
             params = params.with_(distance_ref=max(dref, 1e-12))
@@ -749,7 +749,7 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
     vis_on = bool(o["visibility"])
     if vis_on and depth_map is None:
         t0 = time.perf_counter()
-        from .visibility import zbuffer
+        from ...scene.visibility import zbuffer
         depth_map = zbuffer(scene.surfaces, cam, resolution=int(o["zbuffer_resolution"]))
         sec["zbuffer"] = time.perf_counter() - t0
     drawing = Drawing(page_size=cam.page_size)

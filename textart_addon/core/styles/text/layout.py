@@ -25,7 +25,7 @@ import re
 
 import numpy as np
 
-from .errors import LayoutError, InputError
+from ...errors import LayoutError, InputError
 
 __all__ = ["ArcLengthTable", "strip_cuts", "plan_layout", "Layout", "break_lines", "words_of"]
 
@@ -42,7 +42,7 @@ def _breakpoints(surface, axis):
 def _iso_curves(surface, direction, values):
     """Homogeneous control polygons of many iso-curves at once (as ``surface.iso_curve``):
     ``(Pw (L, n, 4), knots, degree)``."""
-    from .bspline import find_span, basis_funs
+    from ...geometry.bspline import find_span, basis_funs
     values = np.asarray(values, dtype=float).reshape(-1)
     Pw = np.asarray(surface.homogeneous, dtype=float)
     if direction == "u":          # curves v -> S(value, v)
@@ -97,7 +97,7 @@ class ArcLengthTable:
 
     def _shared_speed(self, t):
         """‖dC/dt‖ of every iso-curve at the same parameters t (T,) -> (L, T)."""
-        from .bspline import find_span, basis_funs_derivs
+        from ...geometry.bspline import find_span, basis_funs_derivs
         p = self._deg
         t = np.ascontiguousarray(t, dtype=float)
         span = find_span(self._knots, p, t)
@@ -112,7 +112,7 @@ class ArcLengthTable:
 
     def _curve_speed(self, t, li):
         """‖dC/dt‖ of iso-curves ``li`` at params t (same shapes)."""
-        from .bspline import find_span, basis_funs_derivs
+        from ...geometry.bspline import find_span, basis_funs_derivs
         p = self._deg
         t = np.ascontiguousarray(t, dtype=float)
         span = find_span(self._knots, p, t)

@@ -1,0 +1,1 @@
+"""Isoparametric hatching (paper 001): Algorithm 1 coverage, visibility, strokes."""
