@@ -35,3 +35,22 @@ def blank(bpy_mod):
     """An empty factory-settings scene (no objects)."""
     bpy_mod.ops.wm.read_factory_settings(use_empty=True)
     return bpy_mod.context.scene
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "latest_only: runs on the newest bpy only (scripts/test.sh "
+                                       "deselects it on the older versions of the matrix)")
+
+
+def pytest_sessionfinish(session, exitstatus):
+    session.config._textart_exit = int(exitstatus)
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config):
+    """Leave without Python's interpreter teardown once bpy was imported: bpy 4.5's exit hangs
+    (its leak detector loops on freed static memory). Everything is reported by now."""
+    if "bpy" in sys.modules and hasattr(config, "_textart_exit"):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(config._textart_exit)

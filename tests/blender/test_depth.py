@@ -18,16 +18,27 @@ def _scene(bpy, ortho):
     return sc, [o for o in sc.objects if o.type == 'SURFACE']
 
 
+def _compositor_state(sc):
+    """The user's compositor: 5.0 node group, or pre-5.0 use_nodes + the tree's node names."""
+    if hasattr(sc, "compositing_node_group"):
+        return sc.compositing_node_group
+    if sc.node_tree is None:     # Blender's default tree (it differs between versions), unused
+        sc.use_nodes = True
+        sc.use_nodes = False
+    return sc.use_nodes, sorted(n.name for n in sc.node_tree.nodes)
+
+
 @pytest.mark.parametrize("ortho", [False, True])
 def test_cycles_depth_agrees_with_bvh(bpy_mod, ortho):
     from textart_addon.blender import depth
     bpy = bpy_mod
     sc, objs = _scene(bpy, ortho)
+    comp = _compositor_state(sc)
     before = dict(engine=sc.render.engine, rx=sc.render.resolution_x, ry=sc.render.resolution_y,
                   fp=sc.render.filepath, fmt=sc.render.image_settings.file_format,
                   z=bpy.context.view_layer.use_pass_z, rres=objs[0].data.render_resolution_u,
                   groups=len(bpy.data.node_groups), images=len(bpy.data.images),
-                  comp=sc.compositing_node_group)
+                  comp=comp)
     objs[0].data.render_resolution_u = 12          # must be overridden for the render, then restored
     img = depth.cycles_depth(bpy.context, 400, surface_objects=objs)
     assert img.shape == (300, 400)
@@ -53,8 +64,9 @@ def test_cycles_depth_agrees_with_bvh(bpy_mod, ortho):
     assert sc.render.filepath == before["fp"]
     assert sc.render.image_settings.file_format == before["fmt"]
     assert bpy.context.view_layer.use_pass_z == before["z"]
-    assert sc.compositing_node_group == before["comp"]
-    assert len(bpy.data.node_groups) == before["groups"] and len(bpy.data.images) == before["images"]
+    assert _compositor_state(sc) == before["comp"]
+    assert len(bpy.data.node_groups) == before["groups"]
+    assert len(bpy.data.images) == before["images"], [(i.name, i.type) for i in bpy.data.images]
 
 
 def test_depth_map_matches_core_camera(bpy_mod):

@@ -99,8 +99,14 @@ def test_radii_change_when_the_light_moves(addon):
     assert m2 < 0.8 * m1                                # lit side: thinner outlines
 
 
+def _needs_gp_v3(bpy):
+    if not hasattr(bpy.types, "GreasePencilDrawing"):
+        pytest.skip("Grease Pencil v3 needs Blender 4.3+ (4.2: test_output_versions checks the error)")
+
+
 def test_grease_pencil_output(addon):
     bpy = addon
+    _needs_gp_v3(bpy)
     sc, sphere, torus, cube, sun = _scene(bpy, sun_rotation=(np.radians(60), 0, 0))
     sc.textart.style = 'HATCH'
     sc.textart.output = 'GREASE_PENCIL'
@@ -180,6 +186,7 @@ def test_half_width_is_bevel_depth_times_radius(addon):
     flat = Stroke(cam.project(P3), widths=w)
     on3d = Stroke(cam.project(P3), widths=w, points3d=P3)
     for st, on_surface in ((flat, False), (on3d, True)):
+        coll = output.ensure_collection(bpy.context.scene)     # clear_results removes it when empty
         obj = output.write_curves([st], cam, "x", "test", coll, on_surface=on_surface)
         pts = obj.data.splines[0].points
         r = np.array([p.radius for p in pts])
@@ -222,6 +229,7 @@ def test_grease_pencil_filled_text(addon):
     one material per combination reused across objects and runs; per-point radius, vertex
     colour and opacity; fills after the strokes they cut; points on the surface."""
     bpy = addon
+    _needs_gp_v3(bpy)
     sc, sphere, torus, cube, sun = _scene(bpy, sun_rotation=(np.radians(60), 0, 0))
     s = sc.textart
     s.style, s.output, s.text_fill, s.visibility = 'TEXT', 'GREASE_PENCIL', True, 'ZBUFFER'
@@ -305,7 +313,8 @@ def test_every_preset_generates(addon):
         objs = {o["textart_source"]: o for o in bpy.data.collections["TextArt"].objects}
         assert set(objs) == {sphere.name, torus.name}, label
         assert all(o["textart_style"] == values["style"].lower() for o in objs.values())
-        n = sum(len(o.data.splines) for o in objs.values())
+        n = sum(len(o.data.splines) if o.type == 'CURVE' else len(o.data.curves)
+                for o in objs.values())
         assert n > 250, (label, n)               # dense enough to read as a tone
         # the line colour of the preset reaches the materials
         col = tuple(round(c, 3) for c in values["color"])

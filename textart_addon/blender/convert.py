@@ -257,12 +257,58 @@ def surfaces_from_object(obj, depsgraph=None, report=None, world=True):
     return out
 
 
+def is_instancer(obj):
+    """An object that instances a collection (Add > Collection Instance)."""
+    return (obj.type == 'EMPTY' and obj.instance_type == 'COLLECTION'
+            and obj.instance_collection is not None)
+
+
+def instance_surfaces(obj, depsgraph=None, report=None, _matrix_above=None, _depth=0):
+    """World-space surfaces of the SURFACE objects a collection instance shows (nested
+    instances included): ``matrix_world`` of the instancer @ translation(-instance_offset) @
+    the object's own ``matrix_world``. Names are ``"<instancer>/<object>[i]"``. Objects of the
+    collection that do not render (``hide_render``) are left out, as Blender's render does."""
+    M0 = _matrix(obj, depsgraph) if _matrix_above is None else _matrix_above
+    coll = obj.instance_collection
+    T = np.eye(4)
+    T[:3, 3] = -np.asarray(coll.instance_offset, dtype=float)
+    out = []
+    for child in coll.all_objects:
+        if child.hide_render or _depth > 8:
+            continue
+        M = M0 @ T @ np.array(child.matrix_world, dtype=float)
+        if is_instancer(child):
+            out += [(f"{obj.name}/{n}", s) for n, s in
+                    instance_surfaces(child, depsgraph, report, M, _depth + 1)]
+            continue
+        if child.type != 'SURFACE':
+            continue
+        for i, spline in enumerate(child.data.splines):
+            label = f"{obj.name}/{child.name}" + ("" if len(child.data.splines) == 1 else f"[{i}]")
+            try:
+                out.append((label, spline_to_surface(spline, M, name=label)))
+            except (InputError, GeometryError) as err:
+                _report(report, label, f"skipped: {err}")
+    return out
+
+
 def surfaces_from_objects(objects, depsgraph=None, report=None):
-    """``(surfaces, names, sources)`` for every SURFACE object in ``objects``; others reported."""
+    """``(surfaces, names, sources)`` for every SURFACE object and collection instance in
+    ``objects`` (the source of an instanced surface is the instancer); others reported."""
     surfaces, names, sources = [], [], []
+    others = {}
     for obj in objects:
+        if is_instancer(obj):
+            got = instance_surfaces(obj, depsgraph, report)
+            if not got:
+                _report(report, obj.name, "skipped: the instanced collection has no NURBS surface")
+            for label, srf in got:
+                surfaces.append(srf)
+                names.append(label)
+                sources.append(obj.name)
+            continue
         if obj.type != 'SURFACE':
-            _report(report, obj.name, f"skipped: a {obj.type} object, not a NURBS surface")
+            others.setdefault(obj.type, []).append(obj.name)
             continue
         got = surfaces_from_object(obj, depsgraph, report=report)
         if not got:
@@ -271,6 +317,12 @@ def surfaces_from_objects(objects, depsgraph=None, report=None):
             surfaces.append(s)
             names.append(s.name)
             sources.append(obj.name)
+    for typ, objs in others.items():          # one line per object type, not one per object
+        if len(objs) == 1:
+            _report(report, objs[0], f"skipped: a {typ} object, not a NURBS surface")
+        else:
+            shown = ", ".join(objs[:3]) + (f" and {len(objs) - 3} more" if len(objs) > 3 else "")
+            _report(report, shown, f"skipped: {len(objs)} {typ} objects, not NURBS surfaces")
     return surfaces, names, sources
 
 
@@ -384,6 +436,38 @@ def default_light(camera):
     return Light(kind="directional", direction=d / np.linalg.norm(d))
 
 
+def _render_collections(view_layer):
+    """Names of the collections whose objects Blender renders in ``view_layer``: not excluded,
+    not disabled for rendering (the camera icon), and all their parents likewise."""
+    out = set()
+
+    def walk(lc):
+        if lc.exclude or lc.collection.hide_render:
+            return
+        out.add(lc.collection.name)
+        for ch in lc.children:
+            walk(ch)
+    walk(view_layer.layer_collection)
+    return out
+
+
+def renders(obj, view_layer=None, _colls=None):
+    """Does Blender's render include ``obj``? Not ``hide_render``, and linked into at least one
+    collection that renders (see :func:`_render_collections`). Objects that do not render are
+    neither drawn nor occluders (the Cycles depth pass does not see them either)."""
+    if obj.hide_render:
+        return False
+    if view_layer is None:
+        return True
+    colls = _colls if _colls is not None else _render_collections(view_layer)
+    return any(c.name in colls for c in obj.users_collection)
+
+
+def drawable(obj, view_layer=None):
+    """Visible in the viewport and rendered (see :func:`renders`): what TextArt draws."""
+    return _visible(obj, view_layer) and renders(obj, view_layer)
+
+
 def _visible(obj, view_layer=None):
     try:
         return obj.visible_get(view_layer=view_layer) if view_layer is not None else obj.visible_get()
@@ -410,7 +494,8 @@ def scene_from_context(context=None, objects=None, light_obj=None, view=None, li
     depsgraph = context.evaluated_depsgraph_get()
     view_layer = getattr(context, "view_layer", None)
     if objects is None:
-        objects = [o for o in bscene.objects if o.type == 'SURFACE' and _visible(o, view_layer)]
+        objects = [o for o in bscene.objects if (o.type == 'SURFACE' or is_instancer(o))
+                   and drawable(o, view_layer)]
     surfaces, names, sources = surfaces_from_objects(objects, depsgraph, report=report)
     if not surfaces:
         raise InputError("there is no drawable NURBS surface object to draw")
@@ -442,7 +527,7 @@ def scene_from_context(context=None, objects=None, light_obj=None, view=None, li
 def first_light(bscene, view_layer=None):
     """The scene's first visible light object (sun or point, in ``scene.objects`` order;
     spot and area lights count as point lights), or None."""
-    return next((o for o in bscene.objects if o.type == 'LIGHT' and _visible(o, view_layer)), None)
+    return next((o for o in bscene.objects if o.type == 'LIGHT' and drawable(o, view_layer)), None)
 
 
 def open_blend(path):
@@ -469,8 +554,8 @@ def open_blend(path):
 def check_drawable(bscene, view=None, view_layer=None):
     """Raise a clear error when the CLI cannot draw this scene: no visible SURFACE object
     (the message lists the object types found) or no camera and no ``view``."""
-    objs = [o for o in bscene.objects if _visible(o, view_layer)]
-    if not any(o.type == 'SURFACE' for o in objs):
+    objs = [o for o in bscene.objects if drawable(o, view_layer)]
+    if not any(o.type == 'SURFACE' or is_instancer(o) for o in objs):
         from collections import Counter
         c = Counter(o.type for o in objs)
         found = ", ".join(f"{n} {t}" for t, n in sorted(c.items())) or "no visible objects"

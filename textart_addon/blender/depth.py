@@ -24,7 +24,7 @@ import numpy as np
 
 from ..core.errors import RenderError
 
-__all__ = ["DepthImage", "depth_resolution", "cycles_depth", "bvh_depth", "to_depth_map",
+__all__ = ["DepthImage", "depth_method", "depth_resolution", "cycles_depth", "bvh_depth", "to_depth_map",
            "depth_map_for", "pixel_rays"]
 
 BACKGROUND = 1e10          # Cycles' Z value where nothing is hit
@@ -137,6 +137,85 @@ def _hidden_collection(saver, name):
     yield
 
 
+class _Written:
+    """Where the depth render's EXR lands: ``render.filepath`` (5.0 compositor group output) or
+    the File Output node's folder (pre-5.0 compositor)."""
+
+    def __init__(self, pre5, tmp, still):
+        self.pre5, self.tmp, self.still = pre5, tmp, still
+
+    def path(self):
+        if not self.pre5:
+            return self.still if os.path.isfile(self.still) else None
+        exrs = sorted(f for f in os.listdir(self.tmp)          # Image0001[.exr]
+                      if f.startswith("Image") and os.path.isfile(os.path.join(self.tmp, f)))
+        return os.path.join(self.tmp, exrs[0]) if exrs else None
+
+
+@contextlib.contextmanager
+def _depth_compositor(scene, view_layer, tmp):
+    """Route Render Layers ``Depth`` to a 32-bit single-layer OpenEXR for the next render.
+
+    Blender 5.0+: a compositor node group (``scene.compositing_node_group``) whose group output
+    is the render result, saved by ``write_still``. Before 5.0: ``scene.use_nodes`` +
+    ``scene.node_tree`` with a File Output node (OPEN_EXR, 32-bit, ``base_path`` = ``tmp``) that
+    writes ``Image<frame>.exr`` during the render. Everything added is removed afterwards and
+    the user's compositor (tree, ``use_nodes``, node group) is left as it was."""
+    import bpy
+    still = os.path.join(tmp, "depth.exr")
+    if hasattr(scene, "compositing_node_group"):
+        old_group = scene.compositing_node_group
+        group = bpy.data.node_groups.new(".TextArt Depth", 'CompositorNodeTree')
+        try:
+            group.interface.new_socket("Image", in_out='OUTPUT', socket_type='NodeSocketColor')
+            rl = group.nodes.new('CompositorNodeRLayers')
+            rl.scene = scene
+            rl.layer = view_layer.name
+            out = group.nodes.new('NodeGroupOutput')
+            group.links.new(rl.outputs['Depth'], out.inputs[0])
+            scene.compositing_node_group = group
+            yield _Written(False, tmp, still)
+        finally:
+            try:
+                scene.compositing_node_group = old_group
+            except (TypeError, ReferenceError):
+                pass
+            bpy.data.node_groups.remove(group)
+        return
+    old_use = scene.use_nodes
+    scene.use_nodes = True
+    tree = scene.node_tree
+    added = []
+    mutes = []
+    try:
+        for n in tree.nodes:                 # the user's outputs must not write files now
+            if n.bl_idname == 'CompositorNodeOutputFile' and not n.mute:
+                n.mute = True
+                mutes.append(n.name)
+        rl = tree.nodes.new('CompositorNodeRLayers')
+        added.append(rl.name)
+        rl.scene = scene
+        rl.layer = view_layer.name
+        fo = tree.nodes.new('CompositorNodeOutputFile')
+        added.append(fo.name)
+        fo.base_path = tmp
+        fo.format.file_format = 'OPEN_EXR'
+        fo.format.color_depth = '32'
+        fo.format.color_mode = 'RGB'
+        tree.links.new(rl.outputs['Depth'], fo.inputs[0])
+        yield _Written(True, tmp, still)
+    finally:
+        for name in added:
+            n = tree.nodes.get(name)
+            if n is not None:
+                tree.nodes.remove(n)
+        for name in mutes:
+            n = tree.nodes.get(name)
+            if n is not None:
+                n.mute = False
+        scene.use_nodes = old_use
+
+
 def cycles_depth(context, resolution=1000, surface_objects=(), hide_collection="TextArt"):
     """Render the scene camera's Z pass with Cycles (CPU, 1 sample) -> :class:`DepthImage`.
 
@@ -147,9 +226,6 @@ def cycles_depth(context, resolution=1000, surface_objects=(), hide_collection="
     """
     import bpy
     scene = context.scene
-    if not hasattr(scene, "compositing_node_group"):
-        raise RenderError("the Cycles depth pass needs Blender 5.0 or newer (its compositor API); "
-                          "choose Visibility: Ray Cast or Z-Buffer")
     view_layer = context.view_layer
     W, H = depth_resolution(scene, resolution)
     depsgraph = context.evaluated_depsgraph_get()
@@ -157,10 +233,8 @@ def cycles_depth(context, resolution=1000, surface_objects=(), hide_collection="
 
     s = _Saver()
     tmp = tempfile.mkdtemp(prefix="textart_depth_")
-    group = None
     img = None
-    old_group = scene.compositing_node_group if hasattr(scene, "compositing_node_group") else None
-    had_result = any(i.type == 'RENDER_RESULT' for i in bpy.data.images)
+    images_before = {i.name for i in bpy.data.images}
     try:
         r = scene.render
         s.set(r, "engine", 'CYCLES')
@@ -194,25 +268,18 @@ def cycles_depth(context, resolution=1000, surface_objects=(), hide_collection="
         s.set(view_layer, "use_pass_z", True)
         for vl in scene.view_layers:          # render only the active view layer
             s.set(vl, "use", vl == view_layer)
-        for obj in surface_objects:
-            cu = obj.data
+        for cu in _surface_data(surface_objects):
             s.set(cu, "render_resolution_u", 0)
             s.set(cu, "render_resolution_v", 0)
         coll = bpy.data.collections.get(hide_collection) if hide_collection else None
         if coll is not None:
             s.set(coll, "hide_render", True)
 
-        group = bpy.data.node_groups.new(".TextArt Depth", 'CompositorNodeTree')
-        group.interface.new_socket("Image", in_out='OUTPUT', socket_type='NodeSocketColor')
-        rl = group.nodes.new('CompositorNodeRLayers')
-        rl.scene = scene
-        rl.layer = view_layer.name
-        out = group.nodes.new('NodeGroupOutput')
-        group.links.new(rl.outputs['Depth'], out.inputs[0])
-        scene.compositing_node_group = group
-
-        bpy.ops.render.render(write_still=True, scene=scene.name, layer=view_layer.name)
-        if not os.path.isfile(path):
+        with _depth_compositor(scene, view_layer, tmp) as written:
+            bpy.ops.render.render(write_still=not written.pre5, scene=scene.name,
+                                  layer=view_layer.name)
+        path = written.path()
+        if path is None:
             raise RenderError("the Cycles depth render wrote no file")
         img = bpy.data.images.load(path, check_existing=False)
         w, h = img.size[:]
@@ -223,31 +290,47 @@ def cycles_depth(context, resolution=1000, surface_objects=(), hide_collection="
         img.pixels.foreach_get(px)
         depth = px.reshape(h, w, ch)[..., 0].astype(float)
     finally:
-        if hasattr(scene, "compositing_node_group"):
-            try:
-                scene.compositing_node_group = old_group
-            except (TypeError, ReferenceError):
-                pass
-        if group is not None:
-            bpy.data.node_groups.remove(group)
         if img is not None:
             bpy.data.images.remove(img)
-        if not had_result:
-            for im in [i for i in bpy.data.images if i.type == 'RENDER_RESULT']:
-                bpy.data.images.remove(im)
+        for im in [i for i in bpy.data.images if i.name not in images_before
+                   and i.type in ('RENDER_RESULT', 'COMPOSITING')]:     # Render Result, Viewer Node
+            bpy.data.images.remove(im)
         s.restore()
         shutil.rmtree(tmp, ignore_errors=True)
     depth[depth >= BACKGROUND * 0.5] = np.inf
     return DepthImage(depth, clip, cam_to_world, ortho)
 
 
+def _surface_data(objects):
+    """The SURFACE curve data of ``objects`` and of the collections they instance."""
+    out = []
+    for obj in objects:
+        if obj.type == 'SURFACE':
+            out.append(obj.data)
+        elif obj.type == 'EMPTY' and obj.instance_type == 'COLLECTION' and obj.instance_collection:
+            out += [o.data for o in obj.instance_collection.all_objects if o.type == 'SURFACE']
+    return list({id(d): d for d in out}.values())
+
+
+def _evaluated_pieces(depsgraph, objects):
+    """``(evaluated object, world matrix (4, 4))`` of ``objects`` and of the instances that
+    collection-instance objects among them show."""
+    names = {o.name for o in objects}
+    out = [(o.evaluated_get(depsgraph), None) for o in objects if o.type != 'EMPTY']
+    if any(o.type == 'EMPTY' for o in objects):
+        for inst in depsgraph.object_instances:
+            if inst.is_instance and inst.parent is not None and inst.parent.original.name in names:
+                out.append((inst.object, np.array(inst.matrix_world, dtype=float)))
+    return out
+
+
 def scene_bvh(context, objects):
-    """One world-space ``BVHTree`` over the evaluated meshes of ``objects``."""
+    """One world-space ``BVHTree`` over the evaluated meshes of ``objects`` (collection
+    instances included)."""
     from mathutils.bvhtree import BVHTree
     depsgraph = context.evaluated_depsgraph_get()
     verts, polys, base = [], [], 0
-    for obj in objects:
-        ev = obj.evaluated_get(depsgraph)
+    for ev, M in _evaluated_pieces(depsgraph, objects):
         try:
             me = ev.to_mesh()
         except RuntimeError:
@@ -259,7 +342,7 @@ def scene_bvh(context, objects):
             co = np.empty(n * 3)
             me.vertices.foreach_get("co", co)
             co = co.reshape(-1, 3)
-            M = np.array(ev.matrix_world, dtype=float)
+            M = np.array(ev.matrix_world, dtype=float) if M is None else M
             co = co @ M[:3, :3].T + M[:3, 3]
             verts.extend(map(tuple, co))
             for p in me.polygons:
@@ -339,19 +422,33 @@ def _core_orientation(depth):
 def depth_map_for(context, method, camera, objects, resolution=1000, report=None):
     """Core DepthMap (or None for the core z-buffer) by ``method`` 'CYCLES' | 'BVH' | 'ZBUFFER'.
 
-    Before Blender 5.0 (no ``scene.compositing_node_group``) 'CYCLES' falls back to BVH ray
-    casts, and ``report`` (a list, if given) receives a ``(topic, message)`` pair saying so."""
+    'CYCLES' renders Blender's depth pass on every supported version (5.0 compositor node group,
+    pre-5.0 File Output node). Should the render fail, BVH ray casts are used instead and
+    ``report`` (a list, if given) receives a ``(topic, message)`` pair saying so. The map's
+    ``method`` attribute says which one ran: ``'cycles'`` or ``'bvh'``."""
+    from ..core.errors import TextArtError
     if method == 'ZBUFFER':
         return None
-    if method == 'CYCLES' and not hasattr(context.scene, "compositing_node_group"):
-        if report is not None:
-            report.append(("Visibility", "the Cycles depth pass needs Blender 5.0; used BVH ray "
-                                         "casts instead"))
-        method = 'BVH'
+    used = method
     if method == 'CYCLES':
-        img = cycles_depth(context, resolution, surface_objects=objects)
-    elif method == 'BVH':
+        try:
+            img = cycles_depth(context, resolution, surface_objects=objects)
+        except (TextArtError, RuntimeError) as err:
+            if report is not None:
+                report.append(("Visibility", f"the Cycles depth pass failed ({err}); used BVH "
+                                             "ray casts instead"))
+            used = 'BVH'
+    if used == 'BVH':
         img = bvh_depth(context, objects, resolution)
-    else:
+    elif used != 'CYCLES':
         raise RenderError(f"unknown visibility method {method!r}")
-    return to_depth_map(img, camera)
+    dm = to_depth_map(img, camera)
+    dm.method = used.lower()
+    return dm
+
+
+def depth_method(depth_map, requested=None):
+    """'cycles' | 'bvh' | 'zbuffer': which visibility actually ran for ``depth_map``."""
+    if depth_map is None:
+        return "zbuffer"
+    return getattr(depth_map, "method", None) or (str(requested).lower() if requested else None)

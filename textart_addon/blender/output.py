@@ -17,12 +17,13 @@ import numpy as np
 from ..core.errors import OutputError
 
 __all__ = ["COLLECTION", "ensure_collection", "tagged_objects", "clear_results", "stroke_geometry",
-           "write_curves", "write_grease_pencil", "write_results", "flatten_cubics",
+           "write_curves", "write_grease_pencil", "write_hair_curves", "write_results", "flatten_cubics",
            "style_tolerance"]
 
 COLLECTION = "TextArt"
 TAG_SOURCE = "textart_source"
 TAG_STYLE = "textart_style"
+TAG_SOURCE_ID = "textart_source_object"     # ID pointer to the source object (rename-safe)
 PAGE_MM = 0.001               # world units per page millimetre when placed on the page plane
 
 
@@ -39,19 +40,45 @@ def ensure_collection(scene):
     return coll
 
 
+def _source_matches(obj, source):
+    """Is ``obj`` (a TextArt result) made from ``source`` (a Blender object, or a name)?
+
+    Results remember their source by an ID pointer (``obj["textart_source_object"]``), so a
+    renamed source still finds its results; results without a pointer (older files, or a
+    source that was deleted) match by the name they were made with."""
+    ptr = obj.get(TAG_SOURCE_ID)
+    if not isinstance(source, str):
+        if ptr is not None:
+            return ptr == source
+        return obj.get(TAG_SOURCE) == getattr(source, "name", None)
+    if ptr is not None:
+        return ptr.name == source
+    return obj.get(TAG_SOURCE) == source
+
+
 def tagged_objects(source=None, style=None):
-    """TextArt-made objects (optionally of one source object name and / or style)."""
+    """TextArt-made objects (optionally of one source object -- a Blender object or a name --
+    and / or style)."""
     import bpy
     out = []
     for obj in bpy.data.objects:
         if TAG_SOURCE not in obj.keys():
             continue
-        if source is not None and obj[TAG_SOURCE] != source:
+        if source is not None and not _source_matches(obj, source):
             continue
         if style is not None and obj.get(TAG_STYLE) != style:
             continue
         out.append(obj)
     return out
+
+
+def _gp_collection():
+    """``bpy.data`` collection of Grease Pencil v3 data-blocks (4.3-4.5: ``grease_pencils_v3``;
+    5.0+: ``grease_pencils``), or None before 4.3 (legacy Grease Pencil only)."""
+    import bpy
+    if not hasattr(bpy.types, "GreasePencilDrawing"):
+        return None
+    return bpy.data.grease_pencils_v3 if hasattr(bpy.data, "grease_pencils_v3") else bpy.data.grease_pencils
 
 
 def _remove_object(obj):
@@ -61,8 +88,10 @@ def _remove_object(obj):
     if data is not None and data.users == 0:
         if isinstance(data, bpy.types.Curve):
             bpy.data.curves.remove(data)
-        elif hasattr(bpy.data, "grease_pencils") and isinstance(data, bpy.types.GreasePencil):
-            bpy.data.grease_pencils.remove(data)
+        elif isinstance(data, getattr(bpy.types, "Curves", ())) and hasattr(bpy.data, "hair_curves"):
+            bpy.data.hair_curves.remove(data)
+        elif _gp_collection() is not None and data.bl_rna.identifier.startswith("GreasePencil"):
+            _gp_collection().remove(data)
 
 
 def _remove_unused_materials():
@@ -72,12 +101,24 @@ def _remove_unused_materials():
             bpy.data.materials.remove(m)
 
 
+def remove_empty_collection():
+    """Delete the "TextArt" collection when nothing is left in it."""
+    import bpy
+    coll = bpy.data.collections.get(COLLECTION)
+    if coll is not None and not coll.objects and not coll.children:
+        bpy.data.collections.remove(coll)
+        return True
+    return False
+
+
 def clear_results(source=None, style=None):
-    """Delete TextArt's tagged objects (all, or of one source / style). Returns the count."""
+    """Delete TextArt's tagged objects (all, or of one source / style). Returns the count.
+    The "TextArt" collection goes too once it is empty."""
     objs = tagged_objects(source, style)
     for obj in objs:
         _remove_object(obj)
     _remove_unused_materials()
+    remove_empty_collection()
     return len(objs)
 
 
@@ -164,8 +205,12 @@ def _material(color, style, gp=False):
 
 
 def _tag(obj, source, style):
+    import bpy
     obj[TAG_SOURCE] = source
     obj[TAG_STYLE] = style
+    src = bpy.data.objects.get(source) if source else None
+    if src is not None:
+        obj[TAG_SOURCE_ID] = src
 
 
 def _object_name(source, style):
@@ -320,19 +365,13 @@ def write_grease_pencil(strokes, camera, source, style, collection, frame=1, min
     ``show_fill`` for filled strokes; the ``paper`` colour is drawn as a holdout (a glyph's
     counter shows what is behind it). Holdout fills come after the other strokes."""
     import bpy
-    if not hasattr(bpy.data, "grease_pencils") or not hasattr(bpy.types, "GreasePencilDrawing"):
+    gps = _gp_collection()
+    if gps is None:
         raise OutputError("Grease Pencil output needs Blender 4.3 or newer; use Curves instead")
     tol = float(tolerance) if tolerance else style_tolerance(style)
     paper_key = _color_key(paper) if paper is not None else None
     polys = []
-    for st in strokes:
-        kind, nodes, handles, hw = stroke_geometry(st, camera, min_width, on_surface)
-        if kind == 'BEZIER':                  # flatten cubic chains: GP strokes are polylines here
-            P3 = st.points3d if on_surface else None
-            P, W, Q = flatten_cubics(st.page, tol, st.node_widths(), P3)
-            fake = type(st)(P, kind="polyline", widths=W, color=st.color, closed=st.closed)
-            fake.points3d = Q
-            kind, nodes, handles, hw = stroke_geometry(fake, camera, min_width, on_surface)
+    for st, nodes, hw in _polylines(strokes, camera, min_width, on_surface, tol):
         if st.closed and len(nodes) > 2 and np.allclose(nodes[0], nodes[-1]):
             nodes, hw = nodes[:-1], hw[:-1]            # cyclic: no doubled end point
         if len(nodes) < 2:
@@ -347,7 +386,7 @@ def write_grease_pencil(strokes, camera, source, style, collection, frame=1, min
         return None
     polys.sort(key=lambda p: bool(p[3][3]))           # stable: holes after what they cut
     name = _object_name(source, style)
-    gp = bpy.data.grease_pencils.new(name)
+    gp = gps.new(name)
     layer = gp.layers.new("Lines")
     drawing = layer.frames.new(int(frame)).drawing
     sizes = [len(p[1]) for p in polys]
@@ -389,6 +428,70 @@ def write_grease_pencil(strokes, camera, source, style, collection, frame=1, min
     for mkey in mats:
         gp.materials.append(_gp_material(*mkey))
     obj = bpy.data.objects.new(name, gp)
+    _tag(obj, source, style)
+    collection.objects.link(obj)
+    return obj
+
+
+def _polylines(strokes, camera, min_width, on_surface, tol):
+    """``[(stroke, nodes (m, 3), half_widths (m,))]``: every stroke as a polyline in world
+    units, cubic chains flattened within ``tol`` page mm (:func:`flatten_cubics`)."""
+    out = []
+    for st in strokes:
+        kind, nodes, _handles, hw = stroke_geometry(st, camera, min_width, on_surface)
+        if kind == 'BEZIER':
+            P3 = st.points3d if on_surface else None
+            P, W, Q = flatten_cubics(st.page, tol, st.node_widths(), P3)
+            fake = type(st)(P, kind="polyline", widths=W, color=st.color, closed=st.closed)
+            fake.points3d = Q
+            _kind, nodes, _h, hw = stroke_geometry(fake, camera, min_width, on_surface)
+        if len(nodes) >= 2:
+            out.append((st, nodes, hw))
+    return out
+
+
+def write_hair_curves(strokes, camera, source, style, collection, min_width=0.0, width_scale=1.0,
+                      on_surface=True, tolerance=None):
+    """One native Curves object (Blender's hair-curves type) holding ``strokes``; returns it or
+    None. Every stroke is a POLY curve (cubic chains flattened within ``tolerance`` page mm);
+    per point ``radius`` = half-width in world units (Cycles and EEVEE render curves with it);
+    per curve ``material_index`` (one material per colour) and ``cyclic``. Written with
+    ``foreach_set`` on the attributes: no per-point Python, no bevel to evaluate."""
+    import bpy
+    tol = float(tolerance) if tolerance else style_tolerance(style)
+    polys = _polylines(strokes, camera, min_width, on_surface, tol)
+    if not polys:
+        return None
+    name = _object_name(source, style)
+    cv = bpy.data.hair_curves.new(name)
+    sizes = [len(p[1]) for p in polys]
+    cv.add_curves(sizes)
+    pos = np.concatenate([p[1] for p in polys]).astype(np.float32)
+    rad = (np.concatenate([p[2] for p in polys]) * width_scale).astype(np.float32)
+    colors, mat_idx = [], np.empty(len(polys), np.int32)
+    for i, (st, _n, _w) in enumerate(polys):
+        key = _color_key(st.color)
+        if key not in colors:
+            colors.append(key)
+        mat_idx[i] = colors.index(key)
+    attrs = cv.attributes
+
+    def attr(name_, type_, domain):
+        a = attrs.get(name_)
+        return a if a is not None else attrs.new(name_, type_, domain)
+    attr("position", 'FLOAT_VECTOR', 'POINT').data.foreach_set("vector", pos.ravel())
+    attr("radius", 'FLOAT', 'POINT').data.foreach_set("value", rad)
+    if hasattr(cv, "set_types"):            # 4.3+; writing 'curve_type' directly corrupts memory
+        cv.set_types(type='POLY')           # (4.2: Catmull-Rom through the same points)
+    if len(colors) > 1:
+        attr("material_index", 'INT', 'CURVE').data.foreach_set("value", mat_idx)
+    cyc = np.array([bool(p[0].closed) for p in polys])
+    if cyc.any():
+        attr("cyclic", 'BOOLEAN', 'CURVE').data.foreach_set("value", cyc)
+    for key in colors:
+        cv.materials.append(_material(key, style))
+    cv.update_tag()
+    obj = bpy.data.objects.new(name, cv)
     _tag(obj, source, style)
     collection.objects.link(obj)
     return obj
@@ -493,17 +596,7 @@ def object_kdtree(context, objects):
     return tree, owner
 
 
-def write_results(context, drawing, camera, style, source_of, settings=None, output='CURVES',
-                  min_width=0.0, width_scale=1.0, on_surface=True, frame=None, tolerance=None):
-    """Group ``drawing``'s strokes by source object and write one object per source.
-
-    ``source_of``: dict surface name -> Blender source object name (strokes whose ``source``
-    is unknown go to an object with source ""). Previous results of the same sources and style
-    are replaced. ``frame`` (int, for animations): only results of the same frame are replaced;
-    the new objects are tagged ``obj["textart_frame"]``, named with the frame number and keyed
-    to be visible (viewport and render) on that frame only. Returns the list of new objects."""
-    scene = context.scene
-    coll = ensure_collection(scene)
+def _group_strokes(drawing, source_of):
     groups = {}
     for st in drawing.strokes:
         if st.source in source_of:
@@ -513,31 +606,115 @@ def write_results(context, drawing, camera, style, source_of, settings=None, out
         else:
             src = st.meta.get("object", "")
         groups.setdefault(src, []).append(st)
+    return groups
+
+
+def _previous_results(src, style, frame):
+    """The objects a new result of ``src`` / ``style`` (/ ``frame``) replaces."""
+    import bpy
+    key = bpy.data.objects.get(src) if src else None
+    olds = tagged_objects(key if key is not None else src, style)
+    if frame is not None:
+        olds = [o for o in olds if o.get(TAG_FRAME) == int(frame)]
+    return olds
+
+
+def write_results(context, drawing, camera, style, source_of, settings=None, output='CURVES',
+                  min_width=0.0, width_scale=1.0, on_surface=True, frame=None, tolerance=None):
+    """Group ``drawing``'s strokes by source object and write one object per source.
+
+    ``source_of``: dict surface name -> Blender source object name (strokes whose ``source``
+    is unknown go to an object with source ""). ``output``: 'CURVES' (bevelled curve objects),
+    'HAIR' (a native Curves object with per-point radius), 'GREASE_PENCIL', or 'AUTO' (HAIR
+    above :data:`AUTO_HAIR_POINTS` points, else CURVES).
+
+    All or nothing: every new object is built first; only when all succeeded are the previous
+    results of the same sources and style (matched by their source's ID pointer, so renamed
+    sources are found) deleted and the new ones given their names. A failure deletes what was
+    built and re-raises, leaving the previous results and the user's objects as they were.
+    ``frame`` (int, for animations): only results of the same frame are replaced; the new
+    objects are tagged ``obj["textart_frame"]``, named with the frame number and keyed to be
+    visible (viewport and render) on that frame only. Returns the list of new objects."""
+    import bpy
+    scene = context.scene
+    groups = _group_strokes(drawing, source_of)
+    kind = resolve_output(output, groups.values())
+    check_output(kind)                      # unsupported output: nothing touched
+    had_coll = bpy.data.collections.get(COLLECTION) is not None
+    coll = ensure_collection(scene)
+    sources = sorted(set(source_of.values()) | set(groups))
+    gp_frame = scene.frame_current if frame is None else int(frame)
+    built = []
+    try:
+        for src in sources:
+            strokes = groups.get(src)
+            if not strokes:
+                continue
+            obj = _build(kind, strokes, camera, src, style, coll, gp_frame, min_width,
+                         width_scale, on_surface, tolerance, drawing)
+            if obj is not None:
+                built.append((src, obj))
+        olds = {src: _previous_results(src, style, frame) for src in sources}
+    except BaseException:
+        for _src, obj in built:
+            _remove_object(obj)
+        _remove_unused_materials()
+        if not had_coll:
+            remove_empty_collection()
+        raise
+    new_ids = {id(o) for _s, o in built}
+    for src in sources:                     # swap: the previous results go, the new take their names
+        for old in olds[src]:
+            if id(old) not in new_ids:
+                _remove_object(old)
+    _remove_unused_materials()
     made = []
-    for src in sorted(set(source_of.values()) | set(groups)):
-        if frame is None:
-            clear_results(src, style)
-        else:
-            for old in tagged_objects(src, style):
-                if old.get(TAG_FRAME) == int(frame):
-                    _remove_object(old)
-        strokes = groups.get(src)
-        if not strokes:
-            continue
-        if output == 'GREASE_PENCIL':
-            obj = write_grease_pencil(strokes, camera, src, style, coll,
-                                      frame=scene.frame_current if frame is None else int(frame),
-                                      min_width=min_width, width_scale=width_scale,
-                                      on_surface=on_surface, tolerance=tolerance,
-                                      paper=drawing.background or (1.0, 1.0, 1.0))
-        else:
-            obj = write_curves(strokes, camera, src, style, coll, min_width=min_width,
-                               width_scale=width_scale, on_surface=on_surface)
-        if obj is not None:
-            if frame is not None:
-                _key_to_frame(obj, int(frame))
-            made.append(obj)
+    for src, obj in built:
+        obj.name = obj.data.name = _object_name(src, style)
+        if frame is not None:
+            _key_to_frame(obj, int(frame))
+        made.append(obj)
+    if not made and not had_coll:
+        remove_empty_collection()
     return made
+
+
+AUTO_HAIR_POINTS = 20000      # above this many curve points 'AUTO' writes a Curves object
+
+
+def resolve_output(output, stroke_groups=()):
+    """The output kind 'AUTO' stands for: 'HAIR' when the strokes have more than
+    :data:`AUTO_HAIR_POINTS` points (Blender's bevel evaluation dominates there), else 'CURVES'."""
+    if output != 'AUTO':
+        return output
+    n = sum(len(st.page) for g in stroke_groups for st in g)
+    return 'HAIR' if n > AUTO_HAIR_POINTS else 'CURVES'
+
+
+def check_output(kind):
+    """Raise :class:`OutputError` when this Blender cannot make ``kind`` objects."""
+    import bpy
+    if kind == 'GREASE_PENCIL' and _gp_collection() is None:
+        raise OutputError("Grease Pencil output needs Blender 4.3 or newer; use Curves instead")
+    if kind == 'HAIR' and not hasattr(bpy.data, "hair_curves"):
+        raise OutputError("Curves (hair) output needs Blender 3.3 or newer; use Curves instead")
+    if kind not in ('CURVES', 'HAIR', 'GREASE_PENCIL'):
+        raise OutputError(f"unknown output type {kind!r}")
+
+
+def _build(kind, strokes, camera, src, style, coll, gp_frame, min_width, width_scale, on_surface,
+           tolerance, drawing):
+    if kind == 'GREASE_PENCIL':
+        return write_grease_pencil(strokes, camera, src, style, coll, frame=gp_frame,
+                                   min_width=min_width, width_scale=width_scale,
+                                   on_surface=on_surface, tolerance=tolerance,
+                                   paper=drawing.background or (1.0, 1.0, 1.0))
+    if kind == 'HAIR':
+        return write_hair_curves(strokes, camera, src, style, coll, min_width=min_width,
+                                 width_scale=width_scale, on_surface=on_surface,
+                                 tolerance=tolerance)
+    return write_curves(strokes, camera, src, style, coll, min_width=min_width,
+                        width_scale=width_scale, on_surface=on_surface)
 
 
 TAG_FRAME = "textart_frame"

@@ -66,14 +66,15 @@ def _settings_fingerprint(settings):
 
 
 def _source_objects(context, settings):
-    from .convert import _visible
+    from .convert import drawable, is_instancer
     scene = context.scene
     vl = getattr(context, "view_layer", None)
     if settings.source == 'SELECTED':
         objs = [o for o in context.selected_objects]
     else:
-        objs = [o for o in scene.objects if _visible(o, vl)
-                and o.type not in ('CAMERA', 'LIGHT', 'EMPTY') and "textart_source" not in o.keys()]
+        objs = [o for o in scene.objects if drawable(o, vl)
+                and (o.type not in ('CAMERA', 'LIGHT', 'EMPTY') or is_instancer(o))
+                and "textart_source" not in o.keys()]
     return objs
 
 
@@ -144,6 +145,8 @@ def compute(job, progress=None):
     secs.update(job.seconds)
     secs["style"] = time.perf_counter() - t0
     stats["seconds"] = secs
+    from .depth import depth_method
+    stats["visibility"] = depth_method(job.depth_map, job.visibility)     # which one really ran
     return drawing, stats
 
 

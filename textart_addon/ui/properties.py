@@ -113,10 +113,14 @@ class TextArtSettings(bpy.types.PropertyGroup):
                             description="Depth map pixels on the larger side")
 
     # --- output
-    output: EnumProperty(name="Output", default='CURVES', items=[
-        ('CURVES', "Curves", "Curve objects with bevel (width from the shade)"),
+    output: EnumProperty(name="Output", default='AUTO', items=[
+        ('AUTO', "Automatic", "Bevelled curves for small results, a Curves (hair) object for "
+                              "dense ones (where Blender's bevel evaluation would dominate)"),
+        ('CURVES', "Bevelled Curves", "Curve objects with bevel (width from the shade)"),
+        ('HAIR', "Curves", "A native Curves (hair curves) object with per-point radius: fast "
+                           "for dense results; renders in Cycles and EEVEE"),
         ('GREASE_PENCIL', "Grease Pencil", "Grease Pencil strokes (Blender 4.3+)"),
-    ])
+    ], description="Kind of Blender object the drawing becomes")
     auto_width: BoolProperty(name="Auto Widths", default=True,
                              description="Text: outline widths from the line height on the page")
     min_width: FloatProperty(name="Min Width", default=0.05, min=0.0, soft_max=5.0, unit='NONE',
