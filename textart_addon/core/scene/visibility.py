@@ -225,25 +225,42 @@ class DepthMap:
 
 
 # ---------------------------------------------------------------------------- z-buffer
-_BINS = (1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64, 96, 128, 192, 256, 384, 512, 768, 1024,
-         1536, 2048, 3072, 4096, 8192)
-
-
 def rasterize(vertices, triangles, camera, shape, boundary=None, dilate=0.35, chunk=1 << 21):
     """Z-buffer ``(H, W)`` of triangles (``vertices (V, 3)`` world, ``triangles (T, 3)``).
 
-    Vectorised over triangles: triangles are grouped by their pixel bounding-box size and each
-    group is rasterised as one ``(T_k, k, k)`` array of candidate pixels (edge functions,
-    exact edges, except the edges flagged in ``boundary (T, 3)`` (patch seams, see
-    :class:`~textart_addon.core.geometry.tessellate.Mesh`) which are pushed out by ``dilate`` pixels so
-    independently tessellated neighbours leave no pin-holes).  Perspective-correct: ``1/depth`` is interpolated in screen
-    space (``depth`` itself for ortho).  Reduction with ``np.minimum.at``."""
+    A vectorised scan-line rasteriser: every triangle's rows of pixel centres get the span of
+    pixels its three edge functions accept (signed distances to the edges in pixels ``≥ 0``;
+    the edges flagged in ``boundary (T, 3)`` (patch seams, see
+    :class:`~textart_addon.core.geometry.tessellate.Mesh`) are pushed out by ``dilate`` pixels
+    so independently tessellated neighbours leave no pin-holes).  Perspective-correct:
+    ``1/depth`` is interpolated in screen space (``depth`` itself for ortho).  The fragments
+    (at most ``chunk`` at a time) are reduced per pixel with ``np.minimum.at``."""
     H, W = shape
     buf = np.full(H * W, np.inf)
+    setup = _raster_setup(vertices, triangles, camera, shape, boundary, dilate)
+    if setup is None:
+        return buf.reshape(H, W)
+    rows = _raster_rows(setup)
+    for sl in _chunks(rows["count"], chunk):
+        pix, z = _raster_fragments(rows, sl, W)
+        if not camera.is_ortho:
+            z = 1.0 / np.maximum(z, 1e-300)
+        np.minimum.at(buf, pix, z)
+    return buf.reshape(H, W)
+
+
+def _raster_setup(vertices, triangles, camera, shape, boundary, dilate):
+    """Per drawable triangle (``T'`` of them): pixel bbox and the edge / depth planes.
+
+    Returns None when nothing is drawn, else a dict: ``x0, x1, y0, y1 (T',)`` int64 bbox of
+    pixel centres; ``ea, eb, ec (T', 3)`` edge functions as signed pixel distances;
+    ``grow (T', 3)`` the dilation of each edge; ``A, B, C (T',)`` the plane of the interpolated
+    depth value (``1/depth``, ortho ``depth``) over pixel coordinates."""
+    H, W = shape
     V = np.asarray(vertices, dtype=float)
     T = np.asarray(triangles, dtype=np.int64)
     if len(T) == 0:
-        return buf.reshape(H, W)
+        return None
     w, h = camera.page_size
     q = camera.project(V)
     x = q[:, 0] * (W / w) - 0.5          # pixel-centre coordinates
@@ -257,33 +274,25 @@ def rasterize(vertices, triangles, camera, shape, boundary=None, dilate=0.35, ch
     y0 = np.ceil(Y.min(1) - dilate).clip(0, H)
     y1 = np.floor(Y.max(1) + dilate).clip(-1, H - 1)
     ok &= (x1 >= x0) & (y1 >= y0)
-    # edge functions e_k(x, y) = a_k x + b_k y + c_k for the edge opposite corner k
     xa, xb, xc = X[:, 0], X[:, 1], X[:, 2]
     ya, yb, yc = Y[:, 0], Y[:, 1], Y[:, 2]
     area = (xb - xa) * (yc - ya) - (xc - xa) * (yb - ya)
     ok &= np.abs(area) > 1e-12
     idx = np.flatnonzero(ok)
     if len(idx) == 0:
-        return buf.reshape(H, W)
+        return None
     sgn = np.sign(area[idx])
     inv = 1.0 / np.abs(area[idx])
-
-    def edge(px, py, qx, qy):        # (q - p) x (s - p) as a s.x + b s.y + c
-        a = -(qy - py)
-        b = (qx - px)
-        c = -(a * px + b * py)
-        return a, b, c
-
-    E = []
+    E = []     # edge function e_k(x, y) = a x + b y + c of the edge opposite corner k: barycentric
     for (px, py, qx, qy) in ((xb, yb, xc, yc), (xc, yc, xa, ya), (xa, ya, xb, yb)):
-        a, b, c = edge(px[idx], py[idx], qx[idx], qy[idx])
-        E.append((a * sgn * inv, b * sgn * inv, c * sgn * inv))    # barycentric lambda_k
+        a = -(qy[idx] - py[idx])
+        b = qx[idx] - px[idx]
+        c = -(a * px[idx] + b * py[idx])
+        E.append((a * sgn * inv, b * sgn * inv, c * sgn * inv))
     Zi = Z[idx]
     A = sum(E[k][0] * Zi[:, k] for k in range(3))
     B = sum(E[k][1] * Zi[:, k] for k in range(3))
     C = sum(E[k][2] * Zi[:, k] for k in range(3))
-    # inside test on signed distances to the edges (pixels), dilated by `dilate` px so that
-    # neighbouring patches tessellated at different resolutions leave no pin-holes
     elen = np.stack([np.hypot(xc - xb, yc - yb), np.hypot(xa - xc, ya - yc),
                      np.hypot(xb - xa, yb - ya)], 1)[idx]
     dscale = np.abs(area[idx])[:, None] / np.maximum(elen, 1e-300)
@@ -291,37 +300,69 @@ def rasterize(vertices, triangles, camera, shape, boundary=None, dilate=0.35, ch
         grow = np.zeros((len(idx), 3))
     else:
         grow = np.asarray(boundary, bool)[idx] * float(dilate)
-    ea = np.stack([e[0] for e in E], 1) * dscale
-    eb = np.stack([e[1] for e in E], 1) * dscale
-    ec = np.stack([e[2] for e in E], 1) * dscale
-    bx0, by0 = x0[idx].astype(np.int64), y0[idx].astype(np.int64)
-    bw = (x1[idx] - x0[idx] + 1).astype(np.int64)
-    bh = (y1[idx] - y0[idx] + 1).astype(np.int64)
-    size = np.maximum(bw, bh)
-    bins = np.asarray(_BINS)
-    which = np.searchsorted(bins, size)
-    for bi in np.unique(which):
-        k = int(bins[bi]) if bi < len(bins) else int(size.max())
-        sel = np.flatnonzero(which == bi)
-        per = max(1, chunk // (k * k))
-        dx = np.tile(np.arange(k), k)
-        dy = np.repeat(np.arange(k), k)
-        for s0 in range(0, len(sel), per):
-            s = sel[s0:s0 + per]
-            px = bx0[s, None] + dx[None, :]
-            py = by0[s, None] + dy[None, :]
-            m = (dx[None, :] < bw[s, None]) & (dy[None, :] < bh[s, None])
-            fx = px.astype(float)
-            fy = py.astype(float)
-            for kk in range(3):
-                m &= (ea[s, kk, None] * fx + eb[s, kk, None] * fy + ec[s, kk, None]) >= -1e-9 - grow[s, kk, None]
-            z = A[s, None] * fx + B[s, None] * fy + C[s, None]
-            pix = (py * W + px)[m]
-            zz = z[m]
-            if not camera.is_ortho:
-                zz = 1.0 / np.maximum(zz, 1e-300)
-            np.minimum.at(buf, pix, zz)
-    return buf.reshape(H, W)
+    return {"x0": x0[idx].astype(np.int64), "x1": x1[idx].astype(np.int64),
+            "y0": y0[idx].astype(np.int64), "y1": y1[idx].astype(np.int64),
+            "ea": np.stack([e[0] for e in E], 1) * dscale,
+            "eb": np.stack([e[1] for e in E], 1) * dscale,
+            "ec": np.stack([e[2] for e in E], 1) * dscale, "grow": grow, "A": A, "B": B, "C": C}
+
+
+def _raster_rows(s, eps=1e-7):
+    """Pixel spans per (triangle, pixel row): ``y (R,)`` row, ``lo (R,)`` first column, ``count
+    (R,)`` pixels, and the depth plane restricted to the row (``a (R,)`` slope in x, ``by (R,)``
+    = ``B·y``, ``c (R,)``: value ``a·x + by + c``, the same sum as the plane's).  A pixel centre
+    is in when its signed distance to each edge is ``≥ −1e-9 − grow``: each edge is solved for
+    x on the row, ``x ≥ p + q·y`` (or ``≤``; ``eps`` pixels of slack against rounding); a
+    horizontal edge bounds the rows instead."""
+    ea, eb, thr = s["ea"], s["eb"], -1e-9 - s["grow"] - s["ec"]       # (T, 3): ea x + eb y >= thr
+    y0, y1 = s["y0"].astype(float), s["y1"].astype(float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p, q = thr / ea, -eb / ea
+        flat = ea == 0                       # eb y >= thr: rows above / below a level
+        yb = thr / eb
+    y0 = np.max(np.where(flat & (eb > 0), np.ceil(yb - eps), y0[:, None]), axis=1)
+    y1 = np.min(np.where(flat & (eb < 0), np.floor(yb + eps), y1[:, None]), axis=1)
+    y1 = np.where(np.any(flat & (eb == 0) & (thr > 0), axis=1), y0 - 1, y1)
+    inf = np.inf
+    pl, ql = np.where(ea > 0, p, -inf), np.where(ea > 0, q, 0.0)       # lower bounds on x
+    ph, qh = np.where(ea < 0, p, inf), np.where(ea < 0, q, 0.0)        # upper bounds on x
+    nrow = np.maximum(y1 - y0 + 1, 0).astype(np.int64)
+    tri = np.repeat(np.arange(nrow.size), nrow)
+    fy = np.arange(tri.size) - np.repeat(np.cumsum(nrow) - nrow - y0, nrow)
+    lo = s["x0"][tri].astype(float)
+    hi = s["x1"][tri].astype(float)
+    for k in range(3):
+        lo = np.maximum(lo, pl[:, k][tri] + ql[:, k][tri] * fy)
+        hi = np.minimum(hi, ph[:, k][tri] + qh[:, k][tri] * fy)
+    lo = np.ceil(lo - eps)
+    count = np.floor(hi + eps) - lo + 1.0
+    keep = np.flatnonzero(count > 0)
+    tri, fy = tri[keep], fy[keep]
+    return {"y": fy.astype(np.int64), "lo": lo[keep].astype(np.int64),
+            "count": count[keep].astype(np.int64),
+            "a": s["A"][tri], "by": s["B"][tri] * fy, "c": s["C"][tri]}
+
+
+def _chunks(count, chunk):
+    """Slices of consecutive rows whose pixels add up to about ``chunk`` (at least one row)."""
+    cum = np.cumsum(count)
+    b, n = 0, count.size
+    while b < n:
+        base = cum[b - 1] if b > 0 else 0
+        e = max(int(np.searchsorted(cum, base + chunk, side="right")), b + 1)
+        yield slice(b, e)
+        b = e
+
+
+def _raster_fragments(rows, sl, W):
+    """Fragments of the rows ``sl``: flat pixel indices and interpolated depth values (``1/depth``,
+    ortho ``depth``)."""
+    y, lo, cnt = rows["y"][sl], rows["lo"][sl], rows["count"][sl]
+    rid = np.repeat(np.arange(cnt.size), cnt)
+    start = np.cumsum(cnt) - cnt
+    px = np.arange(rid.size) - (start - lo)[rid]
+    z = rows["a"][sl][rid] * px + rows["by"][sl][rid] + rows["c"][sl][rid]
+    return (y * W)[rid] + px, z
 
 
 def zbuffer(surfaces, camera, resolution=1000, offset=DEFAULT_OFFSET, tol_px=0.25, mesh=None,
