@@ -110,6 +110,8 @@ class DepthMap:
         q = np.asarray(page_xy, dtype=float)
         shp = q.shape[:-1]
         q = q.reshape(-1, 2)
+        if not with_range and self.interpolation == "bilinear":
+            return self._bilinear(q).reshape(shp)
         H, W = self.depth.shape
         cr = self.page_to_pixel(q)
         c, r = cr[:, 0], cr[:, 1]
@@ -150,6 +152,64 @@ class DepthMap:
         if with_range:
             return out.reshape(shp), rng.reshape(shp)
         return out.reshape(shp)
+
+    def _bilinear(self, q):
+        """:meth:`lookup` of ``q (N, 2)`` page points, bilinear, without the range: the same
+        arithmetic on a padded copy of the map holding ``(depth or 0, covered)`` pairs, so each
+        corner is one gather."""
+        zo = getattr(self, "_zo", None)
+        H, W = self.depth.shape
+        if zo is None or zo.shape[:2] != (H + 1, W + 1):
+            d = np.pad(self.depth, ((0, 1), (0, 1)), mode="edge")
+            ok = np.isfinite(d)
+            zo = self._zo = np.ascontiguousarray(np.stack([np.where(ok, d, 0.0), ok.astype(float)], -1))
+        sx, sy = self.mm_per_px
+        c = q[:, 0] / sx - 0.5
+        r = q[:, 1] / sy - 0.5
+        out = np.full(len(q), np.nan)
+        inside = (c >= -0.5) & (c < W - 0.5) & (r >= -0.5) & (r < H - 0.5)   # False for NaN
+        if not inside.all():
+            c, r = c[inside], r[inside]
+        j0 = np.clip(np.floor(c).astype(np.int64), 0, W - 1)
+        i0 = np.clip(np.floor(r).astype(np.int64), 0, H - 1)
+        fx = np.clip(c - j0, 0.0, 1.0)
+        fy = np.clip(r - i0, 0.0, 1.0)
+        f = i0 * (W + 1) + j0
+        flat = zo.reshape(-1, 2)
+        gx, gy = 1 - fx, 1 - fy
+        num = np.zeros(len(c))
+        den = np.zeros(len(c))
+        for off, wgt in ((0, gx * gy), (1, fx * gy), (W + 1, gx * fy), (W + 2, fx * fy)):
+            g = flat[f + off]
+            num += g[:, 0] * wgt
+            den += g[:, 1] * wgt
+        res = np.where(den >= 0.5 - 1e-12, num / np.maximum(den, 1e-300), np.inf)
+        if inside.all():
+            return res
+        out[inside] = res
+        return out
+
+    def visible_depth(self, points, push=None):
+        """:meth:`visible` of ``points (N, 3)`` (``push (N,)`` or the default offset) and what it
+        looked at: ``(vis (N,), z (N,), view_dirs (N, 3))`` with ``z`` the map's depth at the
+        pushed points' page positions (``inf`` background, ``nan`` outside the page)."""
+        p = np.asarray(points, dtype=float).reshape(-1, 3)
+        vd = self.camera.view_dirs(p)
+        if push is None:
+            pp = p + (self.offset * self.scale) * vd
+        else:
+            pp = p + np.broadcast_to(np.asarray(push, dtype=float).reshape(-1), (p.shape[0],))[:, None] * vd
+        z = self.lookup(self.camera.project(pp))
+        d = self.camera.depth(pp)
+        zt = z
+        if self.slope > 0:
+            zz, zr = self.lookup(self.camera.project(pp), with_range=True)
+            zt = zz + self.slope * zr
+        res = d <= zt
+        res = np.where(np.isnan(zt), self.outside, res)
+        res &= d > 0
+        res &= np.all(np.isfinite(p), axis=1)
+        return res, z, vd
 
     def push_distances(self, points, sizes=None, min_px=1.0):
         """World distances ``(N,)`` by which :meth:`visible` pushes each point toward the viewer.

@@ -271,8 +271,9 @@ def _sample_pieces(cov, M, tol, vis_step):
     a = cov.piece_a[order]
     b = cov.piece_b[order]
     curve, seg = curve[order], seg[order]
-    # restricted projected control polygons -> sample counts
-    C = bern_restrict(cov.cs_cp[cs], a, b) @ M.T                  # (K, r+1, 3)
+    # restricted control polygons (world homogeneous and projected) -> sample counts
+    Rw = bern_restrict(cov.cs_cp[cs], a, b)                        # (K, r+1, 4)
+    C = Rw @ M.T                                                   # (K, r+1, 3)
     xy = C[..., :2] / C[..., 2:3]
     d = xy.shape[1] - 1
     length = np.linalg.norm(np.diff(xy, axis=1), axis=2).sum(axis=1)
@@ -299,8 +300,8 @@ def _sample_pieces(cov, M, tol, vis_step):
     t = a[pidx] + (b[pidx] - a[pidx]) * frac
     fprev = np.maximum(local - 1, 0) / n[pidx]
     t_prev = a[pidx] + (b[pidx] - a[pidx]) * fprev
-    H = cov.eval_cs(cs[pidx], t)
-    page_h = H @ M.T
+    Hp = _eval_uniform(np.concatenate([Rw, C], axis=2), n, cont, start, tot)   # (P, 7)
+    H, page_h = Hp[:, :4], Hp[:, 4:]
     # chain ends where Algorithm 1's zero set (not the surface's v boundary) ended the curve
     nv = np.array([len(S.v_breaks) - 1 for S in cov.surfaces])[cov.curve_surf[curve]]
     last_piece = np.ones(K, dtype=bool)
@@ -316,6 +317,41 @@ def _sample_pieces(cov, M, tol, vis_step):
             "page": page_h[:, :2] / page_h[:, 2:3], "world": H[:, :3] / H[:, 3:4],
             "n_chains": int(chain[-1]) + 1, "zs_start": zs_start, "zs_end": zs_end,
             "chain_first": first, "chain_last": lastf}
+
+
+def _eval_uniform(ctrl, n, skip_first, start, total):
+    """Bézier curves ``ctrl (K, r+1, D)`` at ``n[k] + 1`` equal parameter steps each (the first
+    left out where ``skip_first``), written from row ``start[k]`` of a ``(total, D)`` array.
+
+    Curves with equal ``n`` share one Bernstein matrix: one matrix product per distinct ``n``
+    instead of a per-sample basis and gather."""
+    K, r1, D = ctrl.shape
+    out = np.empty((total, D))
+    order = np.argsort(n, kind="stable")
+    ns = n[order]
+    cut = np.flatnonzero(np.diff(ns)) + 1
+    for grp in np.split(order, cut):
+        m = int(n[grp[0]])
+        B = _bernstein_matrix(r1 - 1, m)                          # (m+1, r+1)
+        V = np.matmul(B, ctrl[grp])                                 # (k, m+1, D)
+        sk = skip_first[grp]
+        rows = start[grp, None] + np.arange(m + 1)[None, :] - sk[:, None]
+        keep = np.ones((grp.size, m + 1), dtype=bool)
+        keep[:, 0] = ~sk
+        out[rows[keep]] = V[keep]
+    return out
+
+
+_BMAT: dict = {}
+
+
+def _bernstein_matrix(d, m):
+    """Bernstein basis ``(m+1, d+1)`` of degree ``d`` at ``s = i/m`` (cached)."""
+    key = (d, m)
+    B = _BMAT.get(key)
+    if B is None:
+        B = _BMAT[key] = bernstein(d, np.arange(m + 1) / m)
+    return B
 
 
 def _runs(flag, ch):
@@ -369,18 +405,15 @@ def _sample_visibility(cov, smp, depth_map, normal_bias=0.5, max_tan=20.0, grazi
     a silhouette or surfaces just behind an occluder, where the plain test is right."""
     W = smp["world"]
     push = _cs_push(cov, depth_map, smp["cs"], W)
-    vis = depth_map.visible(W, push=push)
+    vis, z, vd = depth_map.visible_depth(W, push=push)
     if (normal_bias <= 0 and grazing_cos <= 0) or not vis.any():
         return vis, vis
     ch = smp["chain"]
     P = vis.size
-    cam = depth_map.camera
 
     def normals(sel):                     # exact unit normals at the samples ``sel``
         return cov.points_normals(smp["cs"][sel], smp["t"][sel])[1]
     if grazing_cos > 0:
-        vd = cam.view_dirs(W)
-        z = depth_map.lookup(cam.project(W + push[:, None] * vd))
         idx, r, first, last = _runs(vis, ch)
         all_bg = np.ones(first.size, dtype=bool)
         np.logical_and.at(all_bg, r, np.isinf(z[idx]))
@@ -499,9 +532,8 @@ def _visible_runs(cov, M, smp, depth_map, o):
                            float(o["min_run_mm"]))
         k_ins = np.zeros(0, dtype=np.intp)
         t_ins = np.zeros(0)
-    # merge the boundary points into the sample stream (key k + 0.5), visible, exact (cs, t)
-    key = np.concatenate([np.arange(P, dtype=float), k_ins + 0.5])
-    order = np.argsort(key, kind="stable")
+    # merge the boundary points into the sample stream (after sample k), visible, exact (cs, t)
+    order = _merge_order(P, k_ins)
     chain = np.concatenate([smp["chain"], smp["chain"][k_ins]])[order]
     vv = np.concatenate([vis, np.ones(k_ins.size, dtype=bool)])[order]
     cs_m = np.concatenate([smp["cs"], smp["cs"][k_ins + 1]])[order]
@@ -510,6 +542,18 @@ def _visible_runs(cov, M, smp, depth_map, o):
     cfirst = np.concatenate([smp["chain_first"], no])[order]
     clast = np.concatenate([smp["chain_last"], no])[order]
     return _visible_intervals(chain, cs_m, t_m, vv, cfirst, clast, smp["zs_start"], smp["zs_end"])
+
+
+def _merge_order(P, k_ins):
+    """Order of ``concatenate([samples (P,), inserts])`` with insert ``j`` right after sample
+    ``k_ins[j]`` (``k_ins`` ascending): the inverse of the positions, without a sort."""
+    T = k_ins.size
+    pos = np.empty(P + T, dtype=np.intp)
+    pos[:P] = np.arange(P) + np.searchsorted(k_ins, np.arange(P), side="left")
+    pos[P:] = k_ins + 1 + np.arange(T)
+    order = np.empty(P + T, dtype=np.intp)
+    order[pos] = np.arange(P + T)
+    return order
 
 
 def _visible_intervals(chain, cs, t, vis, chain_first, chain_last, zs_start, zs_end):
