@@ -13,6 +13,8 @@ import time
 import numpy as np
 
 from ..core.errors import TextArtError, InputError
+from .inputs import check_files
+from .report import user_warnings
 from ..core.pipeline import (STYLES, VISIBILITY_METHODS, BLENDER_DEPTH_RESOLUTION, style_function,
                              style_options, build_scene, render, add_outline, write_outputs,
                              write_temporaries, commit_temporaries, discard_temporaries,
@@ -140,6 +142,8 @@ def build_parser():
     out.add_argument("--png", metavar="OUT")
     out.add_argument("--dpi", type=float, default=150, help="PNG resolution (default 150)")
     out.add_argument("--stats", metavar="OUT.json")
+    out.add_argument("--max-input-mb", type=float, default=None, metavar="MIB",
+                     help="largest input file read, in MiB (default: text 16, font 64, scene/mesh 4096)")
     # style modules' own flags (lazy, optional)
     for spec in STYLES.values():
         try:
@@ -202,7 +206,6 @@ def run(args, in_blender=False):
                          f"use --visibility zbuffer with --view.")
     style = args.style or _default_style()
     fn = style_function(style)                  # fails early for unknown styles
-    from ..core.writers import check_path
     frames = parse_frames(args.frames) if args.frames else None
     if frames is not None and len(frames) > 1:
         for flag, p in (("svg", args.svg), ("ps", args.ps), ("png", args.png)):
@@ -210,30 +213,7 @@ def run(args, in_blender=False):
                 ext = os.path.splitext(p)[1] or "." + flag
                 raise InputError(f"--frames {args.frames} renders {len(frames)} frames: put #### in the "
                                  f"--{flag} path for the frame number (e.g. out_####{ext}).")
-    for p in (args.svg, args.ps, args.png, args.stats, args.save):
-        if p:
-            check_path(frame_path(p, frames[0] if frames else 0))
-    seen = {}
-    for flag, p in (("--svg", args.svg), ("--ps", args.ps), ("--png", args.png), ("--stats", args.stats),
-                    ("--save", args.save)):
-        if p:
-            key = os.path.realpath(frame_path(p, frames[0] if frames else 0))
-            if key in seen:
-                raise InputError(f"{seen[key]} and {flag} name the same file {p}; give each output its own path.")
-            seen[key] = flag
-    text = args.text
-    if args.text_file:
-        try:
-            with open(args.text_file, encoding="utf-8") as f:
-                text = f.read()
-        except OSError as e:
-            raise InputError(f"cannot read --text-file {args.text_file}: {e.strerror or e}.") from None
-        except UnicodeDecodeError:
-            raise InputError(f"--text-file {args.text_file} is not UTF-8 text.") from None
-    if args.font and os.path.isdir(args.font):
-        raise InputError(f"--font {args.font} is a directory, not a font file.")
-    if args.font and not os.path.isfile(args.font):
-        raise InputError(f"font file {args.font} does not exist.")
+    text = check_files(args, frames)           # inputs readable, outputs clobber nothing
     options = parse_opts(args.opt, style)
     mod = importlib.import_module(STYLES[style].module)
     ofa = getattr(mod, "options_from_args", None)
@@ -272,11 +252,18 @@ def run(args, in_blender=False):
     stats.setdefault("strokes", len(drawing))
     stats.update(style=style, model=args.model or args.blend or "<blender scene>", visibility="zbuffer",
                  page_mm=list(drawing.page_size), outputs=[p for p in (args.svg, args.ps, args.png) if p])
-    secs["write"] = write_outputs(drawing, svg=args.svg, ps=args.ps, png=args.png, dpi=args.dpi)
-    secs["total"] = time.perf_counter() - t_start
-    stats["seconds"] = secs
-    if args.stats:
-        write_outputs(drawing, stats=args.stats, stats_data=stats)
+    temps = []                  # every output, the stats included, committed all or none
+    try:
+        t = time.perf_counter()
+        write_temporaries(drawing, temps, svg=args.svg, ps=args.ps, png=args.png, dpi=args.dpi)
+        secs["write"] = time.perf_counter() - t
+        secs["total"] = time.perf_counter() - t_start
+        stats["seconds"] = secs
+        if args.stats:
+            write_temporaries(None, temps, stats=args.stats, stats_data=stats)
+        commit_temporaries(temps)
+    finally:
+        discard_temporaries(temps)
     return stats
 
 
@@ -421,7 +408,8 @@ def main(argv=None):
             args = ap.parse_args(args_list)
         except SystemExit as e:           # --help
             return int(e.code or 0)
-        run(args, in_blender=in_blender)
+        with user_warnings():
+            run(args, in_blender=in_blender)
         return 0
     except TextArtError as e:
         print(f"textart: error: {_one_line(e)}", file=sys.stderr)

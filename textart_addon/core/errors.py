@@ -34,6 +34,17 @@ class InputError(TextArtError):
     """Bad options or wrong object types given to the engine."""
 
 
+class TextArtWarning(UserWarning):
+    """A warning meant for the user.  Repeats of one kind share a ``group`` (a sentence such as
+    "font 'X' has no glyph for these characters") and each names its ``item``; the batch CLI and
+    the Blender operators print one summary line per group instead of one line per warning."""
+
+    def __init__(self, message, group=None, item=None):
+        super().__init__(message)
+        self.group = group
+        self.item = item
+
+
 def as_float_array(values, what, error=None, copy=False):
     """``values`` as a float64 array; anything that is not numbers raises ``error`` (default
     :class:`GeometryError`) naming ``what``."""
@@ -46,4 +57,4 @@ def as_float_array(values, what, error=None, copy=False):
 
 
 __all__ = ["TextArtError", "GeometryError", "FontError", "LayoutError", "RenderError",
-           "OutputError", "InputError", "as_float_array"]
+           "OutputError", "InputError", "TextArtWarning", "as_float_array"]

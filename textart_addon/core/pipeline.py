@@ -30,6 +30,7 @@ DEFAULT_VIEW = (1.0, -2.0, 1.0)
 VISIBILITY_METHODS = ("zbuffer", "cycles", "bvh")
 BLENDER_DEPTH_RESOLUTION = 1000       # default pixels (larger side) of the Cycles / BVH depth map
 DEFAULT_LIGHT = (1.0, -1.0, 1.5)
+MAX_FRAMES = 100_000                  # --frames refuses more (a typo such as 1-99999999)
 
 
 @dataclass
@@ -226,26 +227,11 @@ def write_temporaries(drawing, temps, svg=None, ps=None, png=None, dpi=150, stat
     return temps
 
 
-def _umask_mode():
-    m = os.umask(0)
-    os.umask(m)
-    return 0o666 & ~m
-
-
 def commit_temporaries(temps):
-    """Rename every ``(tmp, path)`` of ``temps`` into place (normal file permissions)."""
-    from .writers import replace_into
-    mode = _umask_mode()
-    try:
-        for tmp, path in temps:
-            try:
-                os.chmod(tmp, mode)
-            except OSError:
-                pass
-            replace_into(tmp, path)
-    except OSError as e:
-        raise OutputError(f"cannot write output: {e.strerror or e}.") from None
-    temps.clear()
+    """Move every ``(tmp, path)`` of ``temps`` into place, all or nothing
+    (:func:`textart_addon.core.files.commit_all`: on failure every target is as it was)."""
+    from .files import commit_all
+    commit_all(temps)
 
 
 def discard_temporaries(temps):
@@ -299,10 +285,11 @@ def parse_frames(text):
             raise InputError(f"--frames step must be a positive integer, got {step}.")
         if b < a:
             raise InputError(f"--frames range {p!r} ends before it starts.")
-        out.extend(range(a, b + 1, step))
-    if len(out) > 100000:
-        raise InputError(f"--frames {text!r} asks for {len(out)} frames; that is too many.")
-    return list(dict.fromkeys(out))
+        out.append(range(a, b + 1, step))
+    n = sum(len(r) for r in out)              # counted before any list is made
+    if n > MAX_FRAMES:
+        raise InputError(f"--frames {text!r} asks for {n} frames; the limit is {MAX_FRAMES}.")
+    return list(dict.fromkeys(f for r in out for f in r))
 
 
 def frame_path(path, frame):

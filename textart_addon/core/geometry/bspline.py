@@ -22,15 +22,23 @@ __all__ = [
 ]
 
 
+def check_degree(degree, what="degree"):
+    """``degree`` as an int >= 1; anything else (a string, None, 2.5, True, NaN) raises
+    :class:`GeometryError` naming ``what``."""
+    import numbers
+    if isinstance(degree, bool) or not isinstance(degree, numbers.Real) or \
+            not float(degree).is_integer() or degree < 1:
+        raise GeometryError(f"{what} must be a positive integer, got {degree!r}")
+    return int(degree)
+
+
 def validate_knots(knots, degree, n_points, what="knot vector"):
     """Check a knot vector against a degree and a control-point count.
 
     Returns the knots as a float64 array ``(n_points + degree + 1,)``.
     Raises :class:`GeometryError` with a precise message on any problem.
     """
-    if int(degree) != degree or degree < 1:
-        raise GeometryError(f"degree must be a positive integer, got {degree!r}")
-    degree = int(degree)
+    degree = check_degree(degree)
     if n_points < degree + 1:
         raise GeometryError(
             f"a degree-{degree} B-spline needs at least {degree + 1} control points, got {n_points}")

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import GeometryError
+from .bspline import check_degree
 
 __all__ = ["insert_knot", "refine_knots", "insert_knot_surface", "bezier_segments",
            "bezier_patches", "PatchGrid", "patch_grid"]
@@ -25,9 +26,7 @@ __all__ = ["insert_knot", "refine_knots", "insert_knot_surface", "bezier_segment
 def _check(ctrl, knots, degree, what="curve"):
     P = np.asarray(ctrl, dtype=float)
     U = np.asarray(knots, dtype=float)
-    p = int(degree)
-    if p != degree or p < 1:
-        raise GeometryError(f"degree must be a positive integer, got {degree!r}")
+    p = check_degree(degree)
     if P.ndim < 1:
         raise GeometryError(f"{what} control points must be an array (n, ...), got a scalar")
     n = P.shape[0]

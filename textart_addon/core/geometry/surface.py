@@ -39,11 +39,8 @@ class NurbsSurface:
             bad = np.argwhere(~np.isfinite(P).all(axis=2))[0]
             raise GeometryError(
                 f"surface control point [{bad[0]}, {bad[1]}] is NaN or infinite")
-        for deg, what in ((degree_u, "degree_u"), (degree_v, "degree_v")):
-            if not float(deg).is_integer() or deg < 1:
-                raise GeometryError(f"{what} must be a positive integer, got {deg!r}")
-        self.degree_u = int(degree_u)
-        self.degree_v = int(degree_v)
+        self.degree_u = bspline.check_degree(degree_u, "degree_u")
+        self.degree_v = bspline.check_degree(degree_v, "degree_v")
         self.knots_u = bspline.validate_knots(knots_u, self.degree_u, nu, "knots_u")
         self.knots_v = bspline.validate_knots(knots_v, self.degree_v, nv, "knots_v")
         if weights is None:

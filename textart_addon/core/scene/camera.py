@@ -31,6 +31,9 @@ PAGE_SIZES = {
 }
 
 
+MIN_PAGE_MM, MAX_PAGE_MM = 1.0, 10_000.0      # page sides in mm
+
+
 def page_size(page) -> tuple[float, float]:
     """Page size in mm from a name (``'A4'``, ``'a3-landscape'``, ``'Letter'``…) or a ``(w, h)`` tuple.
 
@@ -53,6 +56,9 @@ def page_size(page) -> tuple[float, float]:
         raise RenderError(f"page size must be a name or (width_mm, height_mm), got {page!r}.") from None
     if not (np.isfinite(w) and np.isfinite(h) and w > 0 and h > 0):
         raise RenderError(f"page size must be positive and finite, got ({w}, {h}) mm.")
+    if not (MIN_PAGE_MM <= w <= MAX_PAGE_MM and MIN_PAGE_MM <= h <= MAX_PAGE_MM):
+        raise RenderError(f"page size ({w:g}, {h:g}) mm is outside {MIN_PAGE_MM:g}..{MAX_PAGE_MM:g} mm "
+                          f"per side (a 10 m plotter roll is the largest page).")
     return (w, h)
 
 

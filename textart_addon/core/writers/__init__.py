@@ -9,11 +9,24 @@ from __future__ import annotations
 
 import io
 import os
+import re
 import tempfile
 
 import numpy as np
 
 from ..errors import OutputError
+from ..files import is_special  # noqa: F401  (re-exported)
+
+
+_NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\x7f\ud800-\udfff\ufffe\uffff]")
+
+
+def clean_name(name, line=False):
+    """``name`` (an object, layer or title string) safe for every writer: characters XML 1.0
+    forbids (control characters, lone surrogates, U+FFFE/FFFF) become U+FFFD; with ``line``,
+    line breaks become spaces too (PostScript comments end at a newline)."""
+    s = _NOT_XML.sub("\ufffd", str(name))
+    return " ".join(s.splitlines()) if line else s
 
 
 def fmt(x, nd=4):
@@ -172,15 +185,6 @@ def check_path(path):
     if not os.access(d, os.W_OK):
         raise OutputError(f"cannot write {p}: directory {d} is not writable.")
     return p
-
-
-def is_special(path):
-    """True when ``path`` exists and is not a regular file (a device such as /dev/stdout or
-    /dev/null, a FIFO): it must be written into, never replaced by a renamed temporary file."""
-    try:
-        return os.path.exists(path) and not os.path.isfile(path)
-    except (OSError, ValueError):
-        return False
 
 
 def temp_dir_for(path):

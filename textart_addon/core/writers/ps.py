@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from . import PathItems
+from . import PathItems, clean_name
 from . import fmt
 from . import fmt_many
 from . import outline_items
@@ -57,7 +57,7 @@ def ps_bytes(drawing, eps=False, packed=None):
     blo, bhi = lo * PT_PER_MM, hi * PT_PER_MM
     L = ["%!PS-Adobe-3.0 EPSF-3.0" if eps else "%!PS-Adobe-3.0",
          "%%Creator: TextArt",
-         f"%%Title: {drawing.title}",
+         f"%%Title: {clean_name(drawing.title, line=True)}",
          f"%%BoundingBox: {math.floor(blo[0])} {math.floor(blo[1])} {math.ceil(bhi[0])} {math.ceil(bhi[1])}",
          f"%%HiResBoundingBox: {fmt(blo[0], 3)} {fmt(blo[1], 3)} {fmt(bhi[0], 3)} {fmt(bhi[1], 3)}",
          "%%LanguageLevel: 2",
@@ -89,7 +89,7 @@ def ps_bytes(drawing, eps=False, packed=None):
     for k, name in enumerate(P.layer_names):
         sel = np.flatnonzero(P.layer[order] == k)
         if sel.size:
-            items.add(int(sel[0]), -1, 0, 0, False, True, [f"% layer: {name.replace(chr(10), ' ')}\n"], [""])
+            items.add(int(sel[0]), -1, 0, 0, False, True, [f"% layer: {clean_name(name, line=True)}\n"], [""])
     cst = ~var
     cnt = np.diff(P.start)
     fi = np.flatnonzero(P.has_fill)                  # fill pass (constant and variable width)

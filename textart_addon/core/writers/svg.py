@@ -9,7 +9,7 @@ from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 
-from . import (PathItems, fmt, fmt_many, hex_color, hex_colors, outline_items, render_items,
+from . import (PathItems, clean_name, fmt, fmt_many, hex_color, hex_colors, outline_items, render_items,
                stroke_outline, write_text_atomic)
 
 
@@ -70,7 +70,7 @@ def svg_bytes(drawing, packed=None):
              f'<svg xmlns="http://www.w3.org/2000/svg" '
              f'xmlns:inkscape="http://www.inkscape.org/namespaces/inkscape" '
              f'version="1.1" width="{fmt(w)}mm" height="{fmt(h)}mm" viewBox="0 0 {fmt(w)} {fmt(h)}">',
-             f"<title>{escape(drawing.title)}</title>"]
+             f"<title>{escape(clean_name(drawing.title))}</title>"]
     if drawing.background is not None:
         lines.append(f'<rect id="background" x="0" y="0" width="{fmt(w)}" height="{fmt(h)}" '
                      f'fill="{hex_color(drawing.background)}" stroke="none"/>')
@@ -96,7 +96,7 @@ def svg_bytes(drawing, packed=None):
         if not sel.size:
             continue
         items.add(int(sel[0]), -3, 0, 0, False, True,
-                  [f'<g id="layer{k + 1}" inkscape:groupmode="layer" inkscape:label={quoteattr(name)} '
+                  [f'<g id="layer{k + 1}" inkscape:groupmode="layer" inkscape:label={quoteattr(clean_name(name))} '
                    f'stroke-linecap="round" stroke-linejoin="round">\n'], [""])
         items.add(int(sel[-1]), 1 << 41, 0, 0, False, True, [""], ["</g>\n"])
         subs = np.unique(src_sorted[sel])
@@ -107,7 +107,7 @@ def svg_bytes(drawing, packed=None):
             ss = sel[src_sorted[sel] == j]
             items.add(int(ss[0]), -2, 0, 0, False, True,
                       [f'<g id="layer{k + 1}-{j + 1}" inkscape:groupmode="layer" '
-                       f'inkscape:label={quoteattr(sname)}>\n'], [""])
+                       f'inkscape:label={quoteattr(clean_name(sname))}>\n'], [""])
             items.add(int(ss[-1]), 1 << 40, 0, 0, False, True, [""], ["</g>\n"])
     # constant width: stroked (with or without fill), or fill only
     cst = ~var

@@ -21,7 +21,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ...errors import FontError
+from ...errors import FontError, TextArtWarning
 
 _MAX_MISSING_WARNINGS = 5      # distinct missing characters warned about one by one
 FONTS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fonts")
@@ -360,12 +360,15 @@ class Font:
             if char not in self._warned:
                 self._warned.add(char)
                 n = len(self._warned)
+                group = f"font {self.name!r} has no glyph for these characters (drawn as .notdef)"
                 if n <= _MAX_MISSING_WARNINGS:
-                    warnings.warn(f"Font {self.name!r} has no glyph for {char!r} (U+{cp:04X}); "
-                                  f"drawing .notdef instead.", stacklevel=2)
+                    warnings.warn(TextArtWarning(f"Font {self.name!r} has no glyph for {char!r} "
+                                                 f"(U+{cp:04X}); drawing .notdef instead.",
+                                                 group, f"{char!r} U+{cp:04X}"), stacklevel=2)
                 elif n == _MAX_MISSING_WARNINGS + 1:     # CJK text in a Latin font: one line, not thousands
-                    warnings.warn(f"Font {self.name!r} lacks more glyphs; they are drawn as .notdef "
-                                  f"without further warnings (Font.missing lists them).", stacklevel=2)
+                    warnings.warn(TextArtWarning(f"Font {self.name!r} lacks more glyphs; they are drawn "
+                                                 f"as .notdef without further warnings (Font.missing "
+                                                 f"lists them).", group, "more"), stacklevel=2)
             return ".notdef"
         return name
 
