@@ -411,9 +411,13 @@ def scene_from_context(context=None, objects=None, light_obj=None, view=None, li
     view_layer = getattr(context, "view_layer", None)
     if objects is None:
         objects = [o for o in bscene.objects if o.type == 'SURFACE' and _visible(o, view_layer)]
-    surfaces, names, sources = surfaces_from_objects(objects, depsgraph, report=report)
+    skipped = []                         # broken splines (NaN points, Blender's empty cases)
+    surfaces, names, sources = surfaces_from_objects(objects, depsgraph, report=skipped)
+    for name, reason in skipped:
+        _report(report, name, reason)
     if not surfaces:
-        raise InputError("there is no drawable NURBS surface object to draw")
+        raise InputError("there is no drawable NURBS surface object to draw"
+                         + (f" ({skipped[0][0]}: {skipped[0][1]})" if skipped else ""))
     if page is None:
         page = page_size_for(bscene)
     elif view is None:
@@ -422,7 +426,9 @@ def scene_from_context(context=None, objects=None, light_obj=None, view=None, li
         camera = Camera.from_view(surfaces, np.asarray(view, dtype=float), ortho=ortho, page=page)
     else:
         camera = camera_from_object(bscene.camera, depsgraph, bscene, page=page)
-    warnings = []
+    said = {name.split("[")[0] for name, reason in skipped if "no drawable" not in reason}
+    warnings = [f"{name}: {reason}" for name, reason in skipped      # other object types are not news
+                if not reason.startswith("skipped: a ") and not ("no drawable" in reason and name in said)]
     if light is not None:
         d = np.asarray(light, dtype=float)
         lights = [Light(kind="directional", direction=d / np.linalg.norm(d))]

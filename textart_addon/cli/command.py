@@ -14,7 +14,7 @@ import numpy as np
 
 from ..core.errors import TextArtError, InputError
 from .inputs import check_files
-from .report import user_warnings
+from .report import quiet_stdout, user_warnings
 from ..core.pipeline import (STYLES, VISIBILITY_METHODS, BLENDER_DEPTH_RESOLUTION, style_function,
                              style_options, build_scene, render, add_outline, write_outputs,
                              write_temporaries, commit_temporaries, discard_temporaries,
@@ -222,7 +222,8 @@ def run(args, in_blender=False):
     if args.resolution is not None:
         options.setdefault("zbuffer_resolution", args.resolution)
     if blend_mode:
-        return _run_blend(args, style, text, options, frames, t_start)
+        with quiet_stdout():               # Blender's C code logs to fd 1
+            return _run_blend(args, style, text, options, frames, t_start)
     t = time.perf_counter()
     scene = build_scene(model=args.model, view=args.view, light=args.light, ortho=args.ortho,
                         page=args.page, width=args.width, height=args.height, margin_mm=args.margin)

@@ -54,3 +54,32 @@ def user_warnings(stream=None):
         finally:
             for line in summary_lines(records):
                 print(line, file=stream or sys.stderr)
+
+
+@contextlib.contextmanager
+def quiet_stdout():
+    """Keep Blender's own log lines ("Read blend: …", "Saved: '…'", render progress), which its C
+    code writes to file descriptor 1, off standard output for the duration of the block
+    (``TEXTART_DEBUG=1`` keeps them).  Python's ``sys.stdout`` is redirected with it."""
+    import os
+    if os.environ.get("TEXTART_DEBUG"):
+        yield
+        return
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+    except (OSError, ValueError, AttributeError):
+        yield
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        try:
+            sys.stdout.flush()
+        except (OSError, ValueError):
+            pass
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
