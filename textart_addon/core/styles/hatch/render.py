@@ -71,6 +71,7 @@ from __future__ import annotations
 
 import fnmatch
 import time
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -632,10 +633,37 @@ def _emit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol, *, cubic=False, tap
     vertices/nodes are at most ``width_step`` apart in width mode.  Splitting a cubic (exact de
     Casteljau) or adding a vertex on a chord does not change the drawn path, so the bound holds.
 
-    Returns ``(points (N, 2), counts (R,), widths, run_cs (R,), bound)`` or None; ``widths`` is
-    None, a flat per-vertex array or a per-stroke list (None = constant ``line_width``)."""
+    Stages: :func:`_fit_runs` (cubics), :func:`_subdivide` (vertices / nodes per cubic),
+    :func:`_node_geometry` (nodes, arc lengths), :func:`_node_widths`, :func:`_taper_vertices`
+    (polyline ramp ends), :func:`_stroke_points` (with their exact 3D points) and
+    :func:`_stroke_widths`.
+
+    Returns ``(points (N, 2), counts (R,), widths, run_cs (R,), bound, points3d (N, 3))`` or
+    None; ``widths`` is None, a flat per-vertex array or a per-stroke list (None = constant
+    ``line_width``); ``points3d``: the exact surface point of every vertex / cubic node (cubic
+    inner control points: the 3D Hermite cubic's at the same parameters)."""
+    f = _fit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol if cubic else 0.5 * tol)
+    if f is None:
+        return None
+    f.cubic, f.taper, f.tol = cubic, taper, tol
+    _subdivide(f, width_step if width_fn is not None else None)
+    _node_geometry(f)
+    base = _node_widths(f, cov, width_fn, curve_noise)
+    base = _taper_vertices(f, base)
+    pts, p3 = _stroke_points(f, cov)
+    widths = _stroke_widths(f, base, line_width)
+    fcub = np.flatnonzero(np.concatenate([[True], f.crun[1:] != f.crun[:-1]]))
+    run_cs = f.g_cs[f.pi[fcub]]
+    return pts, f.counts, widths, run_cs, f.bound, p3
+
+
+def _fit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol):
+    """Hermite cubics ``cub (K, 4, 2)`` fitted within ``tol`` to the visible intervals, point-like
+    runs (poles) dropped.  Returns a namespace: ``cub``, ``pi`` (interval of each cubic),
+    ``sr (K, 2)`` (its share of the interval), ``eb (K,)`` error bounds, ``crun (K,)`` run,
+    ``len_c (K,)`` lengths, ``ts, te (R,)`` taper flags and the intervals; or None."""
     H = bz.segment(cov.cs_cp[g_cs], g_lo, g_hi)                     # (G, r+1, 4) exact
-    fit = cubic_approximation(H, tol if cubic else 0.5 * tol, projection=M)
+    fit = cubic_approximation(H, tol, projection=M)
     cub, pi, sr = fit.cubics, fit.piece_index, fit.s_range
     eb = fit.error_bound
     crun = g_run[pi]
@@ -650,43 +678,64 @@ def _emit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol, *, cubic=False, tap
         crun = newid[crun]
         ts, te = ts[keep_run], te[keep_run]
         R = ts.size
-    K = cub.shape[0]
-    if K == 0:
+    if cub.shape[0] == 0:
         return None
-    # ---- sub-division counts per cubic
-    if cubic:
+    return SimpleNamespace(cub=cub, pi=pi, sr=sr, eb=eb, crun=crun, len_c=len_c, ts=ts, te=te,
+                           R=R, g_cs=g_cs, g_lo=g_lo, g_hi=g_hi)
+
+
+def _subdivide(f, width_step):
+    """Sub-pieces of the cubics: ``f.cid`` (cubic of each) and ``f.u0`` (its start parameter),
+    and the guaranteed ``f.bound``.  Polylines: ``ceil(sqrt(1.5 max‖Δ²P‖ / tol))`` equal steps
+    (at most ``width_step`` mm apart in width mode); cubics stay whole, plus nodes every taper/4
+    of arc in the taper ramps (splitting a cubic is exact)."""
+    cub, eb, K = f.cub, f.eb, f.cub.shape[0]
+    if f.cubic:
         m = np.ones(K, dtype=np.intp)
-        bound = float(eb.max())
+        f.bound = float(eb.max())
     else:
         d2 = np.linalg.norm(np.diff(cub, 2, axis=1), axis=2).max(axis=1)
-        m = np.maximum(1, np.ceil(np.sqrt(1.5 * d2 / tol))).astype(np.intp)
-        bound = float((eb + 0.75 * d2 / m ** 2).max())
-    if width_fn is not None:
-        m = np.maximum(m, np.ceil(len_c / width_step).astype(np.intp))
-    tapered = taper > 0 and bool(ts.any() or te.any())
+        m = np.maximum(1, np.ceil(np.sqrt(1.5 * d2 / f.tol))).astype(np.intp)
+        f.bound = float((eb + 0.75 * d2 / m ** 2).max())
+    if width_step is not None:
+        m = np.maximum(m, np.ceil(f.len_c / width_step).astype(np.intp))
+    f.tapered = f.taper > 0 and bool(f.ts.any() or f.te.any())
     m = np.minimum(m, 10000)
     cid = np.repeat(np.arange(K), m)
     first = np.cumsum(m) - m
     u0 = (np.arange(cid.size) - first[cid]) / m[cid]
-    if cubic and tapered:
-        # extra cubic nodes in the ramps (every taper/4 of arc, the last where the ramp ends):
-        # splitting a cubic is exact, so the bound holds; arc fraction ~ parameter in a cubic
-        c_s, L = _run_cumlen(len_c, crun, R)
-        Lc = L[crun]
-        ramp = np.minimum(taper, np.where(ts & te, 0.5 * L, L))[crun]
-        ec, eu = [], []
-        for k in (1, 2, 3, 4):
-            for on, arc in ((ts[crun], 0.25 * k * ramp - c_s), (te[crun], Lc - 0.25 * k * ramp - c_s)):
-                sel = on & (arc > 1e-9) & (arc < len_c - 1e-9)
-                ec.append(np.flatnonzero(sel))
-                eu.append(arc[sel] / len_c[sel])
-        bc = np.concatenate([cid] + ec)
-        bu = np.concatenate([u0] + eu)
-        o_ = np.lexsort((bu, bc))
-        bc, bu = bc[o_], bu[o_]
-        dup = np.zeros(bc.size, dtype=bool)
-        dup[1:] = (bc[1:] == bc[:-1]) & (bu[1:] - bu[:-1] < 1e-9)
-        cid, u0 = bc[~dup], bu[~dup]
+    if f.cubic and f.tapered:
+        cid, u0 = _ramp_nodes(f, cid, u0)
+    f.cid, f.u0 = cid, u0
+
+
+def _ramp_nodes(f, cid, u0):
+    """Extra cubic nodes in the taper ramps (every taper/4 of arc, the last where the ramp
+    ends; arc fraction ~ parameter in a cubic): ``(cid, u0)`` with them, sorted, no duplicates."""
+    taper, ts, te, crun, len_c = f.taper, f.ts, f.te, f.crun, f.len_c
+    c_s, L = _run_cumlen(len_c, crun, f.R)
+    Lc = L[crun]
+    ramp = np.minimum(taper, np.where(ts & te, 0.5 * L, L))[crun]
+    ec, eu = [], []
+    for k in (1, 2, 3, 4):
+        for on, arc in ((ts[crun], 0.25 * k * ramp - c_s), (te[crun], Lc - 0.25 * k * ramp - c_s)):
+            sel = on & (arc > 1e-9) & (arc < len_c - 1e-9)
+            ec.append(np.flatnonzero(sel))
+            eu.append(arc[sel] / len_c[sel])
+    bc = np.concatenate([cid] + ec)
+    bu = np.concatenate([u0] + eu)
+    o_ = np.lexsort((bu, bc))
+    bc, bu = bc[o_], bu[o_]
+    dup = np.zeros(bc.size, dtype=bool)
+    dup[1:] = (bc[1:] == bc[:-1]) & (bu[1:] - bu[:-1] < 1e-9)
+    return bc[~dup], bu[~dup]
+
+
+def _node_geometry(f):
+    """Nodes (``f.nodes (V, 2)`` page points, ``f.node_c`` cubic, ``f.node_u`` its parameter,
+    ``f.node_run``, ``f.node_s`` arc length along the run), sub-pieces (``f.sub`` cubics, cubic
+    output), ``f.L (R,)`` run lengths, ``f.nsub (R,)`` and ``f.counts (R,)`` points per stroke."""
+    cid, u0, cub, crun, R = f.cid, f.u0, f.cub, f.crun, f.R
     nxt_same = np.zeros(cid.size, dtype=bool)
     nxt_same[:-1] = cid[1:] == cid[:-1]
     u1 = np.where(nxt_same, np.roll(u0, -1), 1.0)
@@ -694,75 +743,128 @@ def _emit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol, *, cubic=False, tap
     lastsub = np.ones(cid.size, dtype=bool)
     lastsub[:-1] = sub_run[1:] != sub_run[:-1]
     pos_end = np.flatnonzero(lastsub) + 1
-    node_c = np.insert(cid, pos_end, cid[lastsub])
-    node_u = np.insert(u0, pos_end, 1.0)
-    node_run = np.insert(sub_run, pos_end, sub_run[lastsub])
-    nodes = bz.de_casteljau(cub[node_c], node_u)                     # (V, 2)
-    nsub = np.bincount(sub_run, minlength=R)
-    if cubic:
-        sub = bz.segment(cub[cid], u0, u1) if cid.size != K else cub
-        seg_len = _poly_len(sub)
+    f.node_c = np.insert(cid, pos_end, cid[lastsub])
+    f.node_u = np.insert(u0, pos_end, 1.0)
+    f.u1 = u1
+    f.node_run = np.insert(sub_run, pos_end, sub_run[lastsub])
+    f.nodes = bz.de_casteljau(cub[f.node_c], f.node_u)                 # (V, 2)
+    f.nsub = np.bincount(sub_run, minlength=R)
+    f.sub_run = sub_run
+    if f.cubic:
+        f.sub = bz.segment(cub[cid], u0, u1) if cid.size != cub.shape[0] else cub
+        seg_len = _poly_len(f.sub)
     else:
-        nxt = np.arange(cid.size) + np.repeat(np.arange(R), nsub) + 1   # node after each sub
-        seg_len = np.linalg.norm(nodes[nxt] - nodes[nxt - 1], axis=1)
-    s_start, L = _run_cumlen(seg_len, sub_run, R)
-    node_s = np.insert(s_start, pos_end, L[sub_run[lastsub]])
-    # ---- base widths at the exact surface points of the nodes
-    base = None
-    if width_fn is not None:
-        p = pi[node_c]
-        sp = sr[node_c, 0] + (sr[node_c, 1] - sr[node_c, 0]) * node_u
-        tt = g_lo[p] + (g_hi[p] - g_lo[p]) * sp
-        cs = g_cs[p]
-        X, N = cov.points_normals(cs, tt)
-        base = width_fn(X, N, cov.curve_surf[cov.cs_curve[cs]]) * curve_noise[cov.cs_curve[cs]]
-    counts = nsub * (3 if cubic else 1) + 1
-    if not cubic and tapered:
-        # a vertex where each ramp ends (on the chord: the polyline is unchanged)
-        half = np.where(ts & te, 0.5 * L, L)
-        ramp = np.minimum(taper, half)
-        tg_run = np.concatenate([np.flatnonzero(ts), np.flatnonzero(te & ~(ts & (2 * taper >= L)))])
-        tg_s = np.concatenate([ramp[ts], (L - ramp)[te & ~(ts & (2 * taper >= L))]])
-        ok = (tg_s > 1e-9) & (tg_s < L[tg_run] - 1e-9)
-        tg_run, tg_s = tg_run[ok], tg_s[ok]
-        off = np.concatenate([[0.0], np.cumsum(L + 1.0)[:-1]])
-        Sg = node_s + off[node_run]
-        tg = tg_s + off[tg_run]
-        o_ = np.argsort(tg, kind="stable")
-        tg, tg_run, tg_s = tg[o_], tg_run[o_], tg_s[o_]
-        jj = np.searchsorted(Sg, tg, side="left")
-        ok = np.abs(Sg[jj] - tg) > 1e-9
-        jj, tg, tg_run, tg_s = jj[ok], tg[ok], tg_run[ok], tg_s[ok]
-        if jj.size:
-            f = ((tg - Sg[jj - 1]) / (Sg[jj] - Sg[jj - 1]))[:, None]
-            nodes = np.insert(nodes, jj, nodes[jj - 1] + f * (nodes[jj] - nodes[jj - 1]), axis=0)
-            if base is not None:
-                base = np.insert(base, jj, base[jj - 1] + f[:, 0] * (base[jj] - base[jj - 1]))
-            node_s = np.insert(node_s, jj, tg_s)
-            node_run = np.insert(node_run, jj, tg_run)
-            counts = counts + np.bincount(tg_run, minlength=R)
-    # ---- stroke points
-    if cubic:
-        flat = sub[:, 1:].reshape(-1, 2)
-        fsub = np.flatnonzero(np.concatenate([[True], sub_run[1:] != sub_run[:-1]]))
-        pts = np.insert(flat, 3 * fsub, sub[fsub, 0], axis=0)
-    else:
-        pts = nodes
-    # ---- widths
-    widths = None
-    nstart = np.concatenate([[0], np.cumsum(nsub + 1 if cubic else counts)])
-    if tapered:
-        fac = _taper_factor(node_s, L[node_run], ts[node_run], te[node_run], taper)
+        nxt = np.arange(cid.size) + np.repeat(np.arange(R), f.nsub) + 1   # node after each sub
+        seg_len = np.linalg.norm(f.nodes[nxt] - f.nodes[nxt - 1], axis=1)
+    s_start, f.L = _run_cumlen(seg_len, sub_run, R)
+    f.node_s = np.insert(s_start, pos_end, f.L[sub_run[lastsub]])
+    f.counts = f.nsub * (3 if f.cubic else 1) + 1
+    f.node_cs, f.node_t = _curve_param(f, f.node_c, f.node_u)     # exact curve parameters
+
+
+def _node_widths(f, cov, width_fn, curve_noise):
+    """Width-mode base widths ``(V,)`` at the exact surface points of the nodes, or None."""
+    if width_fn is None:
+        return None
+    X, N = cov.points_normals(f.node_cs, f.node_t)
+    curve = cov.cs_curve[f.node_cs]
+    return width_fn(X, N, cov.curve_surf[curve]) * curve_noise[curve]
+
+
+def _taper_vertices(f, base):
+    """Polylines with tapers: a vertex where each ramp ends (on the chord: the polyline is
+    unchanged; its curve parameter interpolated between the chord's).  Updates the node arrays
+    and counts; returns ``base`` with the new vertices' widths interpolated."""
+    if f.cubic or not f.tapered:
+        return base
+    ts, te, L, taper, R = f.ts, f.te, f.L, f.taper, f.R
+    half = np.where(ts & te, 0.5 * L, L)
+    ramp = np.minimum(taper, half)
+    tg_run = np.concatenate([np.flatnonzero(ts), np.flatnonzero(te & ~(ts & (2 * taper >= L)))])
+    tg_s = np.concatenate([ramp[ts], (L - ramp)[te & ~(ts & (2 * taper >= L))]])
+    ok = (tg_s > 1e-9) & (tg_s < L[tg_run] - 1e-9)
+    tg_run, tg_s = tg_run[ok], tg_s[ok]
+    off = np.concatenate([[0.0], np.cumsum(L + 1.0)[:-1]])
+    Sg = f.node_s + off[f.node_run]
+    tg = tg_s + off[tg_run]
+    o_ = np.argsort(tg, kind="stable")
+    tg, tg_run, tg_s = tg[o_], tg_run[o_], tg_s[o_]
+    jj = np.searchsorted(Sg, tg, side="left")
+    ok = np.abs(Sg[jj] - tg) > 1e-9
+    jj, tg, tg_run, tg_s = jj[ok], tg[ok], tg_run[ok], tg_s[ok]
+    if jj.size:
+        fr = ((tg - Sg[jj - 1]) / (Sg[jj] - Sg[jj - 1]))[:, None]
+        nodes = f.nodes
+        f.nodes = np.insert(nodes, jj, nodes[jj - 1] + fr * (nodes[jj] - nodes[jj - 1]), axis=0)
+        if base is not None:
+            base = np.insert(base, jj, base[jj - 1] + fr[:, 0] * (base[jj] - base[jj - 1]))
+        # the chord's two ends lie on one run, so on one curve: interpolate within a segment
+        # when both ends are on the same one, else take the nearer end's segment
+        cs0, cs1 = f.node_cs[jj - 1], f.node_cs[jj]
+        t0, t1 = f.node_t[jj - 1], f.node_t[jj]
+        same = cs0 == cs1
+        t_new = np.where(same, t0 + fr[:, 0] * (t1 - t0),
+                         np.where(fr[:, 0] < 0.5, t0, t1))
+        cs_new = np.where(same | (fr[:, 0] < 0.5), cs0, cs1)
+        f.node_t = np.insert(f.node_t, jj, t_new)
+        f.node_cs = np.insert(f.node_cs, jj, cs_new)
+        f.node_s = np.insert(f.node_s, jj, tg_s)
+        f.node_run = np.insert(f.node_run, jj, tg_run)
+        f.counts = f.counts + np.bincount(tg_run, minlength=R)
+    return base
+
+
+def _stroke_points(f, cov):
+    """Stroke points ``(N, 2)`` (polyline vertices, or cubic chains ``3k+1`` per stroke) and
+    their 3D points ``(N, 3)``: the exact surface point at every vertex / node; a cubic's inner
+    control points are those of the 3D Hermite cubic over the same parameter span."""
+    if not f.cubic:
+        X = cov.eval_cs(f.node_cs, f.node_t)
+        return f.nodes, X[:, :3] / X[:, 3:4]
+    sub, sub_run = f.sub, f.sub_run
+    flat = sub[:, 1:].reshape(-1, 2)
+    fsub = np.flatnonzero(np.concatenate([[True], sub_run[1:] != sub_run[:-1]]))
+    pts = np.insert(flat, 3 * fsub, sub[fsub, 0], axis=0)
+    cs, ta = _curve_param(f, f.cid, f.u0)
+    _, tb = _curve_param(f, f.cid, f.u1)
+    Xa, Ta = _world_tangent(cov, cs, ta)
+    Xb, Tb = _world_tangent(cov, cs, tb)
+    h = ((tb - ta) / 3.0)[:, None]
+    inner = np.stack([Xa + Ta * h, Xb - Tb * h, Xb], axis=1).reshape(-1, 3)
+    p3 = np.insert(inner, 3 * fsub, Xa[fsub], axis=0)
+    return pts, p3
+
+
+def _curve_param(f, c, u):
+    """Segment ``cs`` and its parameter ``t`` of the exact curve at parameter ``u`` of cubic ``c``."""
+    p = f.pi[c]
+    sp = f.sr[c, 0] + (f.sr[c, 1] - f.sr[c, 0]) * u
+    return f.g_cs[p], f.g_lo[p] + (f.g_hi[p] - f.g_lo[p]) * sp
+
+
+def _world_tangent(cov, cs, t):
+    """World points ``(K, 3)`` and derivatives ``dX/dt (K, 3)`` of curve segments at ``t``."""
+    H = cov.eval_cs(cs, t)
+    dH = cov.eval_cs_deriv(cs, t)
+    X = H[:, :3] / H[:, 3:4]
+    return X, (dH[:, :3] - X * dH[:, 3:4]) / H[:, 3:4]
+
+
+def _stroke_widths(f, base, line_width):
+    """Per-vertex widths with the taper ramps: None (constant ``line_width``), a flat array
+    (polyline width mode) or a per-stroke list (cubic nodes; tapered strokes only)."""
+    R, cubic = f.R, f.cubic
+    nstart = np.concatenate([[0], np.cumsum(f.nsub + 1 if cubic else f.counts)])
+    if f.tapered:
+        fac = _taper_factor(f.node_s, f.L[f.node_run], f.ts[f.node_run], f.te[f.node_run], f.taper)
     if base is not None:
-        w = base * fac if tapered else base
-        widths = w if not cubic else np.split(w, nstart[1:-1])
-    elif tapered:
+        w = base * fac if f.tapered else base
+        return w if not cubic else np.split(w, nstart[1:-1])
+    if f.tapered:
         w = line_width * fac
-        tap = ts | te
-        widths = [w[nstart[i]:nstart[i + 1]] if tap[i] else None for i in range(R)]
-    fcub = np.flatnonzero(np.concatenate([[True], crun[1:] != crun[:-1]]))
-    run_cs = g_cs[pi[fcub]]
-    return pts, counts, widths, run_cs, bound
+        tap = f.ts | f.te
+        return [w[nstart[i]:nstart[i + 1]] if tap[i] else None for i in range(R)]
+    return None
 
 
 # ----------------------------------------------------------------------------- entry point
@@ -770,7 +872,8 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
                  progress=None, **options):
     """Hatch ``scene`` (paper 001) -> ``(Drawing, stats)``; options: see the module docstring.
 
-    stats: ``strokes``, ``curves`` (distinct drawn isocurves), ``pieces`` (partial-curve pieces
+    stats: ``strokes``, ``curves`` (distinct isocurves of the coverage, hidden ones too),
+    ``drawn_curves`` (distinct isocurves with at least one visible stroke), ``pieces`` (partial-curve pieces
     before visibility), ``levels``, ``pairs``, ``seconds`` per stage."""
     t_all = time.perf_counter()
     sec = {}
@@ -801,6 +904,7 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
     max_w = float(o["max_width"]) if o["max_width"] is not None else 1.1 * xi * Lp * 0.5
     n_strokes = 0
     n_curves = 0
+    n_drawn = 0
     n_pieces = 0
     levels = 0
     pairs = 0
@@ -845,7 +949,7 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
         if out is None:
             tout += time.perf_counter() - t0
             continue
-        pts, counts, widths, run_cs, bound = out
+        pts, counts, widths, run_cs, bound, p3 = out
         bound_max = max(bound_max, bound)
         if o["wobble"] > 0:
             starts = np.concatenate([[0], np.cumsum(counts)])
@@ -857,8 +961,9 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
         surf_idx = [cov.surfaces[k].index for k in cov.curve_surf[cov.cs_curve[run_cs]]]
         drawing.add_many(pts, counts, kind=o["output"], width=float(o["line_width"]),
                          widths=widths, color=o["color"], layer=o["layer"],
-                         source=[names[i] for i in surf_idx], style="hatch")
+                         source=[names[i] for i in surf_idx], style="hatch", points3d=p3)
         n_strokes += int(counts.size)
+        n_drawn += int(np.unique(cov.cs_curve[run_cs]).size)
         n_tapered += int(ts.sum() + te.sum()) if float(o["taper_mm"]) > 0 else 0
         tout += time.perf_counter() - t0
     sec["sampling"] = tsamp
@@ -867,7 +972,7 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
     sec["total"] = time.perf_counter() - t_all
     if progress is not None:
         progress(1.0, "done")
-    stats = {"strokes": n_strokes, "curves": n_curves, "pieces": n_pieces, "levels": levels,
+    stats = {"strokes": n_strokes, "curves": n_curves, "drawn_curves": n_drawn, "pieces": n_pieces, "levels": levels,
              "pairs": pairs, "density": xi, "error_bound": bound_max, "tapered_ends": n_tapered,
              "seconds": sec}
     drawing.meta["hatch"] = stats
