@@ -282,7 +282,7 @@ def test_output_within_tolerance_of_exact_projected_isocurve(name, output, tol):
     for cov in covs:
         smp = _sample_pieces(cov, M, tol, 0.8)
         g_run, g_cs, g_lo, g_hi, _, ts, te = _visible_runs(cov, M, smp, dm, o)
-        pts, counts, _, _, bound = _emit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol,
+        pts, counts, _, _, bound, _ = _emit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol,
                                               cubic=output == "cubic")
         assert bound <= tol
         mine.append(pts)
@@ -344,7 +344,7 @@ def test_taper_only_at_zero_set_ends(output):
         np.testing.assert_array_equal(te, ~at_v1)
         lvl0 = cov.curve_level[cov.cs_curve[g_cs[fi]]] == 0
         assert not (ts[lvl0].any() or te[lvl0].any())          # boundary curves: never
-        pts, counts, widths, _, _ = _emit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, 0.05,
+        pts, counts, widths, _, _, _ = _emit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, 0.05,
                                                cubic=output == "cubic", taper=taper, line_width=lw)
         starts = np.r_[0, np.cumsum(counts)]
         assert len(widths) == counts.size == ts.size
@@ -506,3 +506,30 @@ def test_absurd_density_is_refused_up_front():
     sc = _scene("sphere")
     with pytest.raises(InputError, match=r"would need about .* iso-curves, more than the limit"):
         render_hatch(sc, density=1e-6)
+
+
+@pytest.mark.parametrize("output", ["polyline", "cubic"])
+def test_hatch_strokes_carry_exact_3d_points_on_the_sphere(output):
+    """Issue 11 item 2: every hatch stroke carries its 3D points on the surface (vertices /
+    cubic nodes exact; a cubic chain's 3D control points sampled like the page ones stay on it)."""
+    import numpy as np
+    from textart_addon.core.pipeline import build_scene
+    from textart_addon.core.styles.hatch.render import render_hatch
+    worst = 0.0
+    for view in [(1, -1.5, 0.8), (0, 0, 1), (-1, 2, -0.5)]:
+        sc = build_scene(model="sphere", view=view)
+        d, st = render_hatch(sc, density=0.006, output=output)
+        assert 0 < st["drawn_curves"] <= st["curves"]
+        for s in d.strokes:
+            Q = s.points3d
+            assert Q is not None and Q.shape == (len(s.page), 3)
+            if output == "cubic":
+                k = (len(Q) - 1) // 3
+                C3 = np.stack([Q[0:3 * k:3], Q[1::3][:k], Q[2::3][:k], Q[3::3][:k]], 1)
+                t = np.linspace(0, 1, 9)[:, None]
+                B = np.concatenate([(1 - t) ** 3, 3 * t * (1 - t) ** 2, 3 * t ** 2 * (1 - t), t ** 3], 1)
+                Q = np.einsum("mj,kjd->kmd", B, C3).reshape(-1, 3)
+            else:
+                assert np.abs(sc.camera.project(Q) - s.page).max() <= 0.05
+            worst = max(worst, float(np.abs(np.linalg.norm(Q, axis=1) - 1).max()))
+    assert worst <= 1e-3
