@@ -217,26 +217,29 @@ def strip_cuts(surface, n, axis_across=1, at=None, sub=16):
 
 # ----------------------------------------------------------------------------- text stream
 _BREAKING_SPACE = re.compile(r"[^\S\u00a0\u2007\u202f]+")   # white space except no-break spaces
-_INVISIBLE = None
+_INVISIBLE: dict = {}        # code point -> None (drop) / "\ufffd" (lone surrogate), per character seen
+_CHECKED: set = set()        # code points already looked up
 
 
 def clean_text(text):
     """``text`` without the characters that draw nothing: control characters other than white
     space (NUL, BEL, ...) and format characters (zero-width space / joiners, BOM, soft hyphen,
-    bidi marks); lone surrogates become U+FFFD."""
-    global _INVISIBLE
-    if _INVISIBLE is None:
+    bidi marks); lone surrogates become U+FFFD.
+
+    Only the distinct characters of ``text`` are looked up in ``unicodedata`` (once per process
+    each), not the whole code space."""
+    new = {ord(c) for c in set(text)} - _CHECKED
+    if new:
         import unicodedata
-        import sys
-        drop, repl = {}, {}
-        for cp in range(sys.maxunicode + 1):
-            cat = unicodedata.category(chr(cp))
-            if (cat == "Cc" and not chr(cp).isspace()) or cat == "Cf":
-                drop[cp] = None
+        for cp in new:
+            ch = chr(cp)
+            cat = unicodedata.category(ch)
+            if (cat == "Cc" and not ch.isspace()) or cat == "Cf":
+                _INVISIBLE[cp] = None
             elif cat == "Cs":
-                repl[cp] = "\ufffd"
-        _INVISIBLE = {**drop, **repl}
-    return text.translate(_INVISIBLE)
+                _INVISIBLE[cp] = "\ufffd"
+        _CHECKED.update(new)
+    return text.translate(_INVISIBLE) if _INVISIBLE else text
 
 
 def words_of(text):
