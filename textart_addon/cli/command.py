@@ -140,6 +140,8 @@ def build_parser():
     out.add_argument("--png", metavar="OUT")
     out.add_argument("--dpi", type=float, default=150, help="PNG resolution (default 150)")
     out.add_argument("--stats", metavar="OUT.json")
+    from .shadows import add_arguments as _shadow_flags
+    _shadow_flags(ap)
     # style modules' own flags (lazy, optional)
     for spec in STYLES.values():
         try:
@@ -241,12 +243,17 @@ def run(args, in_blender=False):
         options.update(ofa(args))
     if args.resolution is not None:
         options.setdefault("zbuffer_resolution", args.resolution)
+    from .shadows import shadow_options
+    shadow_opts = shadow_options(args)          # validated up front (bad values exit 2)
     if blend_mode:
         return _run_blend(args, style, text, options, frames, t_start)
     t = time.perf_counter()
     scene = build_scene(model=args.model, view=args.view, light=args.light, ortho=args.ortho,
                         page=args.page, width=args.width, height=args.height, margin_mm=args.margin)
     scene = _zoomed(scene, args)
+    if shadow_opts.enabled and style != "boundary":
+        from ..core.scene.shadow import cast_shadows
+        options["shadows"] = cast_shadows(scene, shadow_opts)
     secs["scene"] = time.perf_counter() - t
     depth_map = None
     if getattr(args, "outline", False) and style != "boundary":

@@ -15,6 +15,8 @@ pawn       1        u around z, v up the profile (bottom centre -> top of the he
 glass      1        u around z, v along the profile: foot, stem, outer bowl, lip, inner bowl
 cones      1 + n    ground: u along x, v along y; cones: u around, v base -> apex
 table      2+4+4    revolution surfaces: u around their own axis, v along the profile
+sphere_plane 2      a unit sphere (as 'sphere') resting 0.5 above a 8 x 8 square plane at
+                    z = 0 (plane: u along x, v along y) -- the cast-shadow test scene
 =========  =======  ===================================================================
 """
 from __future__ import annotations
@@ -222,6 +224,11 @@ def _table():
     return out
 
 
+def _sphere_plane():
+    ground = C.plane((-4.0, -4.0, 0.0), (8.0, 0.0, 0.0), (0.0, 8.0, 0.0), degree=3, name="ground")
+    return [ground] + _sphere(1.0, (0.0, 0.0, 1.5), name="ball")
+
+
 _MODELS = {
     "teapot": _teapot,
     "sphere": _sphere,
@@ -230,6 +237,7 @@ _MODELS = {
     "glass": _glass,
     "cones": _cones,
     "table": _table,
+    "sphere_plane": _sphere_plane,
 }
 
 

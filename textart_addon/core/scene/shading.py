@@ -13,6 +13,8 @@ Every shader maps surface samples to an *illumination intensity*, 1 = fully lit,
 
 Lights are objects with ``kind`` (``'directional'`` or ``'point'``), ``direction`` (unit vector
 *toward* the light), ``position``, ``color`` (RGB) and ``energy`` (see ``core/scene.py``).
+Cast shadows: ``params.shadows`` (see :mod:`.shadow`) scales each light's diffuse and specular
+terms by the sample's lit fraction, in every shader that uses lights and in :func:`shade_rgb`.
 Normals are turned to face the viewer first (``params.two_sided``): only visible sides are drawn.
 Dot products are clamped at 0. Results are clipped to ``[0, 1]`` unless ``params.clip`` is False.
 """
@@ -45,6 +47,10 @@ class ShadingParams:
     ambient_color: tuple = (1.0, 1.0, 1.0)
     diffuse_color: tuple = (1.0, 1.0, 1.0)
     specular_color: tuple = (1.0, 1.0, 1.0)
+    # cast shadows: None, or an object with ``lit(light, points, normals) -> (N,)`` lit fractions
+    # in [0, 1] (core/scene/shadow.py ShadowCaster, blender/shadow.py BlenderShadowCaster); each
+    # light's diffuse and specular terms are multiplied by it, so full shadow = ambient only
+    shadows: object = None
 
     def with_(self, **kw):
         return replace(self, **kw)
@@ -99,8 +105,23 @@ def _components(shader, P, N, V, lights, params):
         spec = np.where(nl > 0, rv ** params.shininess, 0.0)
         energy = float(getattr(light, "energy", 1.0))
         color = np.asarray(getattr(light, "color", (1.0, 1.0, 1.0)), dtype=float)
+        if params.shadows is not None:
+            energy = energy * _lit(params.shadows, light, P, N, nl)
         out.append((diff * energy, spec * energy, dist, color))
     return out
+
+
+def _lit(shadows, light, P, N, nl):
+    """Lit fractions ``(N,)`` of the samples from ``light`` (only those facing it are tested:
+    the others get no diffuse or specular light anyway)."""
+    f = np.ones(P.shape[0])
+    sel = np.flatnonzero(nl > 0)
+    if sel.size:
+        v = np.asarray(shadows.lit(light, P[sel], N[sel]), dtype=float).reshape(-1)
+        if v.shape[0] != sel.size:
+            raise RenderError(f"shadow test returned {v.shape[0]} values for {sel.size} points")
+        f[sel] = np.clip(np.where(np.isfinite(v), v, 1.0), 0.0, 1.0)
+    return f
 
 
 def _check(shader, lights):

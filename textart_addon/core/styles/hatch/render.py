@@ -94,7 +94,8 @@ _DEFAULTS = dict(direction="u", reverse=(), object_density=None, constant=False,
                  point_light=None, grazing_bias=0.5, grazing_max_tan=20.0,
                  grazing_cos=0.1, taper_mm=0.0, min_run_mm=0.3,
                  max_curves=200_000)
-_SHADING_KEYS = ("ambient", "diffuse", "specular", "shininess", "bias", "gamma", "distance_ref")
+_SHADING_KEYS = ("ambient", "diffuse", "specular", "shininess", "bias", "gamma", "distance_ref",
+                 "shadows")
 
 
 def _matches(name, index, patterns):

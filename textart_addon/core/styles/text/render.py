@@ -682,7 +682,8 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
 
 
 _SHADING_FIELDS = ("ambient", "diffuse", "specular", "shininess", "bias", "gamma",
-                   "distance_ref", "two_sided", "ambient_color", "diffuse_color", "specular_color")
+                   "distance_ref", "two_sided", "ambient_color", "diffuse_color", "specular_color",
+                   "shadows")
 
 
 def _corners_visible(lay, surfaces, fnt, depth_map, push=None):
