@@ -276,6 +276,9 @@ def run(args, in_blender=False):
                                     resolution=args.resolution)
         secs["outline"] = time.perf_counter() - t
     stats = {k: v for k, v in st.items() if k != "seconds"}
+    if options.get("shadows") is not None:
+        stats["shadows"] = options["shadows"].stats()
+        secs["render.shadow_maps"] = stats["shadows"]["seconds"]
     stats.setdefault("strokes", len(drawing))
     stats.update(style=style, model=args.model or args.blend or "<blender scene>", visibility="zbuffer",
                  page_mm=list(drawing.page_size), outputs=[p for p in (args.svg, args.ps, args.png) if p])

@@ -259,7 +259,8 @@ class ShadowMap:
                     px = 2.0 * float(np.median(d)) / o.resolution
                     shared = tessellate(surfaces, None, tol=0.5 * max(px, 1e-9 * self.size))
                 mesh = shared
-            depth = rasterize(mesh.vertices, mesh.triangles, cam, shape, boundary=mesh.boundary)
+            with np.errstate(divide="ignore", invalid="ignore"):   # vertices on a face's eye plane
+                depth = rasterize(mesh.vertices, mesh.triangles, cam, shape, boundary=mesh.boundary)
             self.views.append(_View(cam, depth, axis))
         self.seconds = time.perf_counter() - t0
 
@@ -316,6 +317,13 @@ class ShadowCaster:
     def seconds(self):
         return float(sum(m.seconds for m in self.maps.values()))
 
+    def stats(self):
+        """``{'maps', 'views', 'resolution', 'softness', 'bias', 'seconds'}`` for --stats."""
+        o = self.options
+        return {"maps": len(self.maps), "views": int(sum(len(m.views) for m in self.maps.values())),
+                "resolution": o.resolution, "softness": o.softness, "bias": o.bias,
+                "seconds": self.seconds}
+
     def __repr__(self):
         o = self.options
         return (f"ShadowCaster({len(self.surfaces)} surfaces, resolution={o.resolution}, "
@@ -345,6 +353,11 @@ def raycast_lit(surfaces, light, points, offset=1e-3, resolution=2000, tol_px=0.
     P = np.asarray(points, dtype=float).reshape(-1, 3)
     out = np.ones(len(P), bool)
     cams = light_cameras(surfaces, light, resolution)
+    mesh = None
+    if cams and cams[0][1] is not None:          # cube faces: one world-space tessellation
+        C = _control_points(surfaces)
+        d = np.linalg.norm(C - np.asarray(light.position)[None], axis=1)
+        mesh = tessellate(surfaces, None, tol=tol_px * 2.0 * float(np.median(d)) / resolution)
     for k, (cam, axis) in enumerate(cams):
         if axis is None:
             sel = np.arange(len(P))
@@ -354,6 +367,7 @@ def raycast_lit(surfaces, light, points, offset=1e-3, resolution=2000, tol_px=0.
             face = m * 2 + (np.take_along_axis(D, m[:, None], 1)[:, 0] < 0)
             sel = np.flatnonzero(face == k)
         if sel.size:
-            out[sel] = raycast_visible(surfaces, cam, P[sel], offset=offset, resolution=resolution,
-                                       tol_px=tol_px)
+            with np.errstate(divide="ignore", invalid="ignore"):   # vertices on a face's eye plane
+                out[sel] = raycast_visible(surfaces, cam, P[sel], offset=offset, mesh=mesh,
+                                           resolution=resolution, tol_px=tol_px)
     return out
