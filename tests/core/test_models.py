@@ -10,7 +10,7 @@ from textart_addon.core import models
 from textart_addon.core.models import constructors as C
 from textart_addon.core.models.constructors import Curve, _elevate, _insert
 
-ALL = ["cones", "glass", "pawn", "sphere", "table", "teapot", "torus"]
+ALL = ["cones", "glass", "pawn", "sphere", "sphere_plane", "table", "teapot", "torus"]
 
 
 def grid(s, n=41, margin=0.0):
@@ -61,7 +61,7 @@ def test_every_model_finite_named_on_floor(name):
 def test_patch_counts():
     counts = {n: len(models.load(n)) for n in ALL}
     assert counts == {"teapot": 32, "sphere": 1, "torus": 1, "pawn": 1, "glass": 1,
-                      "cones": 10, "table": 10}
+                      "cones": 10, "table": 10, "sphere_plane": 2}
 
 
 # ------------------------------------------------------------------------ teapot

@@ -225,8 +225,8 @@ def _table():
 
 
 def _sphere_plane():
-    ground = C.plane((-4.0, -4.0, 0.0), (8.0, 0.0, 0.0), (0.0, 8.0, 0.0), degree=3, name="ground")
-    return [ground] + _sphere(1.0, (0.0, 0.0, 1.5), name="ball")
+    ground = C.plane((-4.0, -4.0, 0.0), (8.0, 0.0, 0.0), (0.0, 8.0, 0.0), degree=3, name="sphere_plane.ground")
+    return [ground] + _sphere(1.0, (0.0, 0.0, 1.5), name="sphere_plane.ball")
 
 
 _MODELS = {
