@@ -243,7 +243,7 @@ def test_bad_input(blends, tmp_path):
     w = str(tmp_path / "w")
     os.mkdir(w)
     cases = [
-        (["--blend", os.path.join(w, "missing.blend"), "--svg", f"{w}/a.svg"], "does not exist"),
+        (["--blend", os.path.join(w, "missing.blend"), "--svg", f"{w}/a.svg"], "missing.blend: no such file"),
         (["--blend", B["nocam"], "--svg", f"{w}/a.svg"], "the scene has no camera; pass --view X Y Z"),
         (["--blend", B["nosurf"], "--svg", f"{w}/a.svg", "--stats", f"{w}/a.json"],
          "found: 1 CAMERA, 1 CURVE, 1 LIGHT, 1 MESH"),
@@ -343,3 +343,27 @@ def test_ortho_camera_depth_agrees_with_bvh(bpy_mod):
                depth.depth_map_for(bpy.context, 'CYCLES', cam, objs, 500)):
         agree = dm.visible(P) == ref
         assert agree[clear].mean() > 0.98 and agree.mean() > 0.88, (agree[clear].mean(), agree.mean())
+
+
+def test_text_frames_keep_one_line_height(tmp_path):
+    """Issue 11 item 5: an animated (growing) sphere over frames 1-5 -- the line height is the
+    first frame's on every frame (no jump when another surface becomes the tallest)."""
+    import bpy
+    sc = _base(bpy)
+    sph = bpy.data.objects["SurfSphere"]
+    sc.frame_start, sc.frame_end = 1, 5
+    sph.scale = (0.6, 0.6, 0.6)
+    sph.keyframe_insert("scale", frame=1)
+    sph.scale = (1.6, 1.6, 1.6)
+    sph.keyframe_insert("scale", frame=5)
+    sc.frame_set(1)
+    _save(bpy, tmp_path / "grow.blend")
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    r = _cli(["--blend", "grow.blend", "--style", "text", "--frames", "1-5", "--visibility", "zbuffer",
+              "--svg", "t_####.svg", "--stats", "t.json"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    st = json.loads((tmp_path / "t.json").read_text())
+    lh = [f["line_height"] for f in st["per_frame"]]
+    assert len(lh) == 5 and max(lh) - min(lh) < 1e-12, lh
+    glyphs = [f["glyphs"] for f in st["per_frame"]]
+    assert glyphs[-1] > glyphs[0]          # the bigger sphere holds more lines of the same height

@@ -30,6 +30,7 @@ def _scene(bpy, sun_rotation=(0.0, 0.0, 0.0)):
     s = sc.textart
     s.visibility = 'CYCLES'
     s.resolution = 500
+    s.output = 'CURVES'          # these tests read bevelled curves (AUTO may pick Curves objects)
     return sc, sphere, torus, cube, sun
 
 

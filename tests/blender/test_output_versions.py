@@ -198,3 +198,59 @@ def test_cycles_depth_pass_runs_on_every_version(addon):
     sc.textart.visibility = 'BVH'
     _objs, _d, stats, _job = run.generate(bpy.context, sc.textart)
     assert stats["visibility"] == "bvh"
+
+
+@pytest.mark.parametrize("view", [(0.8, -8, 1.0), (6, 3, -4), (-3, 5, 6)])
+def test_hatch_curve_vertices_lie_on_the_sphere(addon, view):
+    """Hatch strokes carry their exact surface points (no back-projection from depth): every
+    curve vertex of the unit sphere's hatching is on the sphere, from any side."""
+    bpy = addon
+    sc, sphere, torus = _scene(bpy)
+    bpy.data.objects.remove(torus)
+    cam = sc.camera
+    cam.location = view
+    d = -np.asarray(view, float)
+    cam.rotation_euler = (np.arctan2(np.hypot(d[0], d[1]), -d[2]), 0.0, np.arctan2(d[1], d[0]) - np.pi / 2)
+    s = sc.textart
+    s.style, s.output, s.visibility = 'HATCH', 'CURVES', 'CYCLES'
+    assert bpy.ops.textart.generate() == {'FINISHED'}
+    o = bpy.data.collections["TextArt"].objects[0]
+    P = []
+    for sp in o.data.splines:
+        if sp.type == 'POLY':
+            co = np.empty(len(sp.points) * 4, np.float32)
+            sp.points.foreach_get("co", co)
+            P.append(co.reshape(-1, 4)[:, :3])
+        else:
+            co = np.empty(len(sp.bezier_points) * 3, np.float32)
+            sp.bezier_points.foreach_get("co", co)
+            P.append(co.reshape(-1, 3))
+    P = np.concatenate(P)
+    err = np.abs(np.linalg.norm(P, axis=1) - 1.0)
+    assert len(P) > 500 and err.max() <= 1e-3, err.max()
+    # and they are on the camera's side of the sphere
+    eye = np.asarray(view, float)
+    assert np.all(P @ (eye / np.linalg.norm(eye)) > -0.05)
+
+
+def test_batched_polylines_equal_the_per_stroke_flattening(bpy_mod):
+    """The Curves (hair) writer's batched flattening gives exactly the per-stroke result
+    (flatten_cubics + stroke_geometry) on text (cubic) and hatch (polyline) strokes."""
+    from textart_addon.blender import output
+    from textart_addon.core import models
+    from textart_addon.core.scene.camera import Camera
+    from textart_addon.core.scene.lights import Scene, Light
+    from textart_addon.core.styles.text.render import render_text
+    from textart_addon.core.styles.hatch.render import render_hatch
+    surfs = models.load("sphere")
+    cam = Camera.from_view(surfs, np.array([0.3, -1.0, 0.4]))
+    sc = Scene(surfs, cam, [Light(kind="directional", direction=np.array([0.2, -1.0, 0.6]))])
+    for fn in (render_text, render_hatch):
+        d, _st = fn(sc, points3d=True) if fn is render_text else fn(sc)
+        strokes = [st for st in d.strokes if len(st.page) >= 2]
+        assert strokes
+        pos, hw, sizes = output._batch_polylines(strokes, cam, 0.05, 0.02)
+        ref = output._polylines(strokes, cam, 0.05, True, 0.02)
+        assert sizes.tolist() == [len(p[1]) for p in ref]
+        assert np.allclose(pos, np.concatenate([p[1] for p in ref]), atol=1e-9)
+        assert np.allclose(hw, np.concatenate([p[2] for p in ref]), rtol=1e-9, atol=1e-12)

@@ -450,6 +450,81 @@ def _polylines(strokes, camera, min_width, on_surface, tol):
     return out
 
 
+def _batch_polylines(strokes, camera, min_width, tol):
+    """:func:`_polylines` for many strokes in a few array operations (no per-stroke numpy):
+    strokes on the surface (``points3d`` of one point per page point) only. Cubic chains are
+    flattened like :func:`flatten_cubics` (same chord counts, parameters and width
+    interpolation). Returns ``(positions (N, 3), half_widths (N,), sizes (S,))`` in world
+    units, or None when some stroke does not qualify (then use :func:`_polylines`)."""
+    pages, p3s, ws, cubic = [], [], [], []
+    for st in strokes:
+        page = np.asarray(st.page, dtype=float)
+        P3 = st.points3d
+        if P3 is None or len(P3) != len(page):
+            return None
+        is_cubic = st.kind == "cubic" and len(page) >= 4
+        n_nodes = (len(page) - 1) // 3 + 1 if is_cubic else len(page)
+        w = np.asarray(st.node_widths(), dtype=float).reshape(-1)
+        if len(w) != n_nodes:
+            w = np.full(n_nodes, st.max_width)
+        pages.append(page)
+        p3s.append(np.asarray(P3, dtype=float))
+        ws.append(w)
+        cubic.append(is_cubic)
+    if not pages:
+        return np.zeros((0, 3)), np.zeros(0), np.zeros(0, int)
+    Q = np.concatenate(p3s)
+    if not np.all(np.isfinite(Q)):
+        return None
+    W = np.maximum(np.concatenate(ws), min_width)
+    L = np.array([len(p) for p in pages])
+    NN = np.array([len(w) for w in ws])
+    cubic = np.array(cubic)
+    off = np.concatenate([[0], np.cumsum(L)[:-1]])
+    woff = np.concatenate([[0], np.cumsum(NN)[:-1]])
+    # per output piece: a cubic segment (n chords) or a polyline point (1 "chord" of t = 0)
+    k = np.where(cubic, (L - 1) // 3, L - 1)                    # pieces before the end point
+    piece_stroke = np.repeat(np.arange(len(pages)), k)
+    j = np.arange(k.sum()) - np.repeat(np.concatenate([[0], np.cumsum(k)[:-1]]), k)
+    pc = cubic[piece_stroke]
+    start = off[piece_stroke] + np.where(pc, 3 * j, j)
+    page_all = np.concatenate(pages)
+    idx4 = np.minimum(start[:, None] + np.arange(4), len(page_all) - 1)
+    C = page_all[idx4]                                          # (K, 4, 2)
+    M = np.maximum(np.linalg.norm(C[:, 0] - 2 * C[:, 1] + C[:, 2], axis=1),
+                   np.linalg.norm(C[:, 1] - 2 * C[:, 2] + C[:, 3], axis=1))
+    n = np.clip(np.ceil(np.sqrt(0.75 * M / max(float(tol), 1e-9))), 1, GP_MAX_SEGMENTS).astype(int)
+    n[~pc] = 1
+    seg = np.repeat(np.arange(len(n)), n)
+    first = np.concatenate([[0], np.cumsum(n)[:-1]])
+    t = (np.arange(len(seg)) - first[seg]) / n[seg]
+    s_ = 1.0 - t
+    B = np.stack([s_ ** 3, 3 * t * s_ ** 2, 3 * t ** 2 * s_, t ** 3], 1)
+    B[~pc[seg]] = (1.0, 0.0, 0.0, 0.0)                          # polyline points: the point itself
+    Q4 = Q[idx4[seg]]                                           # (m, 4, 3)
+    pos_s = np.einsum("mj,mjd->md", B, Q4)
+    wa = W[woff[piece_stroke] + j][seg]
+    wb = W[np.minimum(woff[piece_stroke] + j + 1, len(W) - 1)][seg]
+    w_s = wa * s_ + wb * t
+    # every stroke ends with its last point / node
+    stroke_of = piece_stroke[seg]
+    counts = np.bincount(stroke_of, minlength=len(pages)) + 1
+    out_idx = np.arange(len(seg)) + stroke_of                   # one end point per earlier stroke
+    total = int(counts.sum())
+    pos = np.empty((total, 3))
+    w = np.empty(total)
+    pos[out_idx] = pos_s
+    w[out_idx] = w_s
+    ends = np.cumsum(counts) - 1
+    pos[ends] = Q[off + L - 1]
+    w[ends] = W[woff + NN - 1]
+    scale = np.asarray(camera.mm_per_world(pos), dtype=float) if camera is not None else None
+    if scale is None:
+        scale = np.full(total, 1.0 / PAGE_MM)
+    scale = np.where(np.isfinite(scale) & (scale > 0), scale, 1.0 / PAGE_MM)
+    return pos, 0.5 * w / scale, counts
+
+
 def write_hair_curves(strokes, camera, source, style, collection, min_width=0.0, width_scale=1.0,
                       on_surface=True, tolerance=None):
     """One native Curves object (Blender's hair-curves type) holding ``strokes``; returns it or
@@ -459,17 +534,24 @@ def write_hair_curves(strokes, camera, source, style, collection, min_width=0.0,
     ``foreach_set`` on the attributes: no per-point Python, no bevel to evaluate."""
     import bpy
     tol = float(tolerance) if tolerance else style_tolerance(style)
-    polys = _polylines(strokes, camera, min_width, on_surface, tol)
-    if not polys:
+    strokes = [st for st in strokes if len(st.page) >= 2]
+    got = _batch_polylines(strokes, camera, min_width, tol) if on_surface else None
+    if got is None:
+        polys = _polylines(strokes, camera, min_width, on_surface, tol)
+        strokes = [p[0] for p in polys]
+        got = (np.concatenate([p[1] for p in polys]) if polys else np.zeros((0, 3)),
+               np.concatenate([p[2] for p in polys]) if polys else np.zeros(0),
+               np.array([len(p[1]) for p in polys], int))
+    pos, hw, sizes = got
+    if not len(sizes):
         return None
     name = _object_name(source, style)
     cv = bpy.data.hair_curves.new(name)
-    sizes = [len(p[1]) for p in polys]
-    cv.add_curves(sizes)
-    pos = np.concatenate([p[1] for p in polys]).astype(np.float32)
-    rad = (np.concatenate([p[2] for p in polys]) * width_scale).astype(np.float32)
-    colors, mat_idx = [], np.empty(len(polys), np.int32)
-    for i, (st, _n, _w) in enumerate(polys):
+    cv.add_curves([int(x) for x in sizes])
+    pos = pos.astype(np.float32)
+    rad = (hw * width_scale).astype(np.float32)
+    colors, mat_idx = [], np.empty(len(strokes), np.int32)
+    for i, st in enumerate(strokes):
         key = _color_key(st.color)
         if key not in colors:
             colors.append(key)
@@ -485,7 +567,7 @@ def write_hair_curves(strokes, camera, source, style, collection, min_width=0.0,
         cv.set_types(type='POLY')           # (4.2: Catmull-Rom through the same points)
     if len(colors) > 1:
         attr("material_index", 'INT', 'CURVE').data.foreach_set("value", mat_idx)
-    cyc = np.array([bool(p[0].closed) for p in polys])
+    cyc = np.array([bool(st.closed) for st in strokes])
     if cyc.any():
         attr("cyclic", 'BOOLEAN', 'CURVE').data.foreach_set("value", cyc)
     for key in colors:
@@ -679,7 +761,9 @@ def write_results(context, drawing, camera, style, source_of, settings=None, out
     return made
 
 
-AUTO_HAIR_POINTS = 20000      # above this many curve points 'AUTO' writes a Curves object
+AUTO_HAIR_POINTS = 8000       # above this many curve points 'AUTO' writes a Curves object:
+# Blender's bevel evaluation costs ~0.1 ms per point here (335k points: 17-49 s, 2 cores), so
+# at 8k points it already takes about as long as drawing the sphere-and-torus scene itself
 
 
 def resolve_output(output, stroke_groups=()):

@@ -85,6 +85,9 @@ def prepare(context, settings, objects=None):
     from ..ui.properties import render_options
     t0 = time.perf_counter()
     report = []
+    if (settings.style == 'TEXT' and getattr(settings, "text_source", None) == 'STRING'
+            and not (settings.text or "").strip()):
+        raise InputError("the String text is empty: type a text, or set Text From to Sonnet")
     objs = objects if objects is not None else _source_objects(context, settings)
     if not objs:
         raise InputError("select or show at least one NURBS surface object")
@@ -131,9 +134,12 @@ def _style_function(style):
 
 def compute(job, progress=None):
     """Run the style on the job's core scene -> ``(Drawing, stats)``. Pure core (no bpy)."""
+    import warnings
     t0 = time.perf_counter()
     func = _style_function(job.style)
-    drawing, stats = _call_style(func, job.scene, job.options, job.depth_map, progress)
+    with warnings.catch_warnings(record=True) as caught:      # missing glyphs, too-wide words
+        warnings.simplefilter("always", UserWarning)
+        drawing, stats = _call_style(func, job.scene, job.options, job.depth_map, progress)
     if job.outline > 0:
         from ..core.pipeline import add_outline
         stats = dict(stats or {})
@@ -147,6 +153,9 @@ def compute(job, progress=None):
     stats["seconds"] = secs
     from .depth import depth_method
     stats["visibility"] = depth_method(job.depth_map, job.visibility)     # which one really ran
+    msgs = [str(w.message) for w in caught if issubclass(w.category, UserWarning)]
+    if msgs:
+        stats["warnings"] = list(dict.fromkeys(list(stats.get("warnings") or []) + msgs))
     return drawing, stats
 
 
@@ -252,7 +261,10 @@ def finish(context, job, drawing, settings):
                                 on_surface=settings.on_surface,
                                 tolerance=output.style_tolerance(job.style, job.options))
     _LAST[context.scene.name] = (job.fingerprint, drawing, job.scene.camera)
-    job.seconds["output"] = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    job.seconds["output"] = t1 - t0
+    context.view_layer.update()        # Blender evaluates the new objects (bevels, curves) now,
+    job.seconds["evaluate"] = time.perf_counter() - t1     # so the timing shows that cost too
     return objs
 
 

@@ -337,6 +337,9 @@ def _run_blend(args, style, text, options, frames, t_start):
                                  shader=args.shader, density=args.density, negative=args.negative,
                                  seed=args.seed, depth_map=dm, **options)
             fsecs["render"] = time.perf_counter() - t
+            if (style == "text" and multi and options.get("line_height") is None
+                    and st.get("line_height")):     # one line height for the whole frame range
+                options = dict(options, line_height=float(st["line_height"]))
             if getattr(args, "outline", False):
                 t = time.perf_counter()
                 st["outline"] = add_outline(drawing, scene, depth_map=dm, width=args.outline_width,

@@ -19,8 +19,16 @@ _register_classes, _unregister_classes = bpy.utils.register_classes_factory(_cla
 def register():
     _register_classes()
     properties.register()
+    bpy.types.TOPBAR_MT_file_export.append(operators.menu_export)
+    for h in (bpy.app.handlers.depsgraph_update_post, bpy.app.handlers.load_post):
+        if operators.invalidate_poll_cache not in h:
+            h.append(operators.invalidate_poll_cache)
 
 
 def unregister():
+    for h in (bpy.app.handlers.depsgraph_update_post, bpy.app.handlers.load_post):
+        if operators.invalidate_poll_cache in h:
+            h.remove(operators.invalidate_poll_cache)
+    bpy.types.TOPBAR_MT_file_export.remove(operators.menu_export)
     properties.unregister()
     _unregister_classes()

@@ -10,14 +10,40 @@ from bpy_extras.io_utils import ExportHelper
 from ..core.errors import TextArtError
 
 
+_SURFACE_CACHE = {}       # scene pointer -> (len(bpy.data.objects), has drawable objects)
+
+
+def _scan_surfaces(scene):
+    """One pass over the scene's objects: is there a SURFACE object or a collection instance?"""
+    return any(o.type == 'SURFACE' or (o.type == 'EMPTY' and o.instance_collection is not None)
+               for o in scene.objects)
+
+
 def _has_surfaces(context):
+    """Cached :func:`_scan_surfaces`: poll runs on every redraw, so the scene is scanned only
+    after a depsgraph update (:func:`invalidate_poll_cache`) or when the object count changed."""
     scene = context.scene
-    return any(o.type == 'SURFACE' for o in scene.objects)
+    key = scene.as_pointer()
+    n = len(bpy.data.objects)
+    got = _SURFACE_CACHE.get(key)
+    if got is None or got[0] != n:
+        got = (n, _scan_surfaces(scene))
+        _SURFACE_CACHE[key] = got
+    return got[1]
+
+
+@bpy.app.handlers.persistent
+def invalidate_poll_cache(*_args):
+    """depsgraph_update_post / load_post handler: objects may have been added or removed."""
+    _SURFACE_CACHE.clear()
 
 
 def _poll_common(cls, context):
     if context.scene is None or not hasattr(context.scene, "textart"):
         cls.poll_message_set("No scene with TextArt settings")
+        return False
+    if TEXTART_OT_generate.running:
+        cls.poll_message_set("TextArt is generating; wait or press Esc to cancel it")
         return False
     if not _has_surfaces(context):
         cls.poll_message_set("The scene has no NURBS surface object (Add > Surface)")
@@ -26,6 +52,17 @@ def _poll_common(cls, context):
         cls.poll_message_set("The scene has no active camera")
         return False
     return True
+
+
+def _warnings(stats, job=None):
+    """Warnings worth showing the user: the scene's (no light: a default light is used) and
+    the style's (missing glyphs, words too wide), each once."""
+    out = []
+    meta = getattr(getattr(job, "scene", None), "meta", None) or {}
+    for w in list(meta.get("warnings", [])) + list(stats.get("warnings", [])):
+        if w not in out:
+            out.append(str(w))
+    return out
 
 
 def _stats_line(stats):
@@ -50,6 +87,7 @@ class TEXTART_OT_generate(bpy.types.Operator):
 
     _timer = None
     _run = None                 # run.BackgroundRun of the modal run
+    running = False             # class-wide: a modal Generate is under way (no second one)
 
     @classmethod
     def poll(cls, context):
@@ -75,7 +113,12 @@ class TEXTART_OT_generate(bpy.types.Operator):
     def _done(self, context, settings, objs, stats, job):
         for line in stats.get("skipped", []) or [f"{n}: {r}" for n, r in job.report]:
             self.report({'WARNING'}, f"TextArt: {line}")     # "<object>: skipped: <why>", ...
+        warns = _warnings(stats, job)
+        for w in warns:                                      # no light, missing glyphs, ...
+            self.report({'WARNING'}, f"TextArt: {w}")
         line = _stats_line(stats)
+        if warns:
+            line = f"{line} | {len(warns)} warning(s): {warns[0]}"
         settings.last_stats = line
         if not objs:
             self.report({'WARNING'}, "Nothing visible to draw")
@@ -95,6 +138,9 @@ class TEXTART_OT_generate(bpy.types.Operator):
     def _start(self, context):
         """Prepare the job (main thread) and start the worker (:class:`run.BackgroundRun`)."""
         from ..blender import run
+        if TEXTART_OT_generate.running:
+            self.report({'WARNING'}, "TextArt is already generating (Esc cancels it)")
+            return {'CANCELLED'}
         settings = context.scene.textart
         try:
             job = run.prepare(context, settings)
@@ -102,6 +148,7 @@ class TEXTART_OT_generate(bpy.types.Operator):
             self.report({'ERROR'}, str(err))
             return {'CANCELLED'}
         self._run = run.BackgroundRun(job).start()
+        TEXTART_OT_generate.running = True
         wm = context.window_manager
         wm.progress_begin(0, 100)
         if context.window is not None:
@@ -111,6 +158,7 @@ class TEXTART_OT_generate(bpy.types.Operator):
         return {'RUNNING_MODAL'}
 
     def _cleanup(self, context):
+        TEXTART_OT_generate.running = False
         wm = context.window_manager
         if self._timer is not None:
             wm.event_timer_remove(self._timer)
@@ -150,7 +198,7 @@ class TEXTART_OT_generate(bpy.types.Operator):
             return {'CANCELLED'}
         stats["seconds"].update(bg.job.seconds)
         stats["seconds"]["total"] = sum(v for k, v in stats["seconds"].items()
-                                        if k in ("convert", "depth", "style", "output"))
+                                        if k in ("convert", "depth", "style", "output", "evaluate"))
         return self._done(context, settings, objs, stats, bg.job)
 
 
@@ -200,6 +248,12 @@ class TEXTART_OT_export_ps(_ExportBase, bpy.types.Operator, ExportHelper):
     filename_ext = ".ps"
     filter_glob: StringProperty(default="*.ps;*.eps", options={'HIDDEN'})
 
+    def check(self, context):
+        """Keep a typed ``.eps`` (ExportHelper would turn ``drawing.eps`` into ``drawing.ps``)."""
+        if self.filepath.lower().endswith(".eps"):
+            return False
+        return ExportHelper.check(self, context)
+
     def execute(self, context):
         from ..core.writers import write_ps
         eps = self.filepath.lower().endswith(".eps")
@@ -220,8 +274,9 @@ class TEXTART_OT_clear(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        from ..blender.output import tagged_objects
-        if not tagged_objects():
+        from ..blender.output import COLLECTION, TAG_SOURCE
+        coll = bpy.data.collections.get(COLLECTION)       # only TextArt's own collection is looked at
+        if coll is None or not any(TAG_SOURCE in o.keys() for o in coll.objects):
             cls.poll_message_set("There are no TextArt results to clear")
             return False
         return True
@@ -231,6 +286,12 @@ class TEXTART_OT_clear(bpy.types.Operator):
         n = clear_results(style=None if self.style == 'ALL' else self.style.lower())
         self.report({'INFO'}, f"TextArt: removed {n} object(s)")
         return {'FINISHED'}
+
+
+def menu_export(self, context):
+    """File > Export entries."""
+    self.layout.operator(TEXTART_OT_export_svg.bl_idname, text="TextArt SVG (.svg)")
+    self.layout.operator(TEXTART_OT_export_ps.bl_idname, text="TextArt PostScript (.ps/.eps)")
 
 
 classes = (TEXTART_OT_generate, TEXTART_OT_export_svg, TEXTART_OT_export_ps, TEXTART_OT_clear)

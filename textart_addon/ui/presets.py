@@ -1,8 +1,15 @@
-"""Built-in presets of the TextArt settings ("Engraving", "Sonnet", "Cross-hatch")."""
+"""Presets of the TextArt settings: three built-in ones ("Engraving", "Sonnet", "Cross-hatch")
+and the user's own through Blender's preset system (Add / Remove in the panel's preset menu;
+stored as Python files in the user's ``scripts/presets/textart`` folder, applied by
+``script.execute_preset``)."""
 from __future__ import annotations
 
 import bpy
+from bl_operators.presets import AddPresetBase
 from bpy.props import EnumProperty
+
+PRESET_SUBDIR = "textart"
+_NOT_IN_PRESETS = {"rna_type", "name", "last_stats"}
 
 PRESETS = {
     'ENGRAVING': ("Engraving", "Dense single-direction hatching, engraved look", dict(
@@ -48,13 +55,49 @@ class TEXTART_OT_apply_preset(bpy.types.Operator):
         return {'FINISHED'}
 
 
+def preset_fields(settings):
+    """Names of the settings a user preset stores: every value property (not pointers to
+    objects / texts, which belong to one file, and not the last run's statistics)."""
+    out = []
+    for p in settings.bl_rna.properties:
+        if p.identifier in _NOT_IN_PRESETS or p.type in ('POINTER', 'COLLECTION') or p.is_readonly:
+            continue
+        out.append(p.identifier)
+    return out
+
+
+class TEXTART_OT_preset_add(AddPresetBase, bpy.types.Operator):
+    """Add the current TextArt settings as a preset, or remove the active preset"""
+    bl_idname = "textart.preset_add"
+    bl_label = "Add TextArt Preset"
+    preset_menu = "TEXTART_MT_presets"
+    preset_subdir = PRESET_SUBDIR
+    preset_defines = ["s = bpy.context.scene.textart"]
+
+    @property
+    def preset_values(self):
+        return [f"s.{name}" for name in preset_fields(bpy.context.scene.textart)]
+
+
 class TEXTART_MT_presets(bpy.types.Menu):
+    """Built-in presets, then the user's (Blender's preset system), then Add / Remove."""
     bl_idname = "TEXTART_MT_presets"
     bl_label = "Presets"
+    preset_subdir = PRESET_SUBDIR
+    preset_operator = "script.execute_preset"
+    draw_preset = bpy.types.Menu.draw_preset
 
     def draw(self, context):
+        layout = self.layout
         for key, (label, _desc, _v) in PRESETS.items():
-            self.layout.operator(TEXTART_OT_apply_preset.bl_idname, text=label).preset = key
+            layout.operator(TEXTART_OT_apply_preset.bl_idname, text=label).preset = key
+        layout.separator()
+        self.draw_preset(context)
+        layout.separator()
+        layout.operator(TEXTART_OT_preset_add.bl_idname, text="Add Preset…", icon='ADD')
+        op = layout.operator(TEXTART_OT_preset_add.bl_idname, text="Remove Active Preset",
+                             icon='REMOVE')
+        op.remove_active = True
 
 
-classes = (TEXTART_OT_apply_preset, TEXTART_MT_presets)
+classes = (TEXTART_OT_apply_preset, TEXTART_OT_preset_add, TEXTART_MT_presets)
