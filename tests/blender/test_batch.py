@@ -125,6 +125,7 @@ def _rsvg_ink(svg_path, out_png):
 
 
 # ----------------------------------------------------------------------------- end to end
+@pytest.mark.latest_only
 def test_blend_text_svg(blends, tmp_path):
     r = _cli(["--blend", blends["scene"], "--style", "text", "--svg", "t.svg", "--stats", "t.json"], tmp_path)
     assert r.returncode == 0, r.stderr
@@ -138,6 +139,7 @@ def test_blend_text_svg(blends, tmp_path):
     assert _sha(blends["scene"]) == blends["sha"]
 
 
+@pytest.mark.latest_only
 def test_blend_hatch_frames_and_save(blends, tmp_path):
     """Hatching of frames 1-3 of a scene whose camera is animated, saved into a copy."""
     import bpy
@@ -180,6 +182,7 @@ def test_blend_hatch_frames_and_save(blends, tmp_path):
     bpy.ops.wm.read_factory_settings(use_empty=True)
 
 
+@pytest.mark.latest_only
 def test_blend_visibility_cycles_and_bvh_agree(blends, tmp_path):
     """--visibility cycles (Cycles depth pass) and bvh (ray casts) both draw the scene, and the
     number of visible glyphs agrees within 3 %; --view with a Blender depth method is refused."""
@@ -209,6 +212,7 @@ runpy.run_path(script, run_name="__main__")
 """
 
 
+@pytest.mark.latest_only
 def test_inside_blender_uses_the_open_file(blends, tmp_path):
     r = subprocess.run([sys.executable, "-c", EMULATE, str(blends["scene"]), SCRIPT, "--style", "hatch",
                         "--svg", "in_####.svg", "--stats", "in.json"], cwd=tmp_path,
@@ -238,6 +242,7 @@ print("RESULT" + json.dumps(out))
 """
 
 
+@pytest.mark.latest_only
 def test_bad_input(blends, tmp_path):
     B = {k: str(v) for k, v in blends.items() if k in ("scene", "nocam", "nosurf", "nolight")}
     w = str(tmp_path / "w")
@@ -279,6 +284,7 @@ def test_bad_input(blends, tmp_path):
 
 
 # ----------------------------------------------------------------------------- in process
+@pytest.mark.latest_only
 def test_light_energy_is_normalised(bpy_mod):
     from textart_addon.blender import convert
     from textart_addon.core.scene.shading import shade
@@ -306,6 +312,7 @@ def test_light_energy_is_normalised(bpy_mod):
     assert (I >= 0.999).mean() < 0.05 and I.max() > 0.8 and I.min() < 0.2
 
 
+@pytest.mark.latest_only
 def test_ortho_camera_depth_agrees_with_bvh(bpy_mod):
     """An orthographic scene camera: the core z-buffer and the Cycles depth pass (both through
     the core camera of ``camera_from_object``) agree with BVH ray casts toward the viewer."""

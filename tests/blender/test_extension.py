@@ -52,6 +52,7 @@ def built(tmp_path_factory):
     return build_extension.build(out), build_extension
 
 
+@pytest.mark.latest_only
 def test_zip_layout(built):
     zip_path, be = built
     assert zip_path.name == f"textart-{be.manifest_version()}.zip"
@@ -101,6 +102,7 @@ def test_package_imports_without_bpy():
     assert proc.stdout.strip() == "ok", proc.stderr
 
 
+@pytest.mark.latest_only
 def test_teapot_blend_roundtrip(tmp_path):
     """make_teapot_blend.py saves 32 surface objects + camera + sun; reading it back through
     ui.convert.scene_from_blend gives 32 surfaces that match core.models.load('teapot')."""

@@ -299,6 +299,7 @@ def test_flatten_cubics_follows_the_tolerance():
     assert counts[2] / counts[1] == pytest.approx(np.sqrt(5), rel=0.25)
 
 
+@pytest.mark.latest_only
 def test_every_preset_generates(addon):
     """Each built-in preset, applied to the NURBS sphere + torus scene, generates results of its
     style on both surfaces (Cycles depth pass, the default visibility)."""

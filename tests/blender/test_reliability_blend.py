@@ -11,6 +11,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 CLI = os.path.join(ROOT, "scripts", "textart_batch.py")
 MAKE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "_make_two_spheres.py")
 
+pytestmark = pytest.mark.latest_only     # CLI subprocesses: on bpy 5.0.1 only (CI time)
+
 
 @pytest.fixture(scope="module")
 def blends(tmp_path_factory):

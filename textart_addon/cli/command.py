@@ -350,7 +350,7 @@ def _run_blend(args, style, text, options, frames, t_start):
             fst = {k: v for k, v in st.items() if k != "seconds"}
             fst.setdefault("strokes", len(drawing))
             outs = [frame_path(p, fr) for p in (args.svg, args.ps, args.png)]
-            fst.update(frame=fr, style=style, visibility=vis, model=args.blend or session.source_file or "<blender scene>",
+            fst.update(frame=fr, style=style, visibility=getattr(dm, "method", None) or vis, model=args.blend or session.source_file or "<blender scene>",
                        page_mm=list(drawing.page_size), outputs=[p for p in outs if p],
                        camera=scene.meta.get("camera_object"), light=scene.meta.get("light_object"))
             t = time.perf_counter()
