@@ -7,6 +7,7 @@ from textart_addon.core.scene.camera import Camera
 from textart_addon.core.styles.hatch.coverage import (bern_elevate, bern_mul, bern_restrict, bernstein,
                                          positive_intervals, psi_coefficients)
 from textart_addon.core.styles.hatch.render import hatch_coverage, _sample_pieces
+from textart_addon.core.options import HatchOptions
 from textart_addon.core.scene.lights import Light, Scene
 
 
@@ -101,7 +102,7 @@ def _nearest(points, curves, chunk=512):
 
 
 def _validity_ratio(scene, xi, n=3000, **opt):
-    covs, info = hatch_coverage(scene, density=xi, noise=0.0, **opt)
+    covs, info = hatch_coverage(scene, HatchOptions(density=xi, noise=0.0, **opt))
     M = scene.camera.page_matrix
     pts = np.concatenate([_sample_pieces(c, M, 0.01, 0.25)["page"] for c in covs])
     rng = np.random.default_rng(5)
@@ -113,9 +114,9 @@ def _validity_ratio(scene, xi, n=3000, **opt):
         P.append(S.evaluate(u, v))
         N.append(S.normal(u, v))
     P, N = np.concatenate(P), np.concatenate(N)
-    delta = info["delta_fn"](P, N, None)
+    delta = info.delta_fn(P, N, None)
     dist = _nearest(scene.camera.project(P), pts)
-    return dist / (2 * xi * info["L"] * delta)
+    return dist / (2 * xi * info.L * delta)
 
 
 @pytest.mark.parametrize("name,ortho", [("sphere", True), ("sphere", False), ("teapot", False)])
@@ -141,7 +142,7 @@ def test_curve_count_grows_as_xi_shrinks():
     sc = _scene("teapot")
     counts = []
     for xi in (0.04, 0.02, 0.01, 0.005):
-        covs, _ = hatch_coverage(sc, density=xi, noise=0.0)
+        covs, _ = hatch_coverage(sc, HatchOptions(density=xi, noise=0.0))
         counts.append(sum(c.n_curves for c in covs))
     assert all(b > a for a, b in zip(counts, counts[1:])), counts
     assert counts[-1] > 3 * counts[0]
@@ -149,7 +150,7 @@ def test_curve_count_grows_as_xi_shrinks():
 
 def test_closed_surface_is_subdivided_even_without_min_level():
     sc = _scene("sphere", ortho=True)
-    covs, _ = hatch_coverage(sc, density=0.02, noise=0.0, min_level=0)
+    covs, _ = hatch_coverage(sc, HatchOptions(density=0.02, noise=0.0, min_level=0))
     iso = covs[0].iso_curves()
     assert len(iso) > 10                      # C0 == C1 would otherwise stop at once
     assert iso[0][2] == 0.0 and iso[-1][2] < 1.0   # the duplicate seam curve is not drawn twice
@@ -157,7 +158,7 @@ def test_closed_surface_is_subdivided_even_without_min_level():
 
 def test_iso_curves_report_partial_intervals():
     sc = _scene("sphere", ortho=True)
-    covs, _ = hatch_coverage(sc, density=0.01, noise=0.0)
+    covs, _ = hatch_coverage(sc, HatchOptions(density=0.01, noise=0.0))
     iso = covs[0].iso_curves()
     partial = [e for e in iso if e[3] != [(0.0, 1.0)]]
     assert len(partial) > 5

@@ -6,6 +6,7 @@ from textart_addon.core import models
 from textart_addon.core.scene.camera import Camera
 from textart_addon.core.errors import InputError, RenderError, TextArtError
 from textart_addon.core.styles.hatch.render import render_hatch, hatch_coverage
+from textart_addon.core.options import HatchOptions
 from textart_addon.core.scene.lights import Light, Scene
 from textart_addon.core.scene.visibility import zbuffer
 
@@ -59,7 +60,7 @@ def test_visible_points_only(teapot):
     # page points are 2-D; check via the coverage's own samples instead: end points lie on
     # transitions, so their distance to an invisible sample is small -> count hidden interiors
     from textart_addon.core.styles.hatch.render import hatch_coverage, _sample_pieces
-    covs, _ = hatch_coverage(sc, density=0.01, noise=0.0)
+    covs, _ = hatch_coverage(sc, HatchOptions(density=0.01, noise=0.0))
     smp = _sample_pieces(covs[0], sc.camera.page_matrix, 0.05, 0.8)
     vis = dm.visible(smp["world"])
     assert 0.3 < vis.mean() < 0.8
@@ -69,7 +70,7 @@ def test_transitions_are_refined_by_bisection():
     sc = _scene("teapot")
     dm = zbuffer(sc.surfaces, sc.camera, resolution=600)
     from textart_addon.core.styles.hatch.render import _refine_transitions, _sample_pieces
-    covs, _ = hatch_coverage(sc, density=0.01, noise=0.0)
+    covs, _ = hatch_coverage(sc, HatchOptions(density=0.01, noise=0.0))
     cov = covs[0]
     M = sc.camera.page_matrix
     smp = _sample_pieces(cov, M, 0.05, 2.0)
@@ -123,8 +124,8 @@ def _ink_vs_tone(negative=False, mode="density"):
     N = S.normal(u.ravel(), v.ravel())
     V = sc.camera.view_dirs(P)
     front = (N * V).sum(1) > 0
-    covs, info = hatch_coverage(sc, density=0.005, negative=negative, floor=0.15)
-    tone = np.maximum(info["tone_fn"](P[front], N[front], None), 0.15)
+    covs, info = hatch_coverage(sc, HatchOptions(density=0.005, negative=negative, floor=0.15))
+    tone = np.maximum(info.tone_fn(P[front], N[front], None), 0.15)
     q = sc.camera.project(P[front])
     c = np.clip((q[:, 0] / px).astype(int), 0, shape[1] - 1)
     r = np.clip((q[:, 1] / px).astype(int), 0, shape[0] - 1)
@@ -165,23 +166,23 @@ def test_width_mode_per_vertex_widths_follow_tone():
 
 def test_cross_hatching_and_reverse():
     sc = _scene("sphere", ortho=True)
-    cu, _ = hatch_coverage(sc, density=0.01, direction="u", noise=0)
-    cv, _ = hatch_coverage(sc, density=0.01, direction="v", noise=0)
-    cuv, _ = hatch_coverage(sc, density=0.01, direction="uv", noise=0)
+    cu, _ = hatch_coverage(sc, HatchOptions(density=0.01, direction="u", noise=0))
+    cv, _ = hatch_coverage(sc, HatchOptions(density=0.01, direction="v", noise=0))
+    cuv, _ = hatch_coverage(sc, HatchOptions(density=0.01, direction="uv", noise=0))
     nu = sum(c.n_curves for c in cu)
     nv = sum(c.n_curves for c in cv)
     assert sum(c.n_curves for c in cuv) == nu + nv
     assert {c.surfaces[0].direction for c in cuv} == {"u", "v"} or \
         {S.direction for c in cuv for S in c.surfaces} == {"u", "v"}
-    cr, _ = hatch_coverage(sc, density=0.01, direction="u", reverse=["sphere"], noise=0)
+    cr, _ = hatch_coverage(sc, HatchOptions(density=0.01, direction="u", reverse=["sphere"], noise=0))
     assert [S.direction for c in cr for S in c.surfaces] == ["v"]
     assert sum(c.n_curves for c in cr) == nv
 
 
 def test_object_density_makes_one_object_sparser():
     sc = _scene("table", view=(1, -1.2, 1.0))
-    base, _ = hatch_coverage(sc, density=0.01, noise=0)
-    sparse, _ = hatch_coverage(sc, density=0.01, noise=0, object_density={"table.top": 3.0})
+    base, _ = hatch_coverage(sc, HatchOptions(density=0.01, noise=0))
+    sparse, _ = hatch_coverage(sc, HatchOptions(density=0.01, noise=0, object_density={"table.top": 3.0}))
 
     def count(covs, name):
         idx = sc.names.index(name)
@@ -197,8 +198,8 @@ def test_object_density_makes_one_object_sparser():
 
 def test_noise_changes_the_zero_set_not_the_density():
     sc = _scene("teapot")
-    c0, _ = hatch_coverage(sc, density=0.01, noise=0.0)
-    c1, _ = hatch_coverage(sc, density=0.01, noise=0.3, seed=1)
+    c0, _ = hatch_coverage(sc, HatchOptions(density=0.01, noise=0.0))
+    c1, _ = hatch_coverage(sc, HatchOptions(density=0.01, noise=0.3, seed=1))
     n0 = sum(c.n_curves for c in c0)
     n1 = sum(c.n_curves for c in c1)
     assert n0 != n1
@@ -215,25 +216,25 @@ def test_shaders_specular_silhouette_point_callable():
     def amount(cov):                 # drawn parameter length of all partial curves
         return sum(float((c.piece_b - c.piece_a).sum()) for c in cov)
     for sh, c in (("diffuse", 20), ("specular", 2), ("specular", 20), ("specular", 60)):
-        cov, _ = hatch_coverage(sc, density=0.01, shader=sh, noise=0, diffuse=0.5, specular=0.5,
-                                shininess=c)
+        cov, _ = hatch_coverage(sc, HatchOptions(density=0.01, shader=sh, noise=0, diffuse=0.5, specular=0.5,
+                                shininess=c))
         ink[sh, c] = amount(cov)
     # the highlight removes lines; a higher power c gives a smaller highlight (Fig. 8)
     assert ink["specular", 2] < ink["specular", 20] < ink["specular", 60] < ink["diffuse", 20]
     # silhouette: lines crowd at the silhouette (tone = 1 - n_z^c)
-    cov, info = hatch_coverage(sc, density=0.01, shader="silhouette", noise=0)
+    cov, info = hatch_coverage(sc, HatchOptions(density=0.01, shader="silhouette", noise=0))
     P = np.array([[0, 0, 1.0]])
     V = sc.camera.view_dirs(P)
     side = np.cross(V, [[0, 0, 1.0]])
     side /= np.linalg.norm(side)
-    assert info["tone_fn"](side, side, None)[0] > 0.95
-    assert info["tone_fn"](V, V, None)[0] < 0.05
+    assert info.tone_fn(side, side, None)[0] > 0.95
+    assert info.tone_fn(V, V, None)[0] < 0.05
     # point light, distance^4 (trivariate)
     sp = _scene("sphere", ortho=True, lights=[Light.point((3, -3, 3))])
-    cov, info = hatch_coverage(sp, density=0.01, shader="point", noise=0)
+    cov, info = hatch_coverage(sp, HatchOptions(density=0.01, shader="point", noise=0))
     near = np.array([[0.577, -0.577, 0.577]])
     far = -near
-    t = info["tone_fn"](np.vstack([near, far]), np.vstack([near, far]), None)
+    t = info.tone_fn(np.vstack([near, far]), np.vstack([near, far]), None)
     assert t[0] < 0.05 and t[1] > 0.5
     # user callable
     calls = []
@@ -241,7 +242,7 @@ def test_shaders_specular_silhouette_point_callable():
     def mine(P, N, V, lights, params):
         calls.append(len(P))
         return (P[:, 2] > 0).astype(float)
-    cov, info = hatch_coverage(sc, density=0.01, shader=mine, noise=0)
+    cov, info = hatch_coverage(sc, HatchOptions(density=0.01, shader=mine, noise=0))
     assert calls and sum(c.n_curves for c in cov) > 10
 
 
@@ -275,8 +276,8 @@ def test_output_within_tolerance_of_exact_projected_isocurve(name, output, tol):
     M = sc.camera.page_matrix
     d, st = render_hatch(sc, density=0.01, depth_map=dm, output=output, tolerance=tol)
     assert 0 < st["error_bound"] <= tol
-    covs, info = hatch_coverage(sc, density=0.01)
-    o = info["options"]
+    o = HatchOptions(density=0.01)
+    covs, info = hatch_coverage(sc, o)
     drawn = np.concatenate([s.page for s in d.strokes])
     mine, worst, worst_back, n_runs = [], 0.0, 0.0, 0
     for cov in covs:
@@ -328,11 +329,12 @@ def test_taper_only_at_zero_set_ends(output):
     sc = _scene("teapot")
     M = sc.camera.page_matrix
     taper, lw = 2.0, 0.3
-    covs, info = hatch_coverage(sc, density=0.006)
+    o = HatchOptions(density=0.006)
+    covs, info = hatch_coverage(sc, o)
     n_tap = n_checked = 0
     for cov in covs:
         smp = _sample_pieces(cov, M, 0.05, 0.8)
-        g_run, g_cs, g_lo, g_hi, _, ts, te = _visible_runs(cov, M, smp, None, info["options"])
+        g_run, g_cs, g_lo, g_hi, _, ts, te = _visible_runs(cov, M, smp, None, o)
         nv = np.array([len(S.v_breaks) - 1 for S in cov.surfaces])
         fi = np.flatnonzero(np.r_[True, g_run[1:] != g_run[:-1]])
         la = np.r_[fi[1:], g_run.size] - 1
@@ -457,7 +459,7 @@ def test_depthmap_normal_bias_is_pixel_times_tan():
 def _speck_stats(sc, **opts):
     from textart_addon.core.styles.hatch.render import _sample_pieces, _sample_visibility
     from textart_addon.core.scene.visibility import raycast_visible
-    covs, info = hatch_coverage(sc, density=0.02, constant=True, noise=0.0)
+    covs, info = hatch_coverage(sc, HatchOptions(density=0.02, constant=True, noise=0.0))
     dm = zbuffer(sc.surfaces, sc.camera, resolution=1200)
     agree, n, fv, specks = 0, 0, 0, 0
     for cov in covs:

@@ -22,8 +22,11 @@ def test_build_scene_defaults_and_auto_page():
 
 
 def test_parse_opts_uses_declared_types():
-    o = cli_main.parse_opts(["iso=3", "line-width=0.5", "foo=[1, 2]", "bar=abc", "baz=true"], "boundary")
-    assert o == {"iso": 3, "line_width": 0.5, "foo": [1, 2], "bar": "abc", "baz": True}
+    o = cli_main.parse_opts(["iso=3", "line-width=0.5", "zbuffer_resolution=400"], "boundary")
+    assert o == {"iso": 3, "line_width": 0.5, "zbuffer_resolution": 400}
+    assert isinstance(o["iso"], int) and isinstance(o["line_width"], float)
+    with pytest.raises(InputError, match="unknown boundary option"):     # typed by the model now
+        cli_main.parse_opts(["foo=[1, 2]"], "boundary")
     with pytest.raises(InputError):
         cli_main.parse_opts(["iso=x"], "boundary")
     with pytest.raises(InputError):

@@ -234,15 +234,10 @@ def style_tolerance(style, options=None):
     (text: the cubic approximation tolerance; hatch: its output tolerance)."""
     if options and options.get("tolerance"):
         return float(options["tolerance"])
-    try:
-        if str(style).lower() == "text":
-            from ..core.styles.text.render import TEXT_OPTIONS
-            return float(TEXT_OPTIONS["tolerance"][0])
-        if str(style).lower() == "hatch":
-            from ..core import hatch
-            return float(hatch._DEFAULTS["tolerance"])
-    except (ImportError, AttributeError, KeyError, TypeError, ValueError):
-        pass
+    from ..core.styles import STYLES
+    st = STYLES.get(str(style).lower())
+    if st is not None and "tolerance" in st.options.specs():
+        return float(st.options.spec("tolerance").default)
     return DEFAULT_TOLERANCE_MM
 
 

@@ -8,13 +8,13 @@
 """
 from __future__ import annotations
 
-import inspect
 import threading
 import time
 from dataclasses import dataclass, field
 
 
 from ..core.errors import InputError, TextArtError
+from ..core.styles import style_for_blender
 
 __all__ = ["Job", "Cancelled", "BackgroundRun", "prepare", "compute", "finish", "generate",
            "last_drawing"]
@@ -28,8 +28,8 @@ class Job:
     source_of: dict                     # surface name -> Blender object name
     objects: list                       # Blender source objects (names)
     depth_map: object = None
-    style: str = 'TEXT'
-    options: dict = field(default_factory=dict)
+    style: str = 'TEXT'                 # item of scene.textart.style (core.styles.style_for_blender)
+    options: object = None              # the style's options object (None: its defaults)
     visibility: str = 'CYCLES'
     resolution: int = 1000
     seconds: dict = field(default_factory=dict)
@@ -106,33 +106,11 @@ def prepare(context, settings, objects=None):
                outline=float(settings.outline_width) if settings.outline else 0.0)
 
 
-def _call_style(func, scene, options, depth_map, progress):
-    """Call a style entry point with the options its signature accepts."""
-    sig = inspect.signature(func)
-    named = {k for k, p in sig.parameters.items()
-             if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD)}
-    var_kw = any(p.kind == p.VAR_KEYWORD for p in sig.parameters.values())
-    kwargs = {k: v for k, v in options.items() if (var_kw or k in named) and v is not None}
-    if "depth_map" in named or any(p.kind == p.VAR_KEYWORD for p in sig.parameters.values()):
-        kwargs["depth_map"] = depth_map
-    if "progress" in named or any(p.kind == p.VAR_KEYWORD for p in sig.parameters.values()):
-        kwargs["progress"] = progress
-    return func(scene, **kwargs)
-
-
-def _style_function(style):
-    if style == 'TEXT':
-        from ..core.styles.text.render import render_text
-        return render_text
-    from ..core.styles.hatch.render import render_hatch
-    return render_hatch
-
-
 def compute(job, progress=None):
     """Run the style on the job's core scene -> ``(Drawing, stats)``. Pure core (no bpy)."""
     t0 = time.perf_counter()
-    func = _style_function(job.style)
-    drawing, stats = _call_style(func, job.scene, job.options, job.depth_map, progress)
+    drawing, stats = style_for_blender(job.style).render(job.scene, job.options,
+                                                         depth_map=job.depth_map, progress=progress)
     if job.outline > 0:
         from ..core.pipeline import add_outline
         stats = dict(stats or {})

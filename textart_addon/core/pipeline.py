@@ -1,89 +1,27 @@
-"""Batch pipeline: options -> Scene -> style -> Drawing -> files + stats (used by
-``scripts/textart_batch.py``; see DESIGN.md "Batch CLI").
+"""Batch pipeline: options -> Scene -> style -> Drawing -> files + stats (used by the batch CLI,
+:mod:`textart_addon.cli`).
 
-Styles are registered in :data:`STYLES` (module path + function, imported lazily).  A style module
-declares its extra CLI options in one (or both) of two ways:
-
-* ``add_cli_arguments(parser)`` + ``options_from_args(args) -> dict`` (dedicated flags), and/or
-* a dict ``{name: (default, help)}`` named in its :class:`StyleSpec` (``options_attr``); those are
-  given on the command line as ``--opt name=value`` (repeatable) and converted to the type of the
-  default (bool: true/false/yes/no/1/0; int; float; None/str: JSON-ish literal, else the string).
-
-``--opt`` is always accepted and passed through as ``**options``; the style validates names.
+Styles come from the one registry, :mod:`textart_addon.core.styles` (``STYLES``); their options
+are the typed options of :mod:`textart_addon.core.options`.
 """
 from __future__ import annotations
 
-import importlib
 import json
 import os
-import sys
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
 from .errors import TextArtError, InputError, OutputError
+from .options import OutlineOptions
 from .scene.camera import Camera, page_size as _page_size
 from .scene.lights import Light, Scene
+from .styles import STYLES, get_style, render_style, StyleResult
 
 DEFAULT_VIEW = (1.0, -2.0, 1.0)
 VISIBILITY_METHODS = ("zbuffer", "cycles", "bvh")
 BLENDER_DEPTH_RESOLUTION = 1000       # default pixels (larger side) of the Cycles / BVH depth map
 DEFAULT_LIGHT = (1.0, -1.0, 1.5)
-
-
-@dataclass
-class StyleSpec:
-    name: str
-    module: str
-    function: str
-    options_attr: str | None = None     # dict {name: (default, help)} in the module
-    help: str = ""
-
-
-STYLES = {
-    "text": StyleSpec("text", "textart_addon.core.styles.text.render", "render_text", "TEXT_OPTIONS",
-                      "half-toned text on the surfaces (paper 000)"),
-    "hatch": StyleSpec("hatch", "textart_addon.core.styles.hatch.render", "render_hatch", None,
-                       "adaptive isoparametric hatching (paper 001)"),
-    "boundary": StyleSpec("boundary", "textart_addon.core.styles.boundary", "render_boundary", "BOUNDARY_OPTIONS",
-                          "visible boundary (and optional iso) curves of every patch"),
-}
-
-
-def register_style(name, module, function, options_attr=None, help=""):
-    """Add or replace a style of the batch CLI."""
-    STYLES[name] = StyleSpec(name, module, function, options_attr, help)
-
-
-def _style_module(spec):
-    try:
-        return importlib.import_module(spec.module)
-    except ImportError as e:
-        raise InputError(f"style {spec.name!r} is not available in this build ({e}).") from None
-
-
-def style_function(style):
-    if style not in STYLES:
-        raise InputError(f"unknown style {style!r}; valid styles are: {', '.join(sorted(STYLES))}.")
-    spec = STYLES[style]
-    mod = _style_module(spec)
-    fn = getattr(mod, spec.function, None)
-    if fn is None:
-        raise InputError(f"style {style!r} is not available in this build ({spec.module}.{spec.function} is missing).")
-    return fn
-
-
-def style_options(style):
-    """``{name: (default, help)}`` declared by a style (empty if none or not importable)."""
-    spec = STYLES.get(style)
-    if spec is None or not spec.options_attr:
-        return {}
-    try:
-        mod = importlib.import_module(spec.module)
-    except ImportError:
-        return {}
-    return dict(getattr(mod, spec.options_attr, {}) or {})
 
 
 # ---------------------------------------------------------------------------- scene
@@ -142,32 +80,27 @@ def build_scene(model=None, surfaces=None, view=DEFAULT_VIEW, light=DEFAULT_LIGH
 
 
 # ---------------------------------------------------------------------------- render + write
-def render(scene, style="boundary", *, text=None, font=None, lines=None, shader="cosine",
-           density=None, negative=False, seed=0, depth_map=None, progress=None, **options):
-    """Call the style's entry point -> ``(Drawing, stats)``."""
-    fn = style_function(style)
-    kw = dict(shader=shader, negative=negative, seed=seed, depth_map=depth_map, progress=progress)
-    if style == "text":
-        kw.update(text=text, font=font, lines=lines)
-    elif style == "hatch":
-        if density is not None:
-            kw["density"] = density
-    elif style == "boundary":
-        kw = dict(depth_map=depth_map, progress=progress)
-    kw.update(options)
-    return fn(scene, **kw)
+def render(scene, style="boundary", options=None, *, depth_map=None, progress=None,
+           **kwargs) -> StyleResult:
+    """Render ``scene`` with the registered style ``style``: an options object of the style
+    (``STYLES[style].options``), or its fields as keyword arguments -> ``StyleResult``."""
+    return render_style(scene, style, options, depth_map=depth_map, progress=progress, **kwargs)
 
 
-def add_outline(drawing, scene, depth_map=None, width=0.35, resolution=None, **options):
+def add_outline(drawing, scene, options=None, *, depth_map=None, resolution=None, **kwargs):
     """``--outline``: append the visible silhouettes and boundaries of the scene
-    (:func:`textart_addon.core.styles.outline.outline_drawing`) to ``drawing`` as the layer 'outline'.
-    Returns the outline stats (without seconds)."""
-    from .styles.outline import outline_drawing, merge_outline
-    if not (np.isfinite(width) and width > 0):
-        raise InputError(f"--outline-width must be a positive number of mm, got {width}.")
+    (:func:`textart_addon.core.styles.outline.outline_style`, ``options`` an
+    :class:`OutlineOptions` or its fields as keywords) to ``drawing`` as the layer 'outline'.
+    ``resolution``: the depth map's when none is given.  Returns the outline stats (without
+    seconds)."""
+    from .styles.outline import outline_style, merge_outline
     if resolution is not None:
-        options.setdefault("zbuffer_resolution", int(resolution))
-    od, ost = outline_drawing(scene, depth_map, width=float(width), **options)
+        kwargs.setdefault("zbuffer_resolution", int(resolution))
+    if options is None:
+        options = OutlineOptions.from_kwargs(**kwargs)
+    elif kwargs:
+        options = options.replace(**kwargs)
+    od, ost = outline_style(scene, options, depth_map=depth_map)
     merge_outline(drawing, od)
     return {k: v for k, v in ost.items() if k != "seconds"}
 
@@ -314,7 +247,7 @@ def frame_path(path, frame):
     return re.sub(r"#+", lambda m: f"{int(frame):0{len(m.group(0))}d}", path)
 
 
-__all__ = ["STYLES", "StyleSpec", "register_style", "style_function", "style_options",
+__all__ = ["STYLES", "get_style", "StyleResult",
            "build_scene", "render", "write_outputs", "write_temporaries", "commit_temporaries",
            "discard_temporaries", "add_outline", "resolve_page", "parse_frames", "frame_path",
            "DEFAULT_VIEW", "DEFAULT_LIGHT", "VISIBILITY_METHODS", "BLENDER_DEPTH_RESOLUTION"]

@@ -150,7 +150,10 @@ SHADING_FIELDS = ("ambient", "diffuse", "specular", "shininess", "bias", "gamma"
 
 
 def render_options(settings):
-    """Keyword options of ``render_text`` / ``render_hatch`` for the settings."""
+    """The options object of the selected style (``core.styles.style_for_blender``) for the
+    settings; validated by the options class (InputError on a bad value)."""
+    from ..core.styles import style_for_blender
+    style = style_for_blender(settings.style)
     opt = dict(shader=settings.shader, negative=settings.negative, seed=settings.seed)
     for k in SHADING_FIELDS:
         opt[k] = float(getattr(settings, k))
@@ -163,7 +166,7 @@ def render_options(settings):
                 font = bpy.path.abspath(prefs.default_font)
         opt.update(text=text_of(settings), font=font,
                    direction=settings.text_direction.lower(), letter_spacing=settings.spacing,
-                   color=bool(settings.colour_shading), fill=bool(settings.text_fill),
+                   color_shading=bool(settings.colour_shading), fill=bool(settings.text_fill),
                    points3d=bool(settings.on_surface))   # strokes carry exact 3D points on the surface
         if settings.lines > 0:
             opt["lines"] = settings.lines
@@ -176,8 +179,8 @@ def render_options(settings):
                    direction='uv' if settings.cross_hatch else settings.hatch_direction.lower(),
                    noise=settings.noise, min_level=settings.min_subdivision,
                    mode=settings.width_mode.lower(), line_width=settings.line_width,
-                   max_width=settings.max_width, color=tuple(settings.color))
-    return opt
+                   max_width=settings.max_width, line_color=tuple(settings.color))
+    return style.make_options(**opt)
 
 
 classes = (TextArtSettings,)

@@ -7,21 +7,23 @@ import time
 import numpy as np
 
 from ..drawing import Drawing
+from ..options import BoundaryOptions
 from ..scene.visibility import zbuffer
+from . import StyleResult
 
 
-BOUNDARY_OPTIONS = {
-    "line_width": (0.35, "line width in mm"),
-    "iso": (0, "also draw this many interior iso curves per direction"),
-    "step_mm": (0.4, "sampling step along the curves in page mm"),
-    "zbuffer_resolution": (1200, "z-buffer resolution (pixels of the larger page side)"),
-}
+def render_boundary(scene, *, depth_map=None, progress=None, **options):
+    """Keyword form of :func:`boundary_style` (fields of :class:`BoundaryOptions`)."""
+    return boundary_style(scene, BoundaryOptions.from_kwargs(**options), depth_map=depth_map,
+                          progress=progress)
 
 
-def render_boundary(scene, *, depth_map=None, progress=None, line_width=0.35, iso=0, step_mm=0.4,
-                    zbuffer_resolution=1200, color=(0, 0, 0), **ignored):
-    """Visible isoparametric boundary curves (plus ``iso`` interior ones per direction) of every
-    patch as polylines -> ``(Drawing, stats)``."""
+def boundary_style(scene, options: BoundaryOptions, *, depth_map=None, progress=None) -> StyleResult:
+    """Visible isoparametric boundary curves (plus ``options.iso`` interior ones per direction)
+    of every patch as polylines -> StyleResult."""
+    o = options
+    line_width, iso, step_mm, color = o.line_width, o.iso, o.step_mm, o.line_color
+    zbuffer_resolution = o.zbuffer_resolution
     t0 = time.perf_counter()
     cam = scene.camera
     if depth_map is None:
@@ -57,7 +59,8 @@ def render_boundary(scene, *, depth_map=None, progress=None, line_width=0.35, is
         if progress is not None:
             progress((k + 1) / len(scene.surfaces), f"boundary {name}")
     t2 = time.perf_counter()
-    return d, {"strokes": len(d), "curves": n_curves, "seconds": {"depth": t1 - t0, "curves": t2 - t1}}
+    return StyleResult(d, {"strokes": len(d), "curves": n_curves,
+                           "seconds": {"depth": t1 - t0, "curves": t2 - t1}})
 
 
 def _runs(mask):
@@ -67,4 +70,4 @@ def _runs(mask):
     return list(zip(e[::2], e[1::2]))
 
 
-__all__ = ["render_boundary", "BOUNDARY_OPTIONS"]
+__all__ = ["boundary_style", "render_boundary"]

@@ -30,10 +30,8 @@ import time
 import numpy as np
 
 from ..drawing import Drawing
+from ..options import OutlineOptions
 
-OUTLINE_DEFAULTS = dict(grid_mm=1.0, min_per_span=4, max_grid=1200, step_mm=0.3, min_run_mm=0.3,
-                        silhouette_push_px=2.0, nudge_px=1.5, zbuffer_resolution=1200,
-                        join_mm=0.02, crease_deg=30.0)
 
 
 # ---------------------------------------------------------------------------- helpers
@@ -378,21 +376,23 @@ def _join_runs(polys, srcs, tol):
 
 
 # ---------------------------------------------------------------------------- entry point
-def outline_drawing(scene, depth_map=None, *, silhouettes=True, boundaries=True, creases=False,
-                    width=0.35, color=(0, 0, 0), tolerance=0.05, layer="outline", progress=None,
-                    **options):
-    """Visible silhouettes and boundaries of every surface of ``scene`` -> ``(Drawing, stats)``.
+def outline_drawing(scene, depth_map=None, *, progress=None, **options):
+    """Keyword form of :func:`outline_style` (fields of :class:`OutlineOptions`; ``color`` is
+    the old name of ``line_color``) -> ``(Drawing, stats)``."""
+    return outline_style(scene, OutlineOptions.from_kwargs(**options), depth_map=depth_map,
+                         progress=progress)
 
-    ``depth_map``: a DepthMap (None: the core z-buffer at ``zbuffer_resolution``, default 1200).
+
+def outline_style(scene, options: OutlineOptions, *, depth_map=None, progress=None):
+    """Visible silhouettes and boundaries of every surface of ``scene`` -> StyleResult.
+
+    ``depth_map``: a DepthMap (None: the core z-buffer at ``zbuffer_resolution``).
     ``tolerance``: page mm for collapsed / seam boundary curves.  ``creases`` is accepted for
-    the API but not implemented (interior C0 knot lines are not drawn).  Other options (see
-    :data:`OUTLINE_DEFAULTS`): ``grid_mm, min_per_span, max_grid, step_mm, min_run_mm,
-    silhouette_push_px, nudge_px, zbuffer_resolution``."""
-    from ..errors import InputError
-    bad = set(options) - set(OUTLINE_DEFAULTS)
-    if bad:
-        raise InputError(f"unknown outline option {sorted(bad)[0]!r}; valid: {', '.join(sorted(OUTLINE_DEFAULTS))}.")
-    o = dict(OUTLINE_DEFAULTS, **options)
+    the API but not implemented (interior C0 knot lines are not drawn)."""
+    from . import StyleResult
+    o = options
+    silhouettes, boundaries = o.silhouettes, o.boundaries
+    width, color, tolerance, layer = o.width, o.line_color, o.tolerance, o.layer
     sec = {}
     t0 = time.perf_counter()
     cam = scene.camera
@@ -483,7 +483,7 @@ def outline_drawing(scene, depth_map=None, *, silhouettes=True, boundaries=True,
     st["strokes"] = len(d)
     st["curves"] = st["silhouettes"] + st["boundaries"]
     st["seconds"] = sec
-    return d, st
+    return StyleResult(d, st)
 
 
 def merge_outline(drawing, outline):
@@ -492,4 +492,5 @@ def merge_outline(drawing, outline):
     return drawing
 
 
-__all__ = ["outline_drawing", "silhouette_curves", "boundary_curves", "merge_outline", "OUTLINE_DEFAULTS"]
+__all__ = ["outline_style", "outline_drawing", "silhouette_curves", "boundary_curves",
+           "merge_outline"]

@@ -12,21 +12,10 @@ represent the highlight").  δ maps the tone to a spacing: ``δ = 1 / max(t, flo
 both give δ = 1 in the darkest tone — there neighbouring lines are at most ``2 ξ`` of the
 picture's larger side apart (``density`` = ξ) — and ``1/floor`` in the lightest (sparse, finite).
 
-Options (keyword arguments of :func:`render_hatch`; CLI names in :data:`CLI_OPTIONS`):
+Options: :class:`~textart_addon.core.options.HatchOptions` (every field with its default, bounds,
+unit, help and CLI flag).  Notes on a few of them:
 
-direction     'u' | 'v' | 'uv' (cross-hatching, Fig. 12); default 'u'
-reverse       names (fnmatch patterns) or indices of surfaces whose direction is swapped (Fig. 11)
-object_density {pattern: factor} multiplying ξ per object (Fig. 11: the table sparser)
-constant      True: δ ≡ 1 (Definition 1 / Fig. 1, a plain tolerance coverage)
-tone_map      'inverse' | 'linear';  floor (default 0.12)
-noise         white-noise amplitude on δ̂'s coefficients (Fig. 6); default 0.3, 0 gives Fig. 5
-min_level     forced subdivision levels (default 1); max_level (18); max_gap (fraction of the
-              larger page side; default max(0.1, ξ/floor)): pairs farther apart are always split
-mode          'density' (default) or 'width' (Fig. 14: uniform spacing, per-vertex width ∝ tone)
-line_width    mm (density mode; default 0.25); max_width mm (width mode; default 2.2·ξ·L·0.5)
-width_noise   relative noise on the widths (width mode, default 0.25)
-wobble        hand-drawn perturbation amplitude in mm (Section V; default 0)
-output        'polyline' | 'cubic';  tolerance (page mm, default 0.05).  Both are fitted to the exact
+output        'polyline' | 'cubic';  tolerance (page mm).  Both are fitted to the exact
               visible iso-curve pieces (homogeneous Bézier segments restricted to the visible
               parameter intervals, :func:`compose.cubic_approximation` in page space): cubic
               output is within ``tolerance`` of the exact projected curve (guaranteed, Hermite
@@ -35,22 +24,18 @@ output        'polyline' | 'cubic';  tolerance (page mm, default 0.05).  Both ar
               tolerance``).  stats['error_bound'] is the largest guaranteed bound.  Not with
               ``wobble`` > 0 (a deliberate displacement).  In width mode cubic nodes / polyline
               vertices are at most ``vis_step`` mm apart and carry the tone's width.
+max_width     width mode: the darkest width, default 1.1·ξ·L/2 (L the larger page side).
 taper_mm      Section V: where Algorithm 1's zero set ends an inserted (partial) isocurve inside
               the surface (not at visibility cuts or surface boundaries) the width ramps
               linearly from 0 at the end to its value ``taper_mm`` page mm along the stroke
               (per-vertex widths; polylines get a vertex where the ramp ends, cubics nodes at
-              most taper/4 apart in the ramp).  Default 0 (off; 2 is a good value): with the
-              default 0.25 mm lines the effect is subtle (compare the PNGs in the report)
-visibility    True/False; zbuffer_resolution (default 1200)
+              most taper/4 apart in the ramp).  Default 0 (off; 2 is a good value).
 grazing_bias  slope-scaled depth bias (pixels × tan θ, from the exact normal at each sample) that
               closes hidden gaps of a curve between visible samples, seen at grazing angles near
-              silhouettes (default 0.5; 0 = the plain depth test); grazing_max_tan (default 20)
-grazing_cos   visible stretches whose samples all see background and have |n·v| below this are
-              dropped (back curves popping out behind a silhouette; default 0.1; 0 = keep)
-shininess, specular, diffuse, ambient, gamma, bias: shader coefficients (ShadingParams)
-field         callable(points (N,3)) -> intensity (N,): a trivariate shader δ(x, y, z)
+              silhouettes; grazing_cos drops visible stretches whose samples all see background
+              and have |n·v| below it (back curves popping out behind a silhouette).
 point_light   (x, y, z) world position of an extra point light ('point' shader, Fig. 13:
-              intensity (d_ref / d)^point_gamma, point_gamma = 4)
+              intensity (d_ref / d)^point_gamma).
 
 Paper figures (``B="python scripts/textart_batch.py --style hatch"``, add ``--svg/--png OUT``):
 
@@ -71,6 +56,7 @@ from __future__ import annotations
 
 import fnmatch
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -81,20 +67,22 @@ from .coverage import (Coverage, bern_restrict, bernstein, bernstein_deriv, cove
                        orient_surface, patch_points_normals)
 from ...drawing import Drawing
 from ...errors import InputError, RenderError
+from ...options import HatchOptions
+from .. import StyleResult
 
-__all__ = ["render_hatch", "hatch_coverage", "delta_function", "CLI_OPTIONS", "add_cli_arguments",
-           "options_from_args"]
+__all__ = ["hatch_style", "render_hatch", "hatch_coverage", "delta_function", "CoverageInfo"]
 
-_DEFAULTS = dict(direction="u", reverse=(), object_density=None, constant=False,
-                 tone_map="inverse", floor=0.12, noise=0.3, min_level=1, max_level=18,
-                 max_gap=None, mode="density", line_width=0.25, max_width=None, width_noise=0.25,
-                 wobble=0.0, wobble_length=6.0, output="polyline", tolerance=0.05,
-                 visibility=True, zbuffer_resolution=1200, seg_len=0.1, vis_step=0.8,
-                 field=None, color=(0.0, 0.0, 0.0), layer="hatch", point_gamma=4.0,
-                 point_light=None, grazing_bias=0.5, grazing_max_tan=20.0,
-                 grazing_cos=0.1, taper_mm=0.0, min_run_mm=0.3,
-                 max_curves=200_000)
-_SHADING_KEYS = ("ambient", "diffuse", "specular", "shininess", "bias", "gamma", "distance_ref")
+
+@dataclass(frozen=True)
+class CoverageInfo:
+    """What :func:`hatch_coverage` computed besides the coverages: the shader functional δ and
+    the ink tone (both ``fn(points (K,3), normals (K,3), surface_index (K,)) -> (K,)``), ξ, the
+    larger page side L (mm) and the random generator it used."""
+    delta_fn: object
+    tone_fn: object
+    xi: float
+    L: float
+    rng: object
 
 
 def _matches(name, index, patterns):
@@ -109,20 +97,19 @@ def _matches(name, index, patterns):
 
 
 # ----------------------------------------------------------------------------- shader -> δ
-def delta_function(scene, shader="cosine", negative=False, opts=None):
+def delta_function(scene, options: HatchOptions):
     """``fn(points (K,3), normals (K,3), surface_index (K,)) -> δ (K,)`` for :func:`cover`, and
     ``tone_fn`` with the same signature giving the ink tone in [0, 1]."""
-    o = dict(_DEFAULTS)
-    o.update(opts or {})
+    o = options
+    shader, negative = o.shader, o.negative
     cam = scene.camera
     lights = list(scene.lights)
-    if o.get("point_light") is not None:
+    if o.point_light is not None:
         from ...scene.lights import Light
-        lights.append(Light.point(o["point_light"]))
-    pkw = {k: o[k] for k in _SHADING_KEYS if k in o and o[k] is not None}
-    if shader == "silhouette" and "gamma" not in pkw and "shininess" in o and "c" in o:
-        pkw["gamma"] = o["c"]
-    params = shading.ShadingParams(**pkw)
+        lights.append(Light.point(o.point_light))
+    params = o.params()
+    if shader == "silhouette" and o.c is not None:
+        params = params.with_(gamma=o.c)
     if scene.ambient_total:
         params = params.with_(ambient=params.ambient + scene.ambient_total)
     real_lights = [l for l in lights if getattr(l, "kind", "directional") != "ambient"]
@@ -145,16 +132,9 @@ def delta_function(scene, shader="cosine", negative=False, opts=None):
         def field(P):
             d = np.linalg.norm(P - pos[None], axis=1)
             return (dref / np.maximum(d, 1e-300)) ** g
-    floor = float(o["floor"])
-    if not (0.0 < floor <= 1.0):
-        raise InputError(f"floor must be in (0, 1], got {floor}.")
-    tone_map = o["tone_map"]
-    if tone_map not in ("inverse", "linear"):
-        raise InputError(f"tone_map must be 'inverse' or 'linear', got {tone_map!r}.")
-    if not (callable(shader) or shader in shading.SHADERS or shader == "point"):
-        raise InputError(f"unknown shader {shader!r}; choose one of "
-                         f"{', '.join(shading.SHADERS + ('point',))} or pass a callable.")
-    constant = bool(o["constant"])
+    floor = float(o.floor)
+    tone_map = o.tone_map
+    constant = bool(o.constant) or o.mode == "width"
 
     def tone_fn(X, N, si):
         if field is not None:                      # trivariate δ(x, y, z)
@@ -179,29 +159,18 @@ def delta_function(scene, shader="cosine", negative=False, opts=None):
 
 
 # ----------------------------------------------------------------------------- coverage
-def hatch_coverage(scene, density=0.004, shader="cosine", negative=False, seed=0, progress=None,
-                   **options):
-    """Algorithm 1 over every surface of ``scene`` -> ``(list[Coverage], info)``.
+def hatch_coverage(scene, options: HatchOptions, progress=None):
+    """Algorithm 1 over every surface of ``scene`` -> ``(list[Coverage], CoverageInfo)``.
 
-    One :class:`Coverage` per group of (oriented) surfaces with equal degrees."""
-    o = dict(_DEFAULTS)
-    unknown = set(options) - set(_DEFAULTS) - set(_SHADING_KEYS) - {"c"}
-    if unknown:
-        raise InputError(f"unknown hatching option(s): {', '.join(sorted(unknown))}.")
-    o.update(options)
-    xi = float(density)
-    if not (np.isfinite(xi) and 0 < xi < 1):
-        raise InputError(f"density ξ must be in (0, 1) (a fraction of the picture), got {density}.")
+    One :class:`Coverage` per group of (oriented) surfaces with equal degrees.  Work estimates
+    (iso-curves of the darkest tone, curves forced by ``min_level``) are checked against
+    ``max_curves`` before any work."""
+    o = options
+    xi = float(o.density)
     cam = scene.camera
     Lpage = float(max(cam.page_size))
-    direction = o["direction"]
-    if direction not in ("u", "v", "uv"):
-        raise InputError(f"hatching direction must be 'u', 'v' or 'uv', got {direction!r}.")
-    if o["mode"] not in ("density", "width"):
-        raise InputError(f"hatching mode must be 'density' or 'width', got {o['mode']!r}.")
-    if o["mode"] == "width":
-        o["constant"] = True
-    delta_fn, tone_fn = delta_function(scene, shader, negative, o)
+    direction = o.direction
+    delta_fn, tone_fn = delta_function(scene, o)
     rev = list(o["reverse"] or ())
     dens = dict(o["object_density"] or {})
     oriented = []
@@ -228,17 +197,22 @@ def hatch_coverage(scene, density=0.004, shader="cosine", negative=False, seed=0
         if ok.any():
             q = X[ok, :2] / w[ok, None]
             est += float(np.linalg.norm(q.max(axis=0) - q.min(axis=0))) / (2.0 * xi * Lpage / OS.scale)
-    max_curves = int(o["max_curves"])
+    max_curves = int(o.max_curves)
     if max_curves > 0 and est > max_curves:
         raise InputError(f"density ξ = {xi:g} would need about {est:,.0f} iso-curves, more than the "
                          f"limit of {max_curves:,}; use a larger density (or raise the limit: --opt max_curves=N)")
+    forced = len(oriented) * (2 ** int(o.min_level) + 1)    # curves of min_level's forced splits
+    if max_curves > 0 and forced > max_curves:
+        raise InputError(f"--hatch-min-level {o.min_level} forces at least {forced:,} iso-curves, "
+                         f"more than the limit of {max_curves:,}; use a lower level (or raise the "
+                         f"limit: --opt max_curves=N)")
     groups = {}
     for OS in oriented:
         groups.setdefault(OS.degrees, []).append(OS)
-    rng = np.random.default_rng(seed)
-    max_gap = o["max_gap"]
+    rng = np.random.default_rng(o.seed)
+    max_gap = o.max_gap
     if max_gap is None:         # "σ too large": beyond what δ̂ sampled on two curves can vouch for
-        max_gap = max(0.1, xi / float(o["floor"]))
+        max_gap = max(0.1, xi / float(o.floor))
     max_gap_mm = float(max_gap) * Lpage
     covs = []
     for key in sorted(groups):
@@ -248,8 +222,7 @@ def hatch_coverage(scene, density=0.004, shader="cosine", negative=False, seed=0
         covs.append(cover(groups[key], cam.page_matrix, delta_fn, 2.0 * xi * Lpage,
                           min_level=int(o["min_level"]), max_level=int(o["max_level"]),
                           max_gap=max_gap_mm, noise=float(o["noise"]), rng=rng, progress=prog))
-    return covs, {"delta_fn": delta_fn, "tone_fn": tone_fn, "options": o, "xi": xi, "L": Lpage,
-                  "rng": rng}
+    return covs, CoverageInfo(delta_fn, tone_fn, xi, Lpage, rng)
 
 
 # ----------------------------------------------------------------------------- sampling
@@ -722,28 +695,29 @@ def _emit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol, *, cubic=False, tap
 
 
 # ----------------------------------------------------------------------------- entry point
-def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=0, depth_map=None,
-                 progress=None, **options):
-    """Hatch ``scene`` (paper 001) -> ``(Drawing, stats)``; options: see the module docstring.
+def render_hatch(scene, *, depth_map=None, progress=None, **options):
+    """Keyword form of :func:`hatch_style` (``options``: fields of :class:`HatchOptions`, e.g.
+    ``density=0.004, direction='uv'``) -> ``(Drawing, stats)``."""
+    return hatch_style(scene, HatchOptions.from_kwargs(**options), depth_map=depth_map,
+                       progress=progress)
+
+
+def hatch_style(scene, options: HatchOptions, *, depth_map=None, progress=None) -> StyleResult:
+    """Hatch ``scene`` (paper 001) -> StyleResult; ``options``: :class:`HatchOptions`.
 
     stats: ``strokes``, ``curves`` (distinct drawn isocurves), ``pieces`` (partial-curve pieces
     before visibility), ``levels``, ``pairs``, ``seconds`` per stage."""
     t_all = time.perf_counter()
     sec = {}
     t0 = time.perf_counter()
-    covs, info = hatch_coverage(scene, density=density, shader=shader, negative=negative,
-                                seed=seed, progress=progress, **options)
+    o = options
+    covs, info = hatch_coverage(scene, o, progress=progress)
     sec["coverage"] = time.perf_counter() - t0
-    o = info["options"]
-    rng = np.random.default_rng([int(seed), 7])
+    rng = np.random.default_rng([int(o.seed), 7])
     cam = scene.camera
     M = cam.page_matrix
-    xi, Lp = info["xi"], info["L"]
-    if o["output"] not in ("polyline", "cubic"):
-        raise InputError(f"hatching output must be 'polyline' or 'cubic', got {o['output']!r}.")
-    tol = float(o["tolerance"])
-    if not (tol > 0):
-        raise InputError(f"tolerance must be positive, got {tol}.")
+    xi, Lp = info.xi, info.L
+    tol = float(o.tolerance)
     if progress is not None:
         progress(0.6, "depth map")
     vis_on = bool(o["visibility"])
@@ -763,8 +737,6 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
     tsamp = tvis = tout = 0.0
     bound_max = 0.0
     n_tapered = 0
-    if not (float(o["taper_mm"]) >= 0):
-        raise InputError(f"taper_mm must be >= 0, got {o['taper_mm']}.")
     ncov = max(len(covs), 1)
     for kc, cov in enumerate(covs):
         n_curves += cov.n_curves
@@ -795,7 +767,7 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
             curve_noise = 1.0 + float(o["width_noise"]) * rng.uniform(-1, 1, cov.curve_u.size)
         out = _emit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol, cubic=o["output"] == "cubic",
                          taper=float(o["taper_mm"]), width_step=float(o["vis_step"]),
-                         width_fn=(lambda X, N, si: max_w * np.clip(info["tone_fn"](X, N, si), 0, 1))
+                         width_fn=(lambda X, N, si: max_w * np.clip(info.tone_fn(X, N, si), 0, 1))
                          if width_mode else None, curve_noise=curve_noise,
                          line_width=float(o["line_width"]))
         if out is None:
@@ -812,7 +784,7 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
         names = scene.names
         surf_idx = [cov.surfaces[k].index for k in cov.curve_surf[cov.cs_curve[run_cs]]]
         drawing.add_many(pts, counts, kind=o["output"], width=float(o["line_width"]),
-                         widths=widths, color=o["color"], layer=o["layer"],
+                         widths=widths, color=o.line_color, layer=o.layer,
                          source=[names[i] for i in surf_idx], style="hatch")
         n_strokes += int(counts.size)
         n_tapered += int(ts.sum() + te.sum()) if float(o["taper_mm"]) > 0 else 0
@@ -827,76 +799,4 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
              "pairs": pairs, "density": xi, "error_bound": bound_max, "tapered_ends": n_tapered,
              "seconds": sec}
     drawing.meta["hatch"] = stats
-    return drawing, stats
-
-
-# ----------------------------------------------------------------------------- CLI options
-CLI_OPTIONS = [
-    # (flag, dest, kwargs for argparse)
-    ("--hatch-dir", "direction", dict(choices=["u", "v", "uv"], default=None,
-                                      help="hatch along iso-u, iso-v or both (cross-hatching)")),
-    ("--hatch-reverse", "reverse", dict(action="append", default=None, metavar="NAME",
-                                        help="swap the hatching direction of these objects (patterns)")),
-    ("--hatch-object-density", "object_density", dict(action="append", default=None,
-                                                       metavar="NAME=FACTOR",
-                                                       help="multiply ξ for objects matching NAME")),
-    ("--hatch-constant", "constant", dict(action="store_true", default=None,
-                                          help="constant tolerance δ ≡ 1 (Definition 1)")),
-    ("--hatch-noise", "noise", dict(type=float, default=None, help="white noise on δ̂ (default 0.3)")),
-    ("--hatch-min-level", "min_level", dict(type=int, default=None)),
-    ("--hatch-floor", "floor", dict(type=float, default=None, help="lightest tone kept (default 0.12)")),
-    ("--hatch-tone-map", "tone_map", dict(choices=["inverse", "linear"], default=None)),
-    ("--hatch-mode", "mode", dict(choices=["density", "width"], default=None,
-                                  help="density (paper Figs. 1-13) or width (Fig. 14)")),
-    ("--hatch-width", "line_width", dict(type=float, default=None, help="line width in mm")),
-    ("--hatch-max-width", "max_width", dict(type=float, default=None, help="width mode: darkest width mm")),
-    ("--hatch-wobble", "wobble", dict(type=float, default=None, help="hand-drawn wobble amplitude mm")),
-    ("--hatch-output", "output", dict(choices=["polyline", "cubic"], default=None)),
-    ("--hatch-taper", "taper_mm", dict(type=float, default=None, metavar="MM",
-                                       help="taper the ends of partial isocurves where Algorithm 1 "
-                                            "ends them over MM page mm (Section V; 0 = off)")),
-    ("--hatch-no-visibility", "visibility", dict(action="store_false", default=None)),
-    ("--hatch-grazing-bias", "grazing_bias", dict(type=float, default=None,
-                                                  help="slope bias (pixels x tan θ) closing gaps "
-                                                       "of curves at grazing angles (default 0.5; 0 off)")),
-    ("--hatch-point-light", "point_light", dict(type=float, nargs=3, default=None,
-                                                metavar=("X", "Y", "Z"),
-                                                help="point light position (world) for --shader point")),
-    ("--hatch-specular", "specular", dict(type=float, default=None, help="β of Eq. 2")),
-    ("--hatch-diffuse", "diffuse", dict(type=float, default=None, help="α of Eqs. 1-2")),
-    ("--shininess", "shininess", dict(type=float, default=None, help="specular power c (Eq. 2)")),
-    ("--silhouette-power", "gamma", dict(type=float, default=None, help="c of Eq. 4")),
-]
-
-
-def add_cli_arguments(parser):
-    """Add the hatching flags of :data:`CLI_OPTIONS` to an argparse parser (skips existing ones)."""
-    existing = set(getattr(parser, "_option_string_actions", {}))
-    grp = parser.add_argument_group("hatching (paper 001)")
-    for flag, dest, kw in CLI_OPTIONS:
-        if flag in existing:
-            continue
-        grp.add_argument(flag, dest="hatch_" + dest, **kw)
-    return parser
-
-
-def options_from_args(args):
-    """``**options`` for :func:`render_hatch` from parsed CLI args (only flags that were given)."""
-    out = {}
-    for flag, dest, kw in CLI_OPTIONS:
-        v = getattr(args, "hatch_" + dest, None)
-        if v is None:
-            continue
-        if dest == "object_density":
-            d = {}
-            for item in v:
-                if "=" not in item:
-                    raise InputError(f"--hatch-object-density needs NAME=FACTOR, got {item!r}.")
-                k, f = item.rsplit("=", 1)
-                try:
-                    d[k] = float(f)
-                except ValueError:
-                    raise InputError(f"--hatch-object-density factor must be a number, got {f!r}.") from None
-            v = d
-        out[dest] = v
-    return out
+    return StyleResult(drawing, stats)

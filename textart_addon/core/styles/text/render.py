@@ -25,91 +25,12 @@ import time
 import numpy as np
 
 from ...errors import InputError, LayoutError, RenderError
+from ...options import TextOptions
+from .. import StyleResult
 from .font import load_font, default_text, Font
 from .layout import plan_layout
 
-__all__ = ["render_text", "TEXT_OPTIONS", "compose_glyph_segments", "fig10_params", "zoomed_camera"]
-
-# extra options of render_text (name: (default, help)); also declared to the CLI pipeline
-TEXT_OPTIONS = {
-    "direction": ("auto", "text direction on every surface: 'u', 'v' or 'auto' (more horizontal on the page)"),
-    "orient": ("auto", "'auto': flip/mirror each surface so text reads upright and unmirrored; 'none'"),
-    "flip": (False, "rotate the text by 180 degrees on every surface (after orient)"),
-    "mirror": (False, "mirror the text on every surface (after orient)"),
-    "margin": (0.25, "left/right margin of every line, in line heights"),
-    "letter_spacing": (0.0, "extra space after each glyph, in em"),
-    "word_spacing": (1.0, "multiplier of the font's space width"),
-    "max_word_gap": (3.0, "widest inter-word gap of a justified line, in spaces (wider: the line "
-                          "keeps normal spaces and is centred)"),
-    "align": ("justify", "'justify' (up to max_word_gap), 'left' or 'center' (ragged)"),
-    "max_glyphs": (3_000_000, "refuse layouts estimated to place more glyph slots than this"),
-    "repeat": (True, "repeat the text to fill every line (False: spread it once by Eq. 4.2)"),
-    "min_width": (None, "outline width (mm) of the lightest tone (default: 0.6% of the line height on the page)"),
-    "max_width": (None, "outline width (mm) of the darkest tone (default: 7% of the line height on the page)"),
-    "tolerance": (0.01, "cubic approximation tolerance in page mm"),
-    "output_curves": ("cubic", "'cubic' or 'polyline' output"),
-    "fill": (False, "filled text: solid glyphs whose ink area follows the tone"),
-    "fill_rule": ("area", "filled text: 'area' (each glyph's outline width solved from its page area and "
-                          "perimeter so that its ink fills the requested fraction of its cell) or "
-                          "'threshold' (the former guessed rule: embolden above 0.35 ink, erode below)"),
-    "fill_bold_max": (0.4, "filled text: widest emboldening outline, in page line heights"),
-    "fill_erode_max": (0.8, "filled text: deepest erosion, as a fraction of the glyph's mean stem "
-                            "width 2 area / perimeter (1 would erase it)"),
-    "dark": (False, "light text on a dark background (Fig. 11)"),
-    "color": (False, "colour shading (Fig. 10: blue material, red specular)"),
-    "color_floor": (0.35, "colour mode: thinnest outline as a fraction of max_width (lit colours stay visible)"),
-    "clip_partial": (False, "draw the visible parts of symbols that cross the visibility boundary"),
-    "points3d": (False, "give every stroke its world control points on the surface (Stroke.points3d; "
-                         "the Blender layer sets this)"),
-    "zoom": (1.0, "close-up (Fig. 12): magnify the picture by this factor about zoom_center, "
-                  "a page-space crop of the camera (exact: the page map stays projective)"),
-    "zoom_center": (None, "page point (x_mm, y_mm) of the un-zoomed picture that becomes the page "
-                          "centre (default: the page centre)"),
-    "merge": (True, "join surfaces that share a whole boundary (multi-patch models such as the "
-                    "teapot) into bigger surfaces, exactly, so the lines of text run across the "
-                    "seams (core/merge.py)"),
-    "merge_tol": (1e-9, "merge: boundary control points must agree within this fraction of the "
-                        "patches' size"),
-    "zbuffer_resolution": (500, "core z-buffer resolution (the paper used 500x500)"),
-    "light_distance": (1.5, "distance shader with only directional lights: point light this many "
-                            "model sizes from the centre, toward the light"),
-}
-
-
-def add_cli_arguments(parser):
-    """Dedicated batch-CLI flags of the text style (the rest via ``--opt key=value``)."""
-    g = parser.add_argument_group("text style")
-    g.add_argument("--line-height", type=float, help="world height of one line of text (overrides --lines)")
-    g.add_argument("--text-direction", choices=("auto", "u", "v"), help="text along u, v or auto")
-    g.add_argument("--text-flip", action="store_true", help="rotate the text 180 degrees")
-    g.add_argument("--text-fill", action="store_true", help="filled glyphs (ink area follows the tone)")
-    g.add_argument("--text-dark", action="store_true", help="light text on a dark background (Fig. 11)")
-    g.add_argument("--text-color", action="store_true", help="colour shading (Fig. 10)")
-    g.add_argument("--text-clip", action="store_true", help="clip partial symbols at the visibility boundary")
-    g.add_argument("--min-width", type=float, help="outline width (mm) of the lightest tone")
-    g.add_argument("--max-width", type=float, help="outline width (mm) of the darkest tone")
-    g.add_argument("--no-repeat", action="store_true", help="lay the text out once (Eq. 4.2) instead of repeating it")
-
-
-def options_from_args(args):
-    """Options for :func:`render_text` from the flags of :func:`add_cli_arguments`."""
-    out = {}
-    g = lambda k: getattr(args, k, None)
-    if g("line_height") is not None:
-        out["line_height"] = float(g("line_height"))
-    if g("text_direction"):
-        out["direction"] = g("text_direction")
-    for flag, key in (("text_flip", "flip"), ("text_fill", "fill"), ("text_dark", "dark"),
-                      ("text_color", "color"), ("text_clip", "clip_partial")):
-        if g(flag):
-            out[key] = True
-    if g("no_repeat"):
-        out["repeat"] = False
-    for k in ("min_width", "max_width"):
-        if g(k) is not None:
-            out[k] = float(g(k))
-    return out          # --zoom / --zoom-center are the pipeline's (every style, and outlines)
-
+__all__ = ["text_style", "render_text", "compose_glyph_segments", "fig10_params", "zoomed_camera"]
 
 def zoomed_camera(camera, zoom=1.0, center=None):
     """The camera cropped in page space: page point ``center`` (mm; default the page centre)
@@ -373,24 +294,27 @@ def fig10_params(params):
                         shininess=12.0 if params.shininess == 20.0 else params.shininess)
 
 
-def render_text(scene, *, text=None, font=None, lines=None, line_height=None, shader="cosine",
-                negative=False, seed=0, depth_map=None, progress=None, **options):
-    """Render ``scene`` (surfaces + camera + lights) as half-toned text. Returns (Drawing, stats).
+def render_text(scene, *, depth_map=None, progress=None, **options):
+    """Keyword form of :func:`text_style` (``options``: fields of :class:`TextOptions`, e.g.
+    ``lines=12, shader='specular'``) -> ``(Drawing, stats)``."""
+    return text_style(scene, TextOptions.from_kwargs(**options), depth_map=depth_map,
+                      progress=progress)
 
-    text: the text (default Sonnet CXXX, repeated to fill the surfaces); font: a path or Font
-    (default: the bundled DejaVu Serif); lines: N lines on the tallest surface (default 30);
-    line_height: world height of a line (overrides lines); shader: 'cosine' | 'specular' |
-    'diffuse' | 'silhouette' | 'distance' | callable; negative: wide outlines where lit (Fig. 7a);
-    depth_map: a DepthMap (None: the core z-buffer at ``zbuffer_resolution``). Other options:
-    :data:`TEXT_OPTIONS` plus ``shading`` (a ShadingParams) and any ShadingParams field by name.
-    """
+
+def text_style(scene, options: TextOptions, *, depth_map=None, progress=None) -> StyleResult:
+    """Render ``scene`` (surfaces + camera + lights) as half-toned text -> StyleResult.
+
+    ``options`` (:class:`~textart_addon.core.options.TextOptions`): text (default Sonnet CXXX,
+    repeated to fill the surfaces), font (a path or Font; default the bundled DejaVu Serif),
+    lines (N lines on the tallest surface) or line_height (world height of a line), shader
+    ('cosine' | 'specular' | 'diffuse' | 'silhouette' | 'distance' | callable), negative (wide
+    outlines where lit, Fig. 7a), ... ``depth_map``: a DepthMap (None: the core z-buffer at
+    ``zbuffer_resolution``)."""
     from ...scene import shading as _sh
     from ...drawing import Drawing
-    unknown = [k for k in options if k not in TEXT_OPTIONS and k not in _SHADING_FIELDS
-               and k not in ("shading", "params", "light_color")]
-    if unknown:
-        raise InputError(f"unknown text option(s): {', '.join(sorted(unknown))}")
-    opt = {k: options.get(k, v[0]) for k, v in TEXT_OPTIONS.items()}
+    opt = options
+    text, font, lines, line_height = opt.text, opt.font, opt.lines, opt.line_height
+    shader, negative = opt.shader, opt.negative
     t_start = time.perf_counter()
     secs = {}
 
@@ -403,8 +327,7 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
             progress(float(frac), msg)
 
     surfaces = list(scene.surfaces)
-    camera = zoomed_camera(scene.camera, options.get("zoom", 1.0) if options.get("zoom") is not None else 1.0,
-                           options.get("zoom_center"))
+    camera = zoomed_camera(scene.camera, opt.zoom, opt.zoom_center)
     if not surfaces:
         raise InputError("the scene has no surfaces to draw")
     fnt = font if isinstance(font, Font) else load_font(font)
@@ -525,11 +448,8 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
 
     # ---- shading
     report(0.3, "shading")
-    params = options.get("shading") or options.get("params") or _sh.ShadingParams()
-    fields = {k: options[k] for k in _SHADING_FIELDS if k in options and options[k] is not None}
-    if fields:
-        params = params.with_(**fields)
-    use_color = bool(opt["color"])
+    params = opt.shading_params()
+    use_color = bool(opt.color_shading)
     if use_color and shader in ("cosine", "specular", "distance", "diffuse"):
         params = fig10_params(params)
     P, N = centers[keep], normals
@@ -669,8 +589,8 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
         "page_line_height_mm": ref_h,
         "widths_mm": [wmin, wmax],
         "seconds": secs,
-        "seconds_total": time.perf_counter() - t_start,
     }
+    secs["total"] = time.perf_counter() - t_start
     drawing.meta["text_stats"] = stats
     # per drawn glyph: page position of its centre, requested ink amount (0..1), width, intensity
     drawing.meta["text_glyphs"] = {
@@ -678,11 +598,7 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
         "ink": np.asarray(f, dtype=float), "width": wlo + (wmax - wlo) * np.clip(f, 0, 1),
         "intensity": np.asarray(inten, dtype=float), "chars": [lay.chars[i] for i in keep],
     }
-    return drawing, stats
-
-
-_SHADING_FIELDS = ("ambient", "diffuse", "specular", "shininess", "bias", "gamma",
-                   "distance_ref", "two_sided", "ambient_color", "diffuse_color", "specular_color")
+    return StyleResult(drawing, stats)
 
 
 def _corners_visible(lay, surfaces, fnt, depth_map, push=None):
