@@ -10,9 +10,11 @@ import time
 
 
 from ..core.errors import TextArtError, InputError
+from .inputs import check_files
+from .report import quiet_stdout, user_warnings
 from ..core.options import PageOptions, OutputOptions, OutlineOptions
 from ..core.pipeline import (VISIBILITY_METHODS, BLENDER_DEPTH_RESOLUTION, build_scene, render,
-                             add_outline, write_outputs, write_temporaries, commit_temporaries,
+                             add_outline, write_temporaries, commit_temporaries,
                              discard_temporaries, resolve_page, parse_frames, frame_path)
 from ..core.styles import STYLES, get_style
 from .flags import add_option_flags, flag_values, opt_values
@@ -58,7 +60,10 @@ def build_parser():
     sty.add_argument("--opt", action="append", default=[], metavar="KEY=VALUE",
                      help="any option of the style by its name (repeatable), typed and checked "
                           "like the flags")
-    add_option_flags(ap, {"scene": src, "style": sty})
+    groups = add_option_flags(ap, {"scene": src, "style": sty})
+    groups["output"].add_argument("--max-input-mb", type=float, default=None, metavar="MIB",
+                                  help="largest input file read, in MiB (default: text 16, font 64, "
+                                       "scene/mesh 4096)")
     return ap
 
 
@@ -72,53 +77,26 @@ def _default_style():
     return "boundary"
 
 
-def _check_outputs(args, out, frames):
-    """Output paths: writable, distinct, '####' with several frames."""
-    from ..core.writers import check_path
+def _check_frame_paths(args, out, frames):
+    """With several frames every output path needs '####' for the frame number."""
     if frames is not None and len(frames) > 1:
         for flag, p in (("svg", out.svg), ("ps", out.ps), ("png", out.png)):
             if p and "#" not in p:
                 ext = os.path.splitext(p)[1] or "." + flag
                 raise InputError(f"--frames {args.frames} renders {len(frames)} frames: put #### in the "
                                  f"--{flag} path for the frame number (e.g. out_####{ext}).")
-    for p in (out.svg, out.ps, out.png, out.stats, args.save):
-        if p:
-            check_path(frame_path(p, frames[0] if frames else 0))
-    seen = {}
-    for flag, p in (("--svg", out.svg), ("--ps", out.ps), ("--png", out.png), ("--stats", out.stats),
-                    ("--save", args.save)):
-        if p:
-            key = os.path.realpath(frame_path(p, frames[0] if frames else 0))
-            if key in seen:
-                raise InputError(f"{seen[key]} and {flag} name the same file {p}; give each output its own path.")
-            seen[key] = flag
 
 
-def _read_text_file(path):
-    try:
-        with open(path, encoding="utf-8") as f:
-            return f.read()
-    except OSError as e:
-        raise InputError(f"cannot read --text-file {path}: {e.strerror or e}.") from None
-    except UnicodeDecodeError:
-        raise InputError(f"--text-file {path} is not UTF-8 text.") from None
-
-
-def style_options(args, style, page):
-    """The style's options object from its flags, ``--text-file`` and ``--opt`` (validated
-    once, by the options class)."""
+def style_options(args, style, page, text=None):
+    """The style's options object from its flags, the text (``--text`` / ``--text-file``) and
+    ``--opt`` (validated once, by the options class)."""
     cls = style.options
     kw = flag_values(args, cls)
-    if getattr(args, "text_file", None):
-        kw["text"] = _read_text_file(args.text_file)
+    if text is not None and "text" in cls.specs():
+        kw["text"] = text
     kw.update(opt_values(args.opt, cls))
     if page.resolution is not None and "zbuffer_resolution" in cls.specs():
         kw.setdefault("zbuffer_resolution", page.resolution)
-    font = kw.get("font")
-    if isinstance(font, str) and os.path.isdir(font):
-        raise InputError(f"--font {font} is a directory, not a font file.")
-    if isinstance(font, str) and not os.path.isfile(font):
-        raise InputError(f"font file {font} does not exist.")
     return cls.from_kwargs(**kw)
 
 
@@ -149,10 +127,12 @@ def run(args, in_blender=False):
     style = get_style(args.style or _default_style())
     style.entry()                               # fails early when the style is not available
     frames = parse_frames(args.frames) if args.frames else None
-    _check_outputs(args, out, frames)
-    options = style_options(args, style, page)
+    _check_frame_paths(args, out, frames)
+    text = check_files(args, frames)           # inputs readable, outputs clobber nothing
+    options = style_options(args, style, page, text)
     if blend_mode:
-        return _run_blend(args, style.name, options, page, out, outline, frames, t_start)
+        with quiet_stdout():               # Blender's C code logs to fd 1
+            return _run_blend(args, style.name, options, page, out, outline, frames, t_start)
     return _run_model(args, style.name, options, page, out, outline, t_start)
 
 
@@ -186,11 +166,18 @@ def _run_model(args, style, options, page, out, outline, t_start):
     stats.setdefault("strokes", len(drawing))
     stats.update(style=style, model=args.model or args.blend or "<blender scene>", visibility="zbuffer",
                  page_mm=list(drawing.page_size), outputs=[p for p in (out.svg, out.ps, out.png) if p])
-    secs["write"] = write_outputs(drawing, svg=out.svg, ps=out.ps, png=out.png, dpi=out.dpi)
-    secs["total"] = time.perf_counter() - t_start
-    stats["seconds"] = secs
-    if out.stats:
-        write_outputs(drawing, stats=out.stats, stats_data=stats)
+    temps = []                  # every output, the stats included, committed all or none
+    try:
+        t = time.perf_counter()
+        write_temporaries(drawing, temps, svg=out.svg, ps=out.ps, png=out.png, dpi=out.dpi)
+        secs["write"] = time.perf_counter() - t
+        secs["total"] = time.perf_counter() - t_start
+        stats["seconds"] = secs
+        if out.stats:
+            write_temporaries(None, temps, stats=out.stats, stats_data=stats)
+        commit_temporaries(temps)
+    finally:
+        discard_temporaries(temps)
     return stats
 
 
@@ -334,7 +321,8 @@ def main(argv=None):
             args = ap.parse_args(args_list)
         except SystemExit as e:           # --help
             return int(e.code or 0)
-        run(args, in_blender=in_blender)
+        with user_warnings():
+            run(args, in_blender=in_blender)
         return 0
     except TextArtError as e:
         print(f"textart: error: {_one_line(e)}", file=sys.stderr)

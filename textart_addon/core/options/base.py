@@ -126,24 +126,26 @@ def _num(spec, value, integer):
 
 
 def _bounds_phrase(spec, low, high, integer=False):
-    """'must be zero or a positive number (mm)', 'must be at most 30' ... for the violated side."""
-    unit = f" ({spec.unit})" if spec.unit and spec.unit not in ("1",) else ""
+    """'must be zero or a positive number (mm)', 'must be at most 30 px' ... for the violated
+    side(s)."""
+    u = spec.unit if spec.unit and spec.unit not in ("1",) else ""
+    sp = f" {u}" if u else ""
     noun = "integer" if integer else "number"
     lo, hi = spec.lo, spec.hi
     parts = []
     if low and lo is not None:
         if lo == 0:
-            parts.append(f"must be a positive {noun}" if spec.lo_open else
-                         f"must be zero or a positive {noun}")
+            parts.append((f"must be a positive {noun}" if spec.lo_open else
+                          f"must be zero or a positive {noun}") + (f" ({u})" if u else ""))
         else:
-            parts.append(f"must be greater than {_g(lo)}" if spec.lo_open else
-                         f"must be at least {_g(lo)}")
+            parts.append(f"must be greater than {_g(lo)}{sp}" if spec.lo_open else
+                         f"must be at least {_g(lo)}{sp}")
     if high and hi is not None:
-        txt = f"less than {_g(hi)}" if spec.hi_open else f"at most {_g(hi)}"
+        txt = f"less than {_g(hi)}{sp}" if spec.hi_open else f"at most {_g(hi)}{sp}"
         parts.append(("and " if parts else "must be ") + txt)
     if not parts:
         parts.append(f"must be a {noun}")
-    return " ".join(parts) + unit
+    return " ".join(parts)
 
 
 def _check_bounds(spec, x, integer=False):

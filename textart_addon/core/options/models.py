@@ -28,6 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..errors import InputError
+from ..scene.camera import MIN_PAGE_MM, MAX_PAGE_MM
 from ..scene.shading import SHADERS
 from ..scene.visibility import MAX_RESOLUTION
 from .base import Options, opt
@@ -356,10 +357,10 @@ class PageOptions(Options):
                       cli={"action": "store_true"})
     page: str = opt("A4-auto", "page size: A5, A4, A3, A2, Letter, Legal, Square, "
                     "'-landscape'/'-auto' suffix", flag="--page")
-    width: float = opt(None, "page width (with --height)", kind="float", unit="mm", lo=1.0,
-                       hi=100_000.0, flag="--width")
-    height: float = opt(None, "page height (with --width)", kind="float", unit="mm", lo=1.0,
-                        hi=100_000.0, flag="--height")
+    width: float = opt(None, "page width (with --height)", kind="float", unit="mm", lo=MIN_PAGE_MM,
+                       hi=MAX_PAGE_MM, flag="--width")
+    height: float = opt(None, "page height (with --width)", kind="float", unit="mm",
+                        lo=MIN_PAGE_MM, hi=MAX_PAGE_MM, flag="--height")
     margin: float = opt(10.0, "page margin", unit="mm", lo=0.0, hi=10_000.0, flag="--margin")
     zoom: float = opt(None, "close-up (papers' enlarged regions, Fig. 8b/12): magnify the "
                       "picture FACTOR times", kind="float", lo=0.0, lo_open=True, hi=1e6,
