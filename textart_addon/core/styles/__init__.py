@@ -31,7 +31,8 @@ class StyleResult(NamedTuple):
 @dataclass(frozen=True)
 class Style:
     """One drawing style: ``options`` (an :class:`~textart_addon.core.options.Options`
-    subclass) and the entry point ``module.function`` (imported when the style first runs)."""
+    subclass) and the entry point ``module.function`` (imported when the style first runs;
+    ``module`` relative to this package, e.g. ``'.text.render'``, or absolute)."""
     name: str
     options: type
     module: str
@@ -40,8 +41,9 @@ class Style:
     blender_id: str | None = None       # item of the panel's ``style`` enum (None: not offered)
 
     def entry(self):
-        try:
-            mod = importlib.import_module(self.module)
+        try:    # relative names (".text.render") resolve in this package: the add-on may be
+            #     installed under another package name (bl_ext.<repo>.textart)
+            mod = importlib.import_module(self.module, package=__name__)
         except ImportError as e:
             raise InputError(f"style {self.name!r} is not available in this build ({e}).") from None
         fn = getattr(mod, self.function, None)
@@ -75,11 +77,11 @@ def register_style(style: Style):
     return style
 
 
-register_style(Style("text", TextOptions, "textart_addon.core.styles.text.render", "text_style",
+register_style(Style("text", TextOptions, ".text.render", "text_style",
                      "half-toned text on the surfaces (paper 000)", "TEXT"))
-register_style(Style("hatch", HatchOptions, "textart_addon.core.styles.hatch.render", "hatch_style",
+register_style(Style("hatch", HatchOptions, ".hatch.render", "hatch_style",
                      "adaptive isoparametric hatching (paper 001)", "HATCH"))
-register_style(Style("boundary", BoundaryOptions, "textart_addon.core.styles.boundary",
+register_style(Style("boundary", BoundaryOptions, ".boundary",
                      "boundary_style", "visible boundary (and optional iso) curves of every patch"))
 
 

@@ -1,0 +1,245 @@
+"""The typed options model: one declaration per option (default, bounds, unit, help, flag), the CLI
+generated from it, validation once with one clear line, and the core's import rules."""
+import ast
+import json
+import math
+import os
+import pathlib
+
+import pytest
+
+from textart_addon.cli import main
+from textart_addon.cli.flags import flag_table
+from textart_addon.core.errors import InputError
+from textart_addon.core.options import (ALL_OPTIONS, HatchOptions, TextOptions, BoundaryOptions,
+                                        PageOptions)
+from textart_addon.core.styles import STYLES, get_style, StyleResult
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+CORE = ROOT / "textart_addon" / "core"
+
+
+# ------------------------------------------------------------------------------- architecture
+FORBIDDEN = ("bpy", "mathutils", "argparse", "gpu", "bmesh", "textart_addon.cli",
+             "textart_addon.blender", "textart_addon.ui")
+
+
+def _imports(path):
+    """Every module an ``import`` / ``from ... import`` of ``path`` names (relative ones
+    resolved against the file's package), anywhere in the file (functions included)."""
+    rel = path.relative_to(ROOT).with_suffix("")
+    pkg = list(rel.parts[:-1])              # the package the file is in
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            out += [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = pkg[:len(pkg) - (node.level - 1)] if node.level > 1 else pkg
+                mod = ".".join(base + ([node.module] if node.module else []))
+                out.append(mod)
+                out += [f"{mod}.{a.name}" for a in node.names]
+            else:
+                out.append(node.module or "")
+        elif isinstance(node, ast.Call) and getattr(node.func, "attr", getattr(node.func, "id", "")) \
+                in ("import_module", "__import__") and node.args and isinstance(node.args[0], ast.Constant):
+            out.append(str(node.args[0].value))
+    return out
+
+
+def test_core_never_imports_blender_cli_or_argparse():
+    bad = []
+    files = sorted(CORE.rglob("*.py"))
+    assert len(files) > 30
+    for f in files:
+        for m in _imports(f):
+            if any(m == x or m.startswith(x + ".") for x in FORBIDDEN):
+                bad.append(f"{f.relative_to(ROOT)}: {m}")
+    assert bad == []
+
+
+def test_the_import_walker_sees_relative_and_function_level_imports(tmp_path):
+    p = CORE / "styles" / "_probe_for_test.py"
+    p.write_text("def f():\n    from ...blender import run\n    import argparse\n"
+                 "    from .. import ui\n")
+    try:
+        got = _imports(p)
+    finally:
+        p.unlink()
+    assert "textart_addon.blender" in got and "argparse" in got
+    assert "textart_addon.core.ui" in got        # '..' from core/styles is core: not the ui layer
+
+
+# ------------------------------------------------------------------------------- declarations
+def test_every_option_has_help_a_default_and_consistent_bounds():
+    n = 0
+    for cls in ALL_OPTIONS + tuple(s.options for s in STYLES.values()):
+        obj = cls()                                    # the defaults validate
+        for name, spec in cls.specs().items():
+            n += 1
+            assert spec.help.strip() and len(spec.help) > 8, (cls.__name__, name)
+            assert getattr(obj, name) == spec.default or spec.kind in ("factors",), (cls, name)
+            if spec.lo is not None and spec.hi is not None:
+                assert spec.lo < spec.hi
+            for soft in (spec.soft_lo, spec.soft_hi):
+                if soft is not None:
+                    assert spec.lo is None or soft >= spec.lo
+                    assert spec.hi is None or soft <= spec.hi
+    assert n > 120
+
+
+def test_flags_are_generated_from_the_model_with_todays_names():
+    table = flag_table()
+    want = {"--view", "--light", "--ortho", "--page", "--width", "--height", "--margin", "--zoom",
+            "--zoom-center", "--resolution", "--visibility", "--shader", "--negative", "--seed",
+            "--text", "--font", "--lines", "--density", "--outline", "--outline-width", "--svg",
+            "--ps", "--png", "--dpi", "--stats", "--line-height", "--text-direction",
+            "--text-flip", "--text-fill", "--text-dark", "--text-color", "--text-clip",
+            "--min-width", "--max-width", "--no-repeat", "--hatch-dir", "--hatch-reverse",
+            "--hatch-object-density", "--hatch-constant", "--hatch-noise", "--hatch-min-level",
+            "--hatch-floor", "--hatch-tone-map", "--hatch-mode", "--hatch-width",
+            "--hatch-max-width", "--hatch-wobble", "--hatch-output", "--hatch-taper",
+            "--hatch-no-visibility", "--hatch-grazing-bias", "--hatch-point-light",
+            "--hatch-specular", "--hatch-diffuse", "--shininess", "--silhouette-power"}
+    assert want <= set(table)
+    # a flag shared by two styles is one declaration (same default, bounds, help)
+    owners = {c.__name__ for c, _ in table["--shader"][1]}
+    assert {"TextOptions", "HatchOptions"} <= owners
+    assert table["--hatch-min-level"][1] == [(HatchOptions, "min_level")]
+
+
+def test_options_are_frozen_and_validated_once():
+    o = HatchOptions(density=0.01)
+    with pytest.raises(Exception):
+        o.density = 0.02
+    assert o.replace(noise=0.0).noise == 0.0 and o.noise == 0.3
+    assert o["tolerance"] == 0.05
+    assert TextOptions.from_kwargs(color=True).color_shading is True      # old name of the key
+    assert HatchOptions.from_kwargs(color=(1, 0, 0)).line_color == (1.0, 0.0, 0.0)
+    with pytest.raises(InputError, match="unknown hatching option"):
+        HatchOptions.from_kwargs(bogus=1)
+    assert isinstance(get_style("hatch").make_options(density=0.02), HatchOptions)
+
+
+def test_registry_results_are_typed():
+    from textart_addon.core.pipeline import build_scene
+    sc = build_scene(model="sphere", page=(80, 80))
+    r = get_style("boundary").render(sc, BoundaryOptions(zbuffer_resolution=200))
+    assert isinstance(r, StyleResult) and r.stats["strokes"] == len(r.drawing) > 0
+    with pytest.raises(InputError, match="takes BoundaryOptions"):
+        get_style("boundary").render(sc, HatchOptions())
+
+
+def test_resolved_defaults_keep_the_code_behaviour():
+    # hatching max_width in width mode: the code's 1.1 xi L / 2 (the docstring said 2.2)
+    assert "1.1·ξ·L/2" in HatchOptions.spec("max_width").help
+    assert TextOptions().lines == 30                 # the CLI's default (the panel had 12)
+    assert HatchOptions.spec("line_color").kind == "rgb" and TextOptions.spec("color_shading").kind == "bool"
+
+
+# ------------------------------------------------------------------------------- issue 12 cases
+def _cli(capsys, tmp_path, *args):
+    rc = main([str(a) for a in args])
+    err = capsys.readouterr().err.strip().splitlines()
+    return rc, err
+
+
+def _refused(capsys, tmp_path, style, *extra, needle, model="sphere"):
+    out = tmp_path / "o.svg"
+    rc, err = _cli(capsys, tmp_path, "--model", model, "--style", style, "--svg", out, *extra)
+    assert rc == 2 and len(err) == 1 and err[0].startswith("textart: error: "), err
+    assert needle in err[0], err
+    assert not out.exists() and os.listdir(tmp_path) == []
+    return err[0]
+
+
+def test_seed_minus_one_hatch(capsys, tmp_path):
+    _refused(capsys, tmp_path, "hatch", "--seed", "-1", needle="--seed must be zero or a positive integer")
+
+
+def test_opt_density_is_the_density_option(capsys, tmp_path):
+    rc, err = _cli(capsys, tmp_path, "--model", "sphere", "--style", "hatch", "--opt", "density=0.01",
+                   "--stats", tmp_path / "s.json")
+    assert rc == 0, err
+    assert json.loads((tmp_path / "s.json").read_text())["density"] == 0.01
+
+
+@pytest.mark.parametrize("item, needle", [
+    ("shader=phong", "unknown shader 'phong'"),
+    ("lines=x", "--lines must be an integer, got 'x'"),
+    ("seed=-3", "--seed must be zero or a positive integer"),
+    ("negative=maybe", "--negative must be true or false"),
+    ("font=", "--font needs a file name"),
+])
+def test_opt_keys_of_the_flags_are_typed_not_duplicated(capsys, tmp_path, item, needle):
+    _refused(capsys, tmp_path, "text", "--opt", item, needle=needle)
+
+
+def test_opt_text_and_shader_work(capsys, tmp_path):
+    rc, err = _cli(capsys, tmp_path, "--model", "sphere", "--style", "text", "--opt", "text=hello world",
+                   "--opt", "shader=specular", "--opt", "lines=6", "--opt", "negative=true",
+                   "--stats", tmp_path / "s.json")
+    assert rc == 0, err
+    st = json.loads((tmp_path / "s.json").read_text())
+    assert st["glyphs"] > 20 and st["lines"] == 6
+
+
+def test_opt_max_curves_abc(capsys, tmp_path):
+    _refused(capsys, tmp_path, "hatch", "--opt", "max_curves=abc",
+             needle="--opt max_curves must be an integer, got 'abc'")
+
+
+def test_opt_progress_is_not_an_option(capsys, tmp_path):
+    _refused(capsys, tmp_path, "hatch", "--opt", "progress=1", needle="unknown hatching option: progress")
+
+
+@pytest.mark.parametrize("flag", ["--hatch-noise", "--silhouette-power", "--hatch-wobble"])
+def test_nan_is_refused(capsys, tmp_path, flag):
+    _refused(capsys, tmp_path, "hatch", flag, "nan", needle=f"{flag} must be")
+
+
+def test_hatch_min_level_negative(capsys, tmp_path):
+    _refused(capsys, tmp_path, "hatch", "--hatch-min-level", "-1",
+             needle="--hatch-min-level must be zero or a positive integer")
+
+
+def test_hatch_min_level_1000_and_14_name_the_limit_to_raise(capsys, tmp_path):
+    e = _refused(capsys, tmp_path, "hatch", "--hatch-min-level", "1000",
+                 needle="--hatch-min-level 1000 is above the deepest level 18")
+    assert "--opt max_level=N" in e
+    e = _refused(capsys, tmp_path, "hatch", "--hatch-min-level", "14", model="teapot",
+                 needle="--hatch-min-level 14 forces at least 524,")      # 32 patches x 2^14
+    assert "--opt max_curves=N" in e
+
+
+def test_shininess_negative(capsys, tmp_path):
+    _refused(capsys, tmp_path, "hatch", "--shininess", "-5", needle="--shininess must be zero or a positive")
+
+
+def test_hatch_width_zero(capsys, tmp_path):
+    _refused(capsys, tmp_path, "hatch", "--hatch-width", "0", needle="--hatch-width must be a positive number")
+
+
+def test_letter_spacing_huge(capsys, tmp_path):
+    _refused(capsys, tmp_path, "text", "--opt", "letter_spacing=1e9",
+             needle="--opt letter_spacing must be at most 10 em")
+
+
+def test_stats_have_one_total(capsys, tmp_path):
+    rc, err = _cli(capsys, tmp_path, "--model", "sphere", "--style", "text", "--lines", "6",
+                   "--stats", tmp_path / "s.json")
+    assert rc == 0, err
+    st = json.loads((tmp_path / "s.json").read_text())
+    assert "seconds_total" not in json.dumps(st)
+    secs = st["seconds"]
+    assert secs["total"] >= secs["render"] >= secs["render.total"] > 0
+
+
+def test_python_api_gets_the_same_checks():
+    from textart_addon.core.styles.hatch.render import render_hatch
+    from textart_addon.core.pipeline import build_scene
+    sc = build_scene(model="sphere", page=(80, 80))
+    for bad in (dict(noise=math.nan), dict(min_level=-1), dict(shininess=-5), dict(line_width=0),
+                dict(seed=-1), dict(gamma=math.inf), dict(density=1.5)):
+        with pytest.raises(InputError):
+            render_hatch(sc, **bad)
