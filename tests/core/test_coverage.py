@@ -4,8 +4,9 @@ import pytest
 
 from textart_addon.core import models
 from textart_addon.core.scene.camera import Camera
-from textart_addon.core.styles.hatch.coverage import (bern_elevate, bern_mul, bern_restrict, bernstein,
-                                         positive_intervals, psi_coefficients)
+from textart_addon.core.geometry import bezier as bz
+from textart_addon.core.styles.hatch.coverage import (bern_mul, bern_restrict, bernstein,
+                                                      positive_intervals, psi_coefficients)
 from textart_addon.core.styles.hatch.render import hatch_coverage, _sample_pieces
 from textart_addon.core.scene.lights import Light, Scene
 
@@ -24,7 +25,7 @@ def test_bern_mul_and_elevate_are_exact():
     assert ab.shape == (5, 6)
     for k in range(5):
         np.testing.assert_allclose(_ev(ab[k], t), _ev(a[k], t) * _ev(b[k], t), atol=1e-12)
-    e = bern_elevate(a, 7)
+    e = bz.elevate(a, 4, axis=-1)
     np.testing.assert_allclose(bernstein(7, t) @ e.T, bernstein(3, t) @ a.T, atol=1e-12)
 
 

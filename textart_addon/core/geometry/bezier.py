@@ -11,11 +11,22 @@ Conventions
 
 Kernels
 -------
-``bernstein_matrix``, ``evaluate`` (many parameters per batch), ``de_casteljau`` (one parameter per
-curve), ``subdivide``, ``segment`` (restriction to ``[a, b]`` by blossoming), ``split_at``,
-``elevate`` / ``elevation_matrix``, ``product``, ``add``, ``derivative``, ``power_to_bernstein`` /
-``bernstein_to_power``, ``roots`` (real roots in ``[0, 1]`` of ``c(t) = k`` for degree 1-3, the
-paper's Eq. 4.3) and ``coordinate_bounds`` (exact extremes of low-degree curves).
+Basis: ``basis_rows`` (list form, for row-by-row products), ``basis`` / ``basis_derivative`` (any
+parameter shape), ``bernstein_matrix`` (``(T, d+1)``). Evaluation: ``evaluate`` (many parameters
+per batch), ``de_casteljau`` (one parameter per curve). Restriction: ``subdivide``, ``segment``
+(restriction to ``[a, b]`` by blossoming), ``split_at``. Algebra: ``elevate`` /
+``elevation_matrix``, ``product`` / ``product_matrix``, ``squared_norm`` (``||E||^2`` of a
+coordinate-major batch), ``add``, ``derivative``, ``power_to_bernstein`` /
+``bernstein_to_power``. Roots: ``roots`` (real roots in ``[0, 1]`` of ``c(t) = k`` for degree 1-3,
+the paper's Eq. 4.3) and ``coordinate_bounds`` (exact extremes of low-degree curves).
+
+Scalar polynomials stored with the coefficients on the *last* axis ``(..., d+1)`` (the hatch
+coverage's Ψ, σ, δ̂) use the same kernels with ``axis=-1`` (``product``, ``elevate``) or a
+trailing unit axis (``segment(c[..., None], a, b)[..., 0]``).
+
+This is the project's one Bernstein / Bézier toolbox: composition (``geometry/compose.py``), the
+hatch coverage (``styles/hatch``), the text style and the writers use these kernels rather than
+their own copies.
 """
 from __future__ import annotations
 
@@ -27,8 +38,9 @@ import numpy as np
 from ..errors import GeometryError
 
 __all__ = [
-    "binomials", "bernstein_matrix", "evaluate", "de_casteljau", "subdivide", "segment",
-    "split_at", "elevation_matrix", "elevate", "product", "add", "derivative",
+    "binomials", "basis_rows", "basis", "basis_derivative", "bernstein_matrix", "evaluate",
+    "de_casteljau", "subdivide", "segment", "split_at", "elevation_matrix", "elevate",
+    "product_matrix", "product", "squared_norm", "add", "derivative",
     "power_to_bernstein", "bernstein_to_power", "roots", "coordinate_bounds",
 ]
 
@@ -58,21 +70,59 @@ def _ctrl(ctrl, what="Bézier control points", min_ndim=2):
 
 
 # ----------------------------------------------------------------------------- basis / evaluation
-def bernstein_matrix(degree, t):
-    """Bernstein basis values ``B_i^degree(t_j)``: t ``(T,)`` (or scalar) -> ``(T, degree+1)``."""
+def basis_rows(degree, x):
+    """Bernstein basis values as a list of ``degree+1`` arrays, each shaped like ``x``:
+    ``[B_0^d(x), ..., B_d^d(x)]`` (basis-major; the form the composition kernel multiplies
+    row by row). Powers by repeated products (exact ``0**0 = 1``)."""
     d = int(degree)
     if d < 0:
         raise GeometryError(f"degree must be >= 0, got {degree}")
-    t = np.atleast_1d(np.asarray(t, dtype=float))
-    i = np.arange(d + 1)
-    s = 1.0 - t
-    # powers by repeated products (exact 0**0 = 1 handling)
-    tp = np.ones((t.size, d + 1))
-    sp = np.ones((t.size, d + 1))
-    for j in range(1, d + 1):
-        tp[:, j] = tp[:, j - 1] * t
-        sp[:, j] = sp[:, j - 1] * s
-    return binomials(d)[None, :] * tp[:, i] * sp[:, d - i]
+    x = np.asarray(x, dtype=float)
+    y = 1.0 - x
+    if d == 0:
+        return [np.ones_like(x)]
+    if d == 1:
+        return [y, x]
+    if d == 2:
+        return [y * y, 2.0 * x * y, x * x]
+    if d == 3:
+        x2 = x * x
+        y2 = y * y
+        return [y2 * y, 3.0 * x * y2, 3.0 * x2 * y, x2 * x]
+    xp, yp = [None, x], [None, y]
+    for _ in range(2, d + 1):
+        xp.append(xp[-1] * x)
+        yp.append(yp[-1] * y)
+    c = binomials(d)
+    return [yp[d]] + [c[i] * xp[i] * yp[d - i] for i in range(1, d)] + [xp[d]]
+
+
+def basis(degree, t):
+    """Bernstein basis values ``B_i^degree(t)``: t any shape ``(...)`` -> ``(..., degree+1)``."""
+    t = np.asarray(t, dtype=float)
+    out = np.empty(t.shape + (int(degree) + 1,))
+    for i, b in enumerate(basis_rows(degree, t)):
+        out[..., i] = b
+    return out
+
+
+def basis_derivative(degree, t):
+    """Derivatives ``d/dt B_i^degree(t)``: t any shape ``(...)`` -> ``(..., degree+1)``
+    (``d (B_{i-1}^{d-1} - B_i^{d-1})``; zero for degree 0)."""
+    d = int(degree)
+    t = np.asarray(t, dtype=float)
+    out = np.zeros(t.shape + (d + 1,))
+    if d == 0:
+        return out
+    b = d * basis(d - 1, t)
+    out[..., 1:] += b
+    out[..., :-1] -= b
+    return out
+
+
+def bernstein_matrix(degree, t):
+    """Bernstein basis values ``B_i^degree(t_j)``: t ``(T,)`` (or scalar) -> ``(T, degree+1)``."""
+    return basis(degree, np.atleast_1d(np.asarray(t, dtype=float)).ravel())
 
 
 def evaluate(ctrl, t):
@@ -104,7 +154,9 @@ def subdivide(ctrl, t=0.5):
     """Split each curve at its parameter ``t`` (broadcast to the batch shape).
 
     ctrl ``(..., d+1, dim)`` -> ``(left, right)``, each ``(..., d+1, dim)``; left covers
-    ``[0, t]`` and right ``[t, 1]``, both reparametrised to ``[0, 1]``.
+    ``[0, t]`` and right ``[t, 1]``, both reparametrised to ``[0, 1]``. A scalar polynomial
+    ``(..., d+1)`` is split as ``subdivide(c[..., None])``; a coordinate-major batch
+    ``(dim, d+1, K)`` as it is (its last axis is then the "coordinate").
     """
     c = _ctrl(ctrl)
     d = c.shape[-2] - 1
@@ -113,8 +165,12 @@ def subdivide(ctrl, t=0.5):
     right = np.empty_like(left)
     left[..., 0, :] = c[..., 0, :]
     right[..., d, :] = c[..., d, :]
+    half = t.ndim == 2 and t.item() == 0.5
     for r in range(1, d + 1):
-        c = c[..., :-1, :] + t * (c[..., 1:, :] - c[..., :-1, :])
+        if half:                                              # midpoints: one add, one scale
+            c = 0.5 * (c[..., :-1, :] + c[..., 1:, :])
+        else:
+            c = c[..., :-1, :] + t * (c[..., 1:, :] - c[..., :-1, :])
         left[..., r, :] = c[..., 0, :]
         right[..., d - r, :] = c[..., -1, :]
     return left, right
@@ -171,36 +227,75 @@ def elevation_matrix(degree, r=1):
     return _elev(int(degree), int(r))
 
 
-def elevate(ctrl, r=1):
-    """Raise the degree of every curve by ``r``: ``(..., d+1, dim)`` -> ``(..., d+r+1, dim)``."""
-    c = _ctrl(ctrl)
+def elevate(ctrl, r=1, axis=-2):
+    """Raise the degree of every curve by ``r``: ``(..., d+1, dim)`` -> ``(..., d+r+1, dim)``.
+
+    ``axis=-1`` elevates scalar polynomials ``(..., d+1)`` -> ``(..., d+r+1)``."""
+    c = np.asarray(ctrl, dtype=float) if axis == -1 else _ctrl(ctrl)
     if r == 0:
         return c.copy()
-    return np.matmul(elevation_matrix(c.shape[-2] - 1, r), c)
+    E = elevation_matrix(c.shape[axis] - 1, r)
+    return c @ E.T if axis == -1 else np.matmul(E, c)
 
 
-def product(a, b):
-    """Product of Bézier polynomials in Bernstein form.
+@lru_cache(maxsize=None)
+def _prod(m, n):
+    T = np.zeros((m + 1, n + 1, m + n + 1))
+    for i in range(m + 1):
+        for j in range(n + 1):
+            T[i, j, i + j] = comb(m, i) * comb(n, j) / comb(m + n, i + j)
+    T = T.reshape((m + 1) * (n + 1), m + n + 1)
+    T.setflags(write=False)
+    return T
+
+
+def product_matrix(m, n):
+    """Matrix ``((m+1)(n+1), m+n+1)`` mapping the flattened outer product ``a_i b_j`` of two
+    Bernstein coefficient vectors (degrees m, n) to the coefficients of their product."""
+    return _prod(int(m), int(n))
+
+
+def product(a, b, axis=-2):
+    """Product of Bézier polynomials in Bernstein form (exact).
 
     a ``(..., m+1, da)``, b ``(..., n+1, db)`` with broadcastable batch axes and coordinate axes
     (e.g. a scalar ``(..., m+1, 1)`` times a homogeneous ``(..., n+1, 4)``); returns
     ``(..., m+n+1, dim)`` with ``c_l = sum_{i+j=l} C(m,i) C(n,j) / C(m+n,l) a_i b_j``.
+    ``axis=-1``: scalar polynomials a ``(..., m+1)``, b ``(..., n+1)`` -> ``(..., m+n+1)``.
+    One matmul of the outer product with :func:`product_matrix`.
     """
-    a = _ctrl(a)
-    b = _ctrl(b)
-    m, n = a.shape[-2] - 1, b.shape[-2] - 1
-    as_ = np.moveaxis(a * binomials(m)[:, None], -2, 0)          # (m+1, ..., da)
-    bs = np.moveaxis(b * binomials(n)[:, None], -2, 0)           # (n+1, ..., db)
-    shape = (m + n + 1,) + np.broadcast_shapes(as_.shape[1:], bs.shape[1:])
-    out = np.zeros(shape)                                        # coefficient-major: contiguous slices
-    if m <= n:
-        for i in range(m + 1):
-            out[i:i + n + 1] += as_[i] * bs
+    if axis == -1:
+        A, B = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     else:
-        for j in range(n + 1):
-            out[j:j + m + 1] += bs[j] * as_
-    out /= binomials(m + n).reshape((-1,) + (1,) * (out.ndim - 1))
-    return np.moveaxis(out, 0, -2)
+        A, B = np.moveaxis(_ctrl(a), -2, -1), np.moveaxis(_ctrl(b), -2, -1)   # (..., dim, d+1)
+    m, n = A.shape[-1] - 1, B.shape[-1] - 1
+    outer = A[..., :, None] * B[..., None, :]                    # (..., m+1, n+1)
+    out = outer.reshape(outer.shape[:-2] + ((m + 1) * (n + 1),)) @ _prod(m, n)
+    return out if axis == -1 else np.moveaxis(out, -1, -2)
+
+
+def squared_norm(E):
+    """Bernstein coefficients of ``||E(s)||^2``, coordinate-major: E ``(dim, n+1, ...)`` ->
+    ``(2n+1, ...)`` (any trailing batch axes, typically ``(K,)``).
+
+    The product of :func:`product` summed over the coordinates, in scaled-Bernstein form
+    (``c_l = sum_{i+j=l} C(n,i) C(n,j) E_i.E_j / C(2n,l)``) using the symmetry i <-> j; every
+    slice is contiguous for a contiguous E."""
+    D, n1 = E.shape[:2]
+    n = n1 - 1
+    bc = (slice(None),) + (None,) * (E.ndim - 2)
+    X = E * binomials(n)[bc]                                          # (dim, n+1, ...)
+    out = np.zeros((2 * n + 1,) + E.shape[2:])
+    tmp = np.empty((n + 1,) + E.shape[2:])
+    for i in range(n + 1):
+        t = tmp[:n + 1 - i]
+        np.multiply(X[0, i:i + 1], X[0, i:], out=t)
+        for c in range(1, D):
+            t += X[c, i:i + 1] * X[c, i:]
+        t[1:] *= 2.0
+        out[2 * i:i + n + 1] += t
+    out /= binomials(2 * n)[bc]
+    return out
 
 
 def add(a, b):

@@ -84,45 +84,19 @@ def find_span(knots, degree, t):
     return np.clip(span, first, last).astype(np.intp)
 
 
-def basis_funs(knots, degree, span, t):
-    """Non-zero basis functions ``(..., p+1)`` at ``t`` in the given spans (NURBS Book A2.2, vectorised)."""
-    knots = np.asarray(knots, dtype=float)
+def _broadcast_args(knots, t, span):
+    """knots as floats; t and span broadcast to one shape: ``(knots, t, span, shape)``."""
     t = np.asarray(t, dtype=float)
     span = np.asarray(span)
-    p = degree
     shape = np.broadcast(t, span).shape
-    t = np.broadcast_to(t, shape)
-    span = np.broadcast_to(span, shape)
-    N = np.zeros(shape + (p + 1,))
-    N[..., 0] = 1.0
-    left = np.empty(shape + (p + 1,))
-    right = np.empty(shape + (p + 1,))
-    for j in range(1, p + 1):
-        left[..., j] = t - knots[span + 1 - j]
-        right[..., j] = knots[span + j] - t
-        saved = np.zeros(shape)
-        for r in range(j):
-            den = right[..., r + 1] + left[..., j - r]
-            temp = np.divide(N[..., r], den, out=np.zeros(shape), where=den != 0)
-            N[..., r] = saved + right[..., r + 1] * temp
-            saved = left[..., j - r] * temp
-        N[..., j] = saved
-    return N
+    return (np.asarray(knots, dtype=float), np.broadcast_to(t, shape),
+            np.broadcast_to(span, shape), shape)
 
 
-def basis_funs_derivs(knots, degree, span, t, nder):
-    """Basis functions and derivatives ``(..., nder+1, p+1)`` (NURBS Book A2.3, vectorised).
-
-    ``out[..., k, j]`` is the k-th derivative of ``N_{span-p+j, p}`` at ``t``; derivatives above
-    the degree are zero.
-    """
-    knots = np.asarray(knots, dtype=float)
-    t = np.asarray(t, dtype=float)
-    span = np.asarray(span)
-    p = degree
-    shape = np.broadcast(t, span).shape
-    t = np.broadcast_to(t, shape)
-    span = np.broadcast_to(span, shape)
+def _ndu(knots, p, span, t, shape):
+    """The NURBS Book's ``ndu`` table ``(..., p+1, p+1)`` (A2.2 / A2.3): upper triangle and
+    diagonal the basis functions of degrees 0..p (column j: degree j), lower triangle the knot
+    differences."""
     ndu = np.zeros(shape + (p + 1, p + 1))
     ndu[..., 0, 0] = 1.0
     left = np.empty(shape + (p + 1,))
@@ -138,6 +112,24 @@ def basis_funs_derivs(knots, degree, span, t, nder):
             ndu[..., r, j] = saved + right[..., r + 1] * temp
             saved = left[..., j - r] * temp
         ndu[..., j, j] = saved
+    return ndu
+
+
+def basis_funs(knots, degree, span, t):
+    """Non-zero basis functions ``(..., p+1)`` at ``t`` in the given spans (NURBS Book A2.2, vectorised)."""
+    knots, t, span, shape = _broadcast_args(knots, t, span)
+    return _ndu(knots, degree, span, t, shape)[..., :, degree].copy()
+
+
+def basis_funs_derivs(knots, degree, span, t, nder):
+    """Basis functions and derivatives ``(..., nder+1, p+1)`` (NURBS Book A2.3, vectorised).
+
+    ``out[..., k, j]`` is the k-th derivative of ``N_{span-p+j, p}`` at ``t``; derivatives above
+    the degree are zero.
+    """
+    knots, t, span, shape = _broadcast_args(knots, t, span)
+    p = degree
+    ndu = _ndu(knots, p, span, t, shape)
     ders = np.zeros(shape + (nder + 1, p + 1))
     ders[..., 0, :] = ndu[..., :, p]
     for r in range(p + 1):

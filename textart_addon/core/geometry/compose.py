@@ -73,29 +73,6 @@ def _interp(d, k):
     return nodes, Bk, Minv
 
 
-def _bernstein_values(x, deg):
-    """x ``(M,)`` -> list of ``deg+1`` arrays ``(M,)``: Bernstein basis values (basis-major)."""
-    y = 1.0 - x
-    if deg == 1:
-        return [y, x]
-    if deg == 2:
-        return [y * y, 2.0 * x * y, x * x]
-    if deg == 3:
-        x2 = x * x
-        y2 = y * y
-        return [y2 * y, 3.0 * x * y2, 3.0 * x2 * y, x2 * x]
-    xp, yp = [None, x], [None, y]
-    for _ in range(2, deg + 1):
-        xp.append(xp[-1] * x)
-        yp.append(yp[-1] * y)
-    c = bz.binomials(deg)
-    out = [yp[deg]]
-    for i in range(1, deg):
-        out.append(c[i] * xp[i] * yp[deg - i])
-    out.append(xp[deg])
-    return out
-
-
 def _check_patch_curves(patch_h, curves):
     P = np.asarray(patch_h, dtype=float)
     C = np.asarray(curves, dtype=float)
@@ -163,8 +140,8 @@ def _compose_cm(prep, C, d):
         Ct = C.transpose(2, 1, 0)                           # (2, k+1, nn)
         u = (Bk @ Ct[0]).ravel()                            # (d+1) nn node values, node-major
         v = (Bk @ Ct[1]).ravel()
-        Bu = np.stack(_bernstein_values(u, m))              # (m+1, M)
-        Bv = _bernstein_values(v, n)                        # n+1 x (M,)
+        Bu = np.stack(bz.basis_rows(m, u))                  # (m+1, M)
+        Bv = bz.basis_rows(n, v)                            # n+1 x (M,)
         T = (Pt @ Bu).reshape(n + 1, Dv, -1)                # (n+1, Dv, M)
         S = T[0] * Bv[0]
         for b in range(1, n + 1):
@@ -484,32 +461,6 @@ class CubicFit:
         return np.bincount(self.curve_index, minlength=self.n_curves)
 
 
-def _sum_squares(E):
-    """Bernstein coefficients of ``||E(s)||^2`` for E ``(K, n+1, D)`` -> ``(K, 2n+1)``."""
-    return _sum_squares_cm(np.ascontiguousarray(np.asarray(E, float).transpose(2, 1, 0))).T
-
-
-def _sum_squares_cm(E):
-    """Coordinate-major :func:`_sum_squares`: E ``(D, n+1, K)`` -> ``(2n+1, K)``.
-
-    Scaled-Bernstein convolution (``c_l = sum_{i+j=l} C(n,i) C(n,j) E_i.E_j / C(2n,l)``) using the
-    symmetry i <-> j; every slice is contiguous."""
-    D, n1, K = E.shape
-    n = n1 - 1
-    X = E * bz.binomials(n)[:, None]                                             # (D, n+1, K)
-    out = np.zeros((2 * n + 1, K))
-    tmp = np.empty((n + 1, K))
-    for i in range(n + 1):
-        t = tmp[:n + 1 - i]
-        np.multiply(X[0, i:i + 1], X[0, i:], out=t)
-        for c in range(1, D):
-            t += X[c, i:i + 1] * X[c, i:]
-        t[1:] *= 2.0
-        out[2 * i:i + n + 1] += t
-    out /= bz.binomials(2 * n)[:, None]
-    return out
-
-
 def _hermite_cm(H):
     """Hermite cubics of homogeneous pieces H ``(D+1, d+1, K)`` (coordinate-major, weight last):
     end points and end tangents of X/W. Returns cubics ``(D, 4, K)``."""
@@ -571,26 +522,11 @@ def _level_test(H, tol):
     ok = pos & (err2 <= tol2w)
     hard = np.flatnonzero(pos & ~ok)
     if hard.size:
-        err2[hard] = np.minimum(err2[hard], _sum_squares_cm(E[:, :, hard]).max(axis=0))
+        err2[hard] = np.minimum(err2[hard], bz.squared_norm(E[:, :, hard]).max(axis=0))
         ok[hard] = err2[hard] <= tol2w[hard]
     with np.errstate(divide="ignore", invalid="ignore"):
         bound = np.where(pos, np.sqrt(np.maximum(err2, 0.0)) / np.where(pos, wmin, 1.0), np.inf)
     return cub, bound, ok
-
-
-def _halve_cm(H):
-    """de Casteljau at 1/2 along axis 1 of coordinate-major pieces ``(D, d+1, K)``."""
-    d = H.shape[1] - 1
-    L = np.empty_like(H)
-    R = np.empty_like(H)
-    L[:, 0] = H[:, 0]
-    R[:, d] = H[:, d]
-    c = H
-    for r in range(1, d + 1):
-        c = 0.5 * (c[:, :-1] + c[:, 1:])
-        L[:, r] = c[:, 0]
-        R[:, d - r] = c[:, -1]
-    return L, R
 
 
 def _prepare(h, projection):
@@ -666,7 +602,7 @@ def _cubic_fit_cm(Hc, tol, max_depth, idx=None):
             out_e.append(bound[ok])
         bad = ~ok
         split = True
-        left, right = _halve_cm(work[:, :, bad])
+        left, right = bz.subdivide(work[:, :, bad])
         sm = 0.5 * (s0[bad] + s1[bad])
         work = np.concatenate([left, right], axis=2)
         idx = np.concatenate([idx[bad], idx[bad]])

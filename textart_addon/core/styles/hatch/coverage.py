@@ -29,130 +29,39 @@ stops once its iso-distance is below ``gap · δ̂``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from math import comb
 
 import numpy as np
 
-from ...geometry import bspline
+from ...geometry import bezier as bz, bspline
 from ...errors import GeometryError, InputError, RenderError
 
-__all__ = ["bernstein", "bern_mul", "bern_elevate", "bern_restrict", "positive_intervals",
+__all__ = ["bernstein", "bernstein_deriv", "bern_mul", "bern_restrict", "positive_intervals",
            "psi_coefficients", "OrientedSurface", "orient_surface", "Coverage", "cover"]
-
-_CACHE: dict = {}
 
 
 # ----------------------------------------------------------------------------- Bernstein kernels
-def _binom(n):
-    key = ("b", n)
-    if key not in _CACHE:
-        _CACHE[key] = np.array([comb(n, k) for k in range(n + 1)], dtype=float)
-    return _CACHE[key]
-
-
-def bernstein(d, t):
-    """Bernstein basis values ``(..., d+1)`` of degree ``d`` at ``t`` (any shape)."""
-    t = np.asarray(t, dtype=float)[..., None]
-    k = np.arange(d + 1)
-    return _binom(d) * t ** k * (1.0 - t) ** (d - k)
-
-
-def bernstein_deriv(d, t):
-    """Derivatives ``(..., d+1)`` of the degree-``d`` Bernstein basis at ``t``."""
-    t = np.asarray(t, dtype=float)
-    out = np.zeros(t.shape + (d + 1,))
-    if d == 0:
-        return out
-    b = bernstein(d - 1, t)
-    out[..., 1:] += d * b
-    out[..., :-1] -= d * b
-    return out
-
-
-def _prod_matrix(m, n):
-    key = ("p", m, n)
-    if key not in _CACHE:
-        T = np.zeros((m + 1, n + 1, m + n + 1))
-        for i in range(m + 1):
-            for j in range(n + 1):
-                T[i, j, i + j] = comb(m, i) * comb(n, j) / comb(m + n, i + j)
-        _CACHE[key] = T.reshape((m + 1) * (n + 1), m + n + 1)
-    return _CACHE[key]
+# All from the one toolbox (geometry/bezier.py); scalar polynomials here keep their coefficients
+# on the last axis: ``(N, d+1)``.
+bernstein = bz.basis                     # (..., ) -> (..., d+1) basis values
+bernstein_deriv = bz.basis_derivative    # (..., ) -> (..., d+1) basis derivatives
 
 
 def bern_mul(a, b):
-    """Exact product of batched Bernstein polynomials: ``a (N, m+1)``, ``b (N, n+1)`` -> ``(N, m+n+1)``."""
-    m, n = a.shape[-1] - 1, b.shape[-1] - 1
-    outer = (a[..., :, None] * b[..., None, :]).reshape(a.shape[:-1] + ((m + 1) * (n + 1),))
-    return outer @ _prod_matrix(m, n)
-
-
-def _elev_matrix(m, n):
-    key = ("e", m, n)
-    if key not in _CACHE:
-        E = np.zeros((m + 1, n + 1))
-        for i in range(m + 1):
-            for k in range(i, i + n - m + 1):
-                E[i, k] = comb(m, i) * comb(n - m, k - i) / comb(n, k)
-        _CACHE[key] = E
-    return _CACHE[key]
-
-
-def bern_elevate(a, n):
-    """Degree elevation of ``a (..., m+1)`` to degree ``n >= m`` along the last axis."""
-    m = a.shape[-1] - 1
-    if n == m:
-        return a
-    return a @ _elev_matrix(m, n)
-
-
-def _left(c, t):
-    """Control points of ``c (N, d+1, ...)`` restricted to ``[0, t]`` (``t (N,)``)."""
-    d = c.shape[1] - 1
-    tt = t.reshape((-1,) + (1,) * (c.ndim - 1))
-    out = [c[:, 0]]
-    w = c
-    for _ in range(d):
-        w = w[:, :-1] + tt * (w[:, 1:] - w[:, :-1])
-        out.append(w[:, 0])
-    return np.stack(out, axis=1)
-
-
-def _right(c, t):
-    """Control points of ``c (N, d+1, ...)`` restricted to ``[t, 1]``."""
-    d = c.shape[1] - 1
-    tt = t.reshape((-1,) + (1,) * (c.ndim - 1))
-    out = [c[:, d]]
-    w = c
-    for _ in range(d):
-        w = w[:, :-1] + tt * (w[:, 1:] - w[:, :-1])
-        out.append(w[:, -1])
-    return np.stack(out[::-1], axis=1)
+    """Exact product of scalar Bernstein polynomials ``a (..., m+1)``, ``b (..., n+1)`` ->
+    ``(..., m+n+1)`` (:func:`bezier.product` on the last axis)."""
+    return bz.product(a, b, axis=-1)
 
 
 def bern_restrict(c, a, b):
-    """Bernstein coefficients of ``c (N, d+1, ...)`` re-parametrised over ``[a, b] ⊂ [0, 1]`` (per row)."""
+    """Bernstein coefficients of ``c (N, d+1, dim)`` re-parametrised over ``[a, b] ⊂ [0, 1]``
+    (per row; :func:`bezier.segment` on the rows that are not the whole interval)."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
-    out = c.copy()
+    out = np.array(c, dtype=float)
     m = (a > 0) | (b < 1)
     if np.any(m):
-        L = _left(c[m], b[m])
-        out[m] = _right(L, np.where(b[m] > 0, a[m] / np.where(b[m] > 0, b[m], 1.0), 0.0))
+        out[m] = bz.segment(out[m], a[m], b[m])
     return out
-
-
-def _halves(c):
-    """Split ``c (N, d+1)`` at 1/2 -> (left, right)."""
-    d = c.shape[1] - 1
-    left = [c[:, 0]]
-    right = [c[:, d]]
-    w = c
-    for _ in range(d):
-        w = 0.5 * (w[:, :-1] + w[:, 1:])
-        left.append(w[:, 0])
-        right.append(w[:, -1])
-    return np.stack(left, 1), np.stack(right[::-1], 1)
 
 
 def positive_intervals(coef, depth=10):
@@ -181,7 +90,7 @@ def positive_intervals(coef, depth=10):
     for _ in range(depth):
         if im.size == 0:
             break
-        L, R = _halves(c)
+        L, R = (h[..., 0] for h in bz.subdivide(c[..., None]))
         w *= 0.5
         c = np.concatenate([L, R])
         im = np.concatenate([im, im])
@@ -466,7 +375,7 @@ def psi_coefficients(X0, X1, dh, gap2, maxgap2=None):
     num = bern_mul(Dx, Dx) + bern_mul(Dy, Dy)                  # degree 4r
     ww = bern_mul(w0, w1)
     ww2 = bern_mul(ww, ww)                                      # degree 4r
-    psi = bern_elevate(num, 6 * r) - gap2 * bern_mul(bern_mul(dh, dh), ww2)
+    psi = bz.elevate(num, 2 * r, axis=-1) - gap2 * bern_mul(bern_mul(dh, dh), ww2)
     force = (np.zeros(num.shape[0], dtype=bool) if maxgap2 is None
              else (num - maxgap2 * ww2).max(axis=1) > 0)
     return psi, force
@@ -495,7 +404,7 @@ def cover(surfaces, page_matrix, delta_fn, gap, *, min_level=1, max_level=18, ma
     base = np.concatenate([[0], np.cumsum(nus * nvs)[:-1]]).astype(np.intp)
     patches = np.concatenate([S.patches.reshape(-1, p + 1, q + 1, 4) for S in surfaces])
     if r > q:                                             # elevate the v direction to degree r
-        patches_r = np.einsum("uvjc,jk->uvkc", patches, _elev_matrix(q, r))
+        patches_r = np.einsum("uvjc,kj->uvkc", patches, bz.elevation_matrix(q, r - q))
     else:
         patches_r = patches
     UB = np.full((nS, nus.max() + 1), np.inf)

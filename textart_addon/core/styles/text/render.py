@@ -19,12 +19,12 @@ Stages of :func:`render_text`:
 """
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
 
 from ...errors import InputError, LayoutError, RenderError
+from ...geometry import bezier as bz
 from .font import load_font, default_text, Font
 from .layout import plan_layout
 
@@ -134,16 +134,6 @@ def zoomed_camera(camera, zoom=1.0, center=None):
     Z = np.array([[k, 0.0, 0.5 * w - k * cx], [0.0, k, 0.5 * h - k * cy], [0.0, 0.0, 1.0]])
     return Camera(Z @ camera.page_matrix, camera.depth_row, camera.page_size, camera.is_ortho,
                   camera.eye, camera.forward, getattr(camera, "up", None))
-
-
-# ----------------------------------------------------------------------------- small helpers
-def _bern(deg, t):
-    """Bernstein basis (..., deg+1) at t (...)."""
-    t = np.asarray(t, dtype=float)[..., None]
-    i = np.arange(deg + 1)
-    c = np.array([math.comb(deg, k) for k in range(deg + 1)], dtype=float)
-    with np.errstate(invalid="ignore"):
-        return c * t ** i * (1.0 - t) ** (deg - i)
 
 
 # ----------------------------------------------------------------------------- composition
@@ -275,7 +265,7 @@ def _merge_by_segment(results, n_segments):
 def _segment_points(ctrl_uv, degree, seg, t):
     """(u, v) (n, 2) on source segments ``seg`` at parameters t."""
     c = ctrl_uv[seg]
-    B = _bern(3, t)
+    B = bz.basis(3, t)
     uv = np.einsum("nk,nkd->nd", B, c)
     lin = degree[seg] == 1
     uv[lin] = c[lin, 0] + t[lin, None] * (c[lin, 1] - c[lin, 0])
@@ -744,9 +734,8 @@ def _cubic_area2(c):
     t, w = np.polynomial.legendre.leggauss(6)
     t = 0.5 * (t + 1)
     w = 0.5 * w
-    B = _bern(3, t)
-    dB = 3 * np.stack([-(1 - t) ** 2, (1 - t) ** 2 - 2 * t * (1 - t),
-                       2 * t * (1 - t) - t ** 2, t ** 2], -1)
+    B = bz.basis(3, t)
+    dB = bz.basis_derivative(3, t)
     P = np.einsum("sk,nkd->nsd", B, c)
     dP = np.einsum("sk,nkd->nsd", dB, c)
     return np.einsum("s,ns->n", w, P[..., 0] * dP[..., 1] - P[..., 1] * dP[..., 0])
@@ -802,7 +791,7 @@ def _fill_widths(cubs, g_of, con, n_glyphs, lib, gid, cell, f, line_mm, bold_max
     Returns (widths (n_glyphs,), dict of the per-glyph numbers: area, perimeter, cell, chi,
     achieved model ink fraction, achievable range)."""
     t = np.arange(samples + 1) / samples
-    B = np.stack([(1 - t) ** 3, 3 * t * (1 - t) ** 2, 3 * t ** 2 * (1 - t), t ** 3], 1)  # (s+1, 4)
+    B = bz.basis(3, t)                                               # (s+1, 4)
     x = cubs[..., 0] @ B.T                                           # (K, s+1)
     y = cubs[..., 1] @ B.T
     cr = (x[:, :-1] * y[:, 1:] - x[:, 1:] * y[:, :-1]).sum(1)
