@@ -45,7 +45,8 @@ from .knots import patch_grid
 
 __all__ = ["compose_curve", "compose_curves", "compose_batch", "compose_symbolic",
            "ComposedPiece", "ComposedBatch", "cubic_approximation", "polyline_approximation",
-           "CubicFit", "PolylineFit", "project_homogeneous", "split_curves", "compose_to_cubics"]
+           "CubicFit", "PolylineFit", "project_homogeneous", "split_curves", "compose_to_cubics",
+           "grouped_positions"]
 
 _MAX_INTERP_DEGREE = 18          # evaluate-and-invert up to here (||B^-1||_inf ~ 2e5 at 18)
 _SPLIT_EPS = 1e-12               # split parameters closer than this (in t) are merged
@@ -180,18 +181,68 @@ def compose_symbolic(patch_h, curves):
 
 
 # ============================================================================ splitting at knots
-def _expand_candidates(lo_val, hi_val, lines):
-    """Pairs (curve, line index) with lo_val < lines[l] < hi_val."""
-    lo = np.searchsorted(lines, lo_val, side="right")
-    hi = np.searchsorted(lines, hi_val, side="left")
-    cnt = np.maximum(hi - lo, 0)
-    tot = int(cnt.sum())
-    if tot == 0:
-        return np.zeros(0, int), np.zeros(0, int)
-    ci = np.repeat(np.arange(lo_val.size), cnt)
-    start = np.cumsum(cnt) - cnt
-    li = lo[ci] + (np.arange(tot) - start[ci])
-    return ci, li
+def _knot_roots(grid, C):
+    """Crossings of curves ``C (N, k+1, 2)`` with the interior knot lines of ``grid``.
+
+    Returns ``(roots_curve (R,), roots_t (R,), spans (2, N), hull_cross (N,))``: every root
+    ``t`` in (0, 1) of ``u(t) = u_k`` or ``v(t) = v_l`` (unsorted), the span of each curve's hull
+    minimum on each axis (its patch row / column when the hull crosses no line) and whether the
+    hull crosses a line (a candidate, even when it has no root)."""
+    N = C.shape[0]
+    spans = np.zeros((2, N), dtype=np.intp)
+    hull_cross = np.zeros(N, dtype=bool)
+    roots_c, roots_t = [], []
+    for axis, br in ((0, grid.breaks_u), (1, grid.breaks_v)):
+        lines = br[1:-1]
+        if lines.size == 0:
+            continue
+        lo_val = C[:, 0, axis].copy()                         # candidates from the hull
+        hi_val = lo_val.copy()
+        for j in range(1, C.shape[1]):
+            np.minimum(lo_val, C[:, j, axis], out=lo_val)
+            np.maximum(hi_val, C[:, j, axis], out=hi_val)
+        lo = np.searchsorted(lines, lo_val, side="right")
+        hi = np.searchsorted(lines, hi_val, side="left")
+        spans[axis] = lo
+        cnt = np.maximum(hi - lo, 0)
+        if not cnt.any():
+            continue
+        hull_cross |= cnt > 0
+        ci = np.repeat(np.arange(N), cnt)
+        start = np.cumsum(cnt) - cnt
+        li = lo[ci] + (np.arange(ci.size) - start[ci])
+        r = bz.roots(C[ci, :, axis], lines[li])               # (T, k)
+        ok = np.isfinite(r) & (r > _SPLIT_EPS) & (r < 1 - _SPLIT_EPS)
+        roots_c.append(np.broadcast_to(ci[:, None], r.shape)[ok])
+        roots_t.append(r[ok])
+    if roots_c:
+        return np.concatenate(roots_c), np.concatenate(roots_t), spans, hull_cross
+    return np.zeros(0, int), np.zeros(0), spans, hull_cross
+
+
+def _piece_ranges(N, rc, rt):
+    """Pieces of N curves cut at roots ``(rc, rt)``: ``(curve (M,), t0 (M,), t1 (M,), cut (M,))``
+    sorted by curve then t (near-duplicate roots merged); ``cut`` marks pieces of cut curves."""
+    order = np.lexsort((rt, rc))
+    rc, rt = rc[order], rt[order]
+    keep = np.ones(rc.size, bool)
+    keep[1:] = ~((rc[1:] == rc[:-1]) & (rt[1:] - rt[:-1] <= _SPLIT_EPS))
+    rc, rt = rc[keep], rt[keep]
+    nr = np.bincount(rc, minlength=N)                         # roots per curve
+    npieces = nr + 1
+    ci = np.repeat(np.arange(N), npieces)
+    M = ci.size
+    # piece j of curve c: t0 = previous root (or 0), t1 = next root (or 1)
+    first = np.cumsum(npieces) - npieces                      # first piece of each curve
+    pos_in = np.arange(M) - first[ci]
+    rstart = np.cumsum(nr) - nr
+    t0 = np.zeros(M)
+    t1 = np.ones(M)
+    has0 = pos_in > 0
+    t0[has0] = rt[rstart[ci[has0]] + pos_in[has0] - 1]
+    has1 = pos_in < nr[ci]
+    t1[has1] = rt[rstart[ci[has1]] + pos_in[has1]]
+    return ci, t0, t1, nr[ci] > 0
 
 
 def split_curves(grid, curves):
@@ -199,63 +250,57 @@ def split_curves(grid, curves):
 
     Returns ``(curve_index (M,), t_range (M, 2), patch_index (M,), local (M, k+1, 2))`` sorted by
     curve then t; ``local`` are the pieces' control points in their patch's ``[0, 1]^2``.
+    Stages: roots on the knot lines (:func:`_knot_roots`, only for curves whose hull crosses a
+    line), piece ranges (:func:`_piece_ranges`), restriction of the cut curves only, and the
+    patch of each piece: from the hull spans for curves whose hull crosses no line (a knot value
+    exactly at the hull minimum goes to the patch above, as :meth:`PatchGrid.locate`), from the
+    piece's middle point for the others.
     """
     C = np.asarray(curves, dtype=float)
     N = C.shape[0]
-    roots_c, roots_t = [], []
-    for axis, br in ((0, grid.breaks_u), (1, grid.breaks_v)):
-        lines = br[1:-1]
-        if lines.size == 0:
-            continue
-        x = C[:, :, axis]                                     # candidates from the hull
-        ci, li = _expand_candidates(x.min(axis=1), x.max(axis=1), lines)
-        if ci.size == 0:
-            continue
-        r = bz.roots(C[ci, :, axis], lines[li])               # (T, k)
-        ok = np.isfinite(r) & (r > _SPLIT_EPS) & (r < 1 - _SPLIT_EPS)
-        roots_c.append(np.broadcast_to(ci[:, None], r.shape)[ok])
-        roots_t.append(r[ok])
-    if roots_c:
-        rc = np.concatenate(roots_c)
-        rt = np.concatenate(roots_t)
-    else:
-        rc = np.zeros(0, int)
-        rt = np.zeros(0)
+    rc, rt, spans, hull_cross = _knot_roots(grid, C)
     if rc.size == 0:
         ci = np.arange(N)
         tr = np.tile([0.0, 1.0], (N, 1))
         pieces = C
+        cut = np.zeros(N, dtype=bool)
     else:
-        order = np.lexsort((rt, rc))
-        rc, rt = rc[order], rt[order]
-        keep = np.ones(rc.size, bool)
-        keep[1:] = ~((rc[1:] == rc[:-1]) & (rt[1:] - rt[:-1] <= _SPLIT_EPS))
-        rc, rt = rc[keep], rt[keep]
-        nr = np.bincount(rc, minlength=N)                     # roots per curve
-        npieces = nr + 1
-        ci = np.repeat(np.arange(N), npieces)
-        M = ci.size
-        # piece j of curve c: t0 = previous root (or 0), t1 = next root (or 1)
-        first = np.cumsum(npieces) - npieces                  # first piece of each curve
-        pos_in = np.arange(M) - first[ci]
-        rstart = np.cumsum(nr) - nr
-        t0 = np.zeros(M)
-        t1 = np.ones(M)
-        has0 = pos_in > 0
-        t0[has0] = rt[rstart[ci[has0]] + pos_in[has0] - 1]
-        has1 = pos_in < nr[ci]
-        t1[has1] = rt[rstart[ci[has1]] + pos_in[has1]]
+        ci, t0, t1, cut = _piece_ranges(N, rc, rt)
         tr = np.stack([t0, t1], axis=1)
-        pieces = bz.segment(C[ci], t0, t1)
-    if grid.patches.shape[0] == 1:
-        patch = np.zeros(ci.size, int)
+        pieces = C[ci]
+        if cut.any():
+            pieces[cut] = bz.segment(pieces[cut], t0[cut], t1[cut])
+    su, sv = grid.shape
+    if su * sv == 1:
+        patch = np.zeros(ci.size, np.intp)
     else:
-        mid = bz.de_casteljau(pieces, 0.5)                    # (M, 2)
-        patch = grid.locate(mid[:, 0], mid[:, 1])
+        patch = (spans[0] * sv + spans[1])[ci]
+        mid = np.flatnonzero(hull_cross[ci])
+        if mid.size:
+            m = bz.de_casteljau(pieces[mid], 0.5)                 # (K, 2)
+            patch[mid] = grid.locate(m[:, 0], m[:, 1])
     box = grid.boxes[patch]                                   # (M, 2, 2)
     lo = box[:, None, :, 0]
     local = (pieces - lo) / (box[:, None, :, 1] - lo)
     return ci, tr, patch, local
+
+
+def grouped_positions(keys, n_keys):
+    """Positions that sort items by key without a sort: keys ``(K,)`` in ``[0, n_keys)`` where
+    the items of one key are consecutive (already in their final order). Returns ``(K,)``:
+    ``out[i]`` = first slot of ``keys[i]``'s block (by counting) + rank of i within its run."""
+    keys = np.asarray(keys)
+    K = keys.size
+    if K == 0:
+        return np.zeros(0, dtype=np.intp)
+    cnt = np.bincount(keys, minlength=n_keys)
+    off = np.cumsum(cnt) - cnt
+    ar = np.arange(K)
+    change = np.empty(K, dtype=bool)
+    change[0] = True
+    np.not_equal(keys[1:], keys[:-1], out=change[1:])
+    run0 = np.maximum.accumulate(np.where(change, ar, 0))
+    return off[keys] + (ar - run0)
 
 
 # ============================================================================ results
@@ -481,25 +526,27 @@ def _hermite_cm(H):
     return cub
 
 
+@lru_cache(maxsize=None)
+def _hermite_weights(d):
+    """Per shift a = 0..3 the column ``(d+1, 1)`` of ``C(3, a) C(d, i) / C(d+3, i+a)``: the
+    coefficients of the product of a cubic's coefficient ``c_a`` with a degree-d weight."""
+    i = np.arange(d + 1)
+    b3 = bz.binomials(3)
+    out = tuple((b3[a] * bz.binomials(d) / bz.binomials(d + 3)[i + a])[:, None] for a in range(4))
+    for g in out:
+        g.setflags(write=False)
+    return out
+
+
 def _hermite_error_cm(H, cub):
-    """Bernstein coefficients (degree d+3) of ``E = X - cub * W`` ``(D, d+4, K)``: exact, formed
-    in scaled-Bernstein form (``ê_l = C(d+3, l) e_l``) as ``sum_a C(3, a) (X̂ - c_a Ŵ)`` shifted
-    by a, with ``X̂_i = C(d, i) X_i`` (the elevation of X by 3 is the product with
-    ``1 = sum_a C(3, a) s^a (1-s)^(3-a)``)."""
-    D1, d1, K = H.shape
-    d = d1 - 1
-    bd = bz.binomials(d)[:, None]
-    Xh = H[:-1] * bd                                        # (D, d+1, K)
-    Wh = H[-1] * bd                                         # (d+1, K)
-    E = np.zeros((D1 - 1, d + 4, K))
-    tmp = np.empty_like(Xh)
-    for a, ca in enumerate((1.0, 3.0, 3.0, 1.0)):
-        np.multiply(cub[:, a, None, :], Wh, out=tmp)
-        np.subtract(Xh, tmp, out=tmp)
-        if ca != 1.0:
-            tmp *= ca
-        E[:, a:a + d + 1] += tmp
-    E /= bz.binomials(d + 3)[:, None]
+    """Bernstein coefficients (degree d+3) of ``E = X - cub * W`` ``(D, d+4, K)``: exact, the
+    elevation of X by 3 (one matmul with :func:`bezier.elevation_matrix`) minus the product
+    ``cub * W`` (:func:`_hermite_weights`, shifted by a)."""
+    d = H.shape[1] - 1
+    E = np.matmul(bz.elevation_matrix(d, 3), H[:-1])              # (D, d+4, K)
+    W = H[-1]
+    for a, g in enumerate(_hermite_weights(d)):
+        E[:, a:a + d + 1] -= cub[:, a, None, :] * (W * g)
     return E
 
 
@@ -714,7 +761,8 @@ def compose_to_cubics(surface, curves, tol, projection=None, world=False, max_de
                                  .transpose(2, 1, 0)])
         resort = True
     if resort:
-        order = np.lexsort((sr[:, 0], pi))
+        order = np.empty(pi.size, dtype=np.intp)
+        order[grouped_positions(pi, M)] = np.arange(pi.size)
         cubics, pi, eb, sr = cubics[order], pi[order], eb[order], sr[order]
         if world:
             wc = wc[order]

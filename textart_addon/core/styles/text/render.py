@@ -25,6 +25,7 @@ import numpy as np
 
 from ...errors import InputError, LayoutError, RenderError
 from ...geometry import bezier as bz
+from ...geometry.compose import compose_curves, compose_to_cubics, grouped_positions
 from .font import load_font, default_text, Font
 from .layout import plan_layout
 
@@ -157,40 +158,14 @@ def compose_glyph_segments(surface, ctrl_uv, degree, tol, page_matrix, mode="cub
 def _compose_surface(surface, ctrl_uv, degree, tol, page_matrix, mode="cubic", world=False):
     """Output cubics of glyph segments on one surface, per degree group (not merged):
     dict(parts=[(seg (K,), cubics (K,4,2), t (K,2), world (K,4,3)|None), ...], pieces=int)."""
-    from ...geometry.compose import compose_curves, compose_to_cubics
     (u0, u1), (v0, v1) = surface.domain
     C = ctrl_uv.copy()
     np.clip(C[..., 0], u0, u1, out=C[..., 0])
     np.clip(C[..., 1], v0, v1, out=C[..., 1])
     parts, n_pieces = [], 0
-    # segments crossing an interior knot line are composed apart from the others: the splitting
-    # cost then falls on the few crossing ones only (merged surfaces have many knot lines)
-    lines_u = np.unique(surface.knots_u[(surface.knots_u > u0) & (surface.knots_u < u1)])
-    lines_v = np.unique(surface.knots_v[(surface.knots_v > v0) & (surface.knots_v < v1)])
-    crossing = np.zeros(C.shape[0], dtype=bool)
-    if lines_u.size or lines_v.size:
-        for k in (1, 3):
-            m = degree == k
-            if not m.any():
-                continue
-            for ax, ln in ((0, lines_u), (1, lines_v)):
-                if ln.size:
-                    cols = [C[m, j, ax] for j in range(k + 1)]
-                    lo = cols[0].copy()
-                    hi = cols[0].copy()
-                    for c in cols[1:]:
-                        np.minimum(lo, c, out=lo)
-                        np.maximum(hi, c, out=hi)
-                    a = np.searchsorted(ln, lo, side="right")
-                    b = np.searchsorted(ln, hi, side="left")
-                    crossing[np.flatnonzero(m)[b > a]] = True
-    groups = []
-    for k in (1, 3):
-        sk = degree == k
-        if crossing.any() and not crossing.all():
-            groups += [(k, np.flatnonzero(sk & crossing)), (k, np.flatnonzero(sk & ~crossing))]
-        else:
-            groups.append((k, np.flatnonzero(sk)))
+    # one call per degree: split_curves finds roots only for the segments whose hull crosses a
+    # knot line and places the others in their patch directly
+    groups = [(k, np.flatnonzero(degree == k)) for k in (1, 3)]
     for k, sel in groups:
         if sel.size == 0:
             continue
@@ -235,25 +210,17 @@ def _merge_by_segment(results, n_segments):
         z = np.zeros(0)
         return np.zeros((0, 4, 2)), z.astype(np.int64), z, z, None
     allseg = np.concatenate([p[0] for p in parts])
-    cnt = np.bincount(allseg, minlength=n_segments)
-    off = np.cumsum(cnt) - cnt
+    pos_all = grouped_positions(allseg, n_segments)             # a segment lies in one part
     K = allseg.size
     cubs = np.empty((K, 4, 2))
     segk = np.empty(K, dtype=np.int64)
     tt = np.empty((K, 2))
     has_w = all(p[3] is not None for p in parts)
     w3 = np.empty((K, 4, 3)) if has_w else None
+    a = 0
     for seg, cb, t, w in parts:
-        n = seg.size
-        if n == 0:
-            continue
-        # rank of each output within its segment (outputs of a segment are consecutive)
-        ar = np.arange(n)
-        change = np.empty(n, dtype=bool)
-        change[0] = True
-        np.not_equal(seg[1:], seg[:-1], out=change[1:])
-        run0 = np.maximum.accumulate(np.where(change, ar, 0))
-        pos = off[seg] + (ar - run0)
+        pos = pos_all[a:a + seg.size]
+        a += seg.size
         cubs[pos] = cb
         segk[pos] = seg
         tt[pos] = t
