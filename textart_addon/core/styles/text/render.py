@@ -19,10 +19,12 @@ Stages of :func:`render_text`:
 """
 from __future__ import annotations
 
+import re
 import time
 
 import numpy as np
 
+from ...drawing import _ranges
 from ...errors import InputError, LayoutError, RenderError
 from ...geometry import bezier as bz
 from ...geometry.compose import compose_curves, compose_to_cubics, grouped_positions
@@ -833,10 +835,44 @@ def _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f, w
     ``source`` (the name of the surface the glyph lies on), ``meta['glyph']`` (glyph name),
     ``meta['char']`` and, with ``w3``, ``points3d`` (world control points: nodes exactly on the
     surface). With ``fill``: ``fill_width`` (per kept glyph, signed mm) is the outline width,
-    drawn in ink (> 0, emboldening) or in the paper colour (< 0, erosion)."""
-    n = cubs.shape[0]
+    drawn in ink (> 0, emboldening) or in the paper colour (< 0, erosion). Returns the number
+    of strokes.
+
+    Stages: :func:`_contour_chains` (packed chains per contour), :func:`_clip_chains` (visible
+    runs), :func:`_stroke_meta` (names), then one ``add_many`` or :func:`_emit_filled`."""
     cubic = mode != "polyline"
     kind = "cubic" if cubic else "polyline"
+    ch = _contour_chains(cubs, segk, seg_glyph, seg_contour, cubic, w3)
+    owner = np.arange(ch["starts"].size)
+    if vis_piece is not None and not vis_piece.all():
+        ch, owner = _clip_chains(ch, cubs, w3, vis_piece, cubic)
+        if not owner.size:
+            return 0
+    g = ch["glyph"][owner]                                         # kept glyph of every stroke
+    meta, source = _stroke_meta(lay, keep, surf_names, patch_names, g)
+    color = (np.clip(np.asarray(col, dtype=float)[:, :3], 0.0, 1.0)[g] if col is not None
+             else np.asarray(ink, dtype=float))
+    if fill:
+        contour = seg_contour[segk[ch["starts"][owner]]]
+        return _emit_filled(drawing, ch, g, contour, lay.glyph[keep], lib, f, wmin, wmax,
+                            color, col is not None, paper, fill_width, meta, source, kind)
+    width = (wmin + (wmax - wmin) * np.clip(f, 0, 1))[g]
+    drawing.add_many(ch["points"], ch["counts"], kind=kind, width=width, color=color,
+                     closed=ch["closed"], layer=_TEXT_LAYER, source=source, style="text",
+                     meta=meta, points3d=ch["points3d"])
+    return int(ch["counts"].size)
+
+
+_TEXT_LAYER = "text"                      # Inkscape layer, like "hatch" and "outline"
+
+
+def _contour_chains(cubs, segk, seg_glyph, seg_contour, cubic, w3):
+    """Packed chains, one per glyph contour, of output cubics ``(n, 4, 2)`` ordered by
+    (segment, t). Returns a dict: ``starts``/``ends`` ``(C,)`` cubic ranges of the contours,
+    ``glyph`` ``(C,)`` kept glyph of each, ``points`` ``(P, 2)`` (cubic chains
+    ``[P0 | P1 P2 P3 | P1 P2 P3 ...]``, or the polyline vertices), ``points3d`` ``(P, 3)`` | None
+    (the same of ``w3``), ``counts`` ``(C,)`` points per chain, ``closed`` ``(C,)``."""
+    n = cubs.shape[0]
     g_of = seg_glyph[segk]
     con = seg_contour[segk]
     newc = np.empty(n, dtype=bool)
@@ -846,8 +882,7 @@ def _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f, w
     C = starts.size
     ends = np.append(starts[1:], n)
     lens = ends - starts
-    gs = g_of[starts]                                              # kept glyph of each contour
-    # bulk points: cubic chains [P0 | P1 P2 P3 | P1 P2 P3 ...] per contour
+    big3 = None
     if cubic:
         m = np.ones(3 * n + C, dtype=bool)
         m[3 * starts + np.arange(C)] = False
@@ -859,76 +894,82 @@ def _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f, w
             big3 = np.empty((3 * n + C, 3))
             big3[m] = w3[:, 1:].reshape(-1, 3)
             big3[~m] = w3[starts, 0]
-        else:
-            big3 = None
     else:
         big = cubs[:, 0]
         big3 = w3[:, 0] if w3 is not None else None
         counts = lens
-    closed = np.ones(C, dtype=bool)
-    # clipping: replace partly visible contours by open chains of their visible runs
-    if vis_piece is not None and not vis_piece.all():
-        pieces_p, pieces_3, cl, owner = [], [], [], []
-        ok = np.minimum.reduceat(vis_piece.astype(np.int8), starts).astype(bool)
-        cs = np.cumsum(np.concatenate([[0], counts]))
-        for ci in range(C):
-            a, b = int(starts[ci]), int(ends[ci])
-            if ok[ci]:
-                pieces_p.append(big[cs[ci]:cs[ci + 1]])
-                pieces_3.append(big3[cs[ci]:cs[ci + 1]] if big3 is not None else None)
-                cl.append(True)
-                owner.append(ci)
-                continue
-            for r0, r1 in _runs(vis_piece[a:b]):
-                cc = cubs[a + r0:a + r1]
-                c3 = w3[a + r0:a + r1] if w3 is not None else None
-                if cubic:
-                    pieces_p.append(np.concatenate([cc[:1, 0], cc[:, 1:].reshape(-1, 2)]))
-                    pieces_3.append(np.concatenate([c3[:1, 0], c3[:, 1:].reshape(-1, 3)])
-                                    if c3 is not None else None)
-                else:
-                    pieces_p.append(np.concatenate([cc[:, 0], cc[-1:, 3]]))
-                    pieces_3.append(np.concatenate([c3[:, 0], c3[-1:, 3]]) if c3 is not None else None)
-                cl.append(False)
-                owner.append(ci)
-        owner = np.asarray(owner, dtype=np.int64)
-        if not owner.size:
-            return 0
-        counts = np.fromiter(map(len, pieces_p), np.int64, len(pieces_p))
-        big = np.concatenate(pieces_p)
-        big3 = np.concatenate(pieces_3) if big3 is not None else None
-        closed = np.asarray(cl, dtype=bool)
-    else:
-        owner = np.arange(C)
-    g = gs[owner]                                                  # kept glyph of every stroke
-    names = lay.glyph_names
-    gid_keep = lay.glyph[keep]
-    gname = [names[i] for i in gid_keep.tolist()]
+    return {"starts": starts, "ends": ends, "glyph": g_of[starts], "points": big,
+            "points3d": big3, "counts": counts, "closed": np.ones(C, dtype=bool)}
+
+
+def _run_chain(cc, cubic):
+    """Points of one open chain of consecutive cubics ``cc (r, 4, D)``: ``(3r+1, D)`` for cubic
+    output, ``(r+1, D)`` (the polyline's vertices) otherwise."""
+    if cubic:
+        return np.concatenate([cc[:1, 0], cc[:, 1:].reshape(-1, cc.shape[-1])])
+    return np.concatenate([cc[:, 0], cc[-1:, 3]])
+
+
+def _clip_chains(ch, cubs, w3, vis_piece, cubic):
+    """Replace the partly visible contours of ``ch`` (:func:`_contour_chains`) by open chains of
+    their visible runs (``vis_piece (n,)`` per output cubic). Returns ``(chains, owner)``:
+    the new chains (same keys; ``closed`` False for the runs) and ``owner (S,)`` the contour of
+    each."""
+    starts, ends, counts = ch["starts"], ch["ends"], ch["counts"]
+    big, big3 = ch["points"], ch["points3d"]
+    pieces_p, pieces_3, cl, owner = [], [], [], []
+    ok = np.minimum.reduceat(vis_piece.astype(np.int8), starts).astype(bool)
+    cs = np.cumsum(np.concatenate([[0], counts]))
+    for ci in range(starts.size):
+        a, b = int(starts[ci]), int(ends[ci])
+        if ok[ci]:
+            pieces_p.append(big[cs[ci]:cs[ci + 1]])
+            pieces_3.append(big3[cs[ci]:cs[ci + 1]] if big3 is not None else None)
+            cl.append(True)
+            owner.append(ci)
+            continue
+        for r0, r1 in _runs(vis_piece[a:b]):
+            pieces_p.append(_run_chain(cubs[a + r0:a + r1], cubic))
+            pieces_3.append(_run_chain(w3[a + r0:a + r1], cubic) if w3 is not None else None)
+            cl.append(False)
+            owner.append(ci)
+    owner = np.asarray(owner, dtype=np.int64)
+    if not owner.size:
+        return ch, owner
+    out = dict(ch)
+    out["counts"] = np.fromiter(map(len, pieces_p), np.int64, len(pieces_p))
+    out["points"] = np.concatenate(pieces_p)
+    out["points3d"] = np.concatenate(pieces_3) if big3 is not None else None
+    out["closed"] = np.asarray(cl, dtype=bool)
+    return out, owner
+
+
+def _stroke_meta(lay, keep, surf_names, patch_names, g):
+    """Per stroke of kept glyphs ``g (S,)``: ``(meta, source)`` — meta lists ``glyph``, ``char``
+    (and ``patch`` / ``object`` on merged surfaces of several inputs), source the surface names."""
+    gname = [lay.glyph_names[i] for i in lay.glyph[keep].tolist()]
     gchar = [lay.chars[i] for i in keep.tolist()]
     snames = [surf_names[i] for i in lay.surface[keep].tolist()]
     gl = g.tolist()
     meta = {"glyph": [gname[i] for i in gl], "char": [gchar[i] for i in gl]}
     if patch_names is not None:            # merged surface of several inputs: the input patch
-        import re
         meta["patch"] = [patch_names[i] for i in gl]
         objn = {n: re.sub(r"\[\d+\]$", "", n) for n in set(patch_names)}
         meta["object"] = [objn[n] for n in meta["patch"]]
-    source = [snames[i] for i in gl]
-    color = (np.clip(np.asarray(col, dtype=float)[:, :3], 0.0, 1.0)[g] if col is not None
-             else np.asarray(ink, dtype=float))
-    layer = "text"                         # Inkscape layer, like "hatch" and "outline"
-    if not fill:
-        width = (wmin + (wmax - wmin) * np.clip(f, 0, 1))[g]
-        drawing.add_many(big, counts, kind=kind, width=width, color=color, closed=closed,
-                         layer=layer, source=source, style="text", meta=meta, points3d=big3)
-        return int(counts.size)
-    # filled text: every closed contour is filled (ink, or paper for counters) and outlined
+    return meta, [snames[i] for i in gl]
+
+
+def _emit_filled(drawing, ch, g, contour, gid_keep, lib, f, wmin, wmax, color, per_glyph_color,
+                 paper, fill_width, meta, source, kind):
+    """Filled text: every closed contour is filled (ink, or paper for counters) and outlined
+    with its glyph's signed ``fill_width``; open (clipped) runs are drawn as plain text. Every
+    glyph's ink contours come before its counters (a counter may come first in the font); one
+    ``add_many`` per run of equal style, in order. Returns the number of strokes."""
+    big, big3, counts, closed = ch["points"], ch["points3d"], ch["counts"], ch["closed"]
     flags, off = _contour_ink_flags(lib)
-    is_ink = flags[off[gid_keep[g]] + seg_contour[segk[starts[owner]]]]
-    # every glyph's ink contours before its counters (a counter may come first in the font)
+    is_ink = flags[off[gid_keep[g]] + contour]
     order = np.lexsort((np.arange(g.size), ~is_ink, g))
     if np.any(order != np.arange(g.size)):
-        from ...drawing import _ranges
         cs0 = np.concatenate([[0], np.cumsum(counts)])
         pidx = _ranges(cs0[:-1][order], counts[order])
         big = big[pidx]
@@ -937,17 +978,14 @@ def _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f, w
         ol = order.tolist()
         meta = {k: [v[i] for i in ol] for k, v in meta.items()}
         source = [source[i] for i in ol]
-        if col is not None:
+        if per_glyph_color:
             color = color[order]
     col3 = np.broadcast_to(color, (g.size, 3))
     pap = np.broadcast_to(np.asarray(paper, dtype=float), (g.size, 3))
-    fcol = np.where(is_ink[:, None], col3, pap)
     fw = np.asarray(fill_width, dtype=float)[g]
-    scol = np.where((fw > 0)[:, None], col3, pap)                 # bold: ink; erode: paper
     width = np.where(closed, np.abs(fw), (wmin + (wmax - wmin) * np.clip(f, 0, 1))[g])
-    scol = np.where(closed[:, None], scol, col3)
-    fcol = np.where(closed[:, None], fcol, np.nan)
-    # one add_many per run of equal style (closed: 'text-fill', open runs: 'text'), in order
+    scol = np.where(closed[:, None], np.where((fw > 0)[:, None], col3, pap), col3)  # bold: ink
+    fcol = np.where(closed[:, None], np.where(is_ink[:, None], col3, pap), np.nan)
     brk = np.flatnonzero(closed[1:] != closed[:-1]) + 1
     ra = np.concatenate([[0], brk])
     rb = np.append(brk, closed.size)
@@ -955,8 +993,8 @@ def _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f, w
     for a, b in zip(ra.tolist(), rb.tolist()):
         p0, p1 = int(cs[a]), int(cs[b])
         drawing.add_many(big[p0:p1], counts[a:b], kind=kind, width=width[a:b], color=scol[a:b],
-                         fill=fcol[a:b], closed=closed[a:b], layer=layer, source=source[a:b],
-                         style="text-fill" if closed[a] else "text",
+                         fill=fcol[a:b], closed=closed[a:b], layer=_TEXT_LAYER,
+                         source=source[a:b], style="text-fill" if closed[a] else "text",
                          meta={k: v[a:b] for k, v in meta.items()},
                          points3d=big3[p0:p1] if big3 is not None else None)
     return int(counts.size)
