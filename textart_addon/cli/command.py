@@ -144,6 +144,8 @@ def build_parser():
     out.add_argument("--stats", metavar="OUT.json")
     out.add_argument("--max-input-mb", type=float, default=None, metavar="MIB",
                      help="largest input file read, in MiB (default: text 16, font 64, scene/mesh 4096)")
+    from .shadows import add_arguments as _shadow_flags
+    _shadow_flags(ap)
     # style modules' own flags (lazy, optional)
     for spec in STYLES.values():
         try:
@@ -221,6 +223,8 @@ def run(args, in_blender=False):
         options.update(ofa(args))
     if args.resolution is not None:
         options.setdefault("zbuffer_resolution", args.resolution)
+    from .shadows import shadow_options
+    shadow_opts = shadow_options(args)          # validated up front (bad values exit 2)
     if blend_mode:
         with quiet_stdout():               # Blender's C code logs to fd 1
             return _run_blend(args, style, text, options, frames, t_start)
@@ -228,6 +232,9 @@ def run(args, in_blender=False):
     scene = build_scene(model=args.model, view=args.view, light=args.light, ortho=args.ortho,
                         page=args.page, width=args.width, height=args.height, margin_mm=args.margin)
     scene = _zoomed(scene, args)
+    if shadow_opts.enabled and style != "boundary":
+        from ..core.scene.shadow import cast_shadows
+        options["shadows"] = cast_shadows(scene, shadow_opts)
     secs["scene"] = time.perf_counter() - t
     depth_map = None
     if getattr(args, "outline", False) and style != "boundary":
@@ -250,6 +257,9 @@ def run(args, in_blender=False):
                                     resolution=args.resolution)
         secs["outline"] = time.perf_counter() - t
     stats = {k: v for k, v in st.items() if k != "seconds"}
+    if options.get("shadows") is not None:
+        stats["shadows"] = options["shadows"].stats()
+        secs["render.shadow_maps"] = stats["shadows"]["seconds"]
     stats.setdefault("strokes", len(drawing))
     stats.update(style=style, model=args.model or args.blend or "<blender scene>", visibility="zbuffer",
                  page_mm=list(drawing.page_size), outputs=[p for p in (args.svg, args.ps, args.png) if p])
