@@ -64,6 +64,8 @@ def build_parser():
     groups["output"].add_argument("--max-input-mb", type=float, default=None, metavar="MIB",
                                   help="largest input file read, in MiB (default: text 16, font 64, "
                                        "scene/mesh 4096)")
+    from .shadows import add_arguments as _shadow_flags
+    _shadow_flags(ap)
     return ap
 
 
@@ -130,19 +132,24 @@ def run(args, in_blender=False):
     _check_frame_paths(args, out, frames)
     text = check_files(args, frames)           # inputs readable, outputs clobber nothing
     options = style_options(args, style, page, text)
+    from .shadows import shadow_options
+    shadow_opts = shadow_options(args)          # validated up front (bad values exit 2)
     if blend_mode:
         with quiet_stdout():               # Blender's C code logs to fd 1
             return _run_blend(args, style.name, options, page, out, outline, frames, t_start)
-    return _run_model(args, style.name, options, page, out, outline, t_start)
+    return _run_model(args, style.name, options, page, out, outline, shadow_opts, t_start)
 
 
-def _run_model(args, style, options, page, out, outline, t_start):
+def _run_model(args, style, options, page, out, outline, shadow_opts, t_start):
     """A built-in model: scene, style, outline overlay, files (all or none), stats."""
     secs = {}
     t = time.perf_counter()
     scene = build_scene(model=args.model, view=page.view, light=page.light, ortho=page.ortho,
                         page=page.page, width=page.width, height=page.height, margin_mm=page.margin)
     scene = _zoomed(scene, page)
+    if shadow_opts.enabled and style != "boundary":
+        from ..core.scene.shadow import cast_shadows
+        options = options.replace(shadows=cast_shadows(scene, shadow_opts))
     secs["scene"] = time.perf_counter() - t
     depth_map = None
     if outline.enabled and style != "boundary":
@@ -163,6 +170,9 @@ def _run_model(args, style, options, page, out, outline, t_start):
                                     resolution=page.resolution)
         secs["outline"] = time.perf_counter() - t
     stats = {k: v for k, v in st.items() if k != "seconds"}
+    if options.get("shadows") is not None:
+        stats["shadows"] = options["shadows"].stats()
+        secs["render.shadow_maps"] = stats["shadows"]["seconds"]
     stats.setdefault("strokes", len(drawing))
     stats.update(style=style, model=args.model or args.blend or "<blender scene>", visibility="zbuffer",
                  page_mm=list(drawing.page_size), outputs=[p for p in (out.svg, out.ps, out.png) if p])

@@ -74,13 +74,16 @@ class ShadingOptions(Options):
                        flag="--silhouette-power")
     distance_ref: float = opt(None, "distance shader: reference distance (world units; default: "
                               "the nearest surface point)", kind="float", lo=0.0, lo_open=True)
+    shadows: object = opt(None, "cast-shadow maps (core.scene.shadow.cast_shadows; set by the CLI's "
+                          "--shadows and the Blender layer)", kind="object")
 
     def params(self, base=None):
         """The :class:`~textart_addon.core.scene.shading.ShadingParams` of these coefficients
         (starting from ``base``; fields left at their defaults keep ``base``'s values)."""
         from ..scene.shading import ShadingParams
         changed = {}
-        for name in ("ambient", "diffuse", "specular", "shininess", "bias", "gamma", "distance_ref"):
+        for name in ("ambient", "diffuse", "specular", "shininess", "bias", "gamma", "distance_ref",
+                     "shadows"):
             v = getattr(self, name)
             if base is None or v != self.spec(name).default:
                 changed[name] = v
