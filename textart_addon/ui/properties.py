@@ -1,14 +1,90 @@
-"""Scene settings of TextArt: ``bpy.types.Scene.textart`` (a :class:`TextArtSettings`)."""
+"""Scene settings of TextArt: ``bpy.types.Scene.textart`` (a :class:`TextArtSettings`).
+
+The properties that are options of the engine are generated from the typed options model
+(:mod:`textart_addon.core.options`) by :func:`field_prop` / :func:`enum_prop`: description (the
+field's help and unit), default, hard limits (``min``/``max``) and soft limits come from the
+field; :data:`MODEL_FIELDS` maps each to its field and :data:`DIFFERS` lists the few whose
+default or limits differ on purpose (and why).  ``tests/blender`` checks both against the model.
+"""
 from __future__ import annotations
 
 import bpy
 from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty,
                        IntProperty, PointerProperty, StringProperty)
 
-STYLE_ITEMS = [
-    ('TEXT', "Text", "Half-toned text laid out on the surfaces (line width follows the shade)"),
-    ('HATCH', "Hatching", "Adaptive isoparametric hatching (line density follows the shade)"),
-]
+from ..core.options import HatchOptions, OutlineOptions, PageOptions, ShadingOptions, TextOptions
+from ..core.styles import STYLES
+
+#: panel property -> (options class, field name) of the engine option it sets
+MODEL_FIELDS = {}
+#: panel properties whose default / limits differ from their field on purpose
+DIFFERS = {
+    "lines": "0 means 'use Line Height' (the model's lines is at least 1)",
+    "line_height": "0 means automatic (the model's None)",
+    "min_width": "used when Auto Widths is off (the model's None is the automatic width)",
+    "max_width": "used when Auto Widths is off (the model's None is the automatic width)",
+    "resolution": "Blender's depth pass default 1000 (the model's None: 1000 for Blender "
+                  "scenes, each style's z-buffer default otherwise)",
+    "visibility": "Blender scenes default to the Cycles depth pass (the model's None)",
+}
+
+_INT32 = 2 ** 31 - 1
+
+
+def _description(spec):
+    h = spec.help[:1].upper() + spec.help[1:]
+    return h + (f" ({spec.unit})" if spec.unit and spec.unit not in ("1",) else "")
+
+
+def _limits(spec, integer=False):
+    cast = (lambda x: int(max(-_INT32, min(_INT32, x)))) if integer else float
+    kw = {}
+    for key, v in (("min", spec.lo), ("max", spec.hi), ("soft_min", spec.soft_lo),
+                   ("soft_max", spec.soft_hi)):
+        if v is not None:
+            kw[key] = cast(v)
+    return kw
+
+
+def field_prop(prop, cls, field, name, default=None, **extra):
+    """A Blender property for option ``cls.field``: float / int / bool / colour from its kind;
+    ``default`` only where the model's default is None (see :data:`DIFFERS`)."""
+    spec = cls.spec(field)
+    MODEL_FIELDS[prop] = (cls, field)
+    d = spec.default if default is None else default
+    kw = dict(name=name, description=_description(spec), default=d)
+    if spec.kind != "bool":
+        kw.update(_limits(spec, spec.kind == "int"))
+    kw.update(extra)
+    if spec.kind == "bool":
+        return BoolProperty(**kw)
+    if spec.kind == "int":
+        return IntProperty(**kw)
+    if spec.kind == "rgb":
+        return FloatVectorProperty(subtype='COLOR', size=3, **kw)
+    if spec.kind == "float":
+        return FloatProperty(**kw)
+    raise TypeError(f"no Blender property for option kind {spec.kind!r} ({cls.__name__}.{field})")
+
+
+def enum_prop(prop, cls, field, name, items, default=None, **extra):
+    """An enum property for a choice option: every item's identifier, lower-cased, is one of the
+    field's choices (the default from the model)."""
+    spec = cls.spec(field)
+    MODEL_FIELDS[prop] = (cls, field)
+    ids = {i[0].lower(): i[0] for i in items}
+    bad = [i for i in ids if i not in spec.choices and i != "uv"]
+    if bad:
+        raise TypeError(f"{prop}: items {bad} are not choices of {cls.__name__}.{field}")
+    d = default if default is not None else ids[spec.default]
+    kw = dict(name=name, items=items, default=d, description=_description(spec))
+    kw.update(extra)
+    return EnumProperty(**kw)
+
+
+STYLE_LABELS = {"text": "Text", "hatch": "Hatching"}
+STYLE_ITEMS = [(st.blender_id, STYLE_LABELS.get(st.name, st.name.title()),
+                st.help[:1].upper() + st.help[1:]) for st in STYLES.values() if st.blender_id]
 SHADER_ITEMS = [
     ('cosine', "Cosine", "Lambert cosine of the light direction"),
     ('diffuse', "Diffuse", "Ambient + diffuse"),
@@ -43,98 +119,87 @@ class TextArtSettings(bpy.types.PropertyGroup):
         ('BUILTIN', "Sonnet", "The bundled text (Shakespeare's sonnet 130)"),
         ('STRING', "String", "The text typed below"),
         ('DATABLOCK', "Text Block", "A text data-block of this file"),
-    ])
+    ], description="Where the text written on the surfaces comes from")
     text: StringProperty(name="Text", default="", description="Text written on the surfaces")
-    text_block: PointerProperty(name="Text Block", type=bpy.types.Text, poll=_text_poll)
-    lines: IntProperty(name="Lines", default=12, min=0, soft_max=200,
-                       description="Lines of text on the tallest surface (0: use the line height)")
-    line_height: FloatProperty(name="Line Height", default=0.0, min=0.0, soft_max=0.5, precision=4,
-                               description="Line height in surface parameter units (used when Lines is 0)")
-    spacing: FloatProperty(name="Letter Spacing", default=0.0, soft_min=-0.5, soft_max=2.0,
-                           description="Extra space between letters, as a fraction of the font size")
-    text_fill: BoolProperty(name="Filled Glyphs", default=False,
-                            description="Solid glyphs whose ink area follows the tone (else outlines "
-                                        "whose width follows the tone)")
-    text_direction: EnumProperty(name="Direction", default='AUTO', items=[
+    text_block: PointerProperty(name="Text Block", type=bpy.types.Text, poll=_text_poll,
+                                description="Text data-block written on the surfaces")
+    lines: field_prop("lines", TextOptions, "lines", "Lines", min=0,
+                      description="Lines of text on the tallest surface (0: use the line height)")
+    line_height: field_prop("line_height", TextOptions, "line_height", "Line Height", default=0.0,
+                            min=0.0, soft_max=0.5, precision=4,
+                            description="World height of one line of text (used when Lines is 0)")
+    spacing: field_prop("spacing", TextOptions, "letter_spacing", "Letter Spacing")
+    text_fill: field_prop("text_fill", TextOptions, "fill", "Filled Glyphs")
+    text_direction: enum_prop("text_direction", TextOptions, "direction", "Direction", items=[
         ('AUTO', "Auto", "Per surface, the direction that runs more horizontally on the page"),
         ('U', "Along U", "Lines of text run along the surface's u direction"),
         ('V', "Along V", "Lines of text run along the surface's v direction"),
     ])
 
     # --- hatching
-    density: FloatProperty(name="Density ξ", default=0.004, min=0.0005, max=0.5, precision=4,
-                           description="The paper's ξ: darkest line spacing as a fraction of the "
-                                       "picture's larger side (smaller: denser)")
-    hatch_direction: EnumProperty(name="Direction", default='U', items=[
+    density: field_prop("density", HatchOptions, "density", "Density ξ", precision=4)
+    hatch_direction: enum_prop("hatch_direction", HatchOptions, "direction", "Direction", items=[
         ('U', "U lines", "Iso-curves of constant u"),
         ('V', "V lines", "Iso-curves of constant v"),
     ])
     cross_hatch: BoolProperty(name="Cross-Hatching", default=False,
-                              description="Hatch with both families of iso-curves (u and v), each by Algorithm 1 (Fig. 12)")
-    noise: FloatProperty(name="Noise", default=0.3, min=0.0, max=1.0,
-                         description="Random variation of the hatching density")
-    seed: IntProperty(name="Seed", default=0, min=0, description="Random seed (noise, layout)")
-    min_subdivision: IntProperty(name="Min Subdivision", default=1, min=0, max=12,
-                                 description="Minimum recursion level of the iso-curve coverage")
-    width_mode: EnumProperty(name="Tone By", default='DENSITY', items=[
+                              description="Hatch with both families of iso-curves (u and v), each by "
+                                          "Algorithm 1 (Fig. 12; the hatching direction 'uv')")
+    noise: field_prop("noise", HatchOptions, "noise", "Noise")
+    seed: field_prop("seed", HatchOptions, "seed", "Seed")
+    min_subdivision: field_prop("min_subdivision", HatchOptions, "min_level", "Min Subdivision")
+    width_mode: enum_prop("width_mode", HatchOptions, "mode", "Tone By", items=[
         ('DENSITY', "Density", "Tone by line spacing, constant line width (paper Figs. 1-13)"),
         ('WIDTH', "Width", "Uniform spacing, line width follows the tone (paper Fig. 14)"),
     ])
-    line_width: FloatProperty(name="Line Width", default=0.25, min=0.001, soft_max=5.0,
-                              description="Hatch line width on the page in mm (density mode)")
+    line_width: field_prop("line_width", HatchOptions, "line_width", "Line Width")
 
     # --- shading
-    shader: EnumProperty(name="Shader", items=SHADER_ITEMS, default='cosine')
+    shader: enum_prop("shader", ShadingOptions, "shader", "Shader", items=SHADER_ITEMS)
     light_object: PointerProperty(name="Light", type=bpy.types.Object, poll=_light_poll,
                                   description="Light used for shading (empty: the first light)")
-    ambient: FloatProperty(name="Ambient", default=0.05, min=0.0, max=1.0)
-    diffuse: FloatProperty(name="Diffuse", default=0.95, min=0.0, max=2.0)
-    specular: FloatProperty(name="Specular", default=0.0, min=0.0, max=2.0)
-    shininess: FloatProperty(name="Shininess", default=20.0, min=0.1, max=500.0,
-                             description="Specular exponent α")
-    bias: FloatProperty(name="Bias ω", default=1.0, min=0.01, max=20.0,
-                        description="Exponent applied to the shade")
-    gamma: FloatProperty(name="Gamma", default=2.0, min=0.01, max=20.0,
-                         description="Exponent of the silhouette / distance shaders")
-    negative: BoolProperty(name="Negative", default=False,
-                           description="Invert the shade (light lines on a dark ground)")
-    colour_shading: BoolProperty(name="Colour Shading", default=False,
-                                 description="Text: colour from the shading terms (Fig. 10)")
-    color: FloatVectorProperty(name="Colour", subtype='COLOR', size=3, min=0.0, max=1.0,
-                               default=(0.0, 0.0, 0.0), description="Line colour")
+    ambient: field_prop("ambient", ShadingOptions, "ambient", "Ambient")
+    diffuse: field_prop("diffuse", ShadingOptions, "diffuse", "Diffuse")
+    specular: field_prop("specular", ShadingOptions, "specular", "Specular")
+    shininess: field_prop("shininess", ShadingOptions, "shininess", "Shininess")
+    bias: field_prop("bias", ShadingOptions, "bias", "Bias ω")
+    gamma: field_prop("gamma", ShadingOptions, "gamma", "Gamma")
+    negative: field_prop("negative", ShadingOptions, "negative", "Negative")
+    colour_shading: field_prop("colour_shading", TextOptions, "color_shading", "Colour Shading")
+    color: field_prop("color", HatchOptions, "line_color", "Colour")
 
     # --- visibility
-    visibility: EnumProperty(name="Visibility", default='CYCLES', items=[
+    visibility: enum_prop("visibility", PageOptions, "visibility", "Visibility", default='CYCLES',
+                          items=[
         ('CYCLES', "Cycles Depth", "Depth pass rendered by Cycles (exact tessellation of Blender)"),
         ('BVH', "Ray Cast", "Ray casts against Blender's evaluated meshes (slow at high resolution)"),
         ('ZBUFFER', "Z-Buffer", "TextArt's own numpy z-buffer"),
     ])
-    resolution: IntProperty(name="Resolution", default=1000, min=16, max=8000,
-                            description="Depth map pixels on the larger side")
+    resolution: field_prop("resolution", PageOptions, "resolution", "Resolution", default=1000)
 
     # --- output
     output: EnumProperty(name="Output", default='CURVES', items=[
         ('CURVES', "Curves", "Curve objects with bevel (width from the shade)"),
         ('GREASE_PENCIL', "Grease Pencil", "Grease Pencil strokes (Blender 4.3+)"),
-    ])
+    ], description="Kind of the result objects in the TextArt collection")
     auto_width: BoolProperty(name="Auto Widths", default=True,
                              description="Text: outline widths from the line height on the page")
-    min_width: FloatProperty(name="Min Width", default=0.05, min=0.0, soft_max=5.0, unit='NONE',
-                             description="Thinnest line on the page, mm")
-    max_width: FloatProperty(name="Max Width", default=0.6, min=0.001, soft_max=10.0,
-                             description="Thickest line on the page, mm")
+    min_width: field_prop("min_width", TextOptions, "min_width", "Min Width", default=0.05,
+                          soft_max=5.0, description="Thinnest line on the page, mm")
+    max_width: field_prop("max_width", TextOptions, "max_width", "Max Width", default=0.6,
+                          soft_max=10.0, description="Thickest line on the page, mm")
     page_long: FloatProperty(name="Page Size", default=297.0, min=10.0, max=5000.0,
                              description="Longer page side in mm (the render's aspect is kept)")
     world_width_scale: FloatProperty(name="Width in Scene", default=1.0, min=0.0, soft_max=10.0,
                                      description="Multiplier of line widths in the 3D objects")
     on_surface: BoolProperty(name="On Surface", default=True,
                              description="Place lines on the surfaces in 3D (else on a page plane)")
-    outline: BoolProperty(name="Outlines", default=False,
-                          description="Also draw the visible silhouettes and open or creased "
-                                      "boundaries of the surfaces")
-    outline_width: FloatProperty(name="Outline Width", default=0.35, min=0.01, soft_max=3.0,
-                                 description="Width of the outline strokes, in mm on the page")
-    last_stats: StringProperty(name="Last Run", default="", options={'SKIP_SAVE'})
+    outline: field_prop("outline", OutlineOptions, "enabled", "Outlines",
+                        description="Also draw the visible silhouettes and open or creased "
+                                    "boundaries of the surfaces")
+    outline_width: field_prop("outline_width", OutlineOptions, "width", "Outline Width")
+    last_stats: StringProperty(name="Last Run", default="", options={'SKIP_SAVE'},
+                               description="Counts and seconds of the last Generate")
 
 
 def text_of(settings):
@@ -146,17 +211,30 @@ def text_of(settings):
     return None
 
 
-SHADING_FIELDS = ("ambient", "diffuse", "specular", "shininess", "bias", "gamma")
+def _value(settings, prop):
+    v = getattr(settings, prop)
+    if isinstance(v, str) and isinstance(settings.bl_rna.properties[prop], bpy.types.EnumProperty):
+        return v.lower()
+    if hasattr(v, "__len__") and not isinstance(v, str):
+        return tuple(v)
+    return v
+
+
+#: properties turned into options by hand in :func:`render_options` (sentinels, toggles)
+_BY_HAND = ("lines", "line_height", "min_width", "max_width", "hatch_direction")
 
 
 def render_options(settings):
     """The options object of the selected style (``core.styles.style_for_blender``) for the
-    settings; validated by the options class (InputError on a bad value)."""
+    settings: every property of :data:`MODEL_FIELDS` whose field the style has (declared the
+    same way), plus the sentinels and toggles; validated by the options class (InputError)."""
     from ..core.styles import style_for_blender
     style = style_for_blender(settings.style)
-    opt = dict(shader=settings.shader, negative=settings.negative, seed=settings.seed)
-    for k in SHADING_FIELDS:
-        opt[k] = float(getattr(settings, k))
+    specs = style.options.specs()
+    opt = {}
+    for prop, (cls, field) in MODEL_FIELDS.items():
+        if prop not in _BY_HAND and field in specs and specs[field] == cls.spec(field):
+            opt[field] = _value(settings, prop)
     if settings.style == 'TEXT':
         font = bpy.path.abspath(settings.font_path) if settings.font_path else None
         if font is None:
@@ -165,8 +243,6 @@ def render_options(settings):
             if prefs is not None and prefs.default_font:
                 font = bpy.path.abspath(prefs.default_font)
         opt.update(text=text_of(settings), font=font,
-                   direction=settings.text_direction.lower(), letter_spacing=settings.spacing,
-                   color_shading=bool(settings.colour_shading), fill=bool(settings.text_fill),
                    points3d=bool(settings.on_surface))   # strokes carry exact 3D points on the surface
         if settings.lines > 0:
             opt["lines"] = settings.lines
@@ -175,11 +251,8 @@ def render_options(settings):
         if not settings.auto_width:
             opt.update(min_width=settings.min_width, max_width=settings.max_width)
     else:
-        opt.update(density=settings.density,
-                   direction='uv' if settings.cross_hatch else settings.hatch_direction.lower(),
-                   noise=settings.noise, min_level=settings.min_subdivision,
-                   mode=settings.width_mode.lower(), line_width=settings.line_width,
-                   max_width=settings.max_width, line_color=tuple(settings.color))
+        opt.update(direction='uv' if settings.cross_hatch else settings.hatch_direction.lower(),
+                   max_width=settings.max_width)
     return style.make_options(**opt)
 
 

@@ -46,7 +46,7 @@ def _zbuffer(default):
 
 
 def _seed():
-    return opt(0, "random seed (noise, wobble)", lo=0, hi=2 ** 32 - 1, flag="--seed")
+    return opt(0, "random seed (noise, wobble)", lo=0, hi=2 ** 31 - 1, flag="--seed")
 
 
 # ---------------------------------------------------------------------------- shading
