@@ -313,8 +313,10 @@ def test_every_preset_generates(addon):
                    for o in objs.values() for m in o.data.materials), label
         seen[key] = (n, s.last_stats)
     assert "glyphs" in seen["SONNET"][1] and "curves" in seen["ENGRAVING"][1]
-    # Sonnet writes 24 lines: more glyphs than the 12-line default on the same scene
+    # Sonnet writes 24 lines: more glyphs than 12 lines on the same scene (12 was the panel's
+    # default; the default is now the CLI's 30, so the 12 is set here)
     sc = _scene(bpy, sun_rotation=(np.radians(60), 0, 0))[0]
+    sc.textart.lines = 12
     bpy.ops.textart.generate()
     g12 = int(sc.textart.last_stats.split(" glyphs")[0].split(", ")[-1])
     g24 = int(seen["SONNET"][1].split(" glyphs")[0].split(", ")[-1])
