@@ -19,97 +19,21 @@ Stages of :func:`render_text`:
 """
 from __future__ import annotations
 
-import math
+import re
 import time
 
 import numpy as np
 
+from ...drawing import _ranges
 from ...errors import InputError, LayoutError, RenderError
+from ...options import TextOptions
+from .. import StyleResult
+from ...geometry import bezier as bz
+from ...geometry.compose import compose_curves, compose_to_cubics, grouped_positions
 from .font import load_font, default_text, Font
 from .layout import plan_layout
 
-__all__ = ["render_text", "TEXT_OPTIONS", "compose_glyph_segments", "fig10_params", "zoomed_camera"]
-
-# extra options of render_text (name: (default, help)); also declared to the CLI pipeline
-TEXT_OPTIONS = {
-    "direction": ("auto", "text direction on every surface: 'u', 'v' or 'auto' (more horizontal on the page)"),
-    "orient": ("auto", "'auto': flip/mirror each surface so text reads upright and unmirrored; 'none'"),
-    "flip": (False, "rotate the text by 180 degrees on every surface (after orient)"),
-    "mirror": (False, "mirror the text on every surface (after orient)"),
-    "margin": (0.25, "left/right margin of every line, in line heights"),
-    "letter_spacing": (0.0, "extra space after each glyph, in em"),
-    "word_spacing": (1.0, "multiplier of the font's space width"),
-    "max_word_gap": (3.0, "widest inter-word gap of a justified line, in spaces (wider: the line "
-                          "keeps normal spaces and is centred)"),
-    "align": ("justify", "'justify' (up to max_word_gap), 'left' or 'center' (ragged)"),
-    "max_glyphs": (3_000_000, "refuse layouts estimated to place more glyph slots than this"),
-    "repeat": (True, "repeat the text to fill every line (False: spread it once by Eq. 4.2)"),
-    "min_width": (None, "outline width (mm) of the lightest tone (default: 0.6% of the line height on the page)"),
-    "max_width": (None, "outline width (mm) of the darkest tone (default: 7% of the line height on the page)"),
-    "tolerance": (0.01, "cubic approximation tolerance in page mm"),
-    "output_curves": ("cubic", "'cubic' or 'polyline' output"),
-    "fill": (False, "filled text: solid glyphs whose ink area follows the tone"),
-    "fill_rule": ("area", "filled text: 'area' (each glyph's outline width solved from its page area and "
-                          "perimeter so that its ink fills the requested fraction of its cell) or "
-                          "'threshold' (the former guessed rule: embolden above 0.35 ink, erode below)"),
-    "fill_bold_max": (0.4, "filled text: widest emboldening outline, in page line heights"),
-    "fill_erode_max": (0.8, "filled text: deepest erosion, as a fraction of the glyph's mean stem "
-                            "width 2 area / perimeter (1 would erase it)"),
-    "dark": (False, "light text on a dark background (Fig. 11)"),
-    "color": (False, "colour shading (Fig. 10: blue material, red specular)"),
-    "color_floor": (0.35, "colour mode: thinnest outline as a fraction of max_width (lit colours stay visible)"),
-    "clip_partial": (False, "draw the visible parts of symbols that cross the visibility boundary"),
-    "points3d": (False, "give every stroke its world control points on the surface (Stroke.points3d; "
-                         "the Blender layer sets this)"),
-    "zoom": (1.0, "close-up (Fig. 12): magnify the picture by this factor about zoom_center, "
-                  "a page-space crop of the camera (exact: the page map stays projective)"),
-    "zoom_center": (None, "page point (x_mm, y_mm) of the un-zoomed picture that becomes the page "
-                          "centre (default: the page centre)"),
-    "merge": (True, "join surfaces that share a whole boundary (multi-patch models such as the "
-                    "teapot) into bigger surfaces, exactly, so the lines of text run across the "
-                    "seams (core/merge.py)"),
-    "merge_tol": (1e-9, "merge: boundary control points must agree within this fraction of the "
-                        "patches' size"),
-    "zbuffer_resolution": (500, "core z-buffer resolution (the paper used 500x500)"),
-    "light_distance": (1.5, "distance shader with only directional lights: point light this many "
-                            "model sizes from the centre, toward the light"),
-}
-
-
-def add_cli_arguments(parser):
-    """Dedicated batch-CLI flags of the text style (the rest via ``--opt key=value``)."""
-    g = parser.add_argument_group("text style")
-    g.add_argument("--line-height", type=float, help="world height of one line of text (overrides --lines)")
-    g.add_argument("--text-direction", choices=("auto", "u", "v"), help="text along u, v or auto")
-    g.add_argument("--text-flip", action="store_true", help="rotate the text 180 degrees")
-    g.add_argument("--text-fill", action="store_true", help="filled glyphs (ink area follows the tone)")
-    g.add_argument("--text-dark", action="store_true", help="light text on a dark background (Fig. 11)")
-    g.add_argument("--text-color", action="store_true", help="colour shading (Fig. 10)")
-    g.add_argument("--text-clip", action="store_true", help="clip partial symbols at the visibility boundary")
-    g.add_argument("--min-width", type=float, help="outline width (mm) of the lightest tone")
-    g.add_argument("--max-width", type=float, help="outline width (mm) of the darkest tone")
-    g.add_argument("--no-repeat", action="store_true", help="lay the text out once (Eq. 4.2) instead of repeating it")
-
-
-def options_from_args(args):
-    """Options for :func:`render_text` from the flags of :func:`add_cli_arguments`."""
-    out = {}
-    g = lambda k: getattr(args, k, None)
-    if g("line_height") is not None:
-        out["line_height"] = float(g("line_height"))
-    if g("text_direction"):
-        out["direction"] = g("text_direction")
-    for flag, key in (("text_flip", "flip"), ("text_fill", "fill"), ("text_dark", "dark"),
-                      ("text_color", "color"), ("text_clip", "clip_partial")):
-        if g(flag):
-            out[key] = True
-    if g("no_repeat"):
-        out["repeat"] = False
-    for k in ("min_width", "max_width"):
-        if g(k) is not None:
-            out[k] = float(g(k))
-    return out          # --zoom / --zoom-center are the pipeline's (every style, and outlines)
-
+__all__ = ["text_style", "render_text", "compose_glyph_segments", "fig10_params", "zoomed_camera"]
 
 def zoomed_camera(camera, zoom=1.0, center=None):
     """The camera cropped in page space: page point ``center`` (mm; default the page centre)
@@ -136,16 +60,6 @@ def zoomed_camera(camera, zoom=1.0, center=None):
                   camera.eye, camera.forward, getattr(camera, "up", None))
 
 
-# ----------------------------------------------------------------------------- small helpers
-def _bern(deg, t):
-    """Bernstein basis (..., deg+1) at t (...)."""
-    t = np.asarray(t, dtype=float)[..., None]
-    i = np.arange(deg + 1)
-    c = np.array([math.comb(deg, k) for k in range(deg + 1)], dtype=float)
-    with np.errstate(invalid="ignore"):
-        return c * t ** i * (1.0 - t) ** (deg - i)
-
-
 # ----------------------------------------------------------------------------- composition
 def compose_glyph_segments(surface, ctrl_uv, degree, tol, page_matrix, mode="cubic"):
     """Compose glyph segments exactly with ``surface`` and approximate them on the page.
@@ -167,40 +81,14 @@ def compose_glyph_segments(surface, ctrl_uv, degree, tol, page_matrix, mode="cub
 def _compose_surface(surface, ctrl_uv, degree, tol, page_matrix, mode="cubic", world=False):
     """Output cubics of glyph segments on one surface, per degree group (not merged):
     dict(parts=[(seg (K,), cubics (K,4,2), t (K,2), world (K,4,3)|None), ...], pieces=int)."""
-    from ...geometry.compose import compose_curves, compose_to_cubics
     (u0, u1), (v0, v1) = surface.domain
     C = ctrl_uv.copy()
     np.clip(C[..., 0], u0, u1, out=C[..., 0])
     np.clip(C[..., 1], v0, v1, out=C[..., 1])
     parts, n_pieces = [], 0
-    # segments crossing an interior knot line are composed apart from the others: the splitting
-    # cost then falls on the few crossing ones only (merged surfaces have many knot lines)
-    lines_u = np.unique(surface.knots_u[(surface.knots_u > u0) & (surface.knots_u < u1)])
-    lines_v = np.unique(surface.knots_v[(surface.knots_v > v0) & (surface.knots_v < v1)])
-    crossing = np.zeros(C.shape[0], dtype=bool)
-    if lines_u.size or lines_v.size:
-        for k in (1, 3):
-            m = degree == k
-            if not m.any():
-                continue
-            for ax, ln in ((0, lines_u), (1, lines_v)):
-                if ln.size:
-                    cols = [C[m, j, ax] for j in range(k + 1)]
-                    lo = cols[0].copy()
-                    hi = cols[0].copy()
-                    for c in cols[1:]:
-                        np.minimum(lo, c, out=lo)
-                        np.maximum(hi, c, out=hi)
-                    a = np.searchsorted(ln, lo, side="right")
-                    b = np.searchsorted(ln, hi, side="left")
-                    crossing[np.flatnonzero(m)[b > a]] = True
-    groups = []
-    for k in (1, 3):
-        sk = degree == k
-        if crossing.any() and not crossing.all():
-            groups += [(k, np.flatnonzero(sk & crossing)), (k, np.flatnonzero(sk & ~crossing))]
-        else:
-            groups.append((k, np.flatnonzero(sk)))
+    # one call per degree: split_curves finds roots only for the segments whose hull crosses a
+    # knot line and places the others in their patch directly
+    groups = [(k, np.flatnonzero(degree == k)) for k in (1, 3)]
     for k, sel in groups:
         if sel.size == 0:
             continue
@@ -245,25 +133,17 @@ def _merge_by_segment(results, n_segments):
         z = np.zeros(0)
         return np.zeros((0, 4, 2)), z.astype(np.int64), z, z, None
     allseg = np.concatenate([p[0] for p in parts])
-    cnt = np.bincount(allseg, minlength=n_segments)
-    off = np.cumsum(cnt) - cnt
+    pos_all = grouped_positions(allseg, n_segments)             # a segment lies in one part
     K = allseg.size
     cubs = np.empty((K, 4, 2))
     segk = np.empty(K, dtype=np.int64)
     tt = np.empty((K, 2))
     has_w = all(p[3] is not None for p in parts)
     w3 = np.empty((K, 4, 3)) if has_w else None
+    a = 0
     for seg, cb, t, w in parts:
-        n = seg.size
-        if n == 0:
-            continue
-        # rank of each output within its segment (outputs of a segment are consecutive)
-        ar = np.arange(n)
-        change = np.empty(n, dtype=bool)
-        change[0] = True
-        np.not_equal(seg[1:], seg[:-1], out=change[1:])
-        run0 = np.maximum.accumulate(np.where(change, ar, 0))
-        pos = off[seg] + (ar - run0)
+        pos = pos_all[a:a + seg.size]
+        a += seg.size
         cubs[pos] = cb
         segk[pos] = seg
         tt[pos] = t
@@ -275,7 +155,7 @@ def _merge_by_segment(results, n_segments):
 def _segment_points(ctrl_uv, degree, seg, t):
     """(u, v) (n, 2) on source segments ``seg`` at parameters t."""
     c = ctrl_uv[seg]
-    B = _bern(3, t)
+    B = bz.basis(3, t)
     uv = np.einsum("nk,nkd->nd", B, c)
     lin = degree[seg] == 1
     uv[lin] = c[lin, 0] + t[lin, None] * (c[lin, 1] - c[lin, 0])
@@ -373,24 +253,27 @@ def fig10_params(params):
                         shininess=12.0 if params.shininess == 20.0 else params.shininess)
 
 
-def render_text(scene, *, text=None, font=None, lines=None, line_height=None, shader="cosine",
-                negative=False, seed=0, depth_map=None, progress=None, **options):
-    """Render ``scene`` (surfaces + camera + lights) as half-toned text. Returns (Drawing, stats).
+def render_text(scene, *, depth_map=None, progress=None, **options):
+    """Keyword form of :func:`text_style` (``options``: fields of :class:`TextOptions`, e.g.
+    ``lines=12, shader='specular'``) -> ``(Drawing, stats)``."""
+    return text_style(scene, TextOptions.from_kwargs(**options), depth_map=depth_map,
+                      progress=progress)
 
-    text: the text (default Sonnet CXXX, repeated to fill the surfaces); font: a path or Font
-    (default: the bundled DejaVu Serif); lines: N lines on the tallest surface (default 30);
-    line_height: world height of a line (overrides lines); shader: 'cosine' | 'specular' |
-    'diffuse' | 'silhouette' | 'distance' | callable; negative: wide outlines where lit (Fig. 7a);
-    depth_map: a DepthMap (None: the core z-buffer at ``zbuffer_resolution``). Other options:
-    :data:`TEXT_OPTIONS` plus ``shading`` (a ShadingParams) and any ShadingParams field by name.
-    """
+
+def text_style(scene, options: TextOptions, *, depth_map=None, progress=None) -> StyleResult:
+    """Render ``scene`` (surfaces + camera + lights) as half-toned text -> StyleResult.
+
+    ``options`` (:class:`~textart_addon.core.options.TextOptions`): text (default Sonnet CXXX,
+    repeated to fill the surfaces), font (a path or Font; default the bundled DejaVu Serif),
+    lines (N lines on the tallest surface) or line_height (world height of a line), shader
+    ('cosine' | 'specular' | 'diffuse' | 'silhouette' | 'distance' | callable), negative (wide
+    outlines where lit, Fig. 7a), ... ``depth_map``: a DepthMap (None: the core z-buffer at
+    ``zbuffer_resolution``)."""
     from ...scene import shading as _sh
     from ...drawing import Drawing
-    unknown = [k for k in options if k not in TEXT_OPTIONS and k not in _SHADING_FIELDS
-               and k not in ("shading", "params", "light_color")]
-    if unknown:
-        raise InputError(f"unknown text option(s): {', '.join(sorted(unknown))}")
-    opt = {k: options.get(k, v[0]) for k, v in TEXT_OPTIONS.items()}
+    opt = options
+    text, font, lines, line_height = opt.text, opt.font, opt.lines, opt.line_height
+    shader, negative = opt.shader, opt.negative
     t_start = time.perf_counter()
     secs = {}
 
@@ -403,8 +286,7 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
             progress(float(frac), msg)
 
     surfaces = list(scene.surfaces)
-    camera = zoomed_camera(scene.camera, options.get("zoom", 1.0) if options.get("zoom") is not None else 1.0,
-                           options.get("zoom_center"))
+    camera = zoomed_camera(scene.camera, opt.zoom, opt.zoom_center)
     if not surfaces:
         raise InputError("the scene has no surfaces to draw")
     fnt = font if isinstance(font, Font) else load_font(font)
@@ -525,11 +407,8 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
 
     # ---- shading
     report(0.3, "shading")
-    params = options.get("shading") or options.get("params") or _sh.ShadingParams()
-    fields = {k: options[k] for k in _SHADING_FIELDS if k in options and options[k] is not None}
-    if fields:
-        params = params.with_(**fields)
-    use_color = bool(opt["color"])
+    params = opt.shading_params()
+    use_color = bool(opt.color_shading)
     if use_color and shader in ("cosine", "specular", "distance", "diffuse"):
         params = fig10_params(params)
     P, N = centers[keep], normals
@@ -669,8 +548,8 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
         "page_line_height_mm": ref_h,
         "widths_mm": [wmin, wmax],
         "seconds": secs,
-        "seconds_total": time.perf_counter() - t_start,
     }
+    secs["total"] = time.perf_counter() - t_start
     drawing.meta["text_stats"] = stats
     # per drawn glyph: page position of its centre, requested ink amount (0..1), width, intensity
     drawing.meta["text_glyphs"] = {
@@ -678,12 +557,7 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
         "ink": np.asarray(f, dtype=float), "width": wlo + (wmax - wlo) * np.clip(f, 0, 1),
         "intensity": np.asarray(inten, dtype=float), "chars": [lay.chars[i] for i in keep],
     }
-    return drawing, stats
-
-
-_SHADING_FIELDS = ("ambient", "diffuse", "specular", "shininess", "bias", "gamma",
-                   "distance_ref", "two_sided", "ambient_color", "diffuse_color", "specular_color",
-                   "shadows")
+    return StyleResult(drawing, stats)
 
 
 def _corners_visible(lay, surfaces, fnt, depth_map, push=None):
@@ -745,9 +619,8 @@ def _cubic_area2(c):
     t, w = np.polynomial.legendre.leggauss(6)
     t = 0.5 * (t + 1)
     w = 0.5 * w
-    B = _bern(3, t)
-    dB = 3 * np.stack([-(1 - t) ** 2, (1 - t) ** 2 - 2 * t * (1 - t),
-                       2 * t * (1 - t) - t ** 2, t ** 2], -1)
+    B = bz.basis(3, t)
+    dB = bz.basis_derivative(3, t)
     P = np.einsum("sk,nkd->nsd", B, c)
     dP = np.einsum("sk,nkd->nsd", dB, c)
     return np.einsum("s,ns->n", w, P[..., 0] * dP[..., 1] - P[..., 1] * dP[..., 0])
@@ -803,7 +676,7 @@ def _fill_widths(cubs, g_of, con, n_glyphs, lib, gid, cell, f, line_mm, bold_max
     Returns (widths (n_glyphs,), dict of the per-glyph numbers: area, perimeter, cell, chi,
     achieved model ink fraction, achievable range)."""
     t = np.arange(samples + 1) / samples
-    B = np.stack([(1 - t) ** 3, 3 * t * (1 - t) ** 2, 3 * t ** 2 * (1 - t), t ** 3], 1)  # (s+1, 4)
+    B = bz.basis(3, t)                                               # (s+1, 4)
     x = cubs[..., 0] @ B.T                                           # (K, s+1)
     y = cubs[..., 1] @ B.T
     cr = (x[:, :-1] * y[:, 1:] - x[:, 1:] * y[:, :-1]).sum(1)
@@ -878,10 +751,44 @@ def _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f, w
     ``source`` (the name of the surface the glyph lies on), ``meta['glyph']`` (glyph name),
     ``meta['char']`` and, with ``w3``, ``points3d`` (world control points: nodes exactly on the
     surface). With ``fill``: ``fill_width`` (per kept glyph, signed mm) is the outline width,
-    drawn in ink (> 0, emboldening) or in the paper colour (< 0, erosion)."""
-    n = cubs.shape[0]
+    drawn in ink (> 0, emboldening) or in the paper colour (< 0, erosion). Returns the number
+    of strokes.
+
+    Stages: :func:`_contour_chains` (packed chains per contour), :func:`_clip_chains` (visible
+    runs), :func:`_stroke_meta` (names), then one ``add_many`` or :func:`_emit_filled`."""
     cubic = mode != "polyline"
     kind = "cubic" if cubic else "polyline"
+    ch = _contour_chains(cubs, segk, seg_glyph, seg_contour, cubic, w3)
+    owner = np.arange(ch["starts"].size)
+    if vis_piece is not None and not vis_piece.all():
+        ch, owner = _clip_chains(ch, cubs, w3, vis_piece, cubic)
+        if not owner.size:
+            return 0
+    g = ch["glyph"][owner]                                         # kept glyph of every stroke
+    meta, source = _stroke_meta(lay, keep, surf_names, patch_names, g)
+    color = (np.clip(np.asarray(col, dtype=float)[:, :3], 0.0, 1.0)[g] if col is not None
+             else np.asarray(ink, dtype=float))
+    if fill:
+        contour = seg_contour[segk[ch["starts"][owner]]]
+        return _emit_filled(drawing, ch, g, contour, lay.glyph[keep], lib, f, wmin, wmax,
+                            color, col is not None, paper, fill_width, meta, source, kind)
+    width = (wmin + (wmax - wmin) * np.clip(f, 0, 1))[g]
+    drawing.add_many(ch["points"], ch["counts"], kind=kind, width=width, color=color,
+                     closed=ch["closed"], layer=_TEXT_LAYER, source=source, style="text",
+                     meta=meta, points3d=ch["points3d"])
+    return int(ch["counts"].size)
+
+
+_TEXT_LAYER = "text"                      # Inkscape layer, like "hatch" and "outline"
+
+
+def _contour_chains(cubs, segk, seg_glyph, seg_contour, cubic, w3):
+    """Packed chains, one per glyph contour, of output cubics ``(n, 4, 2)`` ordered by
+    (segment, t). Returns a dict: ``starts``/``ends`` ``(C,)`` cubic ranges of the contours,
+    ``glyph`` ``(C,)`` kept glyph of each, ``points`` ``(P, 2)`` (cubic chains
+    ``[P0 | P1 P2 P3 | P1 P2 P3 ...]``, or the polyline vertices), ``points3d`` ``(P, 3)`` | None
+    (the same of ``w3``), ``counts`` ``(C,)`` points per chain, ``closed`` ``(C,)``."""
+    n = cubs.shape[0]
     g_of = seg_glyph[segk]
     con = seg_contour[segk]
     newc = np.empty(n, dtype=bool)
@@ -891,8 +798,7 @@ def _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f, w
     C = starts.size
     ends = np.append(starts[1:], n)
     lens = ends - starts
-    gs = g_of[starts]                                              # kept glyph of each contour
-    # bulk points: cubic chains [P0 | P1 P2 P3 | P1 P2 P3 ...] per contour
+    big3 = None
     if cubic:
         m = np.ones(3 * n + C, dtype=bool)
         m[3 * starts + np.arange(C)] = False
@@ -904,76 +810,82 @@ def _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f, w
             big3 = np.empty((3 * n + C, 3))
             big3[m] = w3[:, 1:].reshape(-1, 3)
             big3[~m] = w3[starts, 0]
-        else:
-            big3 = None
     else:
         big = cubs[:, 0]
         big3 = w3[:, 0] if w3 is not None else None
         counts = lens
-    closed = np.ones(C, dtype=bool)
-    # clipping: replace partly visible contours by open chains of their visible runs
-    if vis_piece is not None and not vis_piece.all():
-        pieces_p, pieces_3, cl, owner = [], [], [], []
-        ok = np.minimum.reduceat(vis_piece.astype(np.int8), starts).astype(bool)
-        cs = np.cumsum(np.concatenate([[0], counts]))
-        for ci in range(C):
-            a, b = int(starts[ci]), int(ends[ci])
-            if ok[ci]:
-                pieces_p.append(big[cs[ci]:cs[ci + 1]])
-                pieces_3.append(big3[cs[ci]:cs[ci + 1]] if big3 is not None else None)
-                cl.append(True)
-                owner.append(ci)
-                continue
-            for r0, r1 in _runs(vis_piece[a:b]):
-                cc = cubs[a + r0:a + r1]
-                c3 = w3[a + r0:a + r1] if w3 is not None else None
-                if cubic:
-                    pieces_p.append(np.concatenate([cc[:1, 0], cc[:, 1:].reshape(-1, 2)]))
-                    pieces_3.append(np.concatenate([c3[:1, 0], c3[:, 1:].reshape(-1, 3)])
-                                    if c3 is not None else None)
-                else:
-                    pieces_p.append(np.concatenate([cc[:, 0], cc[-1:, 3]]))
-                    pieces_3.append(np.concatenate([c3[:, 0], c3[-1:, 3]]) if c3 is not None else None)
-                cl.append(False)
-                owner.append(ci)
-        owner = np.asarray(owner, dtype=np.int64)
-        if not owner.size:
-            return 0
-        counts = np.fromiter(map(len, pieces_p), np.int64, len(pieces_p))
-        big = np.concatenate(pieces_p)
-        big3 = np.concatenate(pieces_3) if big3 is not None else None
-        closed = np.asarray(cl, dtype=bool)
-    else:
-        owner = np.arange(C)
-    g = gs[owner]                                                  # kept glyph of every stroke
-    names = lay.glyph_names
-    gid_keep = lay.glyph[keep]
-    gname = [names[i] for i in gid_keep.tolist()]
+    return {"starts": starts, "ends": ends, "glyph": g_of[starts], "points": big,
+            "points3d": big3, "counts": counts, "closed": np.ones(C, dtype=bool)}
+
+
+def _run_chain(cc, cubic):
+    """Points of one open chain of consecutive cubics ``cc (r, 4, D)``: ``(3r+1, D)`` for cubic
+    output, ``(r+1, D)`` (the polyline's vertices) otherwise."""
+    if cubic:
+        return np.concatenate([cc[:1, 0], cc[:, 1:].reshape(-1, cc.shape[-1])])
+    return np.concatenate([cc[:, 0], cc[-1:, 3]])
+
+
+def _clip_chains(ch, cubs, w3, vis_piece, cubic):
+    """Replace the partly visible contours of ``ch`` (:func:`_contour_chains`) by open chains of
+    their visible runs (``vis_piece (n,)`` per output cubic). Returns ``(chains, owner)``:
+    the new chains (same keys; ``closed`` False for the runs) and ``owner (S,)`` the contour of
+    each."""
+    starts, ends, counts = ch["starts"], ch["ends"], ch["counts"]
+    big, big3 = ch["points"], ch["points3d"]
+    pieces_p, pieces_3, cl, owner = [], [], [], []
+    ok = np.minimum.reduceat(vis_piece.astype(np.int8), starts).astype(bool)
+    cs = np.cumsum(np.concatenate([[0], counts]))
+    for ci in range(starts.size):
+        a, b = int(starts[ci]), int(ends[ci])
+        if ok[ci]:
+            pieces_p.append(big[cs[ci]:cs[ci + 1]])
+            pieces_3.append(big3[cs[ci]:cs[ci + 1]] if big3 is not None else None)
+            cl.append(True)
+            owner.append(ci)
+            continue
+        for r0, r1 in _runs(vis_piece[a:b]):
+            pieces_p.append(_run_chain(cubs[a + r0:a + r1], cubic))
+            pieces_3.append(_run_chain(w3[a + r0:a + r1], cubic) if w3 is not None else None)
+            cl.append(False)
+            owner.append(ci)
+    owner = np.asarray(owner, dtype=np.int64)
+    if not owner.size:
+        return ch, owner
+    out = dict(ch)
+    out["counts"] = np.fromiter(map(len, pieces_p), np.int64, len(pieces_p))
+    out["points"] = np.concatenate(pieces_p)
+    out["points3d"] = np.concatenate(pieces_3) if big3 is not None else None
+    out["closed"] = np.asarray(cl, dtype=bool)
+    return out, owner
+
+
+def _stroke_meta(lay, keep, surf_names, patch_names, g):
+    """Per stroke of kept glyphs ``g (S,)``: ``(meta, source)`` — meta lists ``glyph``, ``char``
+    (and ``patch`` / ``object`` on merged surfaces of several inputs), source the surface names."""
+    gname = [lay.glyph_names[i] for i in lay.glyph[keep].tolist()]
     gchar = [lay.chars[i] for i in keep.tolist()]
     snames = [surf_names[i] for i in lay.surface[keep].tolist()]
     gl = g.tolist()
     meta = {"glyph": [gname[i] for i in gl], "char": [gchar[i] for i in gl]}
     if patch_names is not None:            # merged surface of several inputs: the input patch
-        import re
         meta["patch"] = [patch_names[i] for i in gl]
         objn = {n: re.sub(r"\[\d+\]$", "", n) for n in set(patch_names)}
         meta["object"] = [objn[n] for n in meta["patch"]]
-    source = [snames[i] for i in gl]
-    color = (np.clip(np.asarray(col, dtype=float)[:, :3], 0.0, 1.0)[g] if col is not None
-             else np.asarray(ink, dtype=float))
-    layer = "text"                         # Inkscape layer, like "hatch" and "outline"
-    if not fill:
-        width = (wmin + (wmax - wmin) * np.clip(f, 0, 1))[g]
-        drawing.add_many(big, counts, kind=kind, width=width, color=color, closed=closed,
-                         layer=layer, source=source, style="text", meta=meta, points3d=big3)
-        return int(counts.size)
-    # filled text: every closed contour is filled (ink, or paper for counters) and outlined
+    return meta, [snames[i] for i in gl]
+
+
+def _emit_filled(drawing, ch, g, contour, gid_keep, lib, f, wmin, wmax, color, per_glyph_color,
+                 paper, fill_width, meta, source, kind):
+    """Filled text: every closed contour is filled (ink, or paper for counters) and outlined
+    with its glyph's signed ``fill_width``; open (clipped) runs are drawn as plain text. Every
+    glyph's ink contours come before its counters (a counter may come first in the font); one
+    ``add_many`` per run of equal style, in order. Returns the number of strokes."""
+    big, big3, counts, closed = ch["points"], ch["points3d"], ch["counts"], ch["closed"]
     flags, off = _contour_ink_flags(lib)
-    is_ink = flags[off[gid_keep[g]] + seg_contour[segk[starts[owner]]]]
-    # every glyph's ink contours before its counters (a counter may come first in the font)
+    is_ink = flags[off[gid_keep[g]] + contour]
     order = np.lexsort((np.arange(g.size), ~is_ink, g))
     if np.any(order != np.arange(g.size)):
-        from ...drawing import _ranges
         cs0 = np.concatenate([[0], np.cumsum(counts)])
         pidx = _ranges(cs0[:-1][order], counts[order])
         big = big[pidx]
@@ -982,17 +894,14 @@ def _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f, w
         ol = order.tolist()
         meta = {k: [v[i] for i in ol] for k, v in meta.items()}
         source = [source[i] for i in ol]
-        if col is not None:
+        if per_glyph_color:
             color = color[order]
     col3 = np.broadcast_to(color, (g.size, 3))
     pap = np.broadcast_to(np.asarray(paper, dtype=float), (g.size, 3))
-    fcol = np.where(is_ink[:, None], col3, pap)
     fw = np.asarray(fill_width, dtype=float)[g]
-    scol = np.where((fw > 0)[:, None], col3, pap)                 # bold: ink; erode: paper
     width = np.where(closed, np.abs(fw), (wmin + (wmax - wmin) * np.clip(f, 0, 1))[g])
-    scol = np.where(closed[:, None], scol, col3)
-    fcol = np.where(closed[:, None], fcol, np.nan)
-    # one add_many per run of equal style (closed: 'text-fill', open runs: 'text'), in order
+    scol = np.where(closed[:, None], np.where((fw > 0)[:, None], col3, pap), col3)  # bold: ink
+    fcol = np.where(closed[:, None], np.where(is_ink[:, None], col3, pap), np.nan)
     brk = np.flatnonzero(closed[1:] != closed[:-1]) + 1
     ra = np.concatenate([[0], brk])
     rb = np.append(brk, closed.size)
@@ -1000,8 +909,8 @@ def _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f, w
     for a, b in zip(ra.tolist(), rb.tolist()):
         p0, p1 = int(cs[a]), int(cs[b])
         drawing.add_many(big[p0:p1], counts[a:b], kind=kind, width=width[a:b], color=scol[a:b],
-                         fill=fcol[a:b], closed=closed[a:b], layer=layer, source=source[a:b],
-                         style="text-fill" if closed[a] else "text",
+                         fill=fcol[a:b], closed=closed[a:b], layer=_TEXT_LAYER,
+                         source=source[a:b], style="text-fill" if closed[a] else "text",
                          meta={k: v[a:b] for k, v in meta.items()},
                          points3d=big3[p0:p1] if big3 is not None else None)
     return int(counts.size)
