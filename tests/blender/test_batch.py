@@ -254,7 +254,7 @@ def test_bad_input(blends, tmp_path):
          "found: 1 CAMERA, 1 CURVE, 1 LIGHT, 1 MESH"),
         (["--blend", B["scene"], "--frames", "1-3", "--svg", f"{w}/a.svg"], "put #### in the --svg path"),
         (["--blend", B["scene"], "--frames", "x-3", "--svg", f"{w}/a_#.svg"], "is not a frame number"),
-        (["--blend", B["scene"], "--save", B["scene"], "--svg", f"{w}/a.svg"], "would overwrite the input"),
+        (["--blend", B["scene"], "--save", B["scene"], "--svg", f"{w}/a.svg"], "is the input file of --blend"),
         (["--blend", B["scene"], "--style", "hatch", "--svg", f"{w}/no/a.svg", "--save", f"{w}/s.blend"],
          "does not exist"),
         # no camera but --view given: works; no light: works with a warning

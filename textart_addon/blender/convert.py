@@ -551,7 +551,8 @@ def open_blend(path):
     if not (head.startswith(b"BLENDER") or head[:2] == b"\x1f\x8b" or head[:4] == b"\x28\xb5\x2f\xfd"):
         raise InputError(f"{path} is not a .blend file")
     try:
-        bpy.ops.wm.open_mainfile(filepath=str(path), load_ui=False)
+        # absolute: bpy 4.2 resolves a relative path against its own folder, not the cwd
+        bpy.ops.wm.open_mainfile(filepath=os.path.abspath(str(path)), load_ui=False)
     except RuntimeError as e:
         msg = " ".join(str(e).split()) or "unknown error"
         raise InputError(f"cannot open blend file {path}: {msg}") from None
