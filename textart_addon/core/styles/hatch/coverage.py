@@ -387,199 +387,237 @@ def cover(surfaces, page_matrix, delta_fn, gap, *, min_level=1, max_level=18, ma
 
     delta_fn(points (K,3), normals (K,3), surface_index (K,)) -> δ (K,) (positive; already scaled
     per object).  ``gap`` = ``2 ξ L`` page mm; ``max_gap`` page mm (None: no forcing by σ);
-    ``noise`` amplitude of the multiplicative white noise on δ̂'s coefficients."""
+    ``noise`` amplitude of the multiplicative white noise on δ̂'s coefficients.
+
+    Stages: :class:`_CoverStore` (patches, growing curve / segment stores),
+    :func:`_boundary_pairs` (level 0), then per level :func:`_item_psi` (Ψ̃ on every item),
+    :func:`_positive_parts` (where Ψ > 0, or forced), :func:`_middle_segments` (the inserted
+    curves) and :func:`_children` (the next level's pairs and items)."""
     if not surfaces:
         raise InputError("no surfaces to cover.")
     p, q = surfaces[0].degrees
     for S in surfaces:
         if S.degrees != (p, q):
             raise InputError("cover() needs surfaces of equal degrees; group them first.")
-    r = max(q, 2)
     M = np.asarray(page_matrix, dtype=float)
     rng = rng if rng is not None else np.random.default_rng(0)
     noise_seed = np.uint64(int(rng.integers(0, 2 ** 63)))
-    nS = len(surfaces)
-    nus = np.array([len(S.u_breaks) - 1 for S in surfaces])
-    nvs = np.array([len(S.v_breaks) - 1 for S in surfaces])
-    base = np.concatenate([[0], np.cumsum(nus * nvs)[:-1]]).astype(np.intp)
-    patches = np.concatenate([S.patches.reshape(-1, p + 1, q + 1, 4) for S in surfaces])
-    if r > q:                                             # elevate the v direction to degree r
-        patches_r = np.einsum("uvjc,kj->uvkc", patches, bz.elevation_matrix(q, r - q))
-    else:
-        patches_r = patches
-    UB = np.full((nS, nus.max() + 1), np.inf)
-    for k, S in enumerate(surfaces):
-        UB[k, :nus[k] + 1] = S.u_breaks
-    scale = np.array([S.scale for S in surfaces])
-    tk = np.linspace(0.0, 1.0, r + 1)
-
-    # growing stores
-    cur = {"cs_curve": [], "cs_seg": [], "cs_patch": [], "cs_s": [], "cs_cp": [], "cs_delta": []}
-    n_cs = [0]
-    curves = {"surf": [], "u": [], "level": []}
-    n_curves = [0]
-
-    def new_curves(surf, u, level):
-        k = n_curves[0]
-        curves["surf"].append(surf)
-        curves["u"].append(u)
-        curves["level"].append(np.full(surf.size, level))
-        n_curves[0] += surf.size
-        return np.arange(k, k + surf.size)
-
-    def new_cs(curve_ids, surf, u, seg):
-        """Curve segments of curves at parameters u on segments seg; returns their indices."""
-        K = surf.size
-        if K == 0:
-            return np.zeros(0, dtype=np.intp)
-        ubs = UB[surf]
-        iu = np.clip((ubs <= u[:, None]).sum(axis=1) - 1, 0, nus[surf] - 1)
-        a = ubs[np.arange(K), iu]
-        b = ubs[np.arange(K), iu + 1]
-        s = np.clip((u - a) / (b - a), 0.0, 1.0)
-        pid = base[surf] + iu * nvs[surf] + seg
-        cp = np.einsum("ki,kijc->kjc", bernstein(p, s), patches_r[pid])
-        # shader samples at the Greville abscissae k/r of the segment
-        X, Nrm = patch_points_normals(patches, np.repeat(pid, r + 1), np.repeat(s, r + 1),
-                                      np.tile(tk, K))
-        dl = np.asarray(delta_fn(X, Nrm, np.repeat(np.array([surfaces[i].index for i in range(nS)])[surf], r + 1)),
-                        dtype=float).reshape(K, r + 1)
-        dl = dl * scale[surf][:, None]
-        i0 = n_cs[0]
-        cur["cs_curve"].append(curve_ids)
-        cur["cs_seg"].append(seg)
-        cur["cs_patch"].append(pid)
-        cur["cs_s"].append(s)
-        cur["cs_cp"].append(cp)
-        cur["cs_delta"].append(dl)
-        n_cs[0] += K
-        return np.arange(i0, i0 + K)
-
-    CP = np.zeros((0, r + 1, 4))
-    DL = np.zeros((0, r + 1))
-
-    def refresh():
-        nonlocal CP, DL
-        CP = np.concatenate(cur["cs_cp"]) if cur["cs_cp"] else CP
-        DL = np.concatenate(cur["cs_delta"]) if cur["cs_delta"] else DL
-
-    # ---- level 0: boundary curves
-    sidx = np.arange(nS)
-    u_lo = UB[sidx, 0]
-    u_hi = UB[sidx, nus]
-    c0 = new_curves(sidx, u_lo, 0)
-    c1 = new_curves(sidx, u_hi, 0)
-    seg_surf = np.repeat(sidx, nvs)
-    seg_j = np.concatenate([np.arange(n) for n in nvs]).astype(np.intp)
-    cs0 = new_cs(c0[seg_surf], seg_surf, u_lo[seg_surf], seg_j)
-    cs1 = new_cs(c1[seg_surf], seg_surf, u_hi[seg_surf], seg_j)
-    refresh()
-    # closed in the hatching parameter: C0 == C1 (projected)
-    XY0 = CP[cs0] @ M.T
-    XY1 = CP[cs1] @ M.T
-    dist = np.abs(XY0 - XY1).max(axis=(1, 2))
-    closed_seg = dist <= 1e-9 * max(1.0, float(np.abs(XY0).max()))
-    closed = np.ones(nS, dtype=bool)
-    np.logical_and.at(closed, seg_surf, closed_seg)
-    pieces_cs = [cs0, cs1[~closed[seg_surf]]]
-    pieces_a = [np.zeros(cs0.size), np.zeros(int((~closed[seg_surf]).sum()))]
-    pieces_b = [np.ones(cs0.size), np.ones(int((~closed[seg_surf]).sum()))]
-
-    # pairs
-    pr_surf = sidx.copy()
-    pr_u0, pr_u1 = u_lo.copy(), u_hi.copy()
-    pr_c0, pr_c1 = c0.copy(), c1.copy()
-    it_pair = seg_surf.copy()
-    it_seg = seg_j.copy()
-    it_cs0, it_cs1 = cs0, cs1
-    it_a = np.zeros(seg_j.size)
-    it_b = np.ones(seg_j.size)
+    st = _CoverStore(surfaces, delta_fn)
+    closed, pieces, pairs, items = _boundary_pairs(st, M)
     level = 0
     gap2 = float(gap) ** 2
     maxgap2 = None if max_gap is None else float(max_gap) ** 2
     n_items_total = 0
-    while it_pair.size and level < max_level:
-        n_items_total += it_pair.size
+    while items["pair"].size and level < max_level:
+        n_items_total += items["pair"].size
         if progress is not None:
-            progress(level, it_pair.size)
-        # ---- Ψ on every item, restricted to [a, b]
-        dh = 0.5 * (DL[it_cs0] + DL[it_cs1])                    # δ̂ of the pair (line (1))
-        if noise > 0:
-            # white noise on δ̂'s B-spline coefficients, one value per (pair, coefficient): the
-            # coefficients shared by neighbouring segments get the same value (δ̂ stays C0)
-            node = it_seg[:, None].astype(np.uint64) * np.uint64(r) + np.arange(r + 1, dtype=np.uint64)
-            u01 = _hash_uniform(noise_seed, it_pair.astype(np.uint64)[:, None], node)
-            dh = dh * (1.0 + noise * (2.0 * u01 - 1.0))
-        stack = np.concatenate([CP[it_cs0], CP[it_cs1], dh[..., None]], axis=2)   # (n, r+1, 9)
-        stack = bern_restrict(stack, it_a, it_b)
-        X0 = stack[..., 0:4] @ M.T
-        X1 = stack[..., 4:8] @ M.T
-        dh = stack[..., 8]
-        psi, force = psi_coefficients(X0, X1, dh, gap2, maxgap2)
+            progress(level, items["pair"].size)
+        psi, force = _item_psi(st, items, M, gap2, maxgap2, noise, noise_seed)
         if level < min_level:
             force[:] = True
         if level == 0:
-            force |= closed[pr_surf[it_pair]]
-        # ---- where Ψ > 0
-        fi = np.nonzero(force)[0]
-        nf = np.nonzero(~force)[0]
-        k, lo, hi = positive_intervals(psi[nf], depth=root_depth)
-        pos_item = np.concatenate([fi, nf[k]])
-        pos_lo = np.concatenate([np.zeros(fi.size), lo])
-        pos_hi = np.concatenate([np.ones(fi.size), hi])
-        span = it_b[pos_item] - it_a[pos_item]
-        pa = it_a[pos_item] + span * pos_lo
-        pb = it_a[pos_item] + span * pos_hi
-        ok = pb - pa > 1e-7
-        pos_item, pa, pb = pos_item[ok], pa[ok], pb[ok]
+            force |= closed[pairs["surf"][items["pair"]]]
+        pos_item, pa, pb = _positive_parts(psi, force, items, root_depth)
         if pos_item.size == 0:
             break
-        # ---- middle curves for the pairs that need one
-        ppair = it_pair[pos_item]
-        upairs, pinv = np.unique(ppair, return_inverse=True)
-        u01 = 0.5 * (pr_u0[upairs] + pr_u1[upairs])
-        cnew = new_curves(pr_surf[upairs], u01, level + 1)
-        # one new curve segment per (pair, segment)
-        key = ppair.astype(np.int64) * (int(nvs.max()) + 1) + it_seg[pos_item]
-        ukey, kinv = np.unique(key, return_inverse=True)
-        first = np.zeros(ukey.size, dtype=np.intp)
-        first[kinv] = np.arange(key.size)
-        fpair_local = pinv[first]
-        csn = new_cs(cnew[fpair_local], pr_surf[upairs][fpair_local], u01[fpair_local],
-                     it_seg[pos_item][first])
-        refresh()
-        cs_new = csn[kinv]
-        pieces_cs.append(cs_new)
-        pieces_a.append(pa)
-        pieces_b.append(pb)
-        # ---- children: (u0, u01) and (u01, u1)
-        npair = pr_surf.size
-        nu_ = upairs.size
-        left_ids = npair + np.arange(nu_)
-        right_ids = npair + nu_ + np.arange(nu_)
-        pr_surf = np.concatenate([pr_surf, pr_surf[upairs], pr_surf[upairs]])
-        pr_u0 = np.concatenate([pr_u0, pr_u0[upairs], u01])
-        pr_u1 = np.concatenate([pr_u1, u01, pr_u1[upairs]])
-        pr_c0 = np.concatenate([pr_c0, pr_c0[upairs], cnew])
-        pr_c1 = np.concatenate([pr_c1, cnew, pr_c1[upairs]])
-        it_pair = np.concatenate([left_ids[pinv], right_ids[pinv]])
-        it_seg = np.tile(it_seg[pos_item], 2)
-        it_cs0, it_cs1 = (np.concatenate([it_cs0[pos_item], cs_new]),
-                          np.concatenate([cs_new, it_cs1[pos_item]]))
-        it_a = np.tile(pa, 2)
-        it_b = np.tile(pb, 2)
+        cs_new, upairs, pinv, u01 = _middle_segments(st, pairs, items, pos_item, level)
+        for store, v in zip(pieces, (cs_new, pa, pb)):
+            store.append(v)
+        pairs, items = _children(pairs, items, pos_item, pa, pb, upairs, pinv, u01, cs_new)
         level += 1
+    st.refresh()
+    return st.coverage(pieces, level, n_items_total)
 
-    refresh()
-    cat = lambda key: np.concatenate(cur[key])
-    return Coverage(
-        surfaces=list(surfaces), degree=r, patches=patches,
-        curve_surf=np.concatenate(curves["surf"]).astype(np.intp),
-        curve_u=np.concatenate(curves["u"]),
-        curve_level=np.concatenate(curves["level"]),
-        cs_curve=cat("cs_curve").astype(np.intp), cs_seg=cat("cs_seg").astype(np.intp),
-        cs_patch=cat("cs_patch").astype(np.intp), cs_s=cat("cs_s"), cs_cp=CP,
-        piece_cs=np.concatenate(pieces_cs).astype(np.intp),
-        piece_a=np.concatenate(pieces_a), piece_b=np.concatenate(pieces_b),
-        stats={"levels": level, "items": int(n_items_total)},
-    )
+
+class _CoverStore:
+    """The patches of one :func:`cover` run and its growing stores: curves (surface, iso
+    parameter u, level) and curve segments ("cs": curve, v-segment, patch, local u in the
+    patch, homogeneous world control points ``(r+1, 4)``, δ at the Greville abscissae
+    ``(r+1,)``). ``CP`` / ``DL`` are the concatenated control points / δ (after
+    :meth:`refresh`)."""
+
+    def __init__(self, surfaces, delta_fn):
+        p, q = surfaces[0].degrees
+        r = max(q, 2)
+        self.surfaces, self.delta_fn, self.p, self.r = list(surfaces), delta_fn, p, r
+        self.nus = np.array([len(S.u_breaks) - 1 for S in surfaces])
+        self.nvs = np.array([len(S.v_breaks) - 1 for S in surfaces])
+        self.base = np.concatenate([[0], np.cumsum(self.nus * self.nvs)[:-1]]).astype(np.intp)
+        self.patches = np.concatenate([S.patches.reshape(-1, p + 1, q + 1, 4) for S in surfaces])
+        if r > q:                                         # elevate the v direction to degree r
+            self.patches_r = np.einsum("uvjc,kj->uvkc", self.patches,
+                                       bz.elevation_matrix(q, r - q))
+        else:
+            self.patches_r = self.patches
+        self.UB = np.full((len(surfaces), self.nus.max() + 1), np.inf)
+        for k, S in enumerate(surfaces):
+            self.UB[k, :self.nus[k] + 1] = S.u_breaks
+        self.scale = np.array([S.scale for S in surfaces])
+        self.index = np.array([S.index for S in surfaces])
+        self.tk = np.linspace(0.0, 1.0, r + 1)
+        self.cs = {"curve": [], "seg": [], "patch": [], "s": [], "cp": [], "delta": []}
+        self.n_cs = 0
+        self.curves = {"surf": [], "u": [], "level": []}
+        self.n_curves = 0
+        self.CP = np.zeros((0, r + 1, 4))
+        self.DL = np.zeros((0, r + 1))
+
+    def new_curves(self, surf, u, level):
+        """Curves u ``(K,)`` on surfaces ``surf (K,)`` at ``level``; returns their indices."""
+        k = self.n_curves
+        self.curves["surf"].append(surf)
+        self.curves["u"].append(u)
+        self.curves["level"].append(np.full(surf.size, level))
+        self.n_curves += surf.size
+        return np.arange(k, k + surf.size)
+
+    def new_cs(self, curve_ids, surf, u, seg):
+        """Curve segments of curves at parameters u on v-segments seg; returns their indices."""
+        K = surf.size
+        if K == 0:
+            return np.zeros(0, dtype=np.intp)
+        p, r = self.p, self.r
+        ubs = self.UB[surf]
+        iu = np.clip((ubs <= u[:, None]).sum(axis=1) - 1, 0, self.nus[surf] - 1)
+        a = ubs[np.arange(K), iu]
+        b = ubs[np.arange(K), iu + 1]
+        s = np.clip((u - a) / (b - a), 0.0, 1.0)
+        pid = self.base[surf] + iu * self.nvs[surf] + seg
+        cp = np.einsum("ki,kijc->kjc", bz.basis(p, s), self.patches_r[pid])
+        # shader samples at the Greville abscissae k/r of the segment
+        X, Nrm = patch_points_normals(self.patches, np.repeat(pid, r + 1), np.repeat(s, r + 1),
+                                      np.tile(self.tk, K))
+        dl = np.asarray(self.delta_fn(X, Nrm, np.repeat(self.index[surf], r + 1)),
+                        dtype=float).reshape(K, r + 1)
+        for key, v in zip(("curve", "seg", "patch", "s", "cp", "delta"),
+                          (curve_ids, seg, pid, s, cp, dl * self.scale[surf][:, None])):
+            self.cs[key].append(v)
+        i0 = self.n_cs
+        self.n_cs += K
+        return np.arange(i0, i0 + K)
+
+    def refresh(self):
+        """Concatenate the segment stores into ``CP`` / ``DL``."""
+        if self.cs["cp"]:
+            self.CP = np.concatenate(self.cs["cp"])
+            self.DL = np.concatenate(self.cs["delta"])
+
+    def coverage(self, pieces, level, n_items):
+        """The :class:`Coverage` of the run; pieces = (cs lists, a lists, b lists)."""
+        cat = lambda key: np.concatenate(self.cs[key])
+        return Coverage(
+            surfaces=self.surfaces, degree=self.r, patches=self.patches,
+            curve_surf=np.concatenate(self.curves["surf"]).astype(np.intp),
+            curve_u=np.concatenate(self.curves["u"]),
+            curve_level=np.concatenate(self.curves["level"]),
+            cs_curve=cat("curve").astype(np.intp), cs_seg=cat("seg").astype(np.intp),
+            cs_patch=cat("patch").astype(np.intp), cs_s=cat("s"), cs_cp=self.CP,
+            piece_cs=np.concatenate(pieces[0]).astype(np.intp),
+            piece_a=np.concatenate(pieces[1]), piece_b=np.concatenate(pieces[2]),
+            stats={"levels": level, "items": int(n_items)},
+        )
+
+
+def _boundary_pairs(st, M):
+    """Level 0: the boundary curves ``u = u_lo, u_hi`` of every surface and their segments.
+    Returns (closed (nS,) surfaces whose two boundary curves coincide on the page, pieces
+    ([cs], [a], [b]) drawn so far, pairs {surf, u0, u1} (nS,), items {pair, seg, cs0, cs1, a, b}
+    one per (pair, v-segment) over the whole segment)."""
+    nS = len(st.surfaces)
+    sidx = np.arange(nS)
+    u_lo = st.UB[sidx, 0]
+    u_hi = st.UB[sidx, st.nus]
+    c0 = st.new_curves(sidx, u_lo, 0)
+    c1 = st.new_curves(sidx, u_hi, 0)
+    seg_surf = np.repeat(sidx, st.nvs)
+    seg_j = np.concatenate([np.arange(n) for n in st.nvs]).astype(np.intp)
+    cs0 = st.new_cs(c0[seg_surf], seg_surf, u_lo[seg_surf], seg_j)
+    cs1 = st.new_cs(c1[seg_surf], seg_surf, u_hi[seg_surf], seg_j)
+    st.refresh()
+    # closed in the hatching parameter: C0 == C1 (projected)
+    XY0 = st.CP[cs0] @ M.T
+    XY1 = st.CP[cs1] @ M.T
+    dist = np.abs(XY0 - XY1).max(axis=(1, 2))
+    closed_seg = dist <= 1e-9 * max(1.0, float(np.abs(XY0).max()))
+    closed = np.ones(nS, dtype=bool)
+    np.logical_and.at(closed, seg_surf, closed_seg)
+    n_open = int((~closed[seg_surf]).sum())
+    pieces = ([cs0, cs1[~closed[seg_surf]]], [np.zeros(cs0.size), np.zeros(n_open)],
+              [np.ones(cs0.size), np.ones(n_open)])
+    pairs = {"surf": sidx.copy(), "u0": u_lo.copy(), "u1": u_hi.copy()}
+    items = {"pair": seg_surf.copy(), "seg": seg_j.copy(), "cs0": cs0, "cs1": cs1,
+             "a": np.zeros(seg_j.size), "b": np.ones(seg_j.size)}
+    return closed, pieces, pairs, items
+
+
+def _item_psi(st, items, M, gap2, maxgap2, noise, noise_seed):
+    """Ψ̃ coefficients and forcing flags of every item (:func:`psi_coefficients`), the pair's
+    two segments and δ̂ restricted to the item's interval ``[a, b]``."""
+    r = st.r
+    dh = 0.5 * (st.DL[items["cs0"]] + st.DL[items["cs1"]])      # δ̂ of the pair (line (1))
+    if noise > 0:
+        # white noise on δ̂'s B-spline coefficients, one value per (pair, coefficient): the
+        # coefficients shared by neighbouring segments get the same value (δ̂ stays C0)
+        node = items["seg"][:, None].astype(np.uint64) * np.uint64(r) + np.arange(r + 1, dtype=np.uint64)
+        u01 = _hash_uniform(noise_seed, items["pair"].astype(np.uint64)[:, None], node)
+        dh = dh * (1.0 + noise * (2.0 * u01 - 1.0))
+    stack = np.concatenate([st.CP[items["cs0"]], st.CP[items["cs1"]], dh[..., None]], axis=2)
+    stack = bern_restrict(stack, items["a"], items["b"])           # (n, r+1, 9)
+    X0 = stack[..., 0:4] @ M.T
+    X1 = stack[..., 4:8] @ M.T
+    return psi_coefficients(X0, X1, stack[..., 8], gap2, maxgap2)
+
+
+def _positive_parts(psi, force, items, root_depth):
+    """Sub-intervals of the items where Ψ > 0 (the whole item where forced), in the items'
+    segment parameters: (item (K,), a (K,), b (K,)); slivers shorter than 1e-7 dropped."""
+    fi = np.nonzero(force)[0]
+    nf = np.nonzero(~force)[0]
+    k, lo, hi = positive_intervals(psi[nf], depth=root_depth)
+    pos_item = np.concatenate([fi, nf[k]])
+    pos_lo = np.concatenate([np.zeros(fi.size), lo])
+    pos_hi = np.concatenate([np.ones(fi.size), hi])
+    it_a, it_b = items["a"][pos_item], items["b"][pos_item]
+    span = it_b - it_a
+    pa = it_a + span * pos_lo
+    pb = it_a + span * pos_hi
+    ok = pb - pa > 1e-7
+    return pos_item[ok], pa[ok], pb[ok]
+
+
+def _middle_segments(st, pairs, items, pos_item, level):
+    """Insert ``C01 = S((u0+u1)/2, v)`` for every pair with a positive part, one new curve
+    segment per (pair, v-segment). Returns (new segment of every positive part (K,), the
+    distinct pairs (P,), pair of every part in them (K,), their middle parameters (P,))."""
+    ppair = items["pair"][pos_item]
+    upairs, pinv = np.unique(ppair, return_inverse=True)
+    u01 = 0.5 * (pairs["u0"][upairs] + pairs["u1"][upairs])
+    cnew = st.new_curves(pairs["surf"][upairs], u01, level + 1)
+    key = ppair.astype(np.int64) * (int(st.nvs.max()) + 1) + items["seg"][pos_item]
+    ukey, kinv = np.unique(key, return_inverse=True)
+    first = np.zeros(ukey.size, dtype=np.intp)
+    first[kinv] = np.arange(key.size)
+    fpair_local = pinv[first]
+    csn = st.new_cs(cnew[fpair_local], pairs["surf"][upairs][fpair_local], u01[fpair_local],
+                    items["seg"][pos_item][first])
+    st.refresh()
+    return csn[kinv], upairs, pinv, u01
+
+
+def _children(pairs, items, pos_item, pa, pb, upairs, pinv, u01, cs_new):
+    """The next level: pairs (u0, u01) and (u01, u1) of every split pair appended, items the
+    two halves of every positive part."""
+    npair = pairs["surf"].size
+    nu_ = upairs.size
+    left_ids = npair + np.arange(nu_)
+    right_ids = npair + nu_ + np.arange(nu_)
+    surf, u0, u1 = pairs["surf"], pairs["u0"], pairs["u1"]
+    pairs = {"surf": np.concatenate([surf, surf[upairs], surf[upairs]]),
+             "u0": np.concatenate([u0, u0[upairs], u01]),
+             "u1": np.concatenate([u1, u01, u1[upairs]])}
+    items = {"pair": np.concatenate([left_ids[pinv], right_ids[pinv]]),
+             "seg": np.tile(items["seg"][pos_item], 2),
+             "cs0": np.concatenate([items["cs0"][pos_item], cs_new]),
+             "cs1": np.concatenate([cs_new, items["cs1"][pos_item]]),
+             "a": np.tile(pa, 2), "b": np.tile(pb, 2)}
+    return pairs, items

@@ -15,17 +15,18 @@
   is exact.
 
 Text size is one world line height for all surfaces: with ``lines=N`` the height is the one giving
-the tallest surface N lines (DESIGN.md); every surface then gets floor(H / h) strips.
+the tallest surface N lines (the CLI's ``--lines``); every surface then gets floor(H / h) strips.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import re
+import warnings
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ...errors import LayoutError, InputError
+from ...geometry.bspline import basis_funs, basis_funs_derivs, find_span
 
 __all__ = ["ArcLengthTable", "strip_cuts", "plan_layout", "Layout", "break_lines", "words_of"]
 
@@ -42,7 +43,6 @@ def _breakpoints(surface, axis):
 def _iso_curves(surface, direction, values):
     """Homogeneous control polygons of many iso-curves at once (as ``surface.iso_curve``):
     ``(Pw (L, n, 4), knots, degree)``."""
-    from ...geometry.bspline import find_span, basis_funs
     values = np.asarray(values, dtype=float).reshape(-1)
     Pw = np.asarray(surface.homogeneous, dtype=float)
     if direction == "u":          # curves v -> S(value, v)
@@ -97,7 +97,6 @@ class ArcLengthTable:
 
     def _shared_speed(self, t):
         """‖dC/dt‖ of every iso-curve at the same parameters t (T,) -> (L, T)."""
-        from ...geometry.bspline import find_span, basis_funs_derivs
         p = self._deg
         t = np.ascontiguousarray(t, dtype=float)
         span = find_span(self._knots, p, t)
@@ -112,7 +111,6 @@ class ArcLengthTable:
 
     def _curve_speed(self, t, li):
         """‖dC/dt‖ of iso-curves ``li`` at params t (same shapes)."""
-        from ...geometry.bspline import find_span, basis_funs_derivs
         p = self._deg
         t = np.ascontiguousarray(t, dtype=float)
         span = find_span(self._knots, p, t)
@@ -376,6 +374,13 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
     orient_lines: optional callable ``(surface_index, along_axis, mid (n,), flip, mirror) ->
     (flip (n,), mirror (n,))`` deciding the orientation of every line of a surface (e.g. from the
     camera, so text reads upright on every visible part of a surface).
+
+    Stages: :func:`_surface_heights` (Eq. 4.1 heights) → :func:`_resolve_line_height` →
+    :func:`_check_glyph_budget` → :func:`_strip_lines` (strips and line mid-curves) →
+    :func:`_line_tables` (arc length along every line) → :func:`_line_orientation` →
+    :func:`_word_tables` (glyphs of every distinct word) → :func:`_drop_wide_words` →
+    :func:`break_lines` (Eq. 4.2) → :func:`_place_words` (pen positions, scales) →
+    :func:`_glyph_instances` → :func:`_glyph_affines` (font units → (u, v) per glyph).
     """
     if isinstance(surfaces, (list, tuple)) is False:
         surfaces = [surfaces]
@@ -388,25 +393,78 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
     for d in dirs:
         if d not in ("u", "v"):
             raise InputError(f"text direction must be 'u' or 'v', got {d!r}")
+    if align not in ("justify", "left", "center"):
+        raise InputError(f"align must be 'justify', 'left' or 'center', got {align!r}")
+    if not (np.isfinite(max_word_gap) and max_word_gap >= 1.0):
+        raise InputError(f"max_word_gap must be a number >= 1 (in spaces), got {max_word_gap}")
     words = words_of(text if text is not None else "")
     if not words:
         raise LayoutError("the text is empty: nothing to lay out")
     extent = font.line_extent
     upm = font.units_per_em
+    across_tabs, heights = _surface_heights(surfaces, dirs, sub)
+    line_height = _resolve_line_height(heights, lines, line_height)
+    scale = line_height / extent                       # world units per font unit
+    _check_glyph_budget(surfaces, dirs, heights, line_height, line_height * upm / extent,
+                        max_glyphs)
+    strips, L_surf, L_across, L_mid = _strip_lines(surfaces, dirs, flips, heights, across_tabs,
+                                                   line_height)
+    line_tab, line_local, lengths = _line_tables(surfaces, dirs, L_surf, L_mid, sub)
+    L_flip, L_mirror = _line_orientation(dirs, flips, mirrors, L_surf, L_mid, orient_lines)
+    marg = margin * line_height
+    usable = lengths - 2 * marg
+    active = usable >= min_line_length * line_height
+    cap_font = np.where(active, usable, 0.0) / scale
 
-    # Eq. 4.1 heights of every surface (across the text)
+    ls = letter_spacing * upm
+    wt = _word_tables(words, font, ls)
+    space = font.advance(font.glyph_name(" ")) * word_spacing + ls
+    act_idx = np.flatnonzero(active)
+    if act_idx.size == 0:
+        raise LayoutError("every line is shorter than the margins: use a smaller line height")
+    words, word_id, wwidth = _drop_wide_words(words, wt["word_id"], wt["width"][wt["word_id"]],
+                                              float(cap_font[act_idx].max()))
+    brk = break_lines(wwidth, space, cap_font[act_idx], repeat=repeat)
+    placed = _place_words(act_idx, brk, words, word_id, wwidth, cap_font, space,
+                          float(max_word_gap) * space, align, repeat, scale, L_surf.size)
+    gid, gline, gx0, chars = _glyph_instances(wt, placed)
+    gsurf = L_surf[gline]
+    A = _glyph_affines(surfaces, dirs, font, line_tab, line_local, lengths, L_across, L_flip,
+                       L_mirror, placed["line_scale"], marg, gid, gline, gx0, gsurf,
+                       wt["g_adv"], refine)
+    cen = np.einsum("gij,gj->gi", A[:, :, :2], wt["g_cen"][gid]) + A[:, :, 2]
+    return Layout(
+        glyph_names=wt["g_names"], surface=gsurf, glyph=gid, line=gline, affine=A,
+        center_uv=cen, chars=chars, line_surface=L_surf, line_across=L_across, line_mid=L_mid,
+        line_length=usable, line_capacity=cap_font, line_text=placed["line_text"],
+        line_scale=placed["line_scale"], line_height=line_height, font_scale=scale,
+        strips=strips, word_lengths=placed["word_len"], line_flip=L_flip, line_mirror=L_mirror)
+
+
+def _along(d):
+    """Parameter axis the text runs along: 0 for direction 'u', 1 for 'v'."""
+    return 0 if d == "u" else 1
+
+
+def _surface_heights(surfaces, dirs, sub):
+    """Eq. 4.1: every surface's height across the text (arc length of the across iso-curve at
+    the middle of the along parameter). Returns (across ArcLengthTables, heights (ns,))."""
     across_tabs = []
-    heights = np.zeros(ns)
+    heights = np.zeros(len(surfaces))
     for i, s in enumerate(surfaces):
-        along = 0 if dirs[i] == "u" else 1
-        across = 1 - along
+        along = _along(dirs[i])
         mid = 0.5 * sum(s.domain[along])
-        tab = ArcLengthTable(s, across, [mid], sub=sub)
+        tab = ArcLengthTable(s, 1 - along, [mid], sub=sub)
         across_tabs.append(tab)
         heights[i] = tab.length[0]
     if not heights.max() > 0:
         raise LayoutError("no surface has any height across the text direction (degenerate "
                           "surfaces: a point or a curve); nothing to lay text on")
+    return across_tabs, heights
+
+
+def _resolve_line_height(heights, lines, line_height):
+    """World line height: given, or the one giving the tallest surface ``lines`` (default 30)."""
     if line_height is None:
         if lines is None:
             lines = 30
@@ -416,34 +474,38 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
     line_height = float(line_height)
     if not (line_height > 0 and np.isfinite(line_height)):
         raise InputError(f"the line height must be a positive number, got {line_height}")
-    scale = line_height / extent                       # world units per font unit
+    return line_height
 
-    # refuse absurd layouts before doing the work: lines x line length / glyph width
+
+def _check_glyph_budget(surfaces, dirs, heights, line_height, em, max_glyphs):
+    """Refuse absurd layouts before doing the work: lines x line length / (half an em)."""
     n_lines = np.floor(heights / line_height * (1 + 1e-9))
-    if n_lines.sum() > 0 and max_glyphs:
-        along_len = np.zeros(ns)
-        for i, s in enumerate(surfaces):
-            if n_lines[i] < 1:
-                continue
-            along = 0 if dirs[i] == "u" else 1
-            mid_across = 0.5 * sum(s.domain[1 - along])
-            along_len[i] = ArcLengthTable(s, along, [mid_across], sub=2).length[0]
-        em = line_height * upm / extent
-        estimate = float(np.sum(n_lines * along_len) / max(0.5 * em, 1e-300))
-        if estimate > max_glyphs:
-            raise LayoutError(
-                f"{int(n_lines.sum())} lines of text would place about {estimate:.3g} glyphs, "
-                f"more than the limit of {int(max_glyphs):,}; use fewer lines or a larger line "
-                f"height (or raise the limit: --opt max_glyphs=N)")
+    if not (n_lines.sum() > 0 and max_glyphs):
+        return
+    along_len = np.zeros(len(surfaces))
+    for i, s in enumerate(surfaces):
+        if n_lines[i] < 1:
+            continue
+        along = _along(dirs[i])
+        mid_across = 0.5 * sum(s.domain[1 - along])
+        along_len[i] = ArcLengthTable(s, along, [mid_across], sub=2).length[0]
+    estimate = float(np.sum(n_lines * along_len) / max(0.5 * em, 1e-300))
+    if estimate > max_glyphs:
+        raise LayoutError(
+            f"{int(n_lines.sum())} lines of text would place about {estimate:.3g} glyphs, "
+            f"more than the limit of {int(max_glyphs):,}; use fewer lines or a larger line "
+            f"height (or raise the limit: --opt max_glyphs=N)")
 
-    # strips and line mid-curves of every surface
-    L_surf, L_across, L_mid, L_rev = [], [], [], []
+
+def _strip_lines(surfaces, dirs, flips, heights, across_tabs, line_height):
+    """Strips and line mid-curves of every surface, lines in reading order. Returns (strips
+    [(across axis, cut parameters (n+1,))] per surface, L_surf (nl,), L_across (nl, 2) the
+    glyph box's across parameter range, L_mid (nl,) the mid-curve's across parameter)."""
+    L_surf, L_across, L_mid = [], [], []
     strips = []
     for i, s in enumerate(surfaces):
         n = int(np.floor(heights[i] / line_height * (1 + 1e-9)))
-        tab = across_tabs[i]
-        along = 0 if dirs[i] == "u" else 1
-        across = 1 - along
+        across = 1 - _along(dirs[i])
         if n < 1:
             strips.append((across, np.zeros(0)))
             continue
@@ -453,13 +515,12 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
         lo_s, hi_s = cuts_s[:-1] + pad, cuts_s[1:] - pad
         # one inversion for the cuts, the glyph boxes' edges and the mid-curves (y_mid at the
         # strip middle; glyph y descender..ascender -> across parameter, affine)
-        tt = tab.t_of_s(np.concatenate([cuts_s, lo_s, hi_s, 0.5 * (lo_s + hi_s)]), 0)
+        tt = across_tabs[i].t_of_s(np.concatenate([cuts_s, lo_s, hi_s, 0.5 * (lo_s + hi_s)]), 0)
         strips.append((across, tt[:n + 1]))
         lo, hi, mid = tt[n + 1:2 * n + 1], tt[2 * n + 1:3 * n + 1], tt[3 * n + 1:]
         order = np.arange(n)
-        # reading order: top line first (across decreasing) unless mirrored; flip reverses too
-        top_first = not bool(flips[i])
-        if top_first:
+        # reading order: top line first (across decreasing) unless flipped
+        if not bool(flips[i]):
             order = order[::-1]
         for j in order:
             L_surf.append(i)
@@ -468,42 +529,50 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
     if not L_surf:
         raise LayoutError(f"the line height {line_height:.4g} is taller than every surface "
                           f"(tallest {heights.max():.4g}); use fewer lines or a smaller height")
-    L_surf = np.asarray(L_surf)
-    L_across = np.asarray(L_across, dtype=float).reshape(-1, 2)
-    L_mid = np.asarray(L_mid, dtype=float)
+    return (strips, np.asarray(L_surf), np.asarray(L_across, dtype=float).reshape(-1, 2),
+            np.asarray(L_mid, dtype=float))
 
-    # arc length of every line's mid-curve (batched per surface)
+
+def _line_tables(surfaces, dirs, L_surf, L_mid, sub):
+    """Arc length along every line's mid-curve, batched per surface. Returns (ArcLengthTable
+    per surface or None, line_local (nl,) the line's row in its table, lengths (nl,))."""
     nl = L_surf.size
-    line_tab = [None] * ns
+    line_tab = [None] * len(surfaces)
     line_local = np.zeros(nl, dtype=np.int64)
     lengths = np.zeros(nl)
     for i, s in enumerate(surfaces):
         sel = np.flatnonzero(L_surf == i)
         if sel.size == 0:
             continue
-        along = 0 if dirs[i] == "u" else 1
-        tab = ArcLengthTable(s, along, L_mid[sel], sub=sub)
+        tab = ArcLengthTable(s, _along(dirs[i]), L_mid[sel], sub=sub)
         line_tab[i] = tab
         line_local[sel] = np.arange(sel.size)
         lengths[sel] = tab.length
-    # per-line orientation
+    return line_tab, line_local, lengths
+
+
+def _line_orientation(dirs, flips, mirrors, L_surf, L_mid, orient_lines):
+    """Per-line (flip (nl,), mirror (nl,)): the surface's, or ``orient_lines``' decision."""
     L_flip = np.array([bool(flips[i]) for i in L_surf])
     L_mirror = np.array([bool(mirrors[i]) for i in L_surf])
     if orient_lines is not None:
-        for i in range(ns):
+        for i in range(len(dirs)):
             sel = np.flatnonzero(L_surf == i)
             if sel.size:
-                along = 0 if dirs[i] == "u" else 1
-                f_, m_ = orient_lines(i, along, L_mid[sel], bool(flips[i]), bool(mirrors[i]))
+                f_, m_ = orient_lines(i, _along(dirs[i]), L_mid[sel], bool(flips[i]),
+                                      bool(mirrors[i]))
                 L_flip[sel] = np.asarray(f_, dtype=bool)
                 L_mirror[sel] = np.asarray(m_, dtype=bool)
-    marg = margin * line_height
-    usable = lengths - 2 * marg
-    active = usable >= min_line_length * line_height
-    cap_font = np.where(active, usable, 0.0) / scale
+    return L_flip, L_mirror
 
-    # words: glyph tables per distinct word (glyph id, x, advance, bbox centre), widths
-    ls = letter_spacing * upm
+
+def _word_tables(words, font, ls):
+    """Glyph tables of every distinct word. Returns a dict: ``word_id`` (len(words),) distinct
+    word of each word; per distinct word ``start``, ``count`` (its glyphs in ``gid`` / ``x`` /
+    ``chars``), ``width`` (font units); ``gid`` / ``x`` / ``chars`` per word glyph (glyph
+    index, pen offset, character); per glyph ``g_names``, ``g_adv`` (advance), ``g_cen``
+    ``(g, 2)`` (bounding-box centre). Glyphs without outline (spaces) are left out."""
+    upm = font.units_per_em
     names_index, g_names, g_adv, g_cen = {}, [], [], []
     wdict = {}
     word_id = np.empty(len(words), dtype=np.int64)
@@ -537,37 +606,57 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
         word_id[wi] = k
     if not g_names:
         raise LayoutError("no glyph could be placed: the text has no drawable characters")
-    W_gid, W_x = np.asarray(W_gid, dtype=np.int64), np.asarray(W_x, dtype=float)
-    W_start, W_count = np.asarray(W_start, dtype=np.int64), np.asarray(W_count, dtype=np.int64)
-    W_width = np.asarray(W_width, dtype=float)
-    g_adv, g_cen = np.asarray(g_adv), np.asarray(g_cen, dtype=float).reshape(-1, 2)
-    wwidth = W_width[word_id]
-    space = font.advance(font.glyph_name(" ")) * word_spacing + ls
-    if align not in ("justify", "left", "center"):
-        raise InputError(f"align must be 'justify', 'left' or 'center', got {align!r}")
-    if not (np.isfinite(max_word_gap) and max_word_gap >= 1.0):
-        raise InputError(f"max_word_gap must be a number >= 1 (in spaces), got {max_word_gap}")
-    max_gap = float(max_word_gap) * space
+    return {"word_id": word_id, "start": np.asarray(W_start, dtype=np.int64),
+            "count": np.asarray(W_count, dtype=np.int64), "width": np.asarray(W_width, dtype=float),
+            "gid": np.asarray(W_gid, dtype=np.int64), "x": np.asarray(W_x, dtype=float),
+            "chars": W_chars, "g_names": g_names, "g_adv": np.asarray(g_adv),
+            "g_cen": np.asarray(g_cen, dtype=float).reshape(-1, 2)}
 
-    act_idx = np.flatnonzero(active)
-    if act_idx.size == 0:
-        raise LayoutError("every line is shorter than the margins: use a smaller line height")
-    longest = float(cap_font[act_idx].max())
+
+def _drop_wide_words(words, word_id, wwidth, longest):
+    """Leave out (with one warning) the words wider than the longest line: squeezed, they would
+    only be a smear. Returns (words, word_id, wwidth) of the kept words."""
     fits = wwidth <= longest
-    if not fits.all():      # a word wider than every line could only be squeezed to a smear
-        if not fits.any():
-            raise LayoutError(f"every word of the text is wider than the longest line (the shortest "
-                              f"word has {min(len(w) for w in words)} characters); use shorter words, "
-                              f"fewer lines or a smaller line height")
-        import warnings
-        drop = sorted({words[k] for k in np.flatnonzero(~fits)}, key=len)
-        warnings.warn(f"{len(drop)} word(s) wider than the longest line are left out (e.g. "
-                      f"{drop[0][:20] + ('…' if len(drop[0]) > 20 else '')!r}).", stacklevel=2)
-        words = [w for w, f in zip(words, fits) if f]
-        word_id, wwidth = word_id[fits], wwidth[fits]
-    brk = break_lines(wwidth, space, cap_font[act_idx], repeat=repeat)
+    if fits.all():
+        return words, word_id, wwidth
+    if not fits.any():
+        raise LayoutError(f"every word of the text is wider than the longest line (the shortest "
+                          f"word has {min(len(w) for w in words)} characters); use shorter words, "
+                          f"fewer lines or a smaller line height")
+    drop = sorted({words[k] for k in np.flatnonzero(~fits)}, key=len)
+    warnings.warn(f"{len(drop)} word(s) wider than the longest line are left out (e.g. "
+                  f"{drop[0][:20] + ('…' if len(drop[0]) > 20 else '')!r}).", stacklevel=3)
+    return [w for w, f in zip(words, fits) if f], word_id[fits], wwidth[fits]
 
-    # word instances of every line: line, word, pen position (font units), along-scale
+
+def _line_fit(widths, cap, space, max_gap, align, repeat):
+    """Gap and along-scale of one line of words ``widths (count,)`` in capacity ``cap`` (font
+    units): keep glyph proportions, spread the slack into the inter-word gaps within limits;
+    compress / stretch along the line only when the gaps cannot absorb it. Returns
+    (gap, sx, natural length)."""
+    count = widths.size
+    natural = widths.sum() + space * (count - 1)
+    gap = space
+    ragged = align != "justify"
+    if repeat and count > 1:
+        need = (cap - widths.sum()) / (count - 1)
+        if align == "justify" and need > max_gap:
+            ragged = True           # too few words for the strip: normal spaces, centred
+        gap = max(need, 0.4 * space) if not ragged else max(min(need, space), 0.4 * space)
+        sx = cap / (widths.sum() + gap * (count - 1))
+    else:
+        sx = cap / natural if natural > 0 else 1.0
+    if repeat and sx > 1.0:
+        sx = 1.0                    # never stretch glyphs: place a short line instead
+    return gap, sx, natural
+
+
+def _place_words(act_idx, brk, words, word_id, wwidth, cap_font, space, max_gap, align, repeat,
+                 scale, nl):
+    """Word instances of every line from the line breaks ``brk`` [(first, count)] of the active
+    lines ``act_idx``. Returns a dict: ``line`` / ``word`` / ``pen`` per instance (line, distinct
+    word, pen position in font units), ``line_text``, ``line_scale`` (nl,) world units per font
+    unit along each line, ``word_len`` (nl,) natural text length."""
     nw = len(words)
     line_text = [""] * nl
     line_scale = np.zeros(nl)
@@ -578,56 +667,48 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
             continue
         idx = (first + np.arange(count)) % nw
         widths = wwidth[idx]
-        natural = widths.sum() + space * (count - 1)
-        word_len[li] = natural
         cap = cap_font[li]
-        # keep glyph proportions: spread the slack into the inter-word gaps, within limits;
-        # compress/stretch along the line only when the gaps cannot absorb it
-        gap = space
-        ragged = align != "justify"
-        if repeat and count > 1:
-            need = (cap - widths.sum()) / (count - 1)
-            if align == "justify" and need > max_gap:
-                ragged = True           # too few words for the strip: normal spaces, centred
-            gap = max(need, 0.4 * space) if not ragged else max(min(need, space), 0.4 * space)
-            sx = cap / (widths.sum() + gap * (count - 1))
-        else:
-            sx = cap / natural if natural > 0 else 1.0
-        if repeat and sx > 1.0:
-            sx = 1.0                    # never stretch glyphs: place a short line instead
+        gap, sx, word_len[li] = _line_fit(widths, cap, space, max_gap, align, repeat)
         used = (widths.sum() + gap * (count - 1)) * sx
         line_scale[li] = scale * sx
         line_text[li] = " ".join(words[k] for k in idx)
         lead = 0.0 if align == "left" else 0.5 * (cap - used) / sx
-        pens = np.concatenate([[0.0], np.cumsum(widths + gap)[:-1]]) + lead
         I_line.append(np.full(count, li))
         I_word.append(word_id[idx])
-        I_pen.append(pens)
+        I_pen.append(np.concatenate([[0.0], np.cumsum(widths + gap)[:-1]]) + lead)
     if not I_line:
         raise LayoutError("no line received any text")
-    I_line = np.concatenate(I_line)
-    I_word = np.concatenate(I_word)
-    I_pen = np.concatenate(I_pen)
-    # flatten to glyphs
-    cnt = W_count[I_word]
+    return {"line": np.concatenate(I_line), "word": np.concatenate(I_word),
+            "pen": np.concatenate(I_pen), "line_text": line_text, "line_scale": line_scale,
+            "word_len": word_len}
+
+
+def _glyph_instances(wt, placed):
+    """Flatten word instances to glyphs: (glyph index (G,), line (G,), pen x in font units (G,),
+    characters [G])."""
+    I_word = placed["word"]
+    cnt = wt["count"][I_word]
     G = int(cnt.sum())
     inst = np.repeat(np.arange(I_word.size), cnt)
     first_g = np.concatenate([[0], np.cumsum(cnt)[:-1]])
-    src = W_start[I_word][inst] + (np.arange(G) - first_g[inst])
-    gid = W_gid[src]
-    gline = I_line[inst]
-    gx0 = I_pen[inst] + W_x[src]
-    chars = [W_chars[k] for k in src.tolist()]
-    gsurf = L_surf[gline]
-    gadv = g_adv[gid]
+    src = wt["start"][I_word][inst] + (np.arange(G) - first_g[inst])
+    chars = [wt["chars"][k] for k in src.tolist()]
+    return wt["gid"][src], placed["line"][inst], placed["pen"][inst] + wt["x"][src], chars
 
-    A = np.zeros((G, 2, 3))
-    for i, s in enumerate(surfaces):
+
+def _glyph_affines(surfaces, dirs, font, line_tab, line_local, lengths, L_across, L_flip,
+                   L_mirror, line_scale, marg, gid, gline, gx0, gsurf, g_adv, refine):
+    """Affine font-units → (u, v) map of every glyph ``(G, 2, 3)``: along the line by inverse
+    arc length of [pen, pen + advance] (margins, flips and mirrors applied), across filling
+    the strip from descender to ascender."""
+    extent = font.line_extent
+    gadv = g_adv[gid]
+    A = np.zeros((gid.size, 2, 3))
+    for i in range(len(surfaces)):
         sel = np.flatnonzero(gsurf == i)
         if sel.size == 0:
             continue
-        tab = line_tab[i]
-        along = 0 if dirs[i] == "u" else 1
+        along = _along(dirs[i])
         li = gline[sel]
         rev_along = L_flip[li] ^ L_mirror[li]
         rev_across = L_flip[li]
@@ -638,21 +719,17 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
         s1 = np.where(rev_along, lengths[li] - s1, s1)
         loc = line_local[li]
         m = sel.size
-        tt = tab.t_of_s(np.concatenate([s0, s1]), np.concatenate([loc, loc]), refine=refine)
+        tt = line_tab[i].t_of_s(np.concatenate([s0, s1]), np.concatenate([loc, loc]),
+                                refine=refine)
         t0, t1 = tt[:m], tt[m:]
         lo_a, hi_a = L_across[li, 0], L_across[li, 1]
         ext_a = (hi_a - lo_a) / extent
         # y = descender -> lo (or -> hi when the across direction is reversed)
         a_across = np.where(rev_across, -ext_a, ext_a)
-        b_across = np.where(rev_across, hi_a + font.descender * ext_a, lo_a - font.descender * ext_a)
+        b_across = np.where(rev_across, hi_a + font.descender * ext_a,
+                            lo_a - font.descender * ext_a)
         A[sel, along, 0] = (t1 - t0) / gadv[sel]
         A[sel, along, 2] = t0
         A[sel, 1 - along, 1] = a_across
         A[sel, 1 - along, 2] = b_across
-    cen = np.einsum("gij,gj->gi", A[:, :, :2], g_cen[gid]) + A[:, :, 2]
-    return Layout(
-        glyph_names=g_names, surface=gsurf, glyph=gid, line=gline, affine=A, center_uv=cen,
-        chars=chars, line_surface=L_surf, line_across=L_across, line_mid=L_mid,
-        line_length=usable, line_capacity=cap_font, line_text=line_text, line_scale=line_scale,
-        line_height=line_height, font_scale=scale, strips=strips, word_lengths=word_len,
-        line_flip=L_flip, line_mirror=L_mirror)
+    return A
