@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""TextArt batch CLI (see DESIGN.md "Batch CLI").
+"""TextArt batch CLI (the flags: ``--help``; the code: textart_addon/cli, docs/ARCHITECTURE.md).
 
     python scripts/textart_batch.py --model teapot --style text --svg out.svg
     python scripts/textart_batch.py --model table --style hatch --outline --png out.png (+ silhouettes/boundaries)

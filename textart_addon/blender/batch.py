@@ -13,8 +13,6 @@ from __future__ import annotations
 import os
 import tempfile
 
-import numpy as np
-
 from ..core.errors import InputError, OutputError
 
 __all__ = ["BlendSession"]
@@ -110,18 +108,3 @@ class BlendSession:
                 raise InputError(f"--save {out_path} would overwrite the input file; choose another name.")
         if not out.lower().endswith(".blend"):
             raise InputError(f"--save needs a .blend file name, got {out_path}.")
-
-
-def surface_points(bpy_objects):
-    """``{object name: (n, 4) float32 control points}`` of SURFACE objects (for checks)."""
-    out = {}
-    for o in bpy_objects:
-        if o.type != 'SURFACE':
-            continue
-        arrs = []
-        for sp in o.data.splines:
-            a = np.empty(len(sp.points) * 4, np.float32)
-            sp.points.foreach_get("co", a)
-            arrs.append(a.reshape(-1, 4))
-        out[o.name] = np.concatenate(arrs) if arrs else np.zeros((0, 4), np.float32)
-    return out

@@ -20,19 +20,9 @@ from ..core.geometry.surface import NurbsSurface
 __all__ = ["blender_knots", "blender_empty_reason", "blender_param_range", "spline_to_surface",
            "surfaces_from_object", "surfaces_from_objects", "camera_from_object", "light_from_object",
            "lights_from_objects", "normalised_energy", "default_light", "first_light", "open_blend",
-           "check_drawable", "page_size_for", "scene_from_context", "scene_from_blend", "Report"]
+           "check_drawable", "page_size_for", "scene_from_context", "scene_from_blend"]
 
 A4_LONG_MM = 297.0
-
-
-class Report(list):
-    """A list of ``(object name, reason)`` pairs for the objects / splines that were skipped."""
-
-    def add(self, name, reason):
-        self.append((name, reason))
-
-    def lines(self):
-        return [f"{n}: {r}" for n, r in self]
 
 
 def _report(report, name, reason):

@@ -14,7 +14,6 @@ Both return a :class:`DepthImage` (planar camera depth, row 0 = bottom row, back
 """
 from __future__ import annotations
 
-import contextlib
 import os
 import shutil
 import tempfile
@@ -126,15 +125,6 @@ class _Saver:
             except (AttributeError, TypeError, ReferenceError):
                 pass
         self._undo.clear()
-
-
-@contextlib.contextmanager
-def _hidden_collection(saver, name):
-    import bpy
-    coll = bpy.data.collections.get(name)
-    if coll is not None:
-        saver.set(coll, "hide_render", True)
-    yield
 
 
 def cycles_depth(context, resolution=1000, surface_objects=(), hide_collection="TextArt"):

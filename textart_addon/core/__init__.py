@@ -1,6 +1,6 @@
 """TextArt engine: pure numpy (+ fontTools), never imports bpy.
 
-Public contract (see DESIGN.md): :class:`NurbsSurface`, :func:`compose_curve`, ``models.load``.
+Public contract (docs/ARCHITECTURE.md): :class:`NurbsSurface`, :func:`compose_curve`, ``models.load``.
 """
 from .errors import (TextArtError, GeometryError, FontError, LayoutError, RenderError,
                      OutputError, InputError)

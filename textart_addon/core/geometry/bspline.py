@@ -11,6 +11,8 @@ Conventions
 """
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 
 from ..errors import GeometryError, as_float_array
@@ -25,7 +27,6 @@ __all__ = [
 def check_degree(degree, what="degree"):
     """``degree`` as an int >= 1; anything else (a string, None, 2.5, True, NaN) raises
     :class:`GeometryError` naming ``what``."""
-    import numbers
     if isinstance(degree, bool) or not isinstance(degree, numbers.Real) or \
             not float(degree).is_integer() or degree < 1:
         raise GeometryError(f"{what} must be a positive integer, got {degree!r}")

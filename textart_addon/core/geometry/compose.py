@@ -10,15 +10,16 @@ Pipeline
    composed exactly with the patch's homogeneous control net: ``S∘C`` is a polynomial of degree
    ``d = (m + n) k`` in homogeneous coordinates, i.e. a rational Bézier of degree d (polynomial
    when the surface is). :func:`compose_batch` does this for thousands of pieces in one array
-   operation by evaluate-and-invert: ``S(C(t_j))`` at ``d + 1`` Chebyshev-Lobatto nodes times the
-   precomputed inverse of the Bernstein collocation matrix (endpoint rows exact). For degrees
+   operation by evaluate-and-invert: ``S(C(t_j))`` at ``d + 1`` Chebyshev-Lobatto nodes (the
+   patch in power form: a matmul and Horner) times the precomputed inverse of the Bernstein
+   collocation matrix (endpoint rows exact). For degrees
    above ``_MAX_INTERP_DEGREE`` the symbolic Bernstein-product form (Eq. 4.4-4.5) is used.
    Accuracy (measured): evaluated pieces match pointwise ``S(u(t), v(t))`` to ~1e-13 of the
    surface size at degree 15-18 with 'interp' and ~1e-15 with 'symbolic'; individual 'interp'
    coefficients carry high-frequency noise up to ~1e-9 relative at degree 18 (the collocation
    inverse has norm ~2e5) that the Bernstein sum cancels. End coefficients are exact (rows of
-   the inverse fixed to unit vectors), so consecutive pieces join exactly; a polynomial patch
-   gives weights exactly 1.
+   the inverse fixed to unit vectors), so consecutive pieces join to rounding (a few ulps); a
+   polynomial patch gives weights exactly 1.
 4. Output approximation: :func:`cubic_approximation` (Hermite cubics, symbolic squared-error
    bound, bisection) and :func:`polyline_approximation` (guaranteed flatness bound), in world
    coordinates or in page coordinates through a ``(3, 4)`` page matrix.
@@ -115,23 +116,32 @@ def compose_batch(patch_h, curves, method="auto"):
 
 
 def _prepare_patch(P):
-    """Patch ``(m+1, n+1, D)`` -> (transposed varying coordinates ``((n+1) Dv, m+1)``, indices of
-    the varying coordinates, constant coordinates ``{index: value}``, m, n, D)."""
+    """Patch ``(m+1, n+1, D)`` -> (power-basis coefficients of the varying coordinates,
+    transposed ``((n+1) Dv, m+1)`` (row ``b Dv + c``, column a: the coefficient of
+    ``u^a v^b`` of coordinate c), indices of the varying coordinates, constant coordinates
+    ``{index: value}``, m, n, D)."""
     m, n, D = P.shape[0] - 1, P.shape[1] - 1, P.shape[2]
     flat = P.reshape(-1, D)
     const = np.all(flat == flat[0], axis=0)
     var = np.flatnonzero(~const)
     cst = {int(c): float(flat[0, c]) for c in np.flatnonzero(const)}
-    Pt = np.ascontiguousarray(P[..., var].transpose(1, 2, 0).reshape((n + 1) * var.size, m + 1))
-    return Pt, var, cst, m, n, D
+    A = np.einsum("ia,abc,jb->ijc", bz.bernstein_to_power(np.eye(m + 1)), P[..., var],
+                  bz.bernstein_to_power(np.eye(n + 1)))                 # (m+1, n+1, Dv)
+    At = np.ascontiguousarray(A.transpose(1, 2, 0).reshape((n + 1) * var.size, m + 1))
+    return At, var, cst, m, n, D
 
 
 def _compose_cm(prep, C, d):
     """Evaluate-and-invert composition of curves C ``(nn, k+1, 2)`` (patch-local) with a
     prepared patch; returns the Bernstein coefficients *coordinate-major* ``(D, d+1, nn)``.
-    Coordinates that are constant over the patch (the weight of a polynomial patch, W of an
-    orthographic page projection) are composed exactly as that constant."""
-    Pt, var, cst, m, n, D = prep
+
+    The patch is evaluated at the ``d+1`` nodes of every curve in power form (one matmul with
+    the powers of u, then Horner in v: no basis values to form; the power form of a degree <= 3
+    patch on [0, 1] loses at most a few ulps of the patch's size), then the inverse collocation
+    matrix gives the Bernstein coefficients. Coordinates that are constant over the patch (the
+    weight of a polynomial patch, W of an orthographic page projection) are composed exactly as
+    that constant."""
+    At, var, cst, m, n, D = prep
     k = C.shape[1] - 1
     nn = C.shape[0]
     nodes, Bk, Minv = _interp(d, k)
@@ -141,12 +151,17 @@ def _compose_cm(prep, C, d):
         Ct = C.transpose(2, 1, 0)                           # (2, k+1, nn)
         u = (Bk @ Ct[0]).ravel()                            # (d+1) nn node values, node-major
         v = (Bk @ Ct[1]).ravel()
-        Bu = np.stack(bz.basis_rows(m, u))                  # (m+1, M)
-        Bv = bz.basis_rows(n, v)                            # n+1 x (M,)
-        T = (Pt @ Bu).reshape(n + 1, Dv, -1)                # (n+1, Dv, M)
-        S = T[0] * Bv[0]
-        for b in range(1, n + 1):
-            S += T[b] * Bv[b]                               # (Dv, M) = S(C(t_j)) homogeneous
+        U = np.empty((m + 1, u.size))                       # powers of u
+        U[0] = 1.0
+        if m:
+            U[1] = u
+        for a in range(2, m + 1):
+            np.multiply(U[a - 1], u, out=U[a])
+        T = (At @ U).reshape(n + 1, Dv, -1)                 # (n+1, Dv, M): coefficients of v^b
+        S = T[n].copy()
+        for b in range(n - 1, -1, -1):                      # Horner in v
+            S *= v
+            S += T[b]                                       # (Dv, M) = S(C(t_j)) homogeneous
         R = np.matmul(Minv, S.reshape(Dv, d + 1, nn))       # (Dv, d+1, nn)
         if Dv == D:
             return R

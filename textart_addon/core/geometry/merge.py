@@ -23,6 +23,8 @@ closed ring ends as one clamped surface whose seam is where the ring started (ne
 """
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from ..errors import GeometryError
@@ -136,7 +138,6 @@ def merged_name(names):
     """Name of a merged surface: the shared name if all inputs have the same one, or the same one
     but for a "[i]" suffix (the splines "Obj[0]", "Obj[1]" of one Blender object -> "Obj"), else the longest common dot-separated prefix ("teapot.body.0", "teapot.body.1" ->
     "teapot.body"), else the names joined by '+'."""
-    import re
     names = [str(n) for n in names if n]
     if not names:
         return None

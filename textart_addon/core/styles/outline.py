@@ -30,6 +30,8 @@ import time
 import numpy as np
 
 from ..drawing import Drawing
+from ..errors import InputError
+from ..scene.visibility import zbuffer
 from ..options import OutlineOptions
 
 
@@ -323,14 +325,6 @@ def _visible_runs(q, vis, min_run_mm):
     return out
 
 
-def _is_duplicate(X, drawn, tol):
-    """True when the curve samples ``X (n, 3)`` coincide (either direction) with one in ``drawn``."""
-    for Y in drawn:
-        if len(Y) == len(X) and (np.abs(Y - X).max() < tol or np.abs(Y[::-1] - X).max() < tol):
-            return True
-    return False
-
-
 def _join_runs(polys, srcs, tol):
     """Join polylines whose ends meet within ``tol`` page mm (a contour cut by a seam or patch
     boundary becomes one stroke).  Greedy; keeps the source of the first piece."""
@@ -397,7 +391,6 @@ def outline_style(scene, options: OutlineOptions, *, depth_map=None, progress=No
     t0 = time.perf_counter()
     cam = scene.camera
     if depth_map is None:
-        from ..scene.visibility import zbuffer
         depth_map = zbuffer(scene.surfaces, cam, resolution=int(o["zbuffer_resolution"]))
         sec["zbuffer"] = time.perf_counter() - t0
     px_mm = max(depth_map.mm_per_px)

@@ -15,26 +15,9 @@ from . import fmt
 from . import fmt_many
 from . import outline_items
 from . import render_items
-from . import stroke_outline
 from . import write_text_atomic
 
 PT_PER_MM = 72.0 / 25.4
-
-
-def _path(pts, kind, closed):
-    out = [f"{fmt(pts[0][0])} {fmt(pts[0][1])} m"]
-    if kind == "cubic" and len(pts) >= 4:
-        for i in range(1, len(pts) - 1, 3):
-            a, b, c = pts[i], pts[i + 1], pts[i + 2]
-            out.append(f"{fmt(a[0])} {fmt(a[1])} {fmt(b[0])} {fmt(b[1])} {fmt(c[0])} {fmt(c[1])} c")
-    else:
-        for p in pts[1:]:
-            out.append(f"{fmt(p[0])} {fmt(p[1])} l")
-        if len(pts) == 1 and not closed:
-            out.append(f"{fmt(pts[0][0])} {fmt(pts[0][1])} l")
-    if closed:
-        out.append("h")
-    return out
 
 
 def _rgb(c):

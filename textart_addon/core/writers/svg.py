@@ -10,46 +10,7 @@ from xml.sax.saxutils import escape, quoteattr
 import numpy as np
 
 from . import (PathItems, clean_name, fmt, fmt_many, hex_color, hex_colors, outline_items, render_items,
-               stroke_outline, write_text_atomic)
-
-
-def _path_d(pts, h, kind, closed):
-    def xy(p):
-        return f"{fmt(p[0])} {fmt(h - p[1])}"
-    parts = [f"M{xy(pts[0])}"]
-    if kind == "cubic" and len(pts) >= 4:
-        for i in range(1, len(pts) - 1, 3):
-            parts.append(f"C{xy(pts[i])} {xy(pts[i + 1])} {xy(pts[i + 2])}")
-    else:
-        if len(pts) > 1:
-            parts.append("L" + " ".join(xy(p) for p in pts[1:]))
-        elif not closed:
-            parts.append(f"L{xy(pts[0])}")       # a dot: round caps draw it
-    if closed:
-        parts.append("Z")
-    return "".join(parts)
-
-
-def _stroke_elements(s, h):
-    out = []
-    if s.variable_width:
-        P, W = s.flatten()
-        polys = stroke_outline(P, W, closed=s.closed)
-        if s.fill is not None:
-            out.append(f'<path d="{_path_d(s.page, h, s.kind, True)}" fill="{hex_color(s.fill)}" stroke="none"/>')
-        if polys:
-            d = "".join(_path_d(poly, h, "polyline", True) for poly in polys)
-            out.append(f'<path d="{d}" fill="{hex_color(s.color)}" fill-rule="nonzero" stroke="none"/>')
-        return out
-    d = _path_d(s.page, h, s.kind, s.closed)
-    width = s.node_widths()[0] if s.widths is not None and len(s.widths) else s.width
-    fill = hex_color(s.fill) if s.fill is not None else "none"
-    if width > 0:
-        out.append(f'<path d="{d}" fill="{fill}" stroke="{hex_color(s.color)}" '
-                   f'stroke-width="{fmt(width)}"/>')
-    elif s.fill is not None:
-        out.append(f'<path d="{d}" fill="{fill}" stroke="none"/>')
-    return out
+               write_text_atomic)
 
 
 _PRE = ("", "M", "C", "L", " ")
