@@ -149,3 +149,38 @@ def test_degree_must_be_a_positive_integer(bad):
     with pytest.raises(GeometryError, match="degree_u must be a positive integer"):
         NurbsSurface(P, k, k, bad, 3)
     assert NurbsSurface(P, k, k, np.int64(3), 3.0).degree_v == 3
+
+
+def test_camera_fit_keeps_a_spike_between_samples_on_the_page():
+    """A narrow bump (one raised control point of a 120 × 120 net, between the fit's 24 × 24
+    sample points) must still be on the page: the fit checks every Bézier patch's projected
+    control hull (it used to leave the bump 42 mm off an 80 mm page)."""
+    import numpy as np
+    from textart_addon.core.scene.camera import Camera
+    n = 120
+    k = np.concatenate([[0, 0, 0], np.linspace(0, 1, n - 2), [1, 1, 1]])
+    u, v = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n), indexing="ij")
+    P = np.stack([u, v, 0.2 * np.sin(3 * u)], -1)
+    P[90, 90, 2] = 2.0
+    s = NurbsSurface(P, k, k, 3, 3)
+    t = np.linspace(0, 1, 3001)
+    for ortho in (True, False):
+        cam = Camera.from_view([s], (0.0, -1, 0.3), ortho=ortho, page=(100, 80), margin_mm=5)
+        q = cam.project(s.evaluate(t[:, None], t[None, :]).reshape(-1, 3))
+        assert q.min() >= 0 and np.all(q.max(0) <= [100, 80]), (q.min(0), q.max(0))
+
+
+def test_extreme_weights_keep_the_cubic_fit_bound():
+    """A rational piece whose end weights differ by 1e9 (its whole curve crowded into a tiny
+    parameter interval) is reparametrised and fitted within the tolerance."""
+    import numpy as np
+    from textart_addon.core.geometry.compose import cubic_approximation
+    h = np.array([[[0, 0, 0, 3.86e-05], [6e4, 3e4, 0, 6.08e4], [2.12e5, 0, 0, 1.06e5]]])
+    fit = cubic_approximation(h, 0.05)
+    assert fit.error_bound.max() <= 0.05 and len(fit.cubics) < 60
+    assert fit.s_range[0, 0] == 0 and fit.s_range[-1, 1] == 1
+    assert np.all(fit.s_range[1:, 0] == fit.s_range[:-1, 1])       # contiguous, exact ends
+    # the pieces' ends are exact curve points: compare with the rational curve at s_range
+    from textart_addon.core.geometry import bezier as bz
+    X = bz.evaluate(h[0], fit.s_range[:, 0])
+    np.testing.assert_allclose(fit.cubics[:, 0], X[:, :3] / X[:, 3:], rtol=0, atol=1e-9)

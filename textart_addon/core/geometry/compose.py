@@ -636,6 +636,35 @@ def _cubic_fit(H, tol, max_depth):
     return _cubic_fit_cm(np.ascontiguousarray(H.transpose(2, 1, 0)), tol, max_depth)
 
 
+#: end-weight ratio beyond which a rational piece is reparametrised before it is tested
+_WEIGHT_RATIO = 1e3
+
+
+def _balance_weights_cm(H, mob):
+    """Reparametrise rational pieces ``(D+1, d+1, K)`` whose end weights differ by more than
+    :data:`_WEIGHT_RATIO` so that they become equal (exact: the Möbius substitution
+    ``u = c v / (1 - v + c v)`` multiplies the homogeneous point ``i`` by ``c^i``, the curve is
+    unchanged).  Extreme weights otherwise crowd a whole curve into a tiny parameter interval
+    that bisection never resolves.  ``mob`` (K,) tracks each piece's parameter map
+    ``g_a(v) = a v / (1 - v + a v)`` from its local parameter to its original range (the end
+    points stay exact).  Returns ``(H, mob)``; pieces with balanced ends are untouched."""
+    d = H.shape[1] - 1
+    if d < 1:
+        return H, mob
+    w0, wd = H[-1, 0], H[-1, d]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        r = w0 / wd
+        sel = np.flatnonzero((w0 > 0) & (wd > 0) & ((r > _WEIGHT_RATIO) | (r < 1 / _WEIGHT_RATIO)))
+    if not sel.size:
+        return H, mob
+    c = r[sel] ** (1.0 / d)                                         # (k,)
+    H = H.copy()
+    H[:, :, sel] *= c[None, None, :] ** np.arange(d + 1)[None, :, None]
+    mob = mob.copy()
+    mob[sel] *= c
+    return H, mob
+
+
 def _cubic_fit_cm(Hc, tol, max_depth, idx=None):
     """Level-by-level Hermite fit of coordinate-major pieces ``(D+1, d+1, M)``; ``idx`` (M,)
     the piece numbers to report (default ``arange(M)``). Returns :class:`CubicFit` sorted by
@@ -645,11 +674,13 @@ def _cubic_fit_cm(Hc, tol, max_depth, idx=None):
     work = Hc
     idx = np.arange(M) if idx is None else np.asarray(idx)
     s0, s1 = np.zeros(M), np.ones(M)
+    mob = np.ones(M)                 # Möbius factor of each piece's parameter map (1: linear)
     out_c, out_i, out_s, out_e = [], [], [], []
     split = False
     for depth in range(max_depth + 1):
         if work.shape[2] == 0:
             break
+        work, mob = _balance_weights_cm(work, mob)
         cub, bound, ok = _level_test(work, tol)
         if depth == max_depth:
             ok[:] = True
@@ -667,10 +698,12 @@ def _cubic_fit_cm(Hc, tol, max_depth, idx=None):
         bad = ~ok
         split = True
         left, right = _halve_cm(work[:, :, bad])
-        sm = 0.5 * (s0[bad] + s1[bad])
+        a = mob[bad]
+        sm = np.where(a == 1.0, 0.5 * (s0[bad] + s1[bad]), s0[bad] + (s1[bad] - s0[bad]) * (a / (1 + a)))
         work = np.concatenate([left, right], axis=2)
         idx = np.concatenate([idx[bad], idx[bad]])
         s0, s1 = np.concatenate([s0[bad], sm]), np.concatenate([sm, s1[bad]])
+        mob = np.concatenate([0.5 * (1 + a), 2 * a / (1 + a)])
     if out_c:
         cubics = np.concatenate(out_c)
         pi = np.concatenate(out_i)

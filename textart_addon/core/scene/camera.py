@@ -230,16 +230,12 @@ class Camera:
             dist = radius / np.sin(np.radians(fov_deg) / 2)
             eye = centre + v * dist
             probe = cls.look_at(eye, centre, up, fov_deg=fov_deg, page=(w, h))
-        q = probe.project(pts) - np.array([w / 2, h / 2])
-        qlo, qhi = q.min(axis=0), q.max(axis=0)
-        ext = np.maximum(qhi - qlo, 1e-12)
-        k = min(avail_w / ext[0], avail_h / ext[1])
-        mid = (qlo + qhi) / 2 * k
-        # scale about the page centre, then translate the hull's centre to the page centre
-        S = np.array([[k, 0, 0], [0, k, 0], [0, 0, 1.0]])
-        T = np.array([[1, 0, w / 2 - mid[0]], [0, 1, h / 2 - mid[1]], [0, 0, 1.0]])
-        C = np.array([[1, 0, -w / 2], [0, 1, -h / 2], [0, 0, 1.0]])
-        P = T @ S @ C @ probe.page_matrix
+        for _ in range(4):          # sampled fit, then make sure nothing between samples sticks out
+            P = _fit_matrix(probe.page_matrix, probe.project(pts), w, h, avail_w, avail_h)
+            extra = overflow_points(surfaces, P, (0.0, 0.0), (w, h))
+            if not len(extra):
+                break
+            pts = np.concatenate([pts, extra])
         return cls(P, probe.depth_row, (w, h), ortho, eye, probe.forward, probe.up)
 
     # ------------------------------------------------------------------ mapping
@@ -305,6 +301,81 @@ class Camera:
                 f"{np.round(self.forward, 4).tolist()}, page={self.page_size})")
 
 
+def _fit_matrix(page_matrix, q, w, h, avail_w, avail_h):
+    """The page matrix ``(3, 4)`` that scales and centres the projected points ``q (N, 2)`` (of
+    ``page_matrix``) into the ``avail_w × avail_h`` middle of a ``w × h`` page."""
+    q = q - np.array([w / 2, h / 2])
+    qlo, qhi = q.min(axis=0), q.max(axis=0)
+    ext = np.maximum(qhi - qlo, 1e-12)
+    k = min(avail_w / ext[0], avail_h / ext[1])
+    mid = (qlo + qhi) / 2 * k
+    # scale about the page centre, then translate the hull's centre to the page centre
+    S = np.array([[k, 0, 0], [0, k, 0], [0, 0, 1.0]])
+    T = np.array([[1, 0, w / 2 - mid[0]], [0, 1, h / 2 - mid[1]], [0, 0, 1.0]])
+    C = np.array([[1, 0, -w / 2], [0, 1, -h / 2], [0, 0, 1.0]])
+    return T @ S @ C @ page_matrix
+
+
+def overflow_points(surfaces, page_matrix, lo, hi, depth=5, slack=1e-3):
+    """World points ``(K, 3)`` of the surfaces whose page images may leave the box ``[lo, hi]``
+    (mm) under ``page_matrix``, found with a guarantee: each Bézier patch is projected exactly
+    (homogeneous control net through the projective page map); a patch whose control points all
+    lie in front of the camera and inside the box is inside (convex hull property); the others
+    are split 2 × 2 down to ``depth`` levels and the corners of what is left that project more
+    than ``slack`` mm outside the box are returned.  Empty when the whole picture is inside."""
+    from ..geometry import bezier as bz
+    from ..geometry.knots import bezier_patches
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    out = []
+    for s in surfaces:
+        if getattr(s, "knots_u", None) is None:
+            continue          # not a NURBS surface: other kinds bound their own image (mesh: its vertices)
+        H, boxes = bezier_patches(s)                      # (P, p+1, q+1, 4), (P, 2, 2)
+        Q = H @ np.asarray(page_matrix, float).T          # homogeneous page nets (P, p+1, q+1, 3)
+        for level in range(depth + 1):
+            W = Q[..., 2]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                xy = Q[..., :2] / W[..., None]
+            inside = ((W > 0).all(axis=(1, 2)) & (xy >= lo).all(axis=(1, 2, 3))
+                      & (xy <= hi).all(axis=(1, 2, 3)))
+            Q, boxes = Q[~inside], boxes[~inside]
+            if not len(Q) or level == depth:
+                break
+            Q, boxes = _split_patches(bz, Q, boxes)
+        if len(boxes):
+            u = boxes[:, 0, :].reshape(-1, 2)
+            v = boxes[:, 1, :].reshape(-1, 2)
+            P = s.evaluate(np.repeat(u, 2, axis=1).reshape(-1), np.tile(v, (1, 2)).reshape(-1))
+            out.append(np.asarray(P, float).reshape(-1, 3))
+    if not out:
+        return np.zeros((0, 3))
+    P = np.concatenate(out)
+    P = P[np.all(np.isfinite(P), axis=1)]
+    X = P @ np.asarray(page_matrix, float)[:, :3].T + np.asarray(page_matrix, float)[:, 3]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = X[:, :2] / X[:, 2:3]
+    far = (X[:, 2] <= 0) | np.any(q < lo - slack, axis=1) | np.any(q > hi + slack, axis=1)
+    return P[far]
+
+
+def _split_patches(bz, Q, boxes):
+    """Each patch ``(N, p+1, q+1, d)`` split in four (halves in u then v) with its parameter box."""
+    a, b = bz.subdivide(np.swapaxes(Q, 1, 2))             # along u
+    Q2 = np.concatenate([np.swapaxes(a, 1, 2), np.swapaxes(b, 1, 2)])
+    um = boxes[:, 0].mean(axis=1)
+    bu = np.concatenate([boxes.copy(), boxes.copy()])
+    n = len(boxes)
+    bu[:n, 0, 1] = um
+    bu[n:, 0, 0] = um
+    a, b = bz.subdivide(Q2)                               # along v
+    vm = bu[:, 1].mean(axis=1)
+    bv = np.concatenate([bu.copy(), bu.copy()])
+    m = len(bu)
+    bv[:m, 1, 1] = vm
+    bv[m:, 1, 0] = vm
+    return np.concatenate([a, b]), bv
+
+
 def sample_surfaces(surfaces, samples=24):
     """``(N, 3)`` points on a uniform ``samples × samples`` parameter grid of every surface."""
     pts = []
@@ -319,4 +390,4 @@ def sample_surfaces(surfaces, samples=24):
     return np.concatenate(pts)
 
 
-__all__ = ["Camera", "PAGE_SIZES", "page_size", "sample_surfaces", "MM_PER_INCH"]
+__all__ = ["Camera", "PAGE_SIZES", "page_size", "sample_surfaces", "overflow_points", "MM_PER_INCH"]
