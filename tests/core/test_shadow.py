@@ -51,7 +51,7 @@ def test_shadow_map_agrees_with_exact_ray_casts(model, light, n):
     """>= 99 % agreement with exact ray casts toward the light on samples that face it
     (cos > 0.1: away from the attached-shadow terminator) and away from cast-shadow boundaries."""
     sc = build_scene(model=model)
-    smap = ShadowMap(sc.surfaces, light, ShadowOptions(enabled=True, resolution=1024))
+    smap = ShadowMap(sc.surfaces, light, ShadowOptions(enabled=True, resolution=512))
     P, N = _samples(sc.surfaces, n)
     Ld = light.directions(P)
     N = N * np.sign(np.sum(N * Ld, axis=1))[:, None]      # the side facing the light

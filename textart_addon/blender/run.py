@@ -96,9 +96,14 @@ def prepare(context, settings, objects=None):
     t1 = time.perf_counter()
     dm = depth.depth_map_for(context, settings.visibility, scene.camera, surf_objs,
                              settings.resolution, report=report)
+    options = render_options(settings)
+    from .shadow import caster_for_settings
+    caster = caster_for_settings(context, settings, scene)
+    if caster is not None:
+        options["shadows"] = caster
     t2 = time.perf_counter()
     return Job(scene=scene, source_of=source_of, objects=[o.name for o in surf_objs], depth_map=dm,
-               style=settings.style, options=render_options(settings),
+               style=settings.style, options=options,
                visibility=settings.visibility, resolution=settings.resolution,
                seconds={"convert": t1 - t0, "depth": t2 - t1}, report=report,
                fingerprint=_settings_fingerprint(settings),

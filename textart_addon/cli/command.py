@@ -332,10 +332,12 @@ def _run_blend(args, style, text, options, frames, t_start):
                 dm = zbuffer(scene.surfaces, scene.camera,
                              resolution=int(options.get("zbuffer_resolution") or 1200))
                 fsecs["zbuffer"] = time.perf_counter() - t
+            from .shadows import blend_options
             t = time.perf_counter()
+            fopts, caster = blend_options(args, session, scene, style, options)
             drawing, st = render(scene, style, text=text, font=args.font, lines=args.lines,
                                  shader=args.shader, density=args.density, negative=args.negative,
-                                 seed=args.seed, depth_map=dm, **options)
+                                 seed=args.seed, depth_map=dm, **fopts)
             fsecs["render"] = time.perf_counter() - t
             if getattr(args, "outline", False):
                 t = time.perf_counter()
@@ -345,6 +347,8 @@ def _run_blend(args, style, text, options, frames, t_start):
             for k, v in (st.get("seconds") or {}).items():
                 fsecs[f"render.{k}"] = v
             fst = {k: v for k, v in st.items() if k != "seconds"}
+            if caster is not None:
+                fst["shadows"] = caster.stats()
             fst.setdefault("strokes", len(drawing))
             outs = [frame_path(p, fr) for p in (args.svg, args.ps, args.png)]
             fst.update(frame=fr, style=style, visibility=vis, model=args.blend or session.source_file or "<blender scene>",

@@ -36,3 +36,19 @@ def shadow_options(args, default=False):
         if v is not None:
             kw[key] = v
     return ShadowOptions(**kw)
+
+
+def blend_options(args, session, scene, style, options):
+    """``options`` plus ``shadows`` (a Blender ray-cast caster) for one frame of a Blender
+    scene: on by default when the scene's light casts shadows (``--no-shadows`` turns it off,
+    ``--shadows`` on).  Returns ``(options, caster or None)``."""
+    if style == "boundary":
+        return options, None
+    from ..blender.shadow import caster_for, light_casts_shadows
+    default = light_casts_shadows(session.scene, scene.meta.get("light_object"),
+                                  getattr(session.context, "view_layer", None))
+    opts = shadow_options(args, default=default)
+    caster = caster_for(session.context, opts)
+    if caster is None:
+        return options, None
+    return dict(options, shadows=caster), caster

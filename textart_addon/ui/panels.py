@@ -111,6 +111,10 @@ class VIEW3D_PT_textart_shading(_Base, bpy.types.Panel):
         layout.prop(s, "color")
         if s.style == 'TEXT':
             layout.prop(s, "colour_shading")
+        layout.prop(s, "shadows")
+        row = layout.row()
+        row.active = s.shadows
+        row.prop(s, "shadow_softness")
 
 
 class VIEW3D_PT_textart_visibility(_Base, bpy.types.Panel):

@@ -102,6 +102,13 @@ class TextArtSettings(bpy.types.PropertyGroup):
                                  description="Text: colour from the shading terms (Fig. 10)")
     color: FloatVectorProperty(name="Colour", subtype='COLOR', size=3, min=0.0, max=1.0,
                                default=(0.0, 0.0, 0.0), description="Line colour")
+    shadows: BoolProperty(name="Cast Shadows", default=True,
+                          description="Only the ambient light where the scene hides the light "
+                                      "(when the light casts shadows; objects with Shadow "
+                                      "visibility off cast none). Ray casts toward the light")
+    shadow_softness: FloatProperty(name="Shadow Softness", default=0.0, min=0.0, max=0.2,
+                                   precision=3, description="Penumbra radius as a fraction of "
+                                   "the scene size (0: hard shadows)")
 
     # --- visibility
     visibility: EnumProperty(name="Visibility", default='CYCLES', items=[

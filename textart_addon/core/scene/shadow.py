@@ -56,7 +56,7 @@ class ShadowOptions:
     softness: penumbra radius as a fraction of the model size (0 = hard, 0..0.2);
     bias: constant depth bias in shadow-map texels (0..20); samples: PCF taps when soft (1..64)."""
     enabled: bool = False
-    resolution: int = 1024
+    resolution: int = 512
     softness: float = 0.0
     bias: float = 1.5
     samples: int = 12
