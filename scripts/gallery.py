@@ -67,6 +67,16 @@ FIGURES = [
     ("extra_fill", "a", "-", f"{T} --model sphere --lines 30 --text-fill"),
     ("extra_taper", "a", "-", f"{H} --model teapot --density 0.003 --hatch-taper 2 --hatch-width 0.4"),
     ("extra_pawn", "a", "-", f"{H} --model pawn --density 0.003 --hatch-dir uv --outline"),
+    # cast shadows (issue 16): without / with --shadows
+    *[("extra_shadows", p, "-", f"{st} --model sphere_plane --light -1 1 1.4142 {sh}")
+      for p, st, sh in (("a", f"{H} --density 0.004", "--no-shadows"), ("b", f"{H} --density 0.004", "--shadows"),
+                        ("c", f"{T} --lines 60", "--no-shadows"), ("d", f"{T} --lines 60", "--shadows"))],
+    *[("extra_shadows_table", p, "-", f"{st} --model table --light 1 -0.4 0.7 {sh}")
+      for p, st, sh in (("a", f"{H} --density 0.003 --hatch-reverse table.top --hatch-object-density "
+                              "table.top=2", "--no-shadows"),
+                        ("b", f"{H} --density 0.003 --hatch-reverse table.top --hatch-object-density "
+                              "table.top=2", "--shadows"),
+                        ("c", f"{T} --lines 50", "--no-shadows"), ("d", f"{T} --lines 50", "--shadows"))],
 ]
 
 

@@ -85,6 +85,7 @@ def test_radii_change_when_the_light_moves(addon):
     bpy = addon
     sc, sphere, torus, cube, sun = _scene(bpy, sun_rotation=(np.radians(60), 0, 0))
     sc.textart.style = 'TEXT'
+    sc.textart.shadows = False       # lit from +x the torus shades the sphere's +x side
     bpy.ops.textart.generate()
     o = next(o for o in bpy.data.collections["TextArt"].objects if o["textart_source"] == sphere.name)
     P1, R1 = _radii(o)

@@ -128,3 +128,51 @@ def test_cli_blend_shadows_default_on_when_the_light_casts_them(bpy_mod, tmp_pat
     assert "shadows" not in stats["off"] and "shadows" not in stats["disabled"]
     # the ball's shadow on the ground: more hatching curves
     assert stats["on"]["curves"] > 1.05 * stats["disabled"]["curves"]
+
+
+def test_panel_shadows_checkbox_and_light_use_shadow(bpy_mod):
+    """Generate from the panel: lit from +x, the torus shades the sphere's +x side (wider text
+    outlines) when 'Cast Shadows' is on and the sun casts shadows; off, or the sun's Shadow off:
+    as without shadows."""
+    import textart_addon
+    bpy = bpy_mod
+    if not hasattr(bpy.types.Scene, "textart"):
+        textart_addon.register()
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    sc = bpy.context.scene
+    bpy.ops.surface.primitive_nurbs_surface_sphere_add(location=(0, 0, 0))
+    sphere = bpy.context.active_object
+    bpy.ops.surface.primitive_nurbs_surface_torus_add(location=(2.2, 0.5, 0.0))
+    bpy.ops.object.camera_add(location=(0.8, -8, 1.0), rotation=(np.radians(85), 0, np.radians(5)))
+    sc.camera = bpy.context.active_object
+    bpy.ops.object.light_add(type='SUN', rotation=(0, np.radians(80), 0))
+    sun = bpy.context.active_object
+    sc.render.resolution_x, sc.render.resolution_y = 800, 600
+    s = sc.textart
+    s.visibility, s.resolution, s.style = 'ZBUFFER', 500, 'TEXT'
+
+    def side_radius():
+        assert bpy.ops.textart.generate() == {'FINISHED'}
+        o = next(o for o in bpy.data.collections["TextArt"].objects
+                 if o["textart_source"] == sphere.name)
+        out = []
+        for sp in o.data.splines:
+            pts = sp.points if sp.type == 'POLY' else sp.bezier_points
+            r = np.empty(len(pts), np.float32)
+            pts.foreach_get("radius", r)
+            co = np.empty(len(pts) * (4 if sp.type == 'POLY' else 3), np.float32)
+            pts.foreach_get("co", co)
+            P = co.reshape(len(pts), -1)[:, :3]
+            out.append(np.c_[P, r])
+        A = np.concatenate(out)
+        sel = (A[:, 0] > 0.5) & (np.abs(A[:, 2]) < 0.4)     # the +x side behind the torus
+        return float(A[sel, 3].mean()) * o.data.bevel_depth
+    assert s.shadows                                   # on by default
+    with_shadows = side_radius()
+    s.shadows = False
+    without = side_radius()
+    s.shadows = True
+    sun.data.use_shadow = False
+    light_off = side_radius()
+    assert with_shadows > 1.2 * without
+    assert light_off == pytest.approx(without, rel=1e-6)
