@@ -78,7 +78,7 @@ def test_visible_shadow_off_casts_no_shadow(bpy_mod):
     assert caster.lit(Light.directional(L45), under, np.array([[0, 0, 1.0]]))[0] == 0.0
     # softness: a graded edge
     from textart_addon.core.scene.shadow import ShadowOptions
-    soft = BlenderShadowCaster(bpy_mod.context, options=ShadowOptions(True, softness=0.03, samples=16))
+    soft = BlenderShadowCaster(bpy_mod.context, options=ShadowOptions(enabled=True, softness=0.03, samples=16))
     t = np.linspace(0.3, 2.5, 60)
     e = np.array([L45[0], L45[1], 0]) / np.hypot(L45[0], L45[1])
     line = under + t[:, None] * e[None]

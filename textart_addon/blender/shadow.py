@@ -21,7 +21,8 @@ import time
 
 import numpy as np
 
-from ..core.scene.shadow import ShadowOptions, _taps
+from ..core.options import ShadowOptions
+from ..core.scene.shadow import _taps
 
 __all__ = ["BlenderShadowCaster", "shadow_objects", "light_casts_shadows", "caster_for",
            "caster_for_settings"]

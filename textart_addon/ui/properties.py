@@ -5,6 +5,8 @@ import bpy
 from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty,
                        IntProperty, PointerProperty, StringProperty)
 
+from ..core.options import ShadowOptions
+
 STYLE_ITEMS = [
     ('TEXT', "Text", "Half-toned text laid out on the surfaces (line width follows the shade)"),
     ('HATCH', "Hatching", "Adaptive isoparametric hatching (line density follows the shade)"),
@@ -16,6 +18,9 @@ SHADER_ITEMS = [
     ('silhouette', "Silhouette", "Darker toward the silhouette (view angle)"),
     ('distance', "Distance", "Darker with distance from the light"),
 ]
+
+
+_SOFT = ShadowOptions.spec("softness")      # the options model's field (bounds, help)
 
 
 def _light_poll(self, obj):
@@ -106,9 +111,9 @@ class TextArtSettings(bpy.types.PropertyGroup):
                           description="Only the ambient light where the scene hides the light "
                                       "(when the light casts shadows; objects with Shadow "
                                       "visibility off cast none). Ray casts toward the light")
-    shadow_softness: FloatProperty(name="Shadow Softness", default=0.0, min=0.0, max=0.2,
-                                   precision=3, description="Penumbra radius as a fraction of "
-                                   "the scene size (0: hard shadows)")
+    shadow_softness: FloatProperty(name="Shadow Softness", default=_SOFT.default, min=_SOFT.lo,
+                                   max=_SOFT.hi, soft_max=_SOFT.soft_hi, precision=3,
+                                   description=_SOFT.help[:1].upper() + _SOFT.help[1:])
 
     # --- visibility
     visibility: EnumProperty(name="Visibility", default='CYCLES', items=[
@@ -157,7 +162,10 @@ SHADING_FIELDS = ("ambient", "diffuse", "specular", "shininess", "bias", "gamma"
 
 
 def render_options(settings):
-    """Keyword options of ``render_text`` / ``render_hatch`` for the settings."""
+    """The options object of the selected style (``core.styles.style_for_blender``) for the
+    settings; validated by the options class (InputError on a bad value)."""
+    from ..core.styles import style_for_blender
+    style = style_for_blender(settings.style)
     opt = dict(shader=settings.shader, negative=settings.negative, seed=settings.seed)
     for k in SHADING_FIELDS:
         opt[k] = float(getattr(settings, k))
@@ -170,7 +178,7 @@ def render_options(settings):
                 font = bpy.path.abspath(prefs.default_font)
         opt.update(text=text_of(settings), font=font,
                    direction=settings.text_direction.lower(), letter_spacing=settings.spacing,
-                   color=bool(settings.colour_shading), fill=bool(settings.text_fill),
+                   color_shading=bool(settings.colour_shading), fill=bool(settings.text_fill),
                    points3d=bool(settings.on_surface))   # strokes carry exact 3D points on the surface
         if settings.lines > 0:
             opt["lines"] = settings.lines
@@ -183,8 +191,8 @@ def render_options(settings):
                    direction='uv' if settings.cross_hatch else settings.hatch_direction.lower(),
                    noise=settings.noise, min_level=settings.min_subdivision,
                    mode=settings.width_mode.lower(), line_width=settings.line_width,
-                   max_width=settings.max_width, color=tuple(settings.color))
-    return opt
+                   max_width=settings.max_width, line_color=tuple(settings.color))
+    return style.make_options(**opt)
 
 
 classes = (TextArtSettings,)

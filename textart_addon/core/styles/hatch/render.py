@@ -12,21 +12,10 @@ represent the highlight").  δ maps the tone to a spacing: ``δ = 1 / max(t, flo
 both give δ = 1 in the darkest tone — there neighbouring lines are at most ``2 ξ`` of the
 picture's larger side apart (``density`` = ξ) — and ``1/floor`` in the lightest (sparse, finite).
 
-Options (keyword arguments of :func:`render_hatch`; CLI names in :data:`CLI_OPTIONS`):
+Options: :class:`~textart_addon.core.options.HatchOptions` (every field with its default, bounds,
+unit, help and CLI flag).  Notes on a few of them:
 
-direction     'u' | 'v' | 'uv' (cross-hatching, Fig. 12); default 'u'
-reverse       names (fnmatch patterns) or indices of surfaces whose direction is swapped (Fig. 11)
-object_density {pattern: factor} multiplying ξ per object (Fig. 11: the table sparser)
-constant      True: δ ≡ 1 (Definition 1 / Fig. 1, a plain tolerance coverage)
-tone_map      'inverse' | 'linear';  floor (default 0.12)
-noise         white-noise amplitude on δ̂'s coefficients (Fig. 6); default 0.3, 0 gives Fig. 5
-min_level     forced subdivision levels (default 1); max_level (18); max_gap (fraction of the
-              larger page side; default max(0.1, ξ/floor)): pairs farther apart are always split
-mode          'density' (default) or 'width' (Fig. 14: uniform spacing, per-vertex width ∝ tone)
-line_width    mm (density mode; default 0.25); max_width mm (width mode; default 2.2·ξ·L·0.5)
-width_noise   relative noise on the widths (width mode, default 0.25)
-wobble        hand-drawn perturbation amplitude in mm (Section V; default 0)
-output        'polyline' | 'cubic';  tolerance (page mm, default 0.05).  Both are fitted to the exact
+output        'polyline' | 'cubic';  tolerance (page mm).  Both are fitted to the exact
               visible iso-curve pieces (homogeneous Bézier segments restricted to the visible
               parameter intervals, :func:`compose.cubic_approximation` in page space): cubic
               output is within ``tolerance`` of the exact projected curve (guaranteed, Hermite
@@ -35,22 +24,18 @@ output        'polyline' | 'cubic';  tolerance (page mm, default 0.05).  Both ar
               tolerance``).  stats['error_bound'] is the largest guaranteed bound.  Not with
               ``wobble`` > 0 (a deliberate displacement).  In width mode cubic nodes / polyline
               vertices are at most ``vis_step`` mm apart and carry the tone's width.
+max_width     width mode: the darkest width, default 1.1·ξ·L/2 (L the larger page side).
 taper_mm      Section V: where Algorithm 1's zero set ends an inserted (partial) isocurve inside
               the surface (not at visibility cuts or surface boundaries) the width ramps
               linearly from 0 at the end to its value ``taper_mm`` page mm along the stroke
               (per-vertex widths; polylines get a vertex where the ramp ends, cubics nodes at
-              most taper/4 apart in the ramp).  Default 0 (off; 2 is a good value): with the
-              default 0.25 mm lines the effect is subtle (compare the PNGs in the report)
-visibility    True/False; zbuffer_resolution (default 1200)
+              most taper/4 apart in the ramp).  Default 0 (off; 2 is a good value).
 grazing_bias  slope-scaled depth bias (pixels × tan θ, from the exact normal at each sample) that
               closes hidden gaps of a curve between visible samples, seen at grazing angles near
-              silhouettes (default 0.5; 0 = the plain depth test); grazing_max_tan (default 20)
-grazing_cos   visible stretches whose samples all see background and have |n·v| below this are
-              dropped (back curves popping out behind a silhouette; default 0.1; 0 = keep)
-shininess, specular, diffuse, ambient, gamma, bias: shader coefficients (ShadingParams)
-field         callable(points (N,3)) -> intensity (N,): a trivariate shader δ(x, y, z)
+              silhouettes; grazing_cos drops visible stretches whose samples all see background
+              and have |n·v| below it (back curves popping out behind a silhouette).
 point_light   (x, y, z) world position of an extra point light ('point' shader, Fig. 13:
-              intensity (d_ref / d)^point_gamma, point_gamma = 4)
+              intensity (d_ref / d)^point_gamma).
 
 Paper figures (``B="python scripts/textart_batch.py --style hatch"``, add ``--svg/--png OUT``):
 
@@ -71,6 +56,8 @@ from __future__ import annotations
 
 import fnmatch
 import time
+from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -81,21 +68,22 @@ from .coverage import (Coverage, bern_restrict, bernstein, bernstein_deriv, cove
                        orient_surface, patch_points_normals)
 from ...drawing import Drawing
 from ...errors import InputError, RenderError
+from ...options import HatchOptions
+from .. import StyleResult
 
-__all__ = ["render_hatch", "hatch_coverage", "delta_function", "CLI_OPTIONS", "add_cli_arguments",
-           "options_from_args"]
+__all__ = ["hatch_style", "render_hatch", "hatch_coverage", "delta_function", "CoverageInfo"]
 
-_DEFAULTS = dict(direction="u", reverse=(), object_density=None, constant=False,
-                 tone_map="inverse", floor=0.12, noise=0.3, min_level=1, max_level=18,
-                 max_gap=None, mode="density", line_width=0.25, max_width=None, width_noise=0.25,
-                 wobble=0.0, wobble_length=6.0, output="polyline", tolerance=0.05,
-                 visibility=True, zbuffer_resolution=1200, seg_len=0.1, vis_step=0.8,
-                 field=None, color=(0.0, 0.0, 0.0), layer="hatch", point_gamma=4.0,
-                 point_light=None, grazing_bias=0.5, grazing_max_tan=20.0,
-                 grazing_cos=0.1, taper_mm=0.0, min_run_mm=0.3,
-                 max_curves=200_000)
-_SHADING_KEYS = ("ambient", "diffuse", "specular", "shininess", "bias", "gamma", "distance_ref",
-                 "shadows")
+
+@dataclass(frozen=True)
+class CoverageInfo:
+    """What :func:`hatch_coverage` computed besides the coverages: the shader functional δ and
+    the ink tone (both ``fn(points (K,3), normals (K,3), surface_index (K,)) -> (K,)``), ξ, the
+    larger page side L (mm) and the random generator it used."""
+    delta_fn: object
+    tone_fn: object
+    xi: float
+    L: float
+    rng: object
 
 
 def _matches(name, index, patterns):
@@ -110,20 +98,19 @@ def _matches(name, index, patterns):
 
 
 # ----------------------------------------------------------------------------- shader -> δ
-def delta_function(scene, shader="cosine", negative=False, opts=None):
+def delta_function(scene, options: HatchOptions):
     """``fn(points (K,3), normals (K,3), surface_index (K,)) -> δ (K,)`` for :func:`cover`, and
     ``tone_fn`` with the same signature giving the ink tone in [0, 1]."""
-    o = dict(_DEFAULTS)
-    o.update(opts or {})
+    o = options
+    shader, negative = o.shader, o.negative
     cam = scene.camera
     lights = list(scene.lights)
-    if o.get("point_light") is not None:
+    if o.point_light is not None:
         from ...scene.lights import Light
-        lights.append(Light.point(o["point_light"]))
-    pkw = {k: o[k] for k in _SHADING_KEYS if k in o and o[k] is not None}
-    if shader == "silhouette" and "gamma" not in pkw and "shininess" in o and "c" in o:
-        pkw["gamma"] = o["c"]
-    params = shading.ShadingParams(**pkw)
+        lights.append(Light.point(o.point_light))
+    params = o.params()
+    if shader == "silhouette" and o.c is not None:
+        params = params.with_(gamma=o.c)
     if scene.ambient_total:
         params = params.with_(ambient=params.ambient + scene.ambient_total)
     real_lights = [l for l in lights if getattr(l, "kind", "directional") != "ambient"]
@@ -146,16 +133,9 @@ def delta_function(scene, shader="cosine", negative=False, opts=None):
         def field(P):
             d = np.linalg.norm(P - pos[None], axis=1)
             return (dref / np.maximum(d, 1e-300)) ** g
-    floor = float(o["floor"])
-    if not (0.0 < floor <= 1.0):
-        raise InputError(f"floor must be in (0, 1], got {floor}.")
-    tone_map = o["tone_map"]
-    if tone_map not in ("inverse", "linear"):
-        raise InputError(f"tone_map must be 'inverse' or 'linear', got {tone_map!r}.")
-    if not (callable(shader) or shader in shading.SHADERS or shader == "point"):
-        raise InputError(f"unknown shader {shader!r}; choose one of "
-                         f"{', '.join(shading.SHADERS + ('point',))} or pass a callable.")
-    constant = bool(o["constant"])
+    floor = float(o.floor)
+    tone_map = o.tone_map
+    constant = bool(o.constant) or o.mode == "width"
 
     def tone_fn(X, N, si):
         if field is not None:                      # trivariate δ(x, y, z)
@@ -180,29 +160,18 @@ def delta_function(scene, shader="cosine", negative=False, opts=None):
 
 
 # ----------------------------------------------------------------------------- coverage
-def hatch_coverage(scene, density=0.004, shader="cosine", negative=False, seed=0, progress=None,
-                   **options):
-    """Algorithm 1 over every surface of ``scene`` -> ``(list[Coverage], info)``.
+def hatch_coverage(scene, options: HatchOptions, progress=None):
+    """Algorithm 1 over every surface of ``scene`` -> ``(list[Coverage], CoverageInfo)``.
 
-    One :class:`Coverage` per group of (oriented) surfaces with equal degrees."""
-    o = dict(_DEFAULTS)
-    unknown = set(options) - set(_DEFAULTS) - set(_SHADING_KEYS) - {"c"}
-    if unknown:
-        raise InputError(f"unknown hatching option(s): {', '.join(sorted(unknown))}.")
-    o.update(options)
-    xi = float(density)
-    if not (np.isfinite(xi) and 0 < xi < 1):
-        raise InputError(f"density ξ must be in (0, 1) (a fraction of the picture), got {density}.")
+    One :class:`Coverage` per group of (oriented) surfaces with equal degrees.  Work estimates
+    (iso-curves of the darkest tone, curves forced by ``min_level``) are checked against
+    ``max_curves`` before any work."""
+    o = options
+    xi = float(o.density)
     cam = scene.camera
     Lpage = float(max(cam.page_size))
-    direction = o["direction"]
-    if direction not in ("u", "v", "uv"):
-        raise InputError(f"hatching direction must be 'u', 'v' or 'uv', got {direction!r}.")
-    if o["mode"] not in ("density", "width"):
-        raise InputError(f"hatching mode must be 'density' or 'width', got {o['mode']!r}.")
-    if o["mode"] == "width":
-        o["constant"] = True
-    delta_fn, tone_fn = delta_function(scene, shader, negative, o)
+    direction = o.direction
+    delta_fn, tone_fn = delta_function(scene, o)
     rev = list(o["reverse"] or ())
     dens = dict(o["object_density"] or {})
     oriented = []
@@ -229,17 +198,22 @@ def hatch_coverage(scene, density=0.004, shader="cosine", negative=False, seed=0
         if ok.any():
             q = X[ok, :2] / w[ok, None]
             est += float(np.linalg.norm(q.max(axis=0) - q.min(axis=0))) / (2.0 * xi * Lpage / OS.scale)
-    max_curves = int(o["max_curves"])
+    max_curves = int(o.max_curves)
     if max_curves > 0 and est > max_curves:
         raise InputError(f"density ξ = {xi:g} would need about {est:,.0f} iso-curves, more than the "
                          f"limit of {max_curves:,}; use a larger density (or raise the limit: --opt max_curves=N)")
+    forced = len(oriented) * (2 ** int(o.min_level) + 1)    # curves of min_level's forced splits
+    if max_curves > 0 and forced > max_curves:
+        raise InputError(f"--hatch-min-level {o.min_level} forces at least {forced:,} iso-curves, "
+                         f"more than the limit of {max_curves:,}; use a lower level (or raise the "
+                         f"limit: --opt max_curves=N)")
     groups = {}
     for OS in oriented:
         groups.setdefault(OS.degrees, []).append(OS)
-    rng = np.random.default_rng(seed)
-    max_gap = o["max_gap"]
+    rng = np.random.default_rng(o.seed)
+    max_gap = o.max_gap
     if max_gap is None:         # "σ too large": beyond what δ̂ sampled on two curves can vouch for
-        max_gap = max(0.1, xi / float(o["floor"]))
+        max_gap = max(0.1, xi / float(o.floor))
     max_gap_mm = float(max_gap) * Lpage
     covs = []
     for key in sorted(groups):
@@ -249,8 +223,7 @@ def hatch_coverage(scene, density=0.004, shader="cosine", negative=False, seed=0
         covs.append(cover(groups[key], cam.page_matrix, delta_fn, 2.0 * xi * Lpage,
                           min_level=int(o["min_level"]), max_level=int(o["max_level"]),
                           max_gap=max_gap_mm, noise=float(o["noise"]), rng=rng, progress=prog))
-    return covs, {"delta_fn": delta_fn, "tone_fn": tone_fn, "options": o, "xi": xi, "L": Lpage,
-                  "rng": rng}
+    return covs, CoverageInfo(delta_fn, tone_fn, xi, Lpage, rng)
 
 
 # ----------------------------------------------------------------------------- sampling
@@ -272,8 +245,9 @@ def _sample_pieces(cov, M, tol, vis_step):
     a = cov.piece_a[order]
     b = cov.piece_b[order]
     curve, seg = curve[order], seg[order]
-    # restricted projected control polygons -> sample counts
-    C = bern_restrict(cov.cs_cp[cs], a, b) @ M.T                  # (K, r+1, 3)
+    # restricted control polygons (world homogeneous and projected) -> sample counts
+    Rw = bern_restrict(cov.cs_cp[cs], a, b)                        # (K, r+1, 4)
+    C = Rw @ M.T                                                   # (K, r+1, 3)
     xy = C[..., :2] / C[..., 2:3]
     d = xy.shape[1] - 1
     length = np.linalg.norm(np.diff(xy, axis=1), axis=2).sum(axis=1)
@@ -300,8 +274,8 @@ def _sample_pieces(cov, M, tol, vis_step):
     t = a[pidx] + (b[pidx] - a[pidx]) * frac
     fprev = np.maximum(local - 1, 0) / n[pidx]
     t_prev = a[pidx] + (b[pidx] - a[pidx]) * fprev
-    H = cov.eval_cs(cs[pidx], t)
-    page_h = H @ M.T
+    Hp = _eval_uniform(np.concatenate([Rw, C], axis=2), n, cont, start, tot)   # (P, 7)
+    H, page_h = Hp[:, :4], Hp[:, 4:]
     # chain ends where Algorithm 1's zero set (not the surface's v boundary) ended the curve
     nv = np.array([len(S.v_breaks) - 1 for S in cov.surfaces])[cov.curve_surf[curve]]
     last_piece = np.ones(K, dtype=bool)
@@ -317,6 +291,41 @@ def _sample_pieces(cov, M, tol, vis_step):
             "page": page_h[:, :2] / page_h[:, 2:3], "world": H[:, :3] / H[:, 3:4],
             "n_chains": int(chain[-1]) + 1, "zs_start": zs_start, "zs_end": zs_end,
             "chain_first": first, "chain_last": lastf}
+
+
+def _eval_uniform(ctrl, n, skip_first, start, total):
+    """Bézier curves ``ctrl (K, r+1, D)`` at ``n[k] + 1`` equal parameter steps each (the first
+    left out where ``skip_first``), written from row ``start[k]`` of a ``(total, D)`` array.
+
+    Curves with equal ``n`` share one Bernstein matrix: one matrix product per distinct ``n``
+    instead of a per-sample basis and gather."""
+    K, r1, D = ctrl.shape
+    out = np.empty((total, D))
+    order = np.argsort(n, kind="stable")
+    ns = n[order]
+    cut = np.flatnonzero(np.diff(ns)) + 1
+    for grp in np.split(order, cut):
+        m = int(n[grp[0]])
+        B = _bernstein_matrix(r1 - 1, m)                          # (m+1, r+1)
+        V = np.matmul(B, ctrl[grp])                                 # (k, m+1, D)
+        sk = skip_first[grp]
+        rows = start[grp, None] + np.arange(m + 1)[None, :] - sk[:, None]
+        keep = np.ones((grp.size, m + 1), dtype=bool)
+        keep[:, 0] = ~sk
+        out[rows[keep]] = V[keep]
+    return out
+
+
+_BMAT: dict = {}
+
+
+def _bernstein_matrix(d, m):
+    """Bernstein basis ``(m+1, d+1)`` of degree ``d`` at ``s = i/m`` (cached)."""
+    key = (d, m)
+    B = _BMAT.get(key)
+    if B is None:
+        B = _BMAT[key] = bernstein(d, np.arange(m + 1) / m)
+    return B
 
 
 def _runs(flag, ch):
@@ -370,18 +379,15 @@ def _sample_visibility(cov, smp, depth_map, normal_bias=0.5, max_tan=20.0, grazi
     a silhouette or surfaces just behind an occluder, where the plain test is right."""
     W = smp["world"]
     push = _cs_push(cov, depth_map, smp["cs"], W)
-    vis = depth_map.visible(W, push=push)
+    vis, z, vd = depth_map.visible_depth(W, push=push)
     if (normal_bias <= 0 and grazing_cos <= 0) or not vis.any():
         return vis, vis
     ch = smp["chain"]
     P = vis.size
-    cam = depth_map.camera
 
     def normals(sel):                     # exact unit normals at the samples ``sel``
         return cov.points_normals(smp["cs"][sel], smp["t"][sel])[1]
     if grazing_cos > 0:
-        vd = cam.view_dirs(W)
-        z = depth_map.lookup(cam.project(W + push[:, None] * vd))
         idx, r, first, last = _runs(vis, ch)
         all_bg = np.ones(first.size, dtype=bool)
         np.logical_and.at(all_bg, r, np.isinf(z[idx]))
@@ -500,9 +506,8 @@ def _visible_runs(cov, M, smp, depth_map, o):
                            float(o["min_run_mm"]))
         k_ins = np.zeros(0, dtype=np.intp)
         t_ins = np.zeros(0)
-    # merge the boundary points into the sample stream (key k + 0.5), visible, exact (cs, t)
-    key = np.concatenate([np.arange(P, dtype=float), k_ins + 0.5])
-    order = np.argsort(key, kind="stable")
+    # merge the boundary points into the sample stream (after sample k), visible, exact (cs, t)
+    order = _merge_order(P, k_ins)
     chain = np.concatenate([smp["chain"], smp["chain"][k_ins]])[order]
     vv = np.concatenate([vis, np.ones(k_ins.size, dtype=bool)])[order]
     cs_m = np.concatenate([smp["cs"], smp["cs"][k_ins + 1]])[order]
@@ -511,6 +516,18 @@ def _visible_runs(cov, M, smp, depth_map, o):
     cfirst = np.concatenate([smp["chain_first"], no])[order]
     clast = np.concatenate([smp["chain_last"], no])[order]
     return _visible_intervals(chain, cs_m, t_m, vv, cfirst, clast, smp["zs_start"], smp["zs_end"])
+
+
+def _merge_order(P, k_ins):
+    """Order of ``concatenate([samples (P,), inserts])`` with insert ``j`` right after sample
+    ``k_ins[j]`` (``k_ins`` ascending): the inverse of the positions, without a sort."""
+    T = k_ins.size
+    pos = np.empty(P + T, dtype=np.intp)
+    pos[:P] = np.arange(P) + np.searchsorted(k_ins, np.arange(P), side="left")
+    pos[P:] = k_ins + 1 + np.arange(T)
+    order = np.empty(P + T, dtype=np.intp)
+    order[pos] = np.arange(P + T)
+    return order
 
 
 def _visible_intervals(chain, cs, t, vis, chain_first, chain_last, zs_start, zs_end):
@@ -589,10 +606,37 @@ def _emit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol, *, cubic=False, tap
     vertices/nodes are at most ``width_step`` apart in width mode.  Splitting a cubic (exact de
     Casteljau) or adding a vertex on a chord does not change the drawn path, so the bound holds.
 
-    Returns ``(points (N, 2), counts (R,), widths, run_cs (R,), bound)`` or None; ``widths`` is
-    None, a flat per-vertex array or a per-stroke list (None = constant ``line_width``)."""
+    Stages: :func:`_fit_runs` (cubics), :func:`_subdivide` (vertices / nodes per cubic),
+    :func:`_node_geometry` (nodes, arc lengths), :func:`_node_widths`, :func:`_taper_vertices`
+    (polyline ramp ends), :func:`_stroke_points` (with their exact 3D points) and
+    :func:`_stroke_widths`.
+
+    Returns ``(points (N, 2), counts (R,), widths, run_cs (R,), bound, points3d (N, 3))`` or
+    None; ``widths`` is None, a flat per-vertex array or a per-stroke list (None = constant
+    ``line_width``); ``points3d``: the exact surface point of every vertex / cubic node (cubic
+    inner control points: the 3D Hermite cubic's at the same parameters)."""
+    f = _fit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol if cubic else 0.5 * tol)
+    if f is None:
+        return None
+    f.cubic, f.taper, f.tol = cubic, taper, tol
+    _subdivide(f, width_step if width_fn is not None else None)
+    _node_geometry(f)
+    base = _node_widths(f, cov, width_fn, curve_noise)
+    base = _taper_vertices(f, base)
+    pts, p3 = _stroke_points(f, cov)
+    widths = _stroke_widths(f, base, line_width)
+    fcub = np.flatnonzero(np.concatenate([[True], f.crun[1:] != f.crun[:-1]]))
+    run_cs = f.g_cs[f.pi[fcub]]
+    return pts, f.counts, widths, run_cs, f.bound, p3
+
+
+def _fit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol):
+    """Hermite cubics ``cub (K, 4, 2)`` fitted within ``tol`` to the visible intervals, point-like
+    runs (poles) dropped.  Returns a namespace: ``cub``, ``pi`` (interval of each cubic),
+    ``sr (K, 2)`` (its share of the interval), ``eb (K,)`` error bounds, ``crun (K,)`` run,
+    ``len_c (K,)`` lengths, ``ts, te (R,)`` taper flags and the intervals; or None."""
     H = bz.segment(cov.cs_cp[g_cs], g_lo, g_hi)                     # (G, r+1, 4) exact
-    fit = cubic_approximation(H, tol if cubic else 0.5 * tol, projection=M)
+    fit = cubic_approximation(H, tol, projection=M)
     cub, pi, sr = fit.cubics, fit.piece_index, fit.s_range
     eb = fit.error_bound
     crun = g_run[pi]
@@ -607,43 +651,64 @@ def _emit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol, *, cubic=False, tap
         crun = newid[crun]
         ts, te = ts[keep_run], te[keep_run]
         R = ts.size
-    K = cub.shape[0]
-    if K == 0:
+    if cub.shape[0] == 0:
         return None
-    # ---- sub-division counts per cubic
-    if cubic:
+    return SimpleNamespace(cub=cub, pi=pi, sr=sr, eb=eb, crun=crun, len_c=len_c, ts=ts, te=te,
+                           R=R, g_cs=g_cs, g_lo=g_lo, g_hi=g_hi)
+
+
+def _subdivide(f, width_step):
+    """Sub-pieces of the cubics: ``f.cid`` (cubic of each) and ``f.u0`` (its start parameter),
+    and the guaranteed ``f.bound``.  Polylines: ``ceil(sqrt(1.5 max‖Δ²P‖ / tol))`` equal steps
+    (at most ``width_step`` mm apart in width mode); cubics stay whole, plus nodes every taper/4
+    of arc in the taper ramps (splitting a cubic is exact)."""
+    cub, eb, K = f.cub, f.eb, f.cub.shape[0]
+    if f.cubic:
         m = np.ones(K, dtype=np.intp)
-        bound = float(eb.max())
+        f.bound = float(eb.max())
     else:
         d2 = np.linalg.norm(np.diff(cub, 2, axis=1), axis=2).max(axis=1)
-        m = np.maximum(1, np.ceil(np.sqrt(1.5 * d2 / tol))).astype(np.intp)
-        bound = float((eb + 0.75 * d2 / m ** 2).max())
-    if width_fn is not None:
-        m = np.maximum(m, np.ceil(len_c / width_step).astype(np.intp))
-    tapered = taper > 0 and bool(ts.any() or te.any())
+        m = np.maximum(1, np.ceil(np.sqrt(1.5 * d2 / f.tol))).astype(np.intp)
+        f.bound = float((eb + 0.75 * d2 / m ** 2).max())
+    if width_step is not None:
+        m = np.maximum(m, np.ceil(f.len_c / width_step).astype(np.intp))
+    f.tapered = f.taper > 0 and bool(f.ts.any() or f.te.any())
     m = np.minimum(m, 10000)
     cid = np.repeat(np.arange(K), m)
     first = np.cumsum(m) - m
     u0 = (np.arange(cid.size) - first[cid]) / m[cid]
-    if cubic and tapered:
-        # extra cubic nodes in the ramps (every taper/4 of arc, the last where the ramp ends):
-        # splitting a cubic is exact, so the bound holds; arc fraction ~ parameter in a cubic
-        c_s, L = _run_cumlen(len_c, crun, R)
-        Lc = L[crun]
-        ramp = np.minimum(taper, np.where(ts & te, 0.5 * L, L))[crun]
-        ec, eu = [], []
-        for k in (1, 2, 3, 4):
-            for on, arc in ((ts[crun], 0.25 * k * ramp - c_s), (te[crun], Lc - 0.25 * k * ramp - c_s)):
-                sel = on & (arc > 1e-9) & (arc < len_c - 1e-9)
-                ec.append(np.flatnonzero(sel))
-                eu.append(arc[sel] / len_c[sel])
-        bc = np.concatenate([cid] + ec)
-        bu = np.concatenate([u0] + eu)
-        o_ = np.lexsort((bu, bc))
-        bc, bu = bc[o_], bu[o_]
-        dup = np.zeros(bc.size, dtype=bool)
-        dup[1:] = (bc[1:] == bc[:-1]) & (bu[1:] - bu[:-1] < 1e-9)
-        cid, u0 = bc[~dup], bu[~dup]
+    if f.cubic and f.tapered:
+        cid, u0 = _ramp_nodes(f, cid, u0)
+    f.cid, f.u0 = cid, u0
+
+
+def _ramp_nodes(f, cid, u0):
+    """Extra cubic nodes in the taper ramps (every taper/4 of arc, the last where the ramp
+    ends; arc fraction ~ parameter in a cubic): ``(cid, u0)`` with them, sorted, no duplicates."""
+    taper, ts, te, crun, len_c = f.taper, f.ts, f.te, f.crun, f.len_c
+    c_s, L = _run_cumlen(len_c, crun, f.R)
+    Lc = L[crun]
+    ramp = np.minimum(taper, np.where(ts & te, 0.5 * L, L))[crun]
+    ec, eu = [], []
+    for k in (1, 2, 3, 4):
+        for on, arc in ((ts[crun], 0.25 * k * ramp - c_s), (te[crun], Lc - 0.25 * k * ramp - c_s)):
+            sel = on & (arc > 1e-9) & (arc < len_c - 1e-9)
+            ec.append(np.flatnonzero(sel))
+            eu.append(arc[sel] / len_c[sel])
+    bc = np.concatenate([cid] + ec)
+    bu = np.concatenate([u0] + eu)
+    o_ = np.lexsort((bu, bc))
+    bc, bu = bc[o_], bu[o_]
+    dup = np.zeros(bc.size, dtype=bool)
+    dup[1:] = (bc[1:] == bc[:-1]) & (bu[1:] - bu[:-1] < 1e-9)
+    return bc[~dup], bu[~dup]
+
+
+def _node_geometry(f):
+    """Nodes (``f.nodes (V, 2)`` page points, ``f.node_c`` cubic, ``f.node_u`` its parameter,
+    ``f.node_run``, ``f.node_s`` arc length along the run), sub-pieces (``f.sub`` cubics, cubic
+    output), ``f.L (R,)`` run lengths, ``f.nsub (R,)`` and ``f.counts (R,)`` points per stroke."""
+    cid, u0, cub, crun, R = f.cid, f.u0, f.cub, f.crun, f.R
     nxt_same = np.zeros(cid.size, dtype=bool)
     nxt_same[:-1] = cid[1:] == cid[:-1]
     u1 = np.where(nxt_same, np.roll(u0, -1), 1.0)
@@ -651,100 +716,155 @@ def _emit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol, *, cubic=False, tap
     lastsub = np.ones(cid.size, dtype=bool)
     lastsub[:-1] = sub_run[1:] != sub_run[:-1]
     pos_end = np.flatnonzero(lastsub) + 1
-    node_c = np.insert(cid, pos_end, cid[lastsub])
-    node_u = np.insert(u0, pos_end, 1.0)
-    node_run = np.insert(sub_run, pos_end, sub_run[lastsub])
-    nodes = bz.de_casteljau(cub[node_c], node_u)                     # (V, 2)
-    nsub = np.bincount(sub_run, minlength=R)
-    if cubic:
-        sub = bz.segment(cub[cid], u0, u1) if cid.size != K else cub
-        seg_len = _poly_len(sub)
+    f.node_c = np.insert(cid, pos_end, cid[lastsub])
+    f.node_u = np.insert(u0, pos_end, 1.0)
+    f.u1 = u1
+    f.node_run = np.insert(sub_run, pos_end, sub_run[lastsub])
+    f.nodes = bz.de_casteljau(cub[f.node_c], f.node_u)                 # (V, 2)
+    f.nsub = np.bincount(sub_run, minlength=R)
+    f.sub_run = sub_run
+    if f.cubic:
+        f.sub = bz.segment(cub[cid], u0, u1) if cid.size != cub.shape[0] else cub
+        seg_len = _poly_len(f.sub)
     else:
-        nxt = np.arange(cid.size) + np.repeat(np.arange(R), nsub) + 1   # node after each sub
-        seg_len = np.linalg.norm(nodes[nxt] - nodes[nxt - 1], axis=1)
-    s_start, L = _run_cumlen(seg_len, sub_run, R)
-    node_s = np.insert(s_start, pos_end, L[sub_run[lastsub]])
-    # ---- base widths at the exact surface points of the nodes
-    base = None
-    if width_fn is not None:
-        p = pi[node_c]
-        sp = sr[node_c, 0] + (sr[node_c, 1] - sr[node_c, 0]) * node_u
-        tt = g_lo[p] + (g_hi[p] - g_lo[p]) * sp
-        cs = g_cs[p]
-        X, N = cov.points_normals(cs, tt)
-        base = width_fn(X, N, cov.curve_surf[cov.cs_curve[cs]]) * curve_noise[cov.cs_curve[cs]]
-    counts = nsub * (3 if cubic else 1) + 1
-    if not cubic and tapered:
-        # a vertex where each ramp ends (on the chord: the polyline is unchanged)
-        half = np.where(ts & te, 0.5 * L, L)
-        ramp = np.minimum(taper, half)
-        tg_run = np.concatenate([np.flatnonzero(ts), np.flatnonzero(te & ~(ts & (2 * taper >= L)))])
-        tg_s = np.concatenate([ramp[ts], (L - ramp)[te & ~(ts & (2 * taper >= L))]])
-        ok = (tg_s > 1e-9) & (tg_s < L[tg_run] - 1e-9)
-        tg_run, tg_s = tg_run[ok], tg_s[ok]
-        off = np.concatenate([[0.0], np.cumsum(L + 1.0)[:-1]])
-        Sg = node_s + off[node_run]
-        tg = tg_s + off[tg_run]
-        o_ = np.argsort(tg, kind="stable")
-        tg, tg_run, tg_s = tg[o_], tg_run[o_], tg_s[o_]
-        jj = np.searchsorted(Sg, tg, side="left")
-        ok = np.abs(Sg[jj] - tg) > 1e-9
-        jj, tg, tg_run, tg_s = jj[ok], tg[ok], tg_run[ok], tg_s[ok]
-        if jj.size:
-            f = ((tg - Sg[jj - 1]) / (Sg[jj] - Sg[jj - 1]))[:, None]
-            nodes = np.insert(nodes, jj, nodes[jj - 1] + f * (nodes[jj] - nodes[jj - 1]), axis=0)
-            if base is not None:
-                base = np.insert(base, jj, base[jj - 1] + f[:, 0] * (base[jj] - base[jj - 1]))
-            node_s = np.insert(node_s, jj, tg_s)
-            node_run = np.insert(node_run, jj, tg_run)
-            counts = counts + np.bincount(tg_run, minlength=R)
-    # ---- stroke points
-    if cubic:
-        flat = sub[:, 1:].reshape(-1, 2)
-        fsub = np.flatnonzero(np.concatenate([[True], sub_run[1:] != sub_run[:-1]]))
-        pts = np.insert(flat, 3 * fsub, sub[fsub, 0], axis=0)
-    else:
-        pts = nodes
-    # ---- widths
-    widths = None
-    nstart = np.concatenate([[0], np.cumsum(nsub + 1 if cubic else counts)])
-    if tapered:
-        fac = _taper_factor(node_s, L[node_run], ts[node_run], te[node_run], taper)
+        nxt = np.arange(cid.size) + np.repeat(np.arange(R), f.nsub) + 1   # node after each sub
+        seg_len = np.linalg.norm(f.nodes[nxt] - f.nodes[nxt - 1], axis=1)
+    s_start, f.L = _run_cumlen(seg_len, sub_run, R)
+    f.node_s = np.insert(s_start, pos_end, f.L[sub_run[lastsub]])
+    f.counts = f.nsub * (3 if f.cubic else 1) + 1
+    f.node_cs, f.node_t = _curve_param(f, f.node_c, f.node_u)     # exact curve parameters
+
+
+def _node_widths(f, cov, width_fn, curve_noise):
+    """Width-mode base widths ``(V,)`` at the exact surface points of the nodes, or None."""
+    if width_fn is None:
+        return None
+    X, N = cov.points_normals(f.node_cs, f.node_t)
+    curve = cov.cs_curve[f.node_cs]
+    return width_fn(X, N, cov.curve_surf[curve]) * curve_noise[curve]
+
+
+def _taper_vertices(f, base):
+    """Polylines with tapers: a vertex where each ramp ends (on the chord: the polyline is
+    unchanged; its curve parameter interpolated between the chord's).  Updates the node arrays
+    and counts; returns ``base`` with the new vertices' widths interpolated."""
+    if f.cubic or not f.tapered:
+        return base
+    ts, te, L, taper, R = f.ts, f.te, f.L, f.taper, f.R
+    half = np.where(ts & te, 0.5 * L, L)
+    ramp = np.minimum(taper, half)
+    tg_run = np.concatenate([np.flatnonzero(ts), np.flatnonzero(te & ~(ts & (2 * taper >= L)))])
+    tg_s = np.concatenate([ramp[ts], (L - ramp)[te & ~(ts & (2 * taper >= L))]])
+    ok = (tg_s > 1e-9) & (tg_s < L[tg_run] - 1e-9)
+    tg_run, tg_s = tg_run[ok], tg_s[ok]
+    off = np.concatenate([[0.0], np.cumsum(L + 1.0)[:-1]])
+    Sg = f.node_s + off[f.node_run]
+    tg = tg_s + off[tg_run]
+    o_ = np.argsort(tg, kind="stable")
+    tg, tg_run, tg_s = tg[o_], tg_run[o_], tg_s[o_]
+    jj = np.searchsorted(Sg, tg, side="left")
+    ok = np.abs(Sg[jj] - tg) > 1e-9
+    jj, tg, tg_run, tg_s = jj[ok], tg[ok], tg_run[ok], tg_s[ok]
+    if jj.size:
+        fr = ((tg - Sg[jj - 1]) / (Sg[jj] - Sg[jj - 1]))[:, None]
+        nodes = f.nodes
+        f.nodes = np.insert(nodes, jj, nodes[jj - 1] + fr * (nodes[jj] - nodes[jj - 1]), axis=0)
+        if base is not None:
+            base = np.insert(base, jj, base[jj - 1] + fr[:, 0] * (base[jj] - base[jj - 1]))
+        # the chord's two ends lie on one run, so on one curve: interpolate within a segment
+        # when both ends are on the same one, else take the nearer end's segment
+        cs0, cs1 = f.node_cs[jj - 1], f.node_cs[jj]
+        t0, t1 = f.node_t[jj - 1], f.node_t[jj]
+        same = cs0 == cs1
+        t_new = np.where(same, t0 + fr[:, 0] * (t1 - t0),
+                         np.where(fr[:, 0] < 0.5, t0, t1))
+        cs_new = np.where(same | (fr[:, 0] < 0.5), cs0, cs1)
+        f.node_t = np.insert(f.node_t, jj, t_new)
+        f.node_cs = np.insert(f.node_cs, jj, cs_new)
+        f.node_s = np.insert(f.node_s, jj, tg_s)
+        f.node_run = np.insert(f.node_run, jj, tg_run)
+        f.counts = f.counts + np.bincount(tg_run, minlength=R)
+    return base
+
+
+def _stroke_points(f, cov):
+    """Stroke points ``(N, 2)`` (polyline vertices, or cubic chains ``3k+1`` per stroke) and
+    their 3D points ``(N, 3)``: the exact surface point at every vertex / node; a cubic's inner
+    control points are those of the 3D Hermite cubic over the same parameter span."""
+    if not f.cubic:
+        X = cov.eval_cs(f.node_cs, f.node_t)
+        return f.nodes, X[:, :3] / X[:, 3:4]
+    sub, sub_run = f.sub, f.sub_run
+    flat = sub[:, 1:].reshape(-1, 2)
+    fsub = np.flatnonzero(np.concatenate([[True], sub_run[1:] != sub_run[:-1]]))
+    pts = np.insert(flat, 3 * fsub, sub[fsub, 0], axis=0)
+    cs, ta = _curve_param(f, f.cid, f.u0)
+    _, tb = _curve_param(f, f.cid, f.u1)
+    Xa, Ta = _world_tangent(cov, cs, ta)
+    Xb, Tb = _world_tangent(cov, cs, tb)
+    h = ((tb - ta) / 3.0)[:, None]
+    inner = np.stack([Xa + Ta * h, Xb - Tb * h, Xb], axis=1).reshape(-1, 3)
+    p3 = np.insert(inner, 3 * fsub, Xa[fsub], axis=0)
+    return pts, p3
+
+
+def _curve_param(f, c, u):
+    """Segment ``cs`` and its parameter ``t`` of the exact curve at parameter ``u`` of cubic ``c``."""
+    p = f.pi[c]
+    sp = f.sr[c, 0] + (f.sr[c, 1] - f.sr[c, 0]) * u
+    return f.g_cs[p], f.g_lo[p] + (f.g_hi[p] - f.g_lo[p]) * sp
+
+
+def _world_tangent(cov, cs, t):
+    """World points ``(K, 3)`` and derivatives ``dX/dt (K, 3)`` of curve segments at ``t``."""
+    H = cov.eval_cs(cs, t)
+    dH = cov.eval_cs_deriv(cs, t)
+    X = H[:, :3] / H[:, 3:4]
+    return X, (dH[:, :3] - X * dH[:, 3:4]) / H[:, 3:4]
+
+
+def _stroke_widths(f, base, line_width):
+    """Per-vertex widths with the taper ramps: None (constant ``line_width``), a flat array
+    (polyline width mode) or a per-stroke list (cubic nodes; tapered strokes only)."""
+    R, cubic = f.R, f.cubic
+    nstart = np.concatenate([[0], np.cumsum(f.nsub + 1 if cubic else f.counts)])
+    if f.tapered:
+        fac = _taper_factor(f.node_s, f.L[f.node_run], f.ts[f.node_run], f.te[f.node_run], f.taper)
     if base is not None:
-        w = base * fac if tapered else base
-        widths = w if not cubic else np.split(w, nstart[1:-1])
-    elif tapered:
+        w = base * fac if f.tapered else base
+        return w if not cubic else np.split(w, nstart[1:-1])
+    if f.tapered:
         w = line_width * fac
-        tap = ts | te
-        widths = [w[nstart[i]:nstart[i + 1]] if tap[i] else None for i in range(R)]
-    fcub = np.flatnonzero(np.concatenate([[True], crun[1:] != crun[:-1]]))
-    run_cs = g_cs[pi[fcub]]
-    return pts, counts, widths, run_cs, bound
+        tap = f.ts | f.te
+        return [w[nstart[i]:nstart[i + 1]] if tap[i] else None for i in range(R)]
+    return None
 
 
 # ----------------------------------------------------------------------------- entry point
-def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=0, depth_map=None,
-                 progress=None, **options):
-    """Hatch ``scene`` (paper 001) -> ``(Drawing, stats)``; options: see the module docstring.
+def render_hatch(scene, *, depth_map=None, progress=None, **options):
+    """Keyword form of :func:`hatch_style` (``options``: fields of :class:`HatchOptions`, e.g.
+    ``density=0.004, direction='uv'``) -> ``(Drawing, stats)``."""
+    return hatch_style(scene, HatchOptions.from_kwargs(**options), depth_map=depth_map,
+                       progress=progress)
 
-    stats: ``strokes``, ``curves`` (distinct drawn isocurves), ``pieces`` (partial-curve pieces
+
+def hatch_style(scene, options: HatchOptions, *, depth_map=None, progress=None) -> StyleResult:
+    """Hatch ``scene`` (paper 001) -> StyleResult; ``options``: :class:`HatchOptions`.
+
+    stats: ``strokes``, ``curves`` (distinct isocurves of the coverage, hidden ones too),
+    ``drawn_curves`` (distinct isocurves with at least one visible stroke), ``pieces`` (partial-curve pieces
     before visibility), ``levels``, ``pairs``, ``seconds`` per stage."""
     t_all = time.perf_counter()
     sec = {}
     t0 = time.perf_counter()
-    covs, info = hatch_coverage(scene, density=density, shader=shader, negative=negative,
-                                seed=seed, progress=progress, **options)
+    o = options
+    covs, info = hatch_coverage(scene, o, progress=progress)
     sec["coverage"] = time.perf_counter() - t0
-    o = info["options"]
-    rng = np.random.default_rng([int(seed), 7])
+    rng = np.random.default_rng([int(o.seed), 7])
     cam = scene.camera
     M = cam.page_matrix
-    xi, Lp = info["xi"], info["L"]
-    if o["output"] not in ("polyline", "cubic"):
-        raise InputError(f"hatching output must be 'polyline' or 'cubic', got {o['output']!r}.")
-    tol = float(o["tolerance"])
-    if not (tol > 0):
-        raise InputError(f"tolerance must be positive, got {tol}.")
+    xi, Lp = info.xi, info.L
+    tol = float(o.tolerance)
     if progress is not None:
         progress(0.6, "depth map")
     vis_on = bool(o["visibility"])
@@ -758,14 +878,13 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
     max_w = float(o["max_width"]) if o["max_width"] is not None else 1.1 * xi * Lp * 0.5
     n_strokes = 0
     n_curves = 0
+    n_drawn = 0
     n_pieces = 0
     levels = 0
     pairs = 0
     tsamp = tvis = tout = 0.0
     bound_max = 0.0
     n_tapered = 0
-    if not (float(o["taper_mm"]) >= 0):
-        raise InputError(f"taper_mm must be >= 0, got {o['taper_mm']}.")
     ncov = max(len(covs), 1)
     for kc, cov in enumerate(covs):
         n_curves += cov.n_curves
@@ -796,13 +915,13 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
             curve_noise = 1.0 + float(o["width_noise"]) * rng.uniform(-1, 1, cov.curve_u.size)
         out = _emit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol, cubic=o["output"] == "cubic",
                          taper=float(o["taper_mm"]), width_step=float(o["vis_step"]),
-                         width_fn=(lambda X, N, si: max_w * np.clip(info["tone_fn"](X, N, si), 0, 1))
+                         width_fn=(lambda X, N, si: max_w * np.clip(info.tone_fn(X, N, si), 0, 1))
                          if width_mode else None, curve_noise=curve_noise,
                          line_width=float(o["line_width"]))
         if out is None:
             tout += time.perf_counter() - t0
             continue
-        pts, counts, widths, run_cs, bound = out
+        pts, counts, widths, run_cs, bound, p3 = out
         bound_max = max(bound_max, bound)
         if o["wobble"] > 0:
             starts = np.concatenate([[0], np.cumsum(counts)])
@@ -813,9 +932,10 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
         names = scene.names
         surf_idx = [cov.surfaces[k].index for k in cov.curve_surf[cov.cs_curve[run_cs]]]
         drawing.add_many(pts, counts, kind=o["output"], width=float(o["line_width"]),
-                         widths=widths, color=o["color"], layer=o["layer"],
-                         source=[names[i] for i in surf_idx], style="hatch")
+                         widths=widths, color=o.line_color, layer=o.layer,
+                         source=[names[i] for i in surf_idx], style="hatch", points3d=p3)
         n_strokes += int(counts.size)
+        n_drawn += int(np.unique(cov.cs_curve[run_cs]).size)
         n_tapered += int(ts.sum() + te.sum()) if float(o["taper_mm"]) > 0 else 0
         tout += time.perf_counter() - t0
     sec["sampling"] = tsamp
@@ -824,80 +944,8 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
     sec["total"] = time.perf_counter() - t_all
     if progress is not None:
         progress(1.0, "done")
-    stats = {"strokes": n_strokes, "curves": n_curves, "pieces": n_pieces, "levels": levels,
+    stats = {"strokes": n_strokes, "curves": n_curves, "drawn_curves": n_drawn, "pieces": n_pieces, "levels": levels,
              "pairs": pairs, "density": xi, "error_bound": bound_max, "tapered_ends": n_tapered,
              "seconds": sec}
     drawing.meta["hatch"] = stats
-    return drawing, stats
-
-
-# ----------------------------------------------------------------------------- CLI options
-CLI_OPTIONS = [
-    # (flag, dest, kwargs for argparse)
-    ("--hatch-dir", "direction", dict(choices=["u", "v", "uv"], default=None,
-                                      help="hatch along iso-u, iso-v or both (cross-hatching)")),
-    ("--hatch-reverse", "reverse", dict(action="append", default=None, metavar="NAME",
-                                        help="swap the hatching direction of these objects (patterns)")),
-    ("--hatch-object-density", "object_density", dict(action="append", default=None,
-                                                       metavar="NAME=FACTOR",
-                                                       help="multiply ξ for objects matching NAME")),
-    ("--hatch-constant", "constant", dict(action="store_true", default=None,
-                                          help="constant tolerance δ ≡ 1 (Definition 1)")),
-    ("--hatch-noise", "noise", dict(type=float, default=None, help="white noise on δ̂ (default 0.3)")),
-    ("--hatch-min-level", "min_level", dict(type=int, default=None)),
-    ("--hatch-floor", "floor", dict(type=float, default=None, help="lightest tone kept (default 0.12)")),
-    ("--hatch-tone-map", "tone_map", dict(choices=["inverse", "linear"], default=None)),
-    ("--hatch-mode", "mode", dict(choices=["density", "width"], default=None,
-                                  help="density (paper Figs. 1-13) or width (Fig. 14)")),
-    ("--hatch-width", "line_width", dict(type=float, default=None, help="line width in mm")),
-    ("--hatch-max-width", "max_width", dict(type=float, default=None, help="width mode: darkest width mm")),
-    ("--hatch-wobble", "wobble", dict(type=float, default=None, help="hand-drawn wobble amplitude mm")),
-    ("--hatch-output", "output", dict(choices=["polyline", "cubic"], default=None)),
-    ("--hatch-taper", "taper_mm", dict(type=float, default=None, metavar="MM",
-                                       help="taper the ends of partial isocurves where Algorithm 1 "
-                                            "ends them over MM page mm (Section V; 0 = off)")),
-    ("--hatch-no-visibility", "visibility", dict(action="store_false", default=None)),
-    ("--hatch-grazing-bias", "grazing_bias", dict(type=float, default=None,
-                                                  help="slope bias (pixels x tan θ) closing gaps "
-                                                       "of curves at grazing angles (default 0.5; 0 off)")),
-    ("--hatch-point-light", "point_light", dict(type=float, nargs=3, default=None,
-                                                metavar=("X", "Y", "Z"),
-                                                help="point light position (world) for --shader point")),
-    ("--hatch-specular", "specular", dict(type=float, default=None, help="β of Eq. 2")),
-    ("--hatch-diffuse", "diffuse", dict(type=float, default=None, help="α of Eqs. 1-2")),
-    ("--shininess", "shininess", dict(type=float, default=None, help="specular power c (Eq. 2)")),
-    ("--silhouette-power", "gamma", dict(type=float, default=None, help="c of Eq. 4")),
-]
-
-
-def add_cli_arguments(parser):
-    """Add the hatching flags of :data:`CLI_OPTIONS` to an argparse parser (skips existing ones)."""
-    existing = set(getattr(parser, "_option_string_actions", {}))
-    grp = parser.add_argument_group("hatching (paper 001)")
-    for flag, dest, kw in CLI_OPTIONS:
-        if flag in existing:
-            continue
-        grp.add_argument(flag, dest="hatch_" + dest, **kw)
-    return parser
-
-
-def options_from_args(args):
-    """``**options`` for :func:`render_hatch` from parsed CLI args (only flags that were given)."""
-    out = {}
-    for flag, dest, kw in CLI_OPTIONS:
-        v = getattr(args, "hatch_" + dest, None)
-        if v is None:
-            continue
-        if dest == "object_density":
-            d = {}
-            for item in v:
-                if "=" not in item:
-                    raise InputError(f"--hatch-object-density needs NAME=FACTOR, got {item!r}.")
-                k, f = item.rsplit("=", 1)
-                try:
-                    d[k] = float(f)
-                except ValueError:
-                    raise InputError(f"--hatch-object-density factor must be a number, got {f!r}.") from None
-            v = d
-        out[dest] = v
-    return out
+    return StyleResult(drawing, stats)
