@@ -142,8 +142,13 @@ def tessellate(surfaces, camera=None, resolution=1000, tol_px=0.25, tol=None, ma
     verts, tris, uvs, vs, ts, bd = [], [], [], [], [], []
     off = 0
     for k, s in enumerate(surfaces):
-        P, T, uv = tessellate_surface(s, camera, resolution, tol_px, tol, max_edge_px)
-        bd.append(boundary_edges(T, uv, s.domain))
+        own = getattr(s, "tessellation", None)         # a mesh surface: its own triangles
+        if own is not None:
+            P, T, uv = own()
+            bd.append(np.zeros(T.shape, dtype=bool))
+        else:
+            P, T, uv = tessellate_surface(s, camera, resolution, tol_px, tol, max_edge_px)
+            bd.append(boundary_edges(T, uv, s.domain))
         verts.append(P)
         tris.append(T + off)
         uvs.append(uv)

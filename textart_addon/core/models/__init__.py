@@ -222,7 +222,24 @@ def _table():
     return out
 
 
+def _suzanne():
+    """Blender's monkey, subdivided (level 2), with its UV map: a triangle mesh (5 UV islands,
+    15,744 triangles), generated once by scripts/make_suzanne.py with the bpy module."""
+    import os
+    from ..geometry.mesh import TriMesh
+    d = np.load(os.path.join(os.path.dirname(__file__), "suzanne.npz"))
+    return TriMesh(d["positions"], d["triangles"], d["uvs"], d["normals"], name="Suzanne").surfaces()
+
+
+def _uvsphere():
+    """A UV-sphere triangle mesh (64 x 32, smooth normals, Blender's UVMap layout)."""
+    from ..geometry.mesh import uv_sphere_mesh
+    return uv_sphere_mesh(64, 32, name="UVSphere").surfaces()
+
+
 _MODELS = {
+    "suzanne": _suzanne,
+    "uvsphere": _uvsphere,
     "teapot": _teapot,
     "sphere": _sphere,
     "torus": _torus,

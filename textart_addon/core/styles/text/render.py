@@ -436,7 +436,11 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     merge_maps = None
     in_domains = [s.domain for s in surfaces]
     from ...geometry.merge import merge_patches, merged_name
-    if opt["merge"] and len(surfaces) > 1:
+    meshes = any(getattr(s, "kind", "nurbs") == "mesh" for s in surfaces)
+    if meshes and not all(getattr(s, "kind", "nurbs") == "mesh" for s in surfaces):
+        raise InputError("text on a scene that mixes NURBS surfaces and meshes is not supported "
+                         "yet; draw them apart")
+    if opt["merge"] and len(surfaces) > 1 and not meshes:
         surfaces, groups, merge_maps = merge_patches(surfaces, tol=float(opt["merge_tol"]),
                                                      names=in_names, maps=True)
     surf_names = [merged_name([in_names[k] for k in sorted(g)]) or in_names[g[0]] for g in groups]
@@ -447,7 +451,7 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     # ---- orientation and layout
     report(0.1, "layout")
     dirs, flips, mirrors = [], [], []
-    if opt["orient"] == "auto" or opt["direction"] == "auto":
+    if not meshes and (opt["orient"] == "auto" or opt["direction"] == "auto"):
         ori = _auto_orient(surfaces, camera, depth_map, opt["direction"])
         for d, f, m, _ in ori:
             dirs.append(d)
@@ -464,7 +468,7 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
         def orient_cb(i, along, mids, f0, m0):
             return _orient_lines(surfaces[i], along, mids, camera, depth_map, f0, m0,
                                  bool(opt["flip"]), bool(opt["mirror"]))
-    lay = plan_layout(surfaces, fnt, text, orient_lines=orient_cb, lines=lines, line_height=line_height, direction=dirs,
+    lay = _mesh_layout(surfaces, fnt, text, lines, line_height, camera, depth_map, opt) if meshes else plan_layout(surfaces, fnt, text, orient_lines=orient_cb, lines=lines, line_height=line_height, direction=dirs,
                       flip=flips, mirror=mirrors, margin=float(opt["margin"]),
                       letter_spacing=float(opt["letter_spacing"]),
                       word_spacing=float(opt["word_spacing"]), repeat=bool(opt["repeat"]),
@@ -613,12 +617,18 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
         if sel.size == 0:
             continue
         report(0.4 + 0.45 * i / nsurf, f"composition: surface {i + 1} of {nsurf}")
-        r = _compose_surface(s, ctrl_uv[sel], deg[sel], tol, Pm, opt["output_curves"], want3d)
+        if hasattr(s, "compose_glyph_segments"):           # a surface kind's own exact composition
+            r = s.compose_glyph_segments(ctrl_uv[sel], deg[sel], tol, Pm, opt["output_curves"], want3d)
+        else:
+            r = _compose_surface(s, ctrl_uv[sel], deg[sel], tol, Pm, opt["output_curves"], want3d)
         r["parts"] = [(sel[sg],) + tuple(rest) for sg, *rest in r["parts"]]
         n_pieces += r["pieces"]
         results.append(r)
     cubs, segk, tt0, tt1, w3 = _merge_by_segment(results, S_total)
     vis_piece = None
+    on_surface = np.isfinite(cubs[:, 0, 0])  # pieces off a UV island come back NaN: clipped
+    if not on_surface.all():
+        vis_piece = on_surface
     if opt["clip_partial"] and segk.size:
         # visibility of every output piece at the surface point of its middle
         uv = _segment_points(ctrl_uv, deg, segk, 0.5 * (tt0 + tt1))
@@ -629,7 +639,7 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
             if m.size:
                 (u0, u1), (v0, v1) = s.domain
                 X[m] = s.evaluate(np.clip(uv[m, 0], u0, u1), np.clip(uv[m, 1], v0, v1))
-        vis_piece = depth_map.visible(X)
+        vis_piece = depth_map.visible(X) & (on_surface if vis_piece is not None else True)
     t0 = tick("compose+approximate", t0)
     report(0.85, "drawing")
     drawing = Drawing(camera.page_size, background=paper if dark else None,
@@ -679,6 +689,30 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
         "intensity": np.asarray(inten, dtype=float), "chars": [lay.chars[i] for i in keep],
     }
     return drawing, stats
+
+
+def _mesh_layout(surfaces, fnt, text, lines, line_height, camera, depth_map, opt):
+    """Layout on UV islands (:func:`.mesh_layout.plan_mesh_layout`) with the orientation
+    options of :func:`render_text`."""
+    from .mesh_layout import plan_mesh_layout, orient_islands
+    auto = opt["orient"] == "auto"
+    if auto or opt["direction"] == "auto":
+        ori = orient_islands(surfaces, camera, depth_map, opt["direction"])
+        dirs = [d for d, _, _ in ori]
+        flips = [f if auto else False for _, f, _ in ori]
+        mirrors = [m if auto else False for _, _, m in ori]
+    else:
+        dirs = [opt["direction"]] * len(surfaces)
+        flips, mirrors = [False] * len(surfaces), [False] * len(surfaces)
+    flips = [f ^ bool(opt["flip"]) for f in flips]
+    mirrors = [m ^ bool(opt["mirror"]) for m in mirrors]
+    return plan_mesh_layout(surfaces, fnt, text, lines=lines, line_height=line_height,
+                            direction=dirs, flip=flips, mirror=mirrors, margin=float(opt["margin"]),
+                            letter_spacing=float(opt["letter_spacing"]),
+                            word_spacing=float(opt["word_spacing"]), repeat=bool(opt["repeat"]),
+                            max_word_gap=float(opt["max_word_gap"]), align=str(opt["align"]),
+                            max_glyphs=int(opt["max_glyphs"]), camera=camera,
+                            depth_map=depth_map, orient_runs=auto)
 
 
 _SHADING_FIELDS = ("ambient", "diffuse", "specular", "shininess", "bias", "gamma",

@@ -1,0 +1,243 @@
+"""Triangle meshes with a UV map (core/geometry/mesh.py): islands, point location, exact
+composition, and the text style on UV islands (core/styles/text/mesh_layout.py)."""
+import numpy as np
+import pytest
+
+from textart_addon.core import models
+from textart_addon.core.errors import GeometryError, TextArtError
+from textart_addon.core.geometry.mesh import TriMesh, plane_mesh, uv_sphere_mesh, _bez_eval
+from textart_addon.core.geometry.surface import NurbsSurface
+from textart_addon.core.scene.camera import Camera
+from textart_addon.core.scene.lights import Light, Scene
+from textart_addon.core.styles.text.render import render_text
+
+
+@pytest.fixture(scope="module")
+def suzanne():
+    return models.load("suzanne")
+
+
+def _scene(S, view=(0.3, -1, 0.4), light=(1, -1, 1.5), ortho=False, camera=None):
+    cam = camera or Camera.from_view(S, view, ortho=ortho)
+    return Scene(S, cam, [Light.directional(light)])
+
+
+def _random_curves(s, n, spread, rng, k=3):
+    (u0, u1), (v0, v1) = s.domain
+    U, V = rng.uniform(u0, u1, 8 * n), rng.uniform(v0, v1, 8 * n)
+    ok = s.inside(U, V)
+    c = np.stack([U[ok][:n], V[ok][:n]], 1)
+    return c[:, None] + rng.normal(0, spread, (len(c), k + 1, 2))
+
+
+def test_suzanne_islands_and_point_location(suzanne):
+    assert len(suzanne) == 5
+    assert sum(s.n_triangles for s in suzanne) == 15744
+    s = max(suzanne, key=lambda s: s.n_triangles)
+    rng = np.random.default_rng(0)
+    (u0, u1), (v0, v1) = s.domain
+    U, V = rng.uniform(u0, u1, 20000), rng.uniform(v0, v1, 20000)
+    tri, b = s.locate(U, V)
+    ok = tri >= 0
+    assert 0.3 < ok.mean() < 1.0
+    rec = np.einsum("kc,kcj->kj", b[ok], s.uv[tri[ok]])
+    assert np.abs(rec - np.stack([U, V], 1)[ok]).max() < 1e-12
+    assert np.all(b[ok] >= -1e-9)
+    # points outside: no triangle contains them (brute force on a subset)
+    out = np.flatnonzero(~ok)[:200]
+    for i in out:
+        d = np.array([U[i], V[i]]) - s.uv[:, 0]
+        bb = np.einsum("ki,kij->kj", d, s._inv)
+        assert not np.any((bb[:, 0] >= 1e-9) & (bb[:, 1] >= 1e-9) & (bb.sum(1) <= 1 - 1e-9))
+
+
+def test_composition_is_exact_and_splits_at_triangle_edges(suzanne):
+    """Composed pieces lie on the piecewise-linear surface (<= 1e-9 of the model size) and
+    every interior split point lies on an edge of the piece's triangle."""
+    rng = np.random.default_rng(1)
+    size = suzanne[0].mesh.size
+    for s in suzanne:
+        for k in (1, 3):
+            C = _random_curves(s, 300, 0.004, rng, k)
+            curve, tr, X, ok = s.compose(C)
+            assert np.all(tr[:, 1] > tr[:, 0])
+            # the pieces of every curve tile [0, 1]
+            first = np.r_[True, curve[1:] != curve[:-1]]
+            last = np.r_[curve[1:] != curve[:-1], True]
+            assert np.all(tr[first, 0] == 0) and np.all(tr[last, 1] == 1)
+            assert np.all(tr[~first, 0] == tr[np.flatnonzero(~first) - 1, 1])
+            ss = rng.uniform(0, 1, (curve.size, 5))
+            for j in range(5):
+                P = _bez_eval(X, ss[:, j])
+                uv = _bez_eval(C[curve], tr[:, 0] + ss[:, j] * (tr[:, 1] - tr[:, 0]))
+                Y = s.evaluate(uv[:, 0], uv[:, 1])
+                g = ok & np.isfinite(Y).all(1)
+                assert g.mean() > 0.9
+                assert np.abs(P[g] - Y[g]).max() <= 1e-9 * size
+            # split points on an edge of the piece's triangle, sub-pieces inside it
+            _, _, _, tri = s.split_curves(C)
+            for end in (0, 1):
+                uv = _bez_eval(C[curve], tr[:, end])
+                inner = ok & ~(first if end == 0 else last)
+                d = uv[inner] - s.uv[tri[inner], 0]
+                b12 = np.einsum("ki,kij->kj", d, s._inv[tri[inner]])
+                bary = np.stack([1 - b12.sum(1), b12[:, 0], b12[:, 1]], 1)
+                assert np.all(np.abs(bary).min(1) <= 1e-9)
+                assert np.all(bary >= -1e-9)
+            uv = _bez_eval(C[curve], tr[:, 0] + 0.37 * (tr[:, 1] - tr[:, 0]))
+            d = uv[ok] - s.uv[tri[ok], 0]
+            b12 = np.einsum("ki,kij->kj", d, s._inv[tri[ok]])
+            assert np.all(b12 >= -1e-9) and np.all(b12.sum(1) <= 1 + 1e-9)
+
+
+def test_iso_intervals_exact_length():
+    m = plane_mesh(7, 5, size=(2.0, 1.5))
+    s = m.surfaces()[0]
+    it = s.iso_intervals(0, [0.3, 0.71])
+    assert np.all(it["tri"] >= 0)
+    L = np.bincount(it["line"], weights=it["length"])
+    assert np.allclose(L, 2.0, atol=1e-12)
+    it = s.iso_intervals(1, [0.5])
+    assert np.isclose(it["length"].sum(), 1.5, atol=1e-12)
+
+
+def _nurbs_plane():
+    P = np.array([[[-1.0, -0.75, 0], [-1.0, 0.75, 0]], [[1.0, -0.75, 0], [1.0, 0.75, 0]]])
+    return NurbsSurface(P, [0, 0, 1, 1], [0, 0, 1, 1], 1, 1, name="Plane")
+
+
+def test_planar_mesh_with_affine_uv_draws_like_the_nurbs_plane():
+    nurbs = [_nurbs_plane()]
+    mesh = plane_mesh(9, 7, size=(2.0, 1.5), name="Plane").surfaces()
+    cam = Camera.from_view(nurbs, (0.2, -0.5, 1.0))
+    kw = dict(lines=8, direction="u", orient="none", text="Shall I compare thee to a summer's day")
+    dn, sn = render_text(_scene(nurbs, camera=cam), **kw)
+    dm, sm = render_text(_scene(mesh, camera=cam), **kw)
+    assert sn["glyphs"] == sm["glyphs"] > 50 and sn["strokes"] == sm["strokes"]
+    gn, gm = dn.meta["text_glyphs"], dm.meta["text_glyphs"]
+    assert np.abs(gn["page"] - gm["page"]).max() < 1e-9
+    assert np.abs(gn["width"] - gm["width"]).max() < 1e-9
+    assert gn["chars"] == gm["chars"]
+    # the outlines: every stroke's flattened page points agree within the cubic tolerance
+    for a, b in zip(dn.strokes, dm.strokes):
+        pa, pb = a.flatten(24)[0], b.flatten(24)[0]
+        assert np.abs(pa.min(0) - pb.min(0)).max() < 0.02 and np.abs(pa.max(0) - pb.max(0)).max() < 0.02
+        A, B = pa[:-1], pa[1:]
+        d = B - A
+        t = np.clip(np.einsum("pij,ij->pi", pb[:, None] - A[None], d) / np.maximum((d * d).sum(1), 1e-300), 0, 1)
+        near = np.linalg.norm(pb[:, None] - (A[None] + t[..., None] * d[None]), axis=2).min(1)
+        assert near.max() < 0.02
+        assert a.closed == b.closed and abs(a.width - b.width) < 1e-9
+
+
+def _l_shaped_mesh():
+    """An L-shaped planar island (3 unit squares), UV = (x, y) / 2."""
+    P, T = [], []
+    for (x0, y0) in ((0, 0), (1, 0), (0, 1)):
+        base = len(P)
+        P += [(x0, y0, 0), (x0 + 1, y0, 0), (x0 + 1, y0 + 1, 0), (x0, y0 + 1, 0)]
+        T += [(base, base + 1, base + 2), (base, base + 2, base + 3)]
+    P = np.array(P, float)
+    T = np.array(T)
+    # weld the shared vertices so the three squares form one island
+    key, inv = np.unique(P, axis=0, return_inverse=True)
+    T = inv.ravel()[T]
+    return TriMesh(key, T, key[T][..., :2] / 2, None, name="L")
+
+
+def test_text_stays_inside_its_island():
+    S = _l_shaped_mesh().surfaces()
+    assert len(S) == 1
+    sc = _scene(S, view=(0.0, -0.3, 1.0))
+    d, st = render_text(sc, lines=10, direction="u", orient="none", points3d=True)
+    assert st["glyphs"] > 50
+    for s in d.strokes:
+        X = s.points3d
+        inside = ((X[:, 0] <= 1 + 1e-9) | (X[:, 1] <= 1 + 1e-9)) & np.all(X[:, :2] >= -1e-9, 1) \
+            & np.all(X[:, :2] <= 2 + 1e-9, 1)
+        assert inside.all()
+    # the glyph boxes leave the notch empty: no glyph centre in (1, 2) x (1, 2)
+    g = sc.camera.project(np.array([[1.5, 1.5, 0.0]]))[0]
+    dist = np.linalg.norm(d.meta["text_glyphs"]["page"] - g, axis=1)
+    assert dist.min() > 0.2 * st["page_line_height_mm"] * 2
+
+
+def _splat(drawing, shape, px):
+    ink = np.zeros(shape)
+    for s in drawing.strokes:
+        P = s.flatten()[0]
+        seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
+        n = np.maximum(np.ceil(seg / (0.2 * px)), 1).astype(int)
+        t = np.concatenate([np.linspace(0, 1, m, endpoint=False) for m in n])
+        i = np.repeat(np.arange(len(seg)), n)
+        Q = P[i] + (P[i + 1] - P[i]) * t[:, None]
+        c = np.clip((Q[:, 0] / px).astype(int), 0, shape[1] - 1)
+        r = np.clip((Q[:, 1] / px).astype(int), 0, shape[0] - 1)
+        np.add.at(ink, (r, c), np.repeat(seg / n, n) * s.width / px ** 2)
+    return ink
+
+
+def _blur(img, sigma_px):
+    H, W = img.shape
+    fy, fx = np.fft.fftfreq(H)[:, None], np.fft.fftfreq(W)[None, :]
+    g = np.exp(-2 * (np.pi * sigma_px) ** 2 * (fx ** 2 + fy ** 2))
+    return np.real(np.fft.ifft2(np.fft.fft2(img) * g))
+
+
+def test_text_ink_density_follows_tone_on_a_lit_uv_sphere_mesh():
+    S = uv_sphere_mesh(64, 32).surfaces()
+    sc = _scene(S, view=(0, -1, 0.3), light=(-1, -0.6, 0.8), ortho=True)
+    d, st = render_text(sc, lines=16, min_width=0.05, max_width=1.6)
+    g = d.meta["text_glyphs"]
+    px = 0.5
+    w, h = sc.camera.page_size
+    ink = _splat(d, (int(h / px), int(w / px)), px)
+    b = _blur(ink, 0.6 * st["page_line_height_mm"] / px)
+    c = np.clip((g["page"][:, 0] / px).astype(int), 0, ink.shape[1] - 1)
+    r = np.clip((g["page"][:, 1] / px).astype(int), 0, ink.shape[0] - 1)
+    inner = np.hypot(*(g["page"] - np.median(g["page"], 0)).T)
+    sel = inner < np.quantile(inner, 0.7)
+    rho = np.corrcoef(g["ink"][sel], b[r, c][sel])[0, 1]
+    assert rho >= 0.85, rho
+
+
+def test_bad_meshes_give_one_clear_error():
+    P = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], float)
+    T = np.array([[0, 1, 2], [1, 3, 2]])
+    uv = P[T][..., :2]
+    with pytest.raises(GeometryError, match="no faces"):
+        TriMesh(P, np.zeros((0, 3), int), np.zeros((0, 3, 2)))
+    bad = P.copy()
+    bad[1, 0] = np.nan
+    with pytest.raises(GeometryError, match="NaN or infinite"):
+        TriMesh(bad, T, uv)
+    with pytest.raises(GeometryError, match="one point"):
+        TriMesh(P, T, np.zeros((2, 3, 2)))
+    with pytest.raises(GeometryError, match="no UV map"):
+        TriMesh(P, T, None)
+    with pytest.raises(GeometryError, match="limit"):
+        TriMesh(P, T, uv, max_triangles=1)
+    # zero-area and zero-UV-area triangles are dropped and counted
+    T2 = np.array([[0, 1, 2], [1, 3, 2], [0, 1, 1], [0, 3, 1]])
+    uv2 = P[T2][..., :2]
+    uv2[3] = [[0, 0], [0.5, 0.5], [1, 1]]
+    m = TriMesh(P, T2, uv2)
+    assert m.n_triangles == 2 and m.dropped == {"zero_area": 1, "zero_uv_area": 1}
+    with pytest.raises(GeometryError, match="zero area"):
+        TriMesh(P, T2[2:3], uv2[2:3])
+
+
+def test_mirrored_overlapping_islands_are_drawn_apart():
+    """Two halves of a plane whose UVs lie on top of each other (mirrored): two islands, each
+    with its own point location; text lands on both halves."""
+    P = np.array([[-1, 0, 0], [0, 0, 0], [0, 1, 0], [-1, 1, 0], [1, 0, 0], [1, 1, 0]], float)
+    T = np.array([[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]])
+    uv = np.array([[[0, 0], [1, 0], [1, 1]], [[0, 0], [1, 1], [0, 1]],
+                   [[1, 0], [0, 0], [0, 1]], [[1, 0], [0, 1], [1, 1]]], float)
+    S = TriMesh(P, T, uv, name="mirror").surfaces()
+    assert len(S) == 2
+    sc = _scene(S, view=(0, -0.2, 1))
+    d, st = render_text(sc, lines=8, points3d=True)
+    xs = np.concatenate([s.points3d[:, 0] for s in d.strokes])
+    assert (xs < -0.1).sum() > 100 and (xs > 0.1).sum() > 100
+    assert {s.source for s in d.strokes} == {"mirror[0]", "mirror[1]"}
