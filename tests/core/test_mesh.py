@@ -241,3 +241,79 @@ def test_mirrored_overlapping_islands_are_drawn_apart():
     xs = np.concatenate([s.points3d[:, 0] for s in d.strokes])
     assert (xs < -0.1).sum() > 100 and (xs > 0.1).sum() > 100
     assert {s.source for s in d.strokes} == {"mirror[0]", "mirror[1]"}
+
+
+# ----------------------------------------------------------------------------- hatching
+def _hatch_ink_vs_tone(mode="density"):
+    from textart_addon.core.styles.hatch.render import render_hatch, delta_function
+    S = uv_sphere_mesh(64, 32).surfaces()
+    sc = _scene(S, view=(0, -1, 0.3), light=(-1, -0.6, 0.8), ortho=True)
+    d, st = render_hatch(sc, density=0.005, floor=0.15, line_width=0.3, mode=mode)
+    px = 1.0
+    w, h = sc.camera.page_size
+    shape = (int(h / px), int(w / px))
+    ink = np.zeros(shape)
+    for s in d.strokes:
+        P = s.page
+        seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
+        n = np.maximum(np.ceil(seg / (0.2 * px)), 1).astype(int)
+        t = np.concatenate([np.linspace(0, 1, m, endpoint=False) for m in n])
+        i = np.repeat(np.arange(len(seg)), n)
+        Q = P[i] + (P[i + 1] - P[i]) * t[:, None]
+        wv = s.node_widths()
+        c = np.clip((Q[:, 0] / px).astype(int), 0, shape[1] - 1)
+        r = np.clip((Q[:, 1] / px).astype(int), 0, shape[0] - 1)
+        np.add.at(ink, (r, c), np.repeat(seg / n, n) * np.repeat(0.5 * (wv[:-1] + wv[1:]), n) / px ** 2)
+    # requested tone on dense samples of the visible hemisphere
+    s = S[0]
+    rng = np.random.default_rng(0)
+    b = rng.dirichlet((1, 1, 1), (s.n_triangles, 160))
+    P = np.einsum("tkc,tcj->tkj", b, s.corners).reshape(-1, 3)
+    N = np.einsum("tkc,tcj->tkj", b, s.corner_normals).reshape(-1, 3)
+    N /= np.linalg.norm(N, axis=1, keepdims=True)
+    front = (N * sc.camera.view_dirs(P)).sum(1) > 0
+    _, tone_fn = delta_function(sc, "cosine", False, {"floor": 0.15})
+    tone = np.maximum(tone_fn(P[front], N[front], None), 0.15)
+    q = sc.camera.project(P[front])
+    c = np.clip((q[:, 0] / px).astype(int), 0, shape[1] - 1)
+    r = np.clip((q[:, 1] / px).astype(int), 0, shape[0] - 1)
+    acc, cnt = np.zeros(shape), np.zeros(shape)
+    np.add.at(acc, (r, c), tone)
+    np.add.at(cnt, (r, c), 1)
+    mask = (cnt > 0).astype(float)
+    target = np.where(cnt > 0, acc / np.maximum(cnt, 1), 0)
+    sig = 5.0 / px
+    bm = _blur(mask, sig)
+    inner = bm > 0.999
+    bi = _blur(ink * mask, sig) / np.maximum(bm, 1e-9)
+    bt = _blur(target * mask, sig) / np.maximum(bm, 1e-9)
+    return np.corrcoef(bi[inner], bt[inner])[0, 1], st
+
+
+def test_hatch_ink_density_follows_tone_on_a_lit_uv_sphere_mesh():
+    rho, st = _hatch_ink_vs_tone()
+    assert st["curves"] > 100
+    assert rho >= 0.85, rho
+
+
+def test_hatch_lines_stay_on_their_island_and_are_exact():
+    """Every hatch vertex is the page image of a point on the L-shaped island (no line in its
+    notch); with cross-hatching both directions are drawn."""
+    from textart_addon.core.styles.hatch.render import render_hatch
+    S = _l_shaped_mesh().surfaces()
+    sc = _scene(S, view=(0.0, -0.3, 1.0))
+    d, st = render_hatch(sc, density=0.004, direction="uv", visibility=False)
+    assert st["curves"] > 50
+    P = np.concatenate([s.page for s in d.strokes])
+    # back to the plane z = 0: intersect the viewing rays with it
+    cam = sc.camera
+    Pm = cam.page_matrix
+    # solve Pm @ (x, y, 0, 1) ~ (px, py, 1) for x, y
+    A = np.stack([Pm[0, :2][None] - P[:, :1] * Pm[2, :2][None],
+                  Pm[1, :2][None] - P[:, 1:] * Pm[2, :2][None]], 1)                 # (n, 2, 2)
+    rhs = np.stack([P[:, 0] * Pm[2, 3] - Pm[0, 3], P[:, 1] * Pm[2, 3] - Pm[1, 3]], 1)
+    xy = np.linalg.solve(A, rhs[..., None])[..., 0]
+    assert np.all(xy >= -1e-6) and np.all(xy <= 2 + 1e-6)
+    assert not np.any((xy[:, 0] > 1 + 1e-6) & (xy[:, 1] > 1 + 1e-6))
+    ext = np.array([np.ptp(s.page, axis=0) for s in d.strokes])
+    assert (ext[:, 0] > 3 * ext[:, 1]).sum() > 10 and (ext[:, 1] > 3 * ext[:, 0]).sum() > 10

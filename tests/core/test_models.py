@@ -11,6 +11,7 @@ from textart_addon.core.models import constructors as C
 from textart_addon.core.models.constructors import Curve, _elevate, _insert
 
 ALL = ["cones", "glass", "pawn", "sphere", "table", "teapot", "torus"]
+MESHES = ["suzanne", "uvsphere"]          # triangle meshes with a UV map (tests/core/test_mesh.py)
 
 
 def grid(s, n=41, margin=0.0):
@@ -22,7 +23,7 @@ def grid(s, n=41, margin=0.0):
 
 # ------------------------------------------------------------------------ load / names
 def test_names_and_unknown_model():
-    assert models.names() == ALL
+    assert models.names() == sorted(ALL + MESHES)
     with pytest.raises(InputError) as e:
         models.load("kettle")
     msg = str(e.value)

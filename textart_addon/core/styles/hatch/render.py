@@ -728,6 +728,13 @@ def render_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=
 
     stats: ``strokes``, ``curves`` (distinct drawn isocurves), ``pieces`` (partial-curve pieces
     before visibility), ``levels``, ``pairs``, ``seconds`` per stage."""
+    if any(getattr(s, "kind", "nurbs") == "mesh" for s in scene.surfaces):
+        from .mesh_hatch import render_mesh_hatch          # UV islands of triangle meshes
+        if not all(getattr(s, "kind", "nurbs") == "mesh" for s in scene.surfaces):
+            raise InputError("hatching a scene that mixes NURBS surfaces and meshes is not "
+                             "supported yet; draw them apart")
+        return render_mesh_hatch(scene, density=density, shader=shader, negative=negative,
+                                 seed=seed, depth_map=depth_map, progress=progress, **options)
     t_all = time.perf_counter()
     sec = {}
     t0 = time.perf_counter()
