@@ -259,8 +259,26 @@ def surfaces_from_object(obj, depsgraph=None, report=None, world=True):
 
 def surfaces_from_objects(objects, depsgraph=None, report=None):
     """``(surfaces, names, sources)`` for every SURFACE object in ``objects``; others reported."""
+    from .mesh import needs_mesh_path, surfaces_from_mesh_object    # issue 10: meshes (mesh.py)
     surfaces, names, sources = [], [], []
+    # the styles draw one surface kind per scene: with plain NURBS surfaces present, meshes are
+    # reported and skipped (and SURFACE objects keep the exact NURBS path), as before issue 10
+    plain = any(o.type == 'SURFACE' and not needs_mesh_path(o) for o in objects)
     for obj in objects:
+        if plain and obj.type == 'MESH':
+            _report(report, obj.name, "skipped: a MESH object in a scene with NURBS surfaces "
+                                      "(meshes and NURBS surfaces are not drawn together yet)")
+            continue
+        if not plain and needs_mesh_path(obj):     # MESH objects, SURFACE objects with modifiers
+            try:
+                got = surfaces_from_mesh_object(obj, depsgraph)
+            except (InputError, GeometryError) as err:
+                _report(report, obj.name, f"skipped: {err}")
+                continue
+            surfaces += got
+            names += [s.name for s in got]
+            sources += [obj.name] * len(got)
+            continue
         if obj.type != 'SURFACE':
             _report(report, obj.name, f"skipped: a {obj.type} object, not a NURBS surface")
             continue
@@ -410,7 +428,7 @@ def scene_from_context(context=None, objects=None, light_obj=None, view=None, li
     depsgraph = context.evaluated_depsgraph_get()
     view_layer = getattr(context, "view_layer", None)
     if objects is None:
-        objects = [o for o in bscene.objects if o.type == 'SURFACE' and _visible(o, view_layer)]
+        objects = [o for o in bscene.objects if o.type in ('SURFACE', 'MESH') and _visible(o, view_layer)]
     skipped = []                         # broken splines (NaN points, Blender's empty cases)
     surfaces, names, sources = surfaces_from_objects(objects, depsgraph, report=skipped)
     for name, reason in skipped:
@@ -476,7 +494,7 @@ def check_drawable(bscene, view=None, view_layer=None):
     """Raise a clear error when the CLI cannot draw this scene: no visible SURFACE object
     (the message lists the object types found) or no camera and no ``view``."""
     objs = [o for o in bscene.objects if _visible(o, view_layer)]
-    if not any(o.type == 'SURFACE' for o in objs):
+    if not any(o.type in ('SURFACE', 'MESH') for o in objs):
         from collections import Counter
         c = Counter(o.type for o in objs)
         found = ", ".join(f"{n} {t}" for t, n in sorted(c.items())) or "no visible objects"

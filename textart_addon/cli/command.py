@@ -94,6 +94,11 @@ def build_parser():
     src = ap.add_argument_group("scene")
     src.add_argument("--model", help="built-in model: teapot, sphere, torus, pawn, glass, cones, table")
     src.add_argument("--blend", metavar="FILE", help="a .blend file (needs bpy); every visible SURFACE object")
+    src.add_argument("--mesh", metavar="FILE",
+                     help="a mesh file (OBJ, PLY, STL, glTF/GLB, FBX, USD; needs bpy): drawn on its UV islands")
+    src.add_argument("--uv-map", metavar="NAME", help="meshes: the UV map to use (default: the active one)")
+    src.add_argument("--uv-projection", choices=("smart", "cube", "sphere", "cylinder"),
+                     help="meshes without a UV map: unwrap a temporary copy with Blender's projection")
     src.add_argument("--frames", metavar="RANGE",
                      help="with a Blender scene: render frames (5, 1-24, 1-10:2); '####' in output paths = frame")
     src.add_argument("--save", metavar="OUT.blend",
@@ -173,8 +178,8 @@ def run(args, in_blender=False):
     """Execute parsed CLI args; returns the stats dict.  Raises TextArtError on bad input."""
     t_start = time.perf_counter()
     secs = {}
-    if args.model and args.blend:
-        raise InputError("give either --model or --blend, not both.")
+    if sum(bool(x) for x in (args.model, args.blend, getattr(args, "mesh", None))) > 1:
+        raise InputError("give only one of --model, --blend and --mesh.")
     blend_mode = bool(args.blend) or (in_blender and not args.model)
     if (args.frames or args.save) and not blend_mode:
         flag = "--frames" if args.frames else "--save"
@@ -225,8 +230,19 @@ def run(args, in_blender=False):
         with quiet_stdout():               # Blender's C code logs to fd 1
             return _run_blend(args, style, text, options, frames, t_start)
     t = time.perf_counter()
-    scene = build_scene(model=args.model, view=args.view, light=args.light, ortho=args.ortho,
-                        page=args.page, width=args.width, height=args.height, margin_mm=args.margin)
+    surfaces = None
+    if getattr(args, "mesh", None):             # Blender's importers (bpy), then the core
+        from ..core.geometry.mesh_options import MeshOptions
+        mo = MeshOptions(uv_map=args.uv_map, projection=args.uv_projection)
+        try:
+            from ..blender.mesh import load_mesh_file
+            import bpy  # noqa: F401
+        except ImportError:
+            raise InputError("--mesh needs the bpy module (pip install bpy).") from None
+        surfaces = load_mesh_file(args.mesh, projection=mo.projection, uv_map=mo.uv_map)
+    scene = build_scene(model=args.model, surfaces=surfaces, view=args.view, light=args.light,
+                        ortho=args.ortho, page=args.page, width=args.width, height=args.height,
+                        margin_mm=args.margin)
     scene = _zoomed(scene, args)
     secs["scene"] = time.perf_counter() - t
     depth_map = None
@@ -251,7 +267,7 @@ def run(args, in_blender=False):
         secs["outline"] = time.perf_counter() - t
     stats = {k: v for k, v in st.items() if k != "seconds"}
     stats.setdefault("strokes", len(drawing))
-    stats.update(style=style, model=args.model or args.blend or "<blender scene>", visibility="zbuffer",
+    stats.update(style=style, model=args.model or getattr(args, "mesh", None) or args.blend or "<blender scene>", visibility="zbuffer",
                  page_mm=list(drawing.page_size), outputs=[p for p in (args.svg, args.ps, args.png) if p])
     temps = []                  # every output, the stats included, committed all or none
     try:

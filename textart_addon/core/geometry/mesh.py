@@ -543,10 +543,11 @@ _B2P = {}
 def _bernstein_roots(f):
     """Real roots in [0, 1] of polynomials in Bernstein form ``f (K, k+1)`` (k <= 3).
 
-    Power coefficients by the exact basis change; the effective degree of each polynomial is
-    its largest non-negligible coefficient; cubics by the eigenvalues of their stacked companion
-    matrices (vectorised), quadratics and lines in closed form; two Newton steps polish every
-    root. Returns ``(roots (R,), owner (R,))``."""
+    Robust for every degree drop: the power form's derivative (a quadratic) is solved in closed
+    form (stable formula) to cut [0, 1] into at most three monotone intervals; every interval
+    whose end values differ in sign holds exactly one root, found by 52 vectorised bisections
+    (to the last bit). A root where f only touches zero without a sign change is not a crossing.
+    Returns ``(roots (R,), owner (R,))``."""
     K, k1 = f.shape
     k = k1 - 1
     if k not in _B2P:
@@ -557,48 +558,42 @@ def _bernstein_roots(f):
                 M[i, j] = comb(k, i) * comb(k - i, j - i) * (-1) ** (j - i)
         _B2P[k] = M
     a = f @ _B2P[k]                      # (K, k+1): a0 + a1 t + ...
-    scale = np.maximum(np.abs(f).max(1), 1e-300)
-    sig = np.abs(a) > 1e-13 * scale[:, None]
-    deg = np.where(sig.any(1), k1 - 1 - np.argmax(sig[:, ::-1], axis=1), 0)
-    rs, os = [], []
-    if k >= 3:
-        m = np.flatnonzero(deg == 3)
-        if m.size:
-            r3, o3 = _cubic_real_roots(a[m] / a[m, 3:4])
-            rs.append(r3)
-            os.append(m[o3])
-    m = np.flatnonzero(deg == 2)
-    if m.size:
-        A, B, Cc = a[m, 2], a[m, 1], a[m, 0]
-        disc = B * B - 4 * A * Cc
-        okd = disc >= -1e-14 * (B * B + np.abs(4 * A * Cc))
-        sq = np.sqrt(np.maximum(disc, 0.0))
-        q = -0.5 * (B + np.where(B >= 0, sq, -sq))
-        r1 = np.where(q != 0, q / A, 0.0)
-        r2 = np.where(q != 0, Cc / np.where(q != 0, q, 1.0), 0.0)
-        rs += [r1[okd], r2[okd]]
-        os += [m[okd], m[okd]]
-    m = np.flatnonzero(deg == 1)
-    if m.size:
-        rs.append(-a[m, 0] / a[m, 1])
-        os.append(m)
-    if not rs:
+    a = np.concatenate([a, np.zeros((K, 4 - k1))], 1) if k1 < 4 else a
+    # critical points: a1 + 2 a2 t + 3 a3 t^2 = 0
+    A, B, C = 3 * a[:, 3], 2 * a[:, 2], a[:, 1]
+    scale = np.abs(A) + np.abs(B) + np.abs(C) + 1e-300
+    quad = np.abs(A) > 1e-14 * scale
+    disc = B * B - 4 * A * C
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    q = -0.5 * (B + np.where(B >= 0, sq, -sq))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c1 = np.where(quad, q / np.where(quad, A, 1.0), np.where(np.abs(B) > 0, -C / np.where(B != 0, B, 1.0), 2.0))
+        c2 = np.where(quad & (q != 0), C / np.where(q != 0, q, 1.0), 2.0)
+    c1 = np.where(quad & (disc < 0), 2.0, c1)
+    c2 = np.where(quad & (disc < 0), 2.0, c2)
+    cuts = np.sort(np.clip(np.stack([c1, c2], 1), 0.0, 1.0), axis=1)
+    edges = np.concatenate([np.zeros((K, 1)), cuts, np.ones((K, 1))], 1)     # (K, 4)
+    lo, hi = edges[:, :-1], edges[:, 1:]                                     # (K, 3)
+    aa = a[:, None, :]
+    flo = ((aa[..., 3] * lo + aa[..., 2]) * lo + aa[..., 1]) * lo + aa[..., 0]
+    fhi = ((aa[..., 3] * hi + aa[..., 2]) * hi + aa[..., 1]) * hi + aa[..., 0]
+    has = (hi > lo) & (((flo <= 0) & (fhi >= 0)) | ((flo >= 0) & (fhi <= 0))) & ~((flo == 0) & (fhi == 0))
+    kk, jj = np.nonzero(has)
+    if kk.size == 0:
         return np.zeros(0), np.zeros(0, np.int64)
-    r = np.concatenate(rs)
-    o = np.concatenate(os).astype(np.int64)
-    win = (r > -1e-6) & (r < 1 + 1e-6)
-    r, o = r[win], o[win]
-    for _ in range(2):                                          # Newton polish on the power form
-        p = np.zeros_like(r)
-        dp = np.zeros_like(r)
-        for j in range(k, -1, -1):
-            dp = dp * r + p
-            p = p * r + a[o, j]
-        step = np.where(np.abs(dp) > 1e-300, p / np.where(dp != 0, dp, 1.0), 0.0)
-        rn = r - step
-        r = np.where(np.abs(step) < 1e-3, rn, r)
-    win = (r >= 0.0) & (r <= 1.0)
-    return r[win], o[win]
+    x0, x1 = lo[kk, jj], hi[kk, jj]
+    f0 = flo[kk, jj]
+    ak = a[kk]
+    exact0 = f0 == 0
+    for _ in range(52):
+        m = 0.5 * (x0 + x1)
+        fm = ((ak[:, 3] * m + ak[:, 2]) * m + ak[:, 1]) * m + ak[:, 0]
+        left = (fm == 0) | ((fm > 0) != (f0 > 0))
+        x1 = np.where(left, m, x1)
+        x0 = np.where(left, x0, m)
+        f0 = np.where(left, f0, fm)
+    r = np.where(exact0, lo[kk, jj], 0.5 * (x0 + x1))
+    return r, kk
 
 
 def _cubic_real_roots(c):

@@ -1,0 +1,96 @@
+"""Blender MESH objects (and modified NURBS surfaces) drawn through their evaluated mesh and UV
+map (blender/mesh.py, issue 10): results lie on the evaluated mesh, the source is unchanged."""
+import numpy as np
+import pytest
+
+
+def _add_camera_light(bpy):
+    bpy.ops.object.camera_add(location=(1.5, -6.0, 2.0), rotation=(np.radians(75), 0, np.radians(14)))
+    bpy.context.scene.camera = bpy.context.active_object
+    bpy.ops.object.light_add(type='SUN', location=(3, -3, 5))
+
+
+def _on_mesh_distance(bpy, obj, points):
+    """Distance of world points to the evaluated mesh, triangulated as Blender draws it (its
+    loop triangles; BVHTree.FromObject may split non-planar quads along the other diagonal)."""
+    from mathutils.bvhtree import BVHTree
+    dg = bpy.context.evaluated_depsgraph_get()
+    ev = obj.evaluated_get(dg)
+    me = ev.to_mesh()
+    me.calc_loop_triangles()
+    M = np.array(obj.matrix_world)
+    co = np.empty(len(me.vertices) * 3)
+    me.vertices.foreach_get("co", co)
+    co = co.reshape(-1, 3) @ M[:3, :3].T + M[:3, 3]
+    tris = [tuple(t.vertices) for t in me.loop_triangles]
+    ev.to_mesh_clear()
+    bvh = BVHTree.FromPolygons([tuple(c) for c in co], tris)
+    return np.array([bvh.find_nearest(tuple(p))[3] for p in points])
+
+
+def _snapshot(obj):
+    me = obj.data
+    co = np.empty(len(me.vertices) * 3)
+    me.vertices.foreach_get("co", co)
+    return len(me.vertices), co, [l.name for l in me.uv_layers]
+
+
+@pytest.mark.parametrize("what", ["suzanne", "uvsphere", "bent_plane"])
+def test_text_lies_on_the_evaluated_mesh(blank, bpy_mod, what):
+    bpy = bpy_mod
+    from textart_addon.blender import convert
+    from textart_addon.core.styles.text.render import render_text
+    if what == "suzanne":
+        bpy.ops.mesh.primitive_monkey_add(size=2.0)
+        o = bpy.context.active_object
+        m = o.modifiers.new("sub", "SUBSURF")
+        m.levels = m.render_levels = 2
+    elif what == "uvsphere":
+        bpy.ops.mesh.primitive_uv_sphere_add(radius=1.0)
+        o = bpy.context.active_object
+    else:
+        bpy.ops.mesh.primitive_grid_add(x_subdivisions=40, y_subdivisions=10, size=2.0)
+        o = bpy.context.active_object
+        o.scale = (2.0, 0.6, 1.0)
+        m = o.modifiers.new("bend", "SIMPLE_DEFORM")
+        m.deform_method = 'BEND'
+        m.angle = np.radians(120)
+        m.deform_axis = 'Z'
+    bpy.ops.object.shade_smooth()
+    _add_camera_light(bpy)
+    before = _snapshot(o)
+    scene, sources = convert.scene_from_context(bpy.context)
+    assert all(getattr(s, "kind", None) == "mesh" for s in scene.surfaces)
+    if what == "suzanne":
+        assert sum(s.n_triangles for s in scene.surfaces) == 15744
+    d, st = render_text(scene, lines=20, points3d=True)
+    assert st["glyphs"] > 50
+    P = np.concatenate([s.points3d[::3] for s in d.strokes])      # on-curve nodes
+    size = float(np.linalg.norm(np.ptp(np.concatenate([s.corners.reshape(-1, 3) for s in scene.surfaces]), axis=0)))
+    pick = P[np.linspace(0, len(P) - 1, min(len(P), 3000)).astype(int)]
+    dist = _on_mesh_distance(bpy, o, pick)
+    assert dist.max() <= 1e-6 * size, dist.max() / size
+    after = _snapshot(o)
+    assert after[0] == before[0] and np.array_equal(after[1], before[1]) and after[2] == before[2]
+
+
+def test_mesh_without_uv_map_is_reported_or_projected(blank, bpy_mod):
+    bpy = bpy_mod
+    from textart_addon.blender.mesh import trimesh_from_object
+    from textart_addon.core.errors import InputError
+    import bmesh
+    bm = bmesh.new()
+    bmesh.ops.create_icosphere(bm, subdivisions=3, radius=1.0)
+    me = bpy.data.meshes.new("ico")
+    bm.to_mesh(me)
+    bm.free()
+    o = bpy.data.objects.new("ico", me)
+    bpy.context.scene.collection.objects.link(o)
+    assert len(me.uv_layers) == 0
+    before = _snapshot(o)
+    with pytest.raises(InputError, match="no UV map"):
+        trimesh_from_object(o)
+    m = trimesh_from_object(o, projection="smart")
+    assert m.n_triangles == len(me.polygons) > 100
+    assert _snapshot(o)[2] == [] and len(bpy.data.objects) == 1
+    assert np.array_equal(_snapshot(o)[1], before[1])
