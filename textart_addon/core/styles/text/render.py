@@ -716,7 +716,8 @@ def _mesh_layout(surfaces, fnt, text, lines, line_height, camera, depth_map, opt
 
 
 _SHADING_FIELDS = ("ambient", "diffuse", "specular", "shininess", "bias", "gamma",
-                   "distance_ref", "two_sided", "ambient_color", "diffuse_color", "specular_color")
+                   "distance_ref", "two_sided", "ambient_color", "diffuse_color", "specular_color",
+                   "shadows")
 
 
 def _corners_visible(lay, surfaces, fnt, depth_map, push=None):
