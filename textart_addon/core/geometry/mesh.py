@@ -129,6 +129,30 @@ class TriMesh:
         nm = [self.name] if len(out) == 1 else [f"{self.name}[{k}]" for k in range(len(out))]
         return [MeshSurface(self, tri, nm[k], self.name) for k, tri in enumerate(out)]
 
+    def subdivided(self, times=1):
+        """Flat midpoint subdivision (each triangle into 4, ``times`` times): the same
+        piecewise-linear surface with 4^times as many triangles (UVs and corner normals
+        interpolated linearly; for benchmarks and tests of large meshes)."""
+        P, T, UV, N = self.positions, self.triangles, self.uvs, self.normals
+        for _ in range(int(times)):
+            nT = len(T)
+            e = np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1)
+            key, inv = np.unique(e, axis=0, return_inverse=True)
+            inv = inv.ravel()
+            mid = len(P) + inv.reshape(3, nT).T                         # (T, 3): edges 01, 12, 20
+            P = np.concatenate([P, 0.5 * (P[key[:, 0]] + P[key[:, 1]])])
+            a, b, c = T[:, 0], T[:, 1], T[:, 2]
+            m01, m12, m20 = mid[:, 0], mid[:, 1], mid[:, 2]
+            T = np.concatenate([np.stack(x, 1) for x in ((a, m01, m20), (m01, b, m12),
+                                                         (m20, m12, c), (m01, m12, m20))])
+            def split(A):
+                a_, b_, c_ = A[:, 0], A[:, 1], A[:, 2]
+                ab, bc, ca = 0.5 * (a_ + b_), 0.5 * (b_ + c_), 0.5 * (c_ + a_)
+                return np.concatenate([np.stack(x, 1) for x in ((a_, ab, ca), (ab, b_, bc),
+                                                                (ca, bc, c_), (ab, bc, ca))])
+            UV, N = split(UV), split(N)
+        return TriMesh(P, T, UV, N, name=self.name)
+
     def transformed(self, matrix):
         """A copy with the 4x4 affine ``matrix`` applied (normals by the inverse transpose)."""
         M = np.asarray(matrix, dtype=float)
@@ -268,7 +292,7 @@ class MeshSurface:
         if self._grid is None:
             n = self.n_triangles
             ext = np.maximum(self._hi - self._lo, 1e-12 * max(self._uvsize, 1e-300))
-            cell = float(np.sqrt(ext[0] * ext[1] / max(n / 2.0, 1.0)))
+            cell = float(np.sqrt(ext[0] * ext[1] / max(2.0 * n, 1.0)))
             cell = max(cell, float(ext.max()) / 2048)
             G = np.maximum(1, np.ceil(ext / cell).astype(np.int64))
             tlo, thi = self.uv.min(1), self.uv.max(1)
@@ -309,31 +333,36 @@ class MeshSurface:
         bary = np.zeros((N, 3))
         if N == 0:
             return tri, bary
+        g_lo, cell, G, start, tris = self._index()
         fin = np.isfinite(uv).all(1)
-        uvf = np.where(fin[:, None], uv, self._lo - 1.0)
-        inside_box = np.all((uvf >= self._lo - eps * self._uvsize) & (uvf <= self._hi + eps * self._uvsize), 1)
+        pad = eps * self._uvsize
+        inside_box = fin & np.all((uv >= self._lo - pad) & (uv <= self._hi + pad), 1)
         pid = np.flatnonzero(inside_box)
         if pid.size == 0:
             return tri, bary
-        p = uvf[pid]
-        own, cand = self._cells_of(p, p)
-        d = p[own] - self.uv[cand, 0]
-        b12 = np.einsum("ki,kij->kj", d, self._inv[cand])
-        b0 = 1.0 - b12.sum(1)
-        tol = -eps
-        hit = (b12[:, 0] >= tol) & (b12[:, 1] >= tol) & (b0 >= tol)
-        if hit.any():
-            h = np.flatnonzero(hit)
-            first = np.full(pid.size, -1, dtype=np.int64)
-            # keep the first candidate (h ascending) per point
+        p = uv[pid]
+        c = np.clip(((p - g_lo) / cell).astype(np.int64), 0, G - 1)
+        cid = c[:, 1] * G[0] + c[:, 0]
+        s0 = start[cid]
+        cnt = start[cid + 1] - s0
+        own = np.repeat(np.arange(pid.size), cnt)
+        cand = tris[np.repeat(s0 - np.cumsum(cnt) + cnt, cnt) + np.arange(own.size)]
+        o0 = self.uv[cand, 0]
+        dx = p[own, 0] - o0[:, 0]
+        dy = p[own, 1] - o0[:, 1]
+        I = self._inv[cand]
+        b1 = dx * I[:, 0, 0] + dy * I[:, 1, 0]
+        b2 = dx * I[:, 0, 1] + dy * I[:, 1, 1]
+        b0 = 1.0 - b1 - b2
+        hit = (b1 >= -eps) & (b2 >= -eps) & (b0 >= -eps)
+        h = np.flatnonzero(hit)
+        if h.size:
             ow = own[h]
-            uniq, at = np.unique(ow[::-1], return_index=True)
-            pick = h[::-1][at]
-            first[uniq] = pick
-            ok = first >= 0
-            sel = first[ok]
-            tri[pid[ok]] = cand[sel]
-            bary[pid[ok]] = np.stack([b0[sel], b12[sel, 0], b12[sel, 1]], 1)
+            first = np.ones(h.size, bool)
+            first[1:] = ow[1:] != ow[:-1]
+            h, ow = h[first], ow[first]
+            tri[pid[ow]] = cand[h]
+            bary[pid[ow]] = np.stack([b0[h], b1[h], b2[h]], 1)
         return tri, bary
 
     def inside(self, u, v):
@@ -453,6 +482,31 @@ class MeshSurface:
         ``[t0, t1]`` of curve ``curve`` lies in triangle ``tri`` (-1: outside the island)."""
         C = np.asarray(ctrl, dtype=float)
         N, k1 = C.shape[:2]
+        # fast path: a curve whose control points all lie in one triangle lies in it (convex
+        # hull property): one piece, no intersection needed
+        t_first, _ = self.locate(C[:, 0, 0], C[:, 0, 1], eps=0.0)
+        whole = t_first >= 0
+        tf = np.where(whole, t_first, 0)
+        d = C - self.uv[tf, 0][:, None]
+        b12 = np.einsum("nki,nij->nkj", d, self._inv[tf])
+        whole &= np.all(np.all(b12 >= 0, axis=2) & (b12.sum(2) <= 1), axis=1)
+        if whole.all():
+            return np.arange(N), np.zeros(N), np.ones(N), t_first
+        rest = np.flatnonzero(~whole)
+        if rest.size < N:
+            cr, a0, a1, tr = self._split_general(C[rest], eps)
+            w = np.flatnonzero(whole)
+            curve = np.concatenate([w, rest[cr]])
+            t0 = np.concatenate([np.zeros(w.size), a0])
+            t1 = np.concatenate([np.ones(w.size), a1])
+            tri = np.concatenate([t_first[w], tr])
+            o = np.lexsort((t0, curve))
+            return curve[o], t0[o], t1[o], tri[o]
+        return self._split_general(C, eps)
+
+    def _split_general(self, C, eps):
+        """:meth:`split_curves` by candidate triangles and exact edge intersections."""
+        N, k1 = C.shape[:2]
         lo, hi = C.min(1), C.max(1)
         own, cand = self._cells_of(lo, hi)
         if own.size:
@@ -518,7 +572,10 @@ class MeshSurface:
         NaN points."""
         C = np.asarray(ctrl, dtype=float)
         curve, t0, t1, tri = self.split_curves(C)
-        seg = bz.segment(C[curve], t0, t1) if curve.size else np.zeros((0,) + C.shape[1:])
+        seg = C[curve]                                   # whole curves (t0 = 0, t1 = 1) as they are
+        part = np.flatnonzero((t0 > 0) | (t1 < 1))
+        if part.size:
+            seg[part] = bz.segment(seg[part], t0[part], t1[part])
         pts = np.full(seg.shape[:2] + (3,), np.nan)
         ok = tri >= 0
         if ok.any():
@@ -585,14 +642,38 @@ def _bernstein_roots(f):
     f0 = flo[kk, jj]
     ak = a[kk]
     exact0 = f0 == 0
-    for _ in range(52):
+    a3, a2, a1, a0 = ak[:, 3], ak[:, 2], ak[:, 1], ak[:, 0]
+    for _ in range(10):                  # bracket to 2^-10, then safeguarded Newton
         m = 0.5 * (x0 + x1)
-        fm = ((ak[:, 3] * m + ak[:, 2]) * m + ak[:, 1]) * m + ak[:, 0]
+        fm = ((a3 * m + a2) * m + a1) * m + a0
         left = (fm == 0) | ((fm > 0) != (f0 > 0))
         x1 = np.where(left, m, x1)
         x0 = np.where(left, x0, m)
         f0 = np.where(left, f0, fm)
-    r = np.where(exact0, lo[kk, jj], 0.5 * (x0 + x1))
+    r = 0.5 * (x0 + x1)
+    for _ in range(4):
+        fr = ((a3 * r + a2) * r + a1) * r + a0
+        dr = (3 * a3 * r + 2 * a2) * r + a1
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rn = r - fr / dr
+        ok = np.isfinite(rn) & (rn >= x0) & (rn <= x1)
+        r = np.where(ok, rn, r)
+    # where Newton did not settle, bisect to the last bit
+    fr = ((a3 * r + a2) * r + a1) * r + a0
+    fs = np.abs(f).max(1)[kk] + 1e-300
+    bad = np.flatnonzero(np.abs(fr) > 1e-13 * fs)
+    if bad.size:
+        y0, y1, g0 = x0[bad], x1[bad], f0[bad]
+        b3, b2, b1, b0 = a3[bad], a2[bad], a1[bad], a0[bad]
+        for _ in range(44):
+            m = 0.5 * (y0 + y1)
+            fm = ((b3 * m + b2) * m + b1) * m + b0
+            left = (fm == 0) | ((fm > 0) != (g0 > 0))
+            y1 = np.where(left, m, y1)
+            y0 = np.where(left, y0, m)
+            g0 = np.where(left, g0, fm)
+        r[bad] = 0.5 * (y0 + y1)
+    r = np.where(exact0, lo[kk, jj], r)
     return r, kk
 
 
