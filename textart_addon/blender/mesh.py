@@ -107,12 +107,14 @@ def _delete(tmp):
         bpy.data.meshes.remove(me)
 
 
-def trimesh_from_object(obj, depsgraph=None, uv_map=None, projection=None):
+def trimesh_from_object(obj, depsgraph=None, uv_map=None, projection=None,
+                        max_triangles=None):
     """World-space :class:`~textart_addon.core.geometry.mesh.TriMesh` of ``obj``'s evaluated
     mesh with its active UV map (or ``uv_map``); see the module docstring."""
     import bpy
     from ..core.geometry.mesh import TriMesh
     depsgraph = depsgraph or bpy.context.evaluated_depsgraph_get()
+    lim = {} if max_triangles is None else {"max_triangles": int(max_triangles)}
     ev = obj.evaluated_get(depsgraph)
     try:
         me = ev.to_mesh()
@@ -127,23 +129,24 @@ def trimesh_from_object(obj, depsgraph=None, uv_map=None, projection=None):
                 raise InputError(f"object {obj.name!r} has no UV map; unwrap it or pick an automatic "
                                  f"projection ({', '.join(PROJECTIONS)})")
             P, T, UV, N = _arrays(me, ev.matrix_world, uv_map)
-            return TriMesh(P, T, UV, N, name=obj.name)
+            return TriMesh(P, T, UV, N, name=obj.name, **lim)
     finally:
         ev.to_mesh_clear()
     tmp = _unwrapped_copy(obj, depsgraph, projection)
     try:
         P, T, UV, N = _arrays(tmp.data, tmp.matrix_world, None)
-        return TriMesh(P, T, UV, N, name=obj.name)
+        return TriMesh(P, T, UV, N, name=obj.name, **lim)
     finally:
         _delete(tmp)
 
 
-def surfaces_from_mesh_object(obj, depsgraph=None, uv_map=None, projection=None):
+def surfaces_from_mesh_object(obj, depsgraph=None, uv_map=None, projection=None,
+                              max_triangles=None):
     """One :class:`~textart_addon.core.geometry.mesh.MeshSurface` per UV island of ``obj``."""
-    return trimesh_from_object(obj, depsgraph, uv_map, projection).surfaces()
+    return trimesh_from_object(obj, depsgraph, uv_map, projection, max_triangles).surfaces()
 
 
-def load_mesh_file(path, projection=None, uv_map=None):
+def load_mesh_file(path, projection=None, uv_map=None, max_triangles=None):
     """Import a mesh file with Blender's importer into an empty scene and return the surfaces
     (UV islands) of every imported MESH object, and their object names."""
     import bpy
@@ -170,7 +173,7 @@ def load_mesh_file(path, projection=None, uv_map=None):
     surfaces = []
     for o in objs:
         try:
-            surfaces += surfaces_from_mesh_object(o, dg, uv_map, projection)
+            surfaces += surfaces_from_mesh_object(o, dg, uv_map, projection, max_triangles)
         except TextArtError as e:
             if len(objs) == 1:
                 raise InputError(f"--mesh {path}: {e}") from None

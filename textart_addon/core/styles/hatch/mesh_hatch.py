@@ -159,70 +159,63 @@ def _exact_strokes(surf, fixed_axis, curves, r):
     return out
 
 
-def render_mesh_hatch(scene, *, density=0.004, shader="cosine", negative=False, seed=0,
-                      depth_map=None, progress=None, **options):
-    """Hatch the mesh islands of ``scene`` -> ``(Drawing, stats)`` (options as
-    :func:`~.render.render_hatch`; used by it for mesh surfaces)."""
+def render_mesh_hatch(scene, options, *, depth_map=None, progress=None):
+    """Hatch the mesh islands of ``scene`` -> StyleResult (``options``: :class:`HatchOptions`;
+    used by :func:`~.render.hatch_style` for mesh surfaces). Honoured: density, direction
+    (u / v / uv cross-hatching), every shader and tone map, floor, noise, min/max level, max_gap,
+    mode (density / width, width_noise), line width / colour, layer, visibility and its z-buffer
+    resolution, vis_step, max_curves, seed."""
     import time
-    from .render import _DEFAULTS, _SHADING_KEYS, delta_function
+    from .render import delta_function
+    from .. import StyleResult
     t_all = time.perf_counter()
-    o = dict(_DEFAULTS)
-    o.update(sample_mm=0.8)
-    unknown = set(options) - set(o) - set(_SHADING_KEYS) - {"c"}
-    if unknown:
-        raise InputError(f"unknown hatching option(s): {', '.join(sorted(unknown))}.")
-    o.update(options)
-    xi = float(density)
-    if not (np.isfinite(xi) and 0 < xi < 1):
-        raise InputError(f"density ξ must be in (0, 1) (a fraction of the picture), got {density}.")
-    if o["direction"] not in ("u", "v", "uv"):
-        raise InputError(f"hatching direction must be 'u', 'v' or 'uv', got {o['direction']!r}.")
-    if o["mode"] not in ("density", "width"):
-        raise InputError(f"hatching mode must be 'density' or 'width', got {o['mode']!r}.")
-    if o["mode"] == "width":
-        o["constant"] = True
+    o = options
+    xi = float(o.density)
     cam = scene.camera
     Lp = float(max(cam.page_size))
-    delta_fn, tone_fn = delta_function(scene, shader, negative, o)
-    max_gap = o["max_gap"] if o["max_gap"] is not None else max(0.1, xi / float(o["floor"]))
-    o["max_gap_mm"] = float(max_gap) * Lp
-    rng = np.random.default_rng(seed)
+    delta_fn, tone_fn = delta_function(scene, o)
+    max_gap = o.max_gap if o.max_gap is not None else max(0.1, xi / float(o.floor))
+    prm = {"sample_mm": 0.8, "max_gap_mm": float(max_gap) * Lp, "noise": o.noise,
+           "max_level": o.max_level, "min_level": o.min_level, "max_curves": o.max_curves}
+    rng = np.random.default_rng(int(o.seed))
     sec = {}
     t0 = time.perf_counter()
-    dirs = [0, 1] if o["direction"] == "uv" else [0 if o["direction"] == "u" else 1]
+    dirs = [0, 1] if o.direction == "uv" else [0 if o.direction == "u" else 1]
     strokes, n_curves = [], 0
     for si, s in enumerate(scene.surfaces):
         for fa in dirs:
-            curves, r = _cover_island(s, si, fa, cam, delta_fn, 2.0 * xi * Lp, o, rng)
+            if progress is not None:
+                progress(0.6 * si / max(len(scene.surfaces), 1), f"hatching island {si + 1}")
+            curves, r = _cover_island(s, si, fa, cam, delta_fn, 2.0 * xi * Lp, prm, rng)
             n_curves += len(curves)
             strokes += [(si, X, tri) for X, tri in _exact_strokes(s, fa, curves, r)]
     sec["coverage"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    if o["visibility"] and depth_map is None:
+    if o.visibility and depth_map is None:
         from ...scene.visibility import zbuffer
-        depth_map = zbuffer(scene.surfaces, cam, resolution=int(o["zbuffer_resolution"]))
+        depth_map = zbuffer(scene.surfaces, cam, resolution=int(o.zbuffer_resolution))
     sec["zbuffer"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     drawing = Drawing(page_size=cam.page_size)
-    pts, counts, widths, srcs = _visible_polylines(scene, strokes, cam, depth_map if o["visibility"] else None,
+    pts, counts, widths, srcs = _visible_polylines(scene, strokes, cam, depth_map if o.visibility else None,
                                                    o, tone_fn, xi, Lp, rng)
     if counts.size:
-        drawing.add_many(pts, counts, kind="polyline", width=float(o["line_width"]), widths=widths,
-                         color=o["color"], layer=o["layer"], source=srcs, style="hatch")
+        drawing.add_many(pts, counts, kind="polyline", width=float(o.line_width), widths=widths,
+                         color=o.line_color, layer=o.layer, source=srcs, style="hatch")
     sec["visibility+output"] = time.perf_counter() - t0
     sec["total"] = time.perf_counter() - t_all
     stats = {"strokes": int(counts.size), "curves": int(n_curves), "pieces": len(strokes),
-             "density": xi, "error_bound": 0.0, "seconds": sec}
+             "density": xi, "error_bound": 0.0, "surface_kind": "mesh", "seconds": sec}
     drawing.meta["hatch"] = stats
-    return drawing, stats
+    return StyleResult(drawing, stats)
 
 
 def _visible_polylines(scene, strokes, cam, depth_map, o, tone_fn, xi, Lp, rng):
     """Subdivide every exact stroke to ``vis_step`` mm, depth-test the vertices and keep the
     visible runs (two visible ends). Returns (points (n, 2), counts, widths | None, sources)."""
-    step = float(o["vis_step"])
-    width_mode = o["mode"] == "width"
-    max_w = float(o["max_width"]) if o["max_width"] is not None else 1.1 * xi * Lp * 0.5
+    step = float(o.vis_step)
+    width_mode = o.mode == "width"
+    max_w = float(o.max_width) if o.max_width is not None else 1.1 * xi * Lp * 0.5
     allX, allN, own, src = [], [], [], []
     for k, (si, X, tri) in enumerate(strokes):
         q = cam.project(X)
@@ -259,6 +252,6 @@ def _visible_polylines(scene, strokes, cam, depth_map, o, tone_fn, xi, Lp, rng):
         N = np.concatenate(allN)
         N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
         tone = tone_fn(X[keep], N[keep], None)
-        noise = 1.0 + float(o["width_noise"]) * rng.uniform(-1, 1, len(strokes))
+        noise = 1.0 + float(o.width_noise) * rng.uniform(-1, 1, len(strokes))
         widths = max_w * np.clip(tone, 0, 1) * np.repeat(noise[run_owner], counts)
     return q[keep], counts, widths, [names[src[k]] for k in run_owner.tolist()]
