@@ -272,7 +272,8 @@ def _hatch_ink_vs_tone(mode="density"):
     N = np.einsum("tkc,tcj->tkj", b, s.corner_normals).reshape(-1, 3)
     N /= np.linalg.norm(N, axis=1, keepdims=True)
     front = (N * sc.camera.view_dirs(P)).sum(1) > 0
-    _, tone_fn = delta_function(sc, "cosine", False, {"floor": 0.15})
+    from textart_addon.core.options import HatchOptions
+    _, tone_fn = delta_function(sc, HatchOptions.from_kwargs(floor=0.15))
     tone = np.maximum(tone_fn(P[front], N[front], None), 0.15)
     q = sc.camera.project(P[front])
     c = np.clip((q[:, 0] / px).astype(int), 0, shape[1] - 1)
