@@ -9,11 +9,12 @@ from __future__ import annotations
 
 from ..core.errors import InputError
 from ..core.options import (PageOptions, OutputOptions, ShadingOptions, TextOptions,
-                            HatchOptions, BoundaryOptions, OutlineOptions, ShadowOptions)
+                            HatchOptions, BoundaryOptions, OutlineOptions, MeshOptions,
+                            ShadowOptions)
 from ..core.styles import STYLES
 
 #: argparse group of the flags first declared by each options class
-GROUPS = ((PageOptions, "scene"), (ShadingOptions, "style"), (OutlineOptions, "style"),
+GROUPS = ((PageOptions, "scene"), (MeshOptions, "scene"), (ShadingOptions, "style"), (OutlineOptions, "style"),
           (ShadowOptions, "shadows"),
           (TextOptions, "text style"), (HatchOptions, "hatching (paper 001)"),
           (BoundaryOptions, "boundary style"), (OutputOptions, "output"))
