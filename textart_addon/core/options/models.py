@@ -5,6 +5,7 @@
 * :class:`HatchOptions` — the hatching style (paper 001);
 * :class:`BoundaryOptions` — the boundary style;
 * :class:`OutlineOptions` — the ``--outline`` overlay;
+* :class:`ShadowOptions` — cast shadows (``core/scene/shadow.py``), both styles;
 * :class:`PageOptions` — page, camera, visibility (the scene the styles draw);
 * :class:`OutputOptions` — the files written.
 
@@ -34,9 +35,12 @@ from ..scene.visibility import MAX_RESOLUTION
 from .base import Options, opt
 
 __all__ = ["ShadingOptions", "TextOptions", "HatchOptions", "BoundaryOptions", "OutlineOptions",
-           "PageOptions", "OutputOptions", "HATCH_SHADERS", "MAX_ISO_CURVES"]
+           "ShadowOptions", "PageOptions", "OutputOptions", "MeshOptions", "HATCH_SHADERS", "MAX_ISO_CURVES",
+           "UV_PROJECTIONS", "MAX_MESH_TRIANGLES"]
 
 HATCH_SHADERS = SHADERS + ("point",)
+UV_PROJECTIONS = ("smart", "cube", "sphere", "cylinder")
+MAX_MESH_TRIANGLES = 4_000_000    # core/geometry/mesh.MAX_TRIANGLES
 MAX_ISO_CURVES = 200_000          # default work limit of hatching (raise with --opt max_curves=N)
 
 
@@ -46,7 +50,7 @@ def _zbuffer(default):
 
 
 def _seed():
-    return opt(0, "random seed (noise, wobble)", lo=0, hi=2 ** 32 - 1, flag="--seed")
+    return opt(0, "random seed (noise, wobble)", lo=0, hi=2 ** 31 - 1, flag="--seed")
 
 
 # ---------------------------------------------------------------------------- shading
@@ -346,6 +350,30 @@ class OutlineOptions(Options):
         return d
 
 
+
+
+# ---------------------------------------------------------------------------- shadows
+@dataclass(frozen=True)
+class ShadowOptions(Options):
+    """Cast shadows (issue 16): :func:`textart_addon.core.scene.shadow.cast_shadows` (shadow maps
+    from each light) or, in Blender, ``blender/shadow.py`` (BVH ray casts). The caster built
+    from these goes to ``ShadingOptions.shadows``."""
+    _label = "shadow"
+    enabled: bool = opt(None, "cast shadows: in shadow only the ambient term is left (default: on "
+                        "for Blender scenes whose light casts shadows, off for built-in models; "
+                        "--no-shadows turns them off)", kind="bool", flag="--shadows",
+                        cli={"action": "store_true"})
+    resolution: int = opt(512, "shadow-map pixels of the larger side (core shadow maps)", unit="px",
+                          lo=16, hi=8192, soft_lo=128, soft_hi=4096, flag="--shadow-resolution",
+                          cli={"metavar": "PX"})
+    softness: float = opt(0.0, "penumbra radius as a fraction of the model size (0: hard)", lo=0.0,
+                          hi=0.2, soft_hi=0.05, flag="--shadow-softness", cli={"metavar": "F"})
+    bias: float = opt(1.5, "constant depth bias against self-shadowing, in shadow-map pixels "
+                      "(Blender: quarter triangle edges)", unit="px", lo=0.0, hi=20.0,
+                      flag="--shadow-bias", cli={"metavar": "PX"})
+    samples: int = opt(12, "penumbra samples (PCF taps / rays) when softness > 0", lo=1, hi=64,
+                       flag="--shadow-samples", cli={"metavar": "N"})
+
 # ---------------------------------------------------------------------------- page, output
 @dataclass(frozen=True)
 class PageOptions(Options):
@@ -398,3 +426,17 @@ class OutputOptions(Options):
     dpi: float = opt(150.0, "PNG resolution", unit="dpi", lo=1.0, hi=10_000.0, flag="--dpi")
     stats: str = opt(None, "statistics as JSON (counts, seconds per stage)", kind="str",
                      flag="--stats", cli={"metavar": "OUT.json"})
+
+
+@dataclass(frozen=True)
+class MeshOptions(Options):
+    """Triangle meshes drawn on their UV islands (``--mesh FILE``, MESH objects of a Blender
+    scene; :mod:`textart_addon.blender.mesh`, :mod:`textart_addon.core.geometry.mesh`)."""
+    _label = "mesh"
+    uv_map: str = opt(None, "meshes: the UV map to use (default: the active one)", kind="str",
+                      flag="--uv-map", cli={"metavar": "NAME"})
+    uv_projection: str = opt(None, "meshes without a UV map: unwrap a temporary copy with "
+                             "Blender's projection (default: report and skip them)",
+                             kind="choice", choices=UV_PROJECTIONS, flag="--uv-projection")
+    max_triangles: int = opt(MAX_MESH_TRIANGLES, "refuse meshes with more triangles than this",
+                             lo=1, hi=50_000_000)

@@ -32,11 +32,10 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
-
 import numpy as np
 
 from ..errors import InputError, RenderError
+from ..options.models import ShadowOptions      # the options model (fields, bounds, help)
 from ..geometry.tessellate import tessellate
 from .camera import Camera
 from .visibility import map_shape, rasterize, raycast_visible
@@ -46,34 +45,6 @@ __all__ = ["ShadowOptions", "ShadowMap", "ShadowCaster", "cast_shadows", "raycas
 
 _GRAZING = 0.02          # |cos(normal, ray)| below which the tangent plane is not used
 _CUBE_HALF_ANGLE = 60.0  # a single perspective map when everything is within this of one axis
-
-
-@dataclass(frozen=True)
-class ShadowOptions:
-    """Shadow settings (until the typed options model is on main).
-
-    enabled: cast shadows; resolution: pixels of a shadow map's larger side (16..8192);
-    softness: penumbra radius as a fraction of the model size (0 = hard, 0..0.2);
-    bias: constant depth bias in shadow-map texels (0..20); samples: PCF taps when soft (1..64)."""
-    enabled: bool = False
-    resolution: int = 1024
-    softness: float = 0.0
-    bias: float = 1.5
-    samples: int = 12
-
-    def __post_init__(self):
-        try:
-            r, s, b, n = int(self.resolution), float(self.softness), float(self.bias), int(self.samples)
-        except (TypeError, ValueError):
-            raise InputError("shadow options must be numbers (resolution, softness, bias, samples).") from None
-        if not 16 <= r <= 8192:
-            raise InputError(f"shadow map resolution must be 16..8192 pixels, got {self.resolution}.")
-        if not (math.isfinite(s) and 0.0 <= s <= 0.2):
-            raise InputError(f"shadow softness must be 0..0.2 (fraction of the model size), got {self.softness}.")
-        if not (math.isfinite(b) and 0.0 <= b <= 20.0):
-            raise InputError(f"shadow bias must be 0..20 shadow-map pixels, got {self.bias}.")
-        if not 1 <= n <= 64:
-            raise InputError(f"shadow samples must be 1..64, got {self.samples}.")
 
 
 def light_key(light):

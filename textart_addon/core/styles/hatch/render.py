@@ -854,6 +854,12 @@ def hatch_style(scene, options: HatchOptions, *, depth_map=None, progress=None) 
     stats: ``strokes``, ``curves`` (distinct isocurves of the coverage, hidden ones too),
     ``drawn_curves`` (distinct isocurves with at least one visible stroke), ``pieces`` (partial-curve pieces
     before visibility), ``levels``, ``pairs``, ``seconds`` per stage."""
+    if any(getattr(s, "kind", "nurbs") == "mesh" for s in scene.surfaces):
+        from .mesh_hatch import render_mesh_hatch          # UV islands of triangle meshes
+        if not all(getattr(s, "kind", "nurbs") == "mesh" for s in scene.surfaces):
+            raise InputError("hatching a scene that mixes NURBS surfaces and meshes is not "
+                             "supported yet; draw them apart")
+        return render_mesh_hatch(scene, options, depth_map=depth_map, progress=progress)
     t_all = time.perf_counter()
     sec = {}
     t0 = time.perf_counter()
