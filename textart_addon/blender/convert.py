@@ -20,19 +20,9 @@ from ..core.geometry.surface import NurbsSurface
 __all__ = ["blender_knots", "blender_empty_reason", "blender_param_range", "spline_to_surface",
            "surfaces_from_object", "surfaces_from_objects", "camera_from_object", "light_from_object",
            "lights_from_objects", "normalised_energy", "default_light", "first_light", "open_blend",
-           "check_drawable", "page_size_for", "scene_from_context", "scene_from_blend", "Report"]
+           "check_drawable", "page_size_for", "scene_from_context", "scene_from_blend"]
 
 A4_LONG_MM = 297.0
-
-
-class Report(list):
-    """A list of ``(object name, reason)`` pairs for the objects / splines that were skipped."""
-
-    def add(self, name, reason):
-        self.append((name, reason))
-
-    def lines(self):
-        return [f"{n}: {r}" for n, r in self]
 
 
 def _report(report, name, reason):
@@ -293,10 +283,16 @@ def instance_surfaces(obj, depsgraph=None, report=None, _matrix_above=None, _dep
 
 
 def surfaces_from_objects(objects, depsgraph=None, report=None):
-    """``(surfaces, names, sources)`` for every SURFACE object and collection instance in
-    ``objects`` (the source of an instanced surface is the instancer); others reported."""
+    """``(surfaces, names, sources)`` for every SURFACE object, collection instance (the source
+    of an instanced surface is the instancer) and, in a scene without plain NURBS surfaces,
+    MESH object in ``objects``; the others are reported, one line per kind."""
+    from .mesh import needs_mesh_path, surfaces_from_mesh_object    # issue 10: meshes (mesh.py)
     surfaces, names, sources = [], [], []
     others = {}
+    # the styles draw one surface kind per scene: with plain NURBS surfaces present, meshes are
+    # reported and skipped (and SURFACE objects keep the exact NURBS path), as before issue 10
+    plain = any(o.type == 'SURFACE' and not needs_mesh_path(o) for o in objects)
+    meshes_skipped = []
     for obj in objects:
         if is_instancer(obj):
             got = instance_surfaces(obj, depsgraph, report)
@@ -306,6 +302,20 @@ def surfaces_from_objects(objects, depsgraph=None, report=None):
                 surfaces.append(srf)
                 names.append(label)
                 sources.append(obj.name)
+            continue
+        if plain and obj.type == 'MESH':
+            meshes_skipped.append(obj.name)
+            continue
+        if not plain and needs_mesh_path(obj):     # MESH objects, SURFACE objects with modifiers
+            try:
+                got = surfaces_from_mesh_object(obj, depsgraph)
+            except (InputError, GeometryError) as err:
+                _report(report, obj.name, f"skipped: {err}")
+                continue
+            surfaces += got
+            names += [s.name for s in got]
+            sources += [obj.name] * len(got)
+            continue
             continue
         if obj.type != 'SURFACE':
             others.setdefault(obj.type, []).append(obj.name)
@@ -317,13 +327,21 @@ def surfaces_from_objects(objects, depsgraph=None, report=None):
             surfaces.append(s)
             names.append(s.name)
             sources.append(obj.name)
+    if meshes_skipped:                        # one line for all meshes, not one per mesh
+        _report(report, _names_shown(meshes_skipped),
+                ("skipped: a MESH object" if len(meshes_skipped) == 1 else
+                 f"skipped: {len(meshes_skipped)} MESH objects") + " in a scene with NURBS "
+                "surfaces (meshes and NURBS surfaces are not drawn together yet)")
     for typ, objs in others.items():          # one line per object type, not one per object
         if len(objs) == 1:
             _report(report, objs[0], f"skipped: a {typ} object, not a NURBS surface")
         else:
-            shown = ", ".join(objs[:3]) + (f" and {len(objs) - 3} more" if len(objs) > 3 else "")
-            _report(report, shown, f"skipped: {len(objs)} {typ} objects, not NURBS surfaces")
+            _report(report, _names_shown(objs), f"skipped: {len(objs)} {typ} objects, not NURBS surfaces")
     return surfaces, names, sources
+
+
+def _names_shown(names, n=3):
+    return ", ".join(names[:n]) + (f" and {len(names) - n} more" if len(names) > n else "")
 
 
 def render_size(scene):
@@ -494,7 +512,7 @@ def scene_from_context(context=None, objects=None, light_obj=None, view=None, li
     depsgraph = context.evaluated_depsgraph_get()
     view_layer = getattr(context, "view_layer", None)
     if objects is None:
-        objects = [o for o in bscene.objects if (o.type == 'SURFACE' or is_instancer(o))
+        objects = [o for o in bscene.objects if (o.type in ('SURFACE', 'MESH') or is_instancer(o))
                    and drawable(o, view_layer)]
     skipped = []                         # broken splines (NaN points, Blender's empty cases)
     surfaces, names, sources = surfaces_from_objects(objects, depsgraph, report=skipped)
@@ -562,7 +580,7 @@ def check_drawable(bscene, view=None, view_layer=None):
     """Raise a clear error when the CLI cannot draw this scene: no visible SURFACE object
     (the message lists the object types found) or no camera and no ``view``."""
     objs = [o for o in bscene.objects if drawable(o, view_layer)]
-    if not any(o.type == 'SURFACE' or is_instancer(o) for o in objs):
+    if not any(o.type in ('SURFACE', 'MESH') or is_instancer(o) for o in objs):
         from collections import Counter
         c = Counter(o.type for o in objs)
         found = ", ".join(f"{n} {t}" for t, n in sorted(c.items())) or "no visible objects"
