@@ -14,6 +14,7 @@ Both return a :class:`DepthImage` (planar camera depth, row 0 = bottom row, back
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import tempfile
