@@ -27,8 +27,8 @@ def _base(bpy, camera=True, light='SUN', surfaces=True, animate=False, ortho=Fal
     if surfaces:
         bpy.ops.surface.primitive_nurbs_surface_sphere_add(location=(0, 0, 0))
         bpy.ops.surface.primitive_nurbs_surface_torus_add(location=(2.2, 0.5, 0.0))
-    else:
-        bpy.ops.mesh.primitive_cube_add(location=(0, 0, 0))
+    else:                       # nothing TextArt draws (meshes are drawn since issue 10)
+        bpy.ops.object.text_add(location=(0, 0, 0))
         bpy.ops.curve.primitive_bezier_curve_add(location=(1, 0, 0))
     if camera:
         bpy.ops.object.camera_add(location=(0.8, -8, 1.0), rotation=(np.radians(85), 0, np.radians(5)))
@@ -251,7 +251,7 @@ def test_bad_input(blends, tmp_path):
         (["--blend", os.path.join(w, "missing.blend"), "--svg", f"{w}/a.svg"], "missing.blend: no such file"),
         (["--blend", B["nocam"], "--svg", f"{w}/a.svg"], "the scene has no camera; pass --view X Y Z"),
         (["--blend", B["nosurf"], "--svg", f"{w}/a.svg", "--stats", f"{w}/a.json"],
-         "found: 1 CAMERA, 1 CURVE, 1 LIGHT, 1 MESH"),
+         "found: 1 CAMERA, 1 CURVE, 1 FONT, 1 LIGHT"),
         (["--blend", B["scene"], "--frames", "1-3", "--svg", f"{w}/a.svg"], "put #### in the --svg path"),
         (["--blend", B["scene"], "--frames", "x-3", "--svg", f"{w}/a_#.svg"], "is not a frame number"),
         (["--blend", B["scene"], "--save", B["scene"], "--svg", f"{w}/a.svg"], "is the input file of --blend"),

@@ -29,6 +29,7 @@ bpy.context.scene.camera = bpy.context.active_object
 bpy.ops.object.light_add(type='SUN', rotation=(1.0, 0, 0))
 s = bpy.context.scene.textart
 s.style = 'HATCH'
+s.output = 'CURVES'
 s.visibility = 'CYCLES'
 s.resolution = 300
 out["generate"] = sorted(bpy.ops.textart.generate())

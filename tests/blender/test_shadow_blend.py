@@ -150,6 +150,7 @@ def test_panel_shadows_checkbox_and_light_use_shadow(bpy_mod):
     sc.render.resolution_x, sc.render.resolution_y = 800, 600
     s = sc.textart
     s.visibility, s.resolution, s.style = 'ZBUFFER', 500, 'TEXT'
+    s.output = 'CURVES'          # bevelled curves are read below (Automatic may pick Curves objects)
 
     def side_radius():
         assert bpy.ops.textart.generate() == {'FINISHED'}
