@@ -324,3 +324,51 @@ def test_cli_shadows_flag(tmp_path):
     assert r.returncode == 2 and not (tmp_path / "x.svg").exists()
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("textart: error:") and "softness" in lines[0]
+
+
+def test_mesh_surfaces_cast_and_receive_without_acne():
+    """Meshes (UV islands) work as occluders and receivers: the lit side of the built-in UV
+    sphere mesh sees no self-shadow (lit fraction ~1 where cos > 0.2, smooth corner normals),
+    the far side is in its own shadow, and Suzanne renders with shadows in both styles."""
+    from textart_addon.core import models
+    surfs = models.load("uvsphere")
+    light = Light.directional((1, -1, 1.5))
+    smap = ShadowMap(surfs, light, ShadowOptions(enabled=True))
+    P, N = [], []
+    for s in surfs:
+        (u0, u1), (v0, v1) = s.domain
+        rng = np.random.default_rng(1)
+        u, v = rng.uniform(u0, u1, 4000), rng.uniform(v0, v1, 4000)
+        ok = s.inside(u, v)
+        P.append(s.evaluate(u[ok], v[ok]))
+        N.append(s.normal(u[ok], v[ok]))
+    P, N = np.concatenate(P), np.concatenate(N)
+    L = np.asarray(light.direction)
+    N = N * np.sign(np.sum(N * (P - P.mean(0)), axis=1))[:, None]         # outward
+    lit = smap.lit(P, N)
+    front, back = N @ L > 0.2, N @ L < -0.2
+    assert front.sum() > 500 and np.mean(lit[front] > 0.99) > 0.999
+    assert np.mean(lit[back] < 0.01) > 0.99          # (normals facing away: behind the sphere)
+    sc = build_scene(model="suzanne", light=(1, -1, 0.6))
+    for style, kw in (("hatch", dict(density=0.006)), ("text", dict(lines=20))):
+        d0, _ = render(sc, style, **kw)
+        d1, _ = render(sc, style, shadows=cast_shadows(sc, True), **kw)
+        assert len(d1) > 0 and len(d0) > 0
+
+
+def test_hatch_point_field_shader_gets_the_shadow_of_its_light():
+    """The hatching's trivariate 'point' shader (Fig. 13, distance^4) is darkened where its own
+    point light is hidden: full ink tone on the ball's underside, unchanged on its top.""" 
+    from textart_addon.core.options import HatchOptions
+    from textart_addon.core.styles.hatch.render import delta_function
+    sc = build_scene(model="sphere_plane")
+    P = np.array([[0.0, 0.0, 0.5], [0.0, 0.0, 2.5]])          # the ball's bottom / top
+    N = np.array([[0.0, 0.0, -1.0], [0.0, 0.0, 1.0]])
+    tones = []
+    for sh in (None, cast_shadows(sc, True)):
+        o = HatchOptions.from_kwargs(shader="point", point_light=(0.0, 0.0, 4.0), point_gamma=0.5,
+                                     shadows=sh)
+        _, tone = delta_function(sc, o)
+        tones.append(tone(P, N, None))
+    assert tones[0][0] < 0.5 and tones[1][0] == pytest.approx(1.0)
+    assert tones[1][1] == pytest.approx(tones[0][1])

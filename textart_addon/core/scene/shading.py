@@ -26,7 +26,7 @@ import numpy as np
 
 from ..errors import InputError, RenderError
 
-__all__ = ["ShadingParams", "SHADERS", "shade", "shade_rgb", "light_vectors"]
+__all__ = ["ShadingParams", "SHADERS", "shade", "shade_rgb", "light_vectors", "lit_fraction"]
 
 SHADERS = ("cosine", "diffuse", "specular", "silhouette", "distance")
 
@@ -109,6 +109,15 @@ def _components(shader, P, N, V, lights, params):
             energy = energy * _lit(params.shadows, light, P, N, nl)
         out.append((diff * energy, spec * energy, dist, color))
     return out
+
+
+def lit_fraction(shadows, light, points, normals):
+    """Lit fractions ``(N,)`` in [0, 1] of samples ``points, normals (N, 3)`` from ``light``
+    by the cast-shadow test ``shadows`` (``ShadingParams.shadows``), for shaders that do not
+    weigh the light by the normal (the hatching's trivariate point-light field)."""
+    P = np.asarray(points, dtype=float).reshape(-1, 3)
+    N = np.asarray(normals, dtype=float).reshape(-1, 3)
+    return _lit(shadows, light, P, N, np.ones(P.shape[0]))
 
 
 def _lit(shadows, light, P, N, nl):

@@ -60,9 +60,12 @@ def light_key(light):
 
 # ---------------------------------------------------------------------------- light cameras
 def _control_points(surfaces):
+    """``(N, 3)`` points whose convex hull holds every surface (NURBS control points, mesh
+    vertices)."""
     pts = []
     for s in surfaces:
-        P = np.asarray(s.points, dtype=float).reshape(-1, 3)
+        own = getattr(s, "tessellation", None)          # a mesh surface: its own vertices
+        P = np.asarray(own()[0] if own is not None else s.points, dtype=float).reshape(-1, 3)
         pts.append(P[np.all(np.isfinite(P), axis=1)])
     P = np.concatenate(pts) if pts else np.zeros((0, 3))
     if len(P) == 0:

@@ -126,8 +126,10 @@ def delta_function(scene, options: HatchOptions):
             P = sample_surfaces(scene.surfaces, 16)
             dref = float(np.linalg.norm(P - np.asarray(pts[0].position)[None], axis=1).min())
             params = params.with_(distance_ref=max(dref, 1e-12))
+    shadow_light = None
     if shader == "point" and field is None:
-        pos = np.asarray([l for l in real_lights if l.kind == "point"][0].position, dtype=float)
+        shadow_light = [l for l in real_lights if l.kind == "point"][0]   # cast shadows: its own
+        pos = np.asarray(shadow_light.position, dtype=float)
         dref, g = params.distance_ref, float(o["point_gamma"])
 
         def field(P):
@@ -140,6 +142,8 @@ def delta_function(scene, options: HatchOptions):
     def tone_fn(X, N, si):
         if field is not None:                      # trivariate δ(x, y, z)
             s = np.clip(np.asarray(field(X), dtype=float).reshape(-1), 0.0, 1.0)
+            if shadow_light is not None and params.shadows is not None:
+                s = s * shading.lit_fraction(params.shadows, shadow_light, X, N)
             t = 1.0 - s
         else:
             V = cam.view_dirs(X)
