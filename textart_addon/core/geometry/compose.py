@@ -10,15 +10,16 @@ Pipeline
    composed exactly with the patch's homogeneous control net: ``S∘C`` is a polynomial of degree
    ``d = (m + n) k`` in homogeneous coordinates, i.e. a rational Bézier of degree d (polynomial
    when the surface is). :func:`compose_batch` does this for thousands of pieces in one array
-   operation by evaluate-and-invert: ``S(C(t_j))`` at ``d + 1`` Chebyshev-Lobatto nodes times the
-   precomputed inverse of the Bernstein collocation matrix (endpoint rows exact). For degrees
+   operation by evaluate-and-invert: ``S(C(t_j))`` at ``d + 1`` Chebyshev-Lobatto nodes (the
+   patch in power form: a matmul and Horner) times the precomputed inverse of the Bernstein
+   collocation matrix (endpoint rows exact). For degrees
    above ``_MAX_INTERP_DEGREE`` the symbolic Bernstein-product form (Eq. 4.4-4.5) is used.
    Accuracy (measured): evaluated pieces match pointwise ``S(u(t), v(t))`` to ~1e-13 of the
    surface size at degree 15-18 with 'interp' and ~1e-15 with 'symbolic'; individual 'interp'
    coefficients carry high-frequency noise up to ~1e-9 relative at degree 18 (the collocation
    inverse has norm ~2e5) that the Bernstein sum cancels. End coefficients are exact (rows of
-   the inverse fixed to unit vectors), so consecutive pieces join exactly; a polynomial patch
-   gives weights exactly 1.
+   the inverse fixed to unit vectors), so consecutive pieces join to rounding (a few ulps); a
+   polynomial patch gives weights exactly 1.
 4. Output approximation: :func:`cubic_approximation` (Hermite cubics, symbolic squared-error
    bound, bisection) and :func:`polyline_approximation` (guaranteed flatness bound), in world
    coordinates or in page coordinates through a ``(3, 4)`` page matrix.
@@ -115,23 +116,32 @@ def compose_batch(patch_h, curves, method="auto"):
 
 
 def _prepare_patch(P):
-    """Patch ``(m+1, n+1, D)`` -> (transposed varying coordinates ``((n+1) Dv, m+1)``, indices of
-    the varying coordinates, constant coordinates ``{index: value}``, m, n, D)."""
+    """Patch ``(m+1, n+1, D)`` -> (power-basis coefficients of the varying coordinates,
+    transposed ``((n+1) Dv, m+1)`` (row ``b Dv + c``, column a: the coefficient of
+    ``u^a v^b`` of coordinate c), indices of the varying coordinates, constant coordinates
+    ``{index: value}``, m, n, D)."""
     m, n, D = P.shape[0] - 1, P.shape[1] - 1, P.shape[2]
     flat = P.reshape(-1, D)
     const = np.all(flat == flat[0], axis=0)
     var = np.flatnonzero(~const)
     cst = {int(c): float(flat[0, c]) for c in np.flatnonzero(const)}
-    Pt = np.ascontiguousarray(P[..., var].transpose(1, 2, 0).reshape((n + 1) * var.size, m + 1))
-    return Pt, var, cst, m, n, D
+    A = np.einsum("ia,abc,jb->ijc", bz.bernstein_to_power(np.eye(m + 1)), P[..., var],
+                  bz.bernstein_to_power(np.eye(n + 1)))                 # (m+1, n+1, Dv)
+    At = np.ascontiguousarray(A.transpose(1, 2, 0).reshape((n + 1) * var.size, m + 1))
+    return At, var, cst, m, n, D
 
 
 def _compose_cm(prep, C, d):
     """Evaluate-and-invert composition of curves C ``(nn, k+1, 2)`` (patch-local) with a
     prepared patch; returns the Bernstein coefficients *coordinate-major* ``(D, d+1, nn)``.
-    Coordinates that are constant over the patch (the weight of a polynomial patch, W of an
-    orthographic page projection) are composed exactly as that constant."""
-    Pt, var, cst, m, n, D = prep
+
+    The patch is evaluated at the ``d+1`` nodes of every curve in power form (one matmul with
+    the powers of u, then Horner in v: no basis values to form; the power form of a degree <= 3
+    patch on [0, 1] loses at most a few ulps of the patch's size), then the inverse collocation
+    matrix gives the Bernstein coefficients. Coordinates that are constant over the patch (the
+    weight of a polynomial patch, W of an orthographic page projection) are composed exactly as
+    that constant."""
+    At, var, cst, m, n, D = prep
     k = C.shape[1] - 1
     nn = C.shape[0]
     nodes, Bk, Minv = _interp(d, k)
@@ -141,12 +151,17 @@ def _compose_cm(prep, C, d):
         Ct = C.transpose(2, 1, 0)                           # (2, k+1, nn)
         u = (Bk @ Ct[0]).ravel()                            # (d+1) nn node values, node-major
         v = (Bk @ Ct[1]).ravel()
-        Bu = np.stack(bz.basis_rows(m, u))                  # (m+1, M)
-        Bv = bz.basis_rows(n, v)                            # n+1 x (M,)
-        T = (Pt @ Bu).reshape(n + 1, Dv, -1)                # (n+1, Dv, M)
-        S = T[0] * Bv[0]
-        for b in range(1, n + 1):
-            S += T[b] * Bv[b]                               # (Dv, M) = S(C(t_j)) homogeneous
+        U = np.empty((m + 1, u.size))                       # powers of u
+        U[0] = 1.0
+        if m:
+            U[1] = u
+        for a in range(2, m + 1):
+            np.multiply(U[a - 1], u, out=U[a])
+        T = (At @ U).reshape(n + 1, Dv, -1)                 # (n+1, Dv, M): coefficients of v^b
+        S = T[n].copy()
+        for b in range(n - 1, -1, -1):                      # Horner in v
+            S *= v
+            S += T[b]                                       # (Dv, M) = S(C(t_j)) homogeneous
         R = np.matmul(Minv, S.reshape(Dv, d + 1, nn))       # (Dv, d+1, nn)
         if Dv == D:
             return R
@@ -619,6 +634,35 @@ def _cubic_fit(H, tol, max_depth):
     return _cubic_fit_cm(np.ascontiguousarray(H.transpose(2, 1, 0)), tol, max_depth)
 
 
+#: end-weight ratio beyond which a rational piece is reparametrised before it is tested
+_WEIGHT_RATIO = 1e3
+
+
+def _balance_weights_cm(H, mob):
+    """Reparametrise rational pieces ``(D+1, d+1, K)`` whose end weights differ by more than
+    :data:`_WEIGHT_RATIO` so that they become equal (exact: the Möbius substitution
+    ``u = c v / (1 - v + c v)`` multiplies the homogeneous point ``i`` by ``c^i``, the curve is
+    unchanged).  Extreme weights otherwise crowd a whole curve into a tiny parameter interval
+    that bisection never resolves.  ``mob`` (K,) tracks each piece's parameter map
+    ``g_a(v) = a v / (1 - v + a v)`` from its local parameter to its original range (the end
+    points stay exact).  Returns ``(H, mob)``; pieces with balanced ends are untouched."""
+    d = H.shape[1] - 1
+    if d < 1:
+        return H, mob
+    w0, wd = H[-1, 0], H[-1, d]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        r = w0 / wd
+        sel = np.flatnonzero((w0 > 0) & (wd > 0) & ((r > _WEIGHT_RATIO) | (r < 1 / _WEIGHT_RATIO)))
+    if not sel.size:
+        return H, mob
+    c = r[sel] ** (1.0 / d)                                         # (k,)
+    H = H.copy()
+    H[:, :, sel] *= c[None, None, :] ** np.arange(d + 1)[None, :, None]
+    mob = mob.copy()
+    mob[sel] *= c
+    return H, mob
+
+
 def _cubic_fit_cm(Hc, tol, max_depth, idx=None):
     """Level-by-level Hermite fit of coordinate-major pieces ``(D+1, d+1, M)``; ``idx`` (M,)
     the piece numbers to report (default ``arange(M)``). Returns :class:`CubicFit` sorted by
@@ -628,11 +672,13 @@ def _cubic_fit_cm(Hc, tol, max_depth, idx=None):
     work = Hc
     idx = np.arange(M) if idx is None else np.asarray(idx)
     s0, s1 = np.zeros(M), np.ones(M)
+    mob = np.ones(M)                 # Möbius factor of each piece's parameter map (1: linear)
     out_c, out_i, out_s, out_e = [], [], [], []
     split = False
     for depth in range(max_depth + 1):
         if work.shape[2] == 0:
             break
+        work, mob = _balance_weights_cm(work, mob)
         cub, bound, ok = _level_test(work, tol)
         if depth == max_depth:
             ok[:] = True
@@ -650,10 +696,12 @@ def _cubic_fit_cm(Hc, tol, max_depth, idx=None):
         bad = ~ok
         split = True
         left, right = bz.subdivide(work[:, :, bad])
-        sm = 0.5 * (s0[bad] + s1[bad])
+        a = mob[bad]
+        sm = np.where(a == 1.0, 0.5 * (s0[bad] + s1[bad]), s0[bad] + (s1[bad] - s0[bad]) * (a / (1 + a)))
         work = np.concatenate([left, right], axis=2)
         idx = np.concatenate([idx[bad], idx[bad]])
         s0, s1 = np.concatenate([s0[bad], sm]), np.concatenate([sm, s1[bad]])
+        mob = np.concatenate([0.5 * (1 + a), 2 * a / (1 + a)])
     if out_c:
         cubics = np.concatenate(out_c)
         pi = np.concatenate(out_i)
