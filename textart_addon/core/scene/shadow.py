@@ -226,12 +226,15 @@ class ShadowMap:
         for cam, axis in cams:
             shape = map_shape(cam.page_size, o.resolution)
             if axis is None:
-                mesh = tessellate(surfaces, cam, resolution=max(shape), tol_px=0.5)
+                # chord error <= 1 texel (below the bias), edges <= 24 texels: the map
+                # costs about as much as the tessellation's fixed per-surface work
+                mesh = tessellate(surfaces, cam, resolution=max(shape), tol_px=1.0,
+                                  max_edge_px=24.0)
             else:         # cube faces: one world-space tessellation for all six
                 if shared is None:
                     d = np.linalg.norm(P - np.asarray(light.position)[None], axis=1)
                     px = 2.0 * float(np.median(d)) / o.resolution
-                    shared = tessellate(surfaces, None, tol=0.5 * max(px, 1e-9 * self.size))
+                    shared = tessellate(surfaces, None, tol=1.0 * max(px, 1e-9 * self.size))
                 mesh = shared
             with np.errstate(divide="ignore", invalid="ignore"):   # vertices on a face's eye plane
                 depth = rasterize(mesh.vertices, mesh.triangles, cam, shape, boundary=mesh.boundary)
