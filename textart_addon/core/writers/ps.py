@@ -14,7 +14,8 @@ from . import PathItems, clean_name
 from . import fmt
 from . import fmt_many
 from . import outline_items
-from . import render_items
+from . import render_items_chunks
+from . import write_chunks_atomic
 from . import stroke_outline
 from . import write_text_atomic
 
@@ -44,6 +45,12 @@ def _rgb(c):
 def ps_bytes(drawing, eps=False, packed=None):
     """The PostScript (or EPS) program of ``drawing`` as UTF-8 bytes (validated; ``packed``:
     its :meth:`~..drawing.Drawing.packed` result, when the caller already has it)."""
+    return b"".join(ps_chunks(drawing, eps, packed))
+
+
+def ps_chunks(drawing, eps=False, packed=None):
+    """The PostScript (or EPS) program as an iterator of UTF-8 byte chunks (bounded memory);
+    validation and layout happen before it returns."""
     P = drawing.validate(packed)
     w, h = drawing.page_size
     if eps:
@@ -109,10 +116,9 @@ def ps_bytes(drawing, eps=False, packed=None):
                       lambda i, j: col[i] if j == 0 else "",
                       lambda i, j, k: "h\nf\n" if j == k - 1 else "h\n", extra)
     pts = np.concatenate([P.pts] + extra) if extra else P.pts
-    body = render_items(items, pts, lambda q: q, ("",), _POST, _ps_codes,
-                        preamble="\n".join(L) + "\n",
-                        postamble="\n".join(["grestore", "showpage", "%%Trailer", "%%EOF"]) + "\n")
-    return body
+    return render_items_chunks(items, pts, lambda q: q, ("",), _POST, _ps_codes,
+                               preamble="\n".join(L) + "\n",
+                               postamble="\n".join(["grestore", "showpage", "%%Trailer", "%%EOF"]) + "\n")
 
 
 _POST = (" ", " m\n", " c\n", " l\n")
@@ -134,7 +140,7 @@ def write_ps(drawing, path_or_stream, eps=False, packed=None):
     ``packed``: ``drawing.packed()`` if the caller has it (saves packing again)."""
     if hasattr(path_or_stream, "write"):
         return write_text_atomic(path_or_stream, ps_string(drawing, eps=eps, packed=packed))
-    return write_text_atomic(path_or_stream, ps_bytes(drawing, eps=eps, packed=packed), binary=True)
+    return write_chunks_atomic(path_or_stream, ps_chunks(drawing, eps=eps, packed=packed))
 
 
-__all__ = ["write_ps", "ps_string", "ps_bytes", "PT_PER_MM"]
+__all__ = ["write_ps", "ps_string", "ps_bytes", "ps_chunks", "PT_PER_MM"]

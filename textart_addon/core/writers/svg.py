@@ -9,8 +9,8 @@ from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 
-from . import (PathItems, clean_name, fmt, fmt_many, hex_color, hex_colors, outline_items, render_items,
-               stroke_outline, write_text_atomic)
+from . import (PathItems, clean_name, fmt, fmt_many, hex_color, hex_colors, outline_items,
+               render_items_chunks, stroke_outline, write_chunks_atomic, write_text_atomic)
 
 
 def _path_d(pts, h, kind, closed):
@@ -64,6 +64,13 @@ def _svg_codes(l, cubic, closed):
 def svg_bytes(drawing, packed=None):
     """The SVG document of ``drawing`` as UTF-8 bytes (validated; ``packed``: its
     :meth:`~..drawing.Drawing.packed` result, when the caller already has it)."""
+    return b"".join(svg_chunks(drawing, packed))
+
+
+def svg_chunks(drawing, packed=None):
+    """The SVG document of ``drawing`` as an iterator of UTF-8 byte chunks (bounded memory:
+    the numbers are formatted a chunk of strokes at a time).  Validation and the layout of
+    the document happen before it returns, so errors come before anything is written."""
     P = drawing.validate(packed)
     w, h = drawing.page_size
     lines = ['<?xml version="1.0" encoding="UTF-8" standalone="no"?>',
@@ -137,8 +144,8 @@ def svg_bytes(drawing, packed=None):
                       extra)
     pts = np.concatenate([P.pts] + extra) if extra else P.pts
     pre = "\n".join(lines) + "\n"
-    return render_items(items, pts, lambda q: np.stack([q[:, 0], h - q[:, 1]], 1), _PRE, ("",),
-                        _svg_codes, preamble=pre, postamble="</svg>\n")
+    return render_items_chunks(items, pts, lambda q: np.stack([q[:, 0], h - q[:, 1]], 1), _PRE,
+                               ("",), _svg_codes, preamble=pre, postamble="</svg>\n")
 
 
 def svg_string(drawing, packed=None):
@@ -151,7 +158,7 @@ def write_svg(drawing, path_or_stream, packed=None):
     ``packed``: ``drawing.packed()`` if the caller has it (saves packing again)."""
     if hasattr(path_or_stream, "write"):
         return write_text_atomic(path_or_stream, svg_string(drawing, packed))
-    return write_text_atomic(path_or_stream, svg_bytes(drawing, packed), binary=True)
+    return write_chunks_atomic(path_or_stream, svg_chunks(drawing, packed))
 
 
-__all__ = ["write_svg", "svg_string", "svg_bytes"]
+__all__ = ["write_svg", "svg_string", "svg_bytes", "svg_chunks"]

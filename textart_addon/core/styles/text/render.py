@@ -164,6 +164,9 @@ def compose_glyph_segments(surface, ctrl_uv, degree, tol, page_matrix, mode="cub
     return cubs, seg, t0, t1, r["pieces"]
 
 
+_COMPOSE_CHUNK = 1 << 15      # glyph segments composed at a time (bounded memory)
+
+
 def _compose_surface(surface, ctrl_uv, degree, tol, page_matrix, mode="cubic", world=False):
     """Output cubics of glyph segments on one surface, per degree group (not merged):
     dict(parts=[(seg (K,), cubics (K,4,2), t (K,2), world (K,4,3)|None), ...], pieces=int)."""
@@ -201,6 +204,9 @@ def _compose_surface(surface, ctrl_uv, degree, tol, page_matrix, mode="cubic", w
             groups += [(k, np.flatnonzero(sk & crossing)), (k, np.flatnonzero(sk & ~crossing))]
         else:
             groups.append((k, np.flatnonzero(sk)))
+    # bounded chunks: the composed degree-(m+n)k pieces of a whole dense page would take GBs
+    groups = [(k, sel[a:a + _COMPOSE_CHUNK]) for k, sel in groups
+              for a in range(0, sel.size, _COMPOSE_CHUNK)]
     for k, sel in groups:
         if sel.size == 0:
             continue
@@ -586,72 +592,23 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
     else:
         col = None
 
-    # ---- compose the kept glyphs
+    # ---- compose the kept glyphs and emit their strokes, in bounded chunks of glyphs (the
+    # strokes come out in the same order; filled text is calibrated over all glyphs: one chunk)
     report(0.4, "composition")
     lib = _glyph_library(fnt, lay.glyph_names)
-    gk = lay.glyph[keep]
-    nseg = lib["count"][gk]
-    S_total = int(nseg.sum())
-    seg_glyph = np.repeat(np.arange(keep.size), nseg)             # index into keep
-    first = np.concatenate([[0], np.cumsum(nseg)[:-1]])
-    seg_src = lib["start"][gk][seg_glyph] + (np.arange(S_total) - first[seg_glyph])
-    A = lay.affine[keep].reshape(-1, 6)[seg_glyph].T               # 6 x (S,)
-    ctrl_f = lib["ctrl"][seg_src]                                  # (S, 4, 2)
-    fx, fy = ctrl_f[..., 0], ctrl_f[..., 1]
-    ctrl_uv = np.empty_like(ctrl_f)
-    ctrl_uv[..., 0] = A[0, :, None] * fx + A[1, :, None] * fy + A[2, :, None]
-    ctrl_uv[..., 1] = A[3, :, None] * fx + A[4, :, None] * fy + A[5, :, None]
-    deg = lib["degree"][seg_src]
-    seg_contour = lib["contour"][seg_src]
-    seg_surf = lay.surface[keep][seg_glyph]
-    Pm = camera.page_matrix
-    want3d = bool(opt["points3d"])
-    results, n_pieces = [], 0
-    nsurf = max(len(surfaces), 1)
-    for i, s in enumerate(surfaces):
-        sel = np.flatnonzero(seg_surf == i)
-        if sel.size == 0:
-            continue
-        report(0.4 + 0.45 * i / nsurf, f"composition: surface {i + 1} of {nsurf}")
-        r = _compose_surface(s, ctrl_uv[sel], deg[sel], tol, Pm, opt["output_curves"], want3d)
-        r["parts"] = [(sel[sg],) + tuple(rest) for sg, *rest in r["parts"]]
-        n_pieces += r["pieces"]
-        results.append(r)
-    cubs, segk, tt0, tt1, w3 = _merge_by_segment(results, S_total)
-    vis_piece = None
-    if opt["clip_partial"] and segk.size:
-        # visibility of every output piece at the surface point of its middle
-        uv = _segment_points(ctrl_uv, deg, segk, 0.5 * (tt0 + tt1))
-        X = np.zeros((segk.size, 3))
-        ss = seg_surf[segk]
-        for i, s in enumerate(surfaces):
-            m = np.flatnonzero(ss == i)
-            if m.size:
-                (u0, u1), (v0, v1) = s.domain
-                X[m] = s.evaluate(np.clip(uv[m, 0], u0, u1), np.clip(uv[m, 1], v0, v1))
-        vis_piece = depth_map.visible(X)
-    t0 = tick("compose+approximate", t0)
-    report(0.85, "drawing")
     drawing = Drawing(camera.page_size, background=paper if dark else None,
                       title="TextArt text")
-    n_strokes = 0
-    fill_width = None
-    if opt["fill"] and segk.size:
-        if opt["fill_rule"] == "threshold":
-            fill_width = _threshold_fill_widths(f, wmax)
-        elif opt["fill_rule"] == "area":
-            cell = _cell_areas(lay, keep, surfaces, camera, fnt)
-            fill_width, cal = _fill_widths(
-                cubs, seg_glyph[segk], seg_contour[segk], keep.size, lib, lay.glyph[keep], cell, f,
-                page_h, float(opt["fill_bold_max"]), float(opt["fill_erode_max"]))
-            drawing.meta["text_fill"] = cal
-        else:
-            raise InputError(f"fill_rule must be 'area' or 'threshold', got {opt['fill_rule']!r}")
-    if segk.size:
-        n_strokes = _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f,
-                          wlo, wmax, ink, paper, col, bool(opt["fill"]), vis_piece,
-                          opt["output_curves"], lib, surf_names, w3,
-                          fill_width, None if patch_of is None else [in_names[k] for k in patch_of])
+    job = dict(lay=lay, lib=lib, surfaces=surfaces, tol=tol, Pm=camera.page_matrix, opt=opt,
+               depth_map=depth_map, camera=camera, fnt=fnt, page_h=page_h, wlo=wlo, wmax=wmax,
+               ink=ink, paper=paper, surf_names=surf_names, report=report, tick=tick)
+    n_strokes = S_total = n_pieces = n_cubics = 0
+    step = keep.size if opt["fill"] else _GLYPH_CHUNK
+    for c0 in range(0, keep.size, max(step, 1)):
+        kc = slice(c0, c0 + step)
+        pn = None if patch_of is None else [in_names[k] for k in patch_of[kc]]
+        t0, ns, sg, pc, cu = _compose_emit(drawing, job, keep[kc], f[kc],
+                                           None if col is None else col[kc], pn, t0)
+        n_strokes, S_total, n_pieces, n_cubics = n_strokes + ns, S_total + sg, n_pieces + pc, n_cubics + cu
     t0 = tick("drawing", t0)
     report(1.0, "done")
     stats = {
@@ -664,7 +621,7 @@ def render_text(scene, *, text=None, font=None, lines=None, line_height=None, sh
         "merged": [list(map(int, g)) for g in groups if len(g) > 1],
         "segments": int(S_total),
         "pieces": int(n_pieces),
-        "cubics": int(cubs.shape[0]),
+        "cubics": int(n_cubics),
         "line_height": float(lay.line_height),
         "page_line_height_mm": ref_h,
         "widths_mm": [wmin, wmax],
@@ -867,6 +824,81 @@ def _contour_ink_flags(lib):
             main = ar[np.argmax(np.abs(ar))]
             flags[off[i]:off[i + 1]] = np.sign(ar) == np.sign(main)
     return flags, off
+
+
+_GLYPH_CHUNK = 8192           # kept glyphs composed and emitted at a time (bounded memory)
+
+
+def _compose_emit(drawing, job, keep, f, col, patch_names, t0):
+    """Compose the glyphs ``keep`` (kept glyph indices of the layout; ``f``, ``col``,
+    ``patch_names`` theirs) on their surfaces and add their strokes to ``drawing``.  Returns
+    ``(t0, strokes, segments, pieces, cubics)``."""
+    lay, lib, surfaces, opt, tick = job["lay"], job["lib"], job["surfaces"], job["opt"], job["tick"]
+    gk = lay.glyph[keep]
+    nseg = lib["count"][gk]
+    S_total = int(nseg.sum())
+    seg_glyph = np.repeat(np.arange(keep.size), nseg)             # index into keep
+    first = np.concatenate([[0], np.cumsum(nseg)[:-1]])
+    seg_src = lib["start"][gk][seg_glyph] + (np.arange(S_total) - first[seg_glyph])
+    A = lay.affine[keep].reshape(-1, 6)[seg_glyph].T               # 6 x (S,)
+    ctrl_f = lib["ctrl"][seg_src]                                  # (S, 4, 2)
+    fx, fy = ctrl_f[..., 0], ctrl_f[..., 1]
+    ctrl_uv = np.empty_like(ctrl_f)
+    ctrl_uv[..., 0] = A[0, :, None] * fx + A[1, :, None] * fy + A[2, :, None]
+    ctrl_uv[..., 1] = A[3, :, None] * fx + A[4, :, None] * fy + A[5, :, None]
+    deg = lib["degree"][seg_src]
+    seg_contour = lib["contour"][seg_src]
+    del A, ctrl_f, fx, fy, seg_src, first                          # ~150 B a segment
+    seg_surf = lay.surface[keep][seg_glyph]
+    want3d = bool(opt["points3d"])
+    results, n_pieces = [], 0
+    nsurf = max(len(surfaces), 1)
+    for i, s in enumerate(surfaces):
+        sel = np.flatnonzero(seg_surf == i)
+        if sel.size == 0:
+            continue
+        job["report"](0.4 + 0.45 * i / nsurf, f"composition: surface {i + 1} of {nsurf}")
+        r = _compose_surface(s, ctrl_uv[sel], deg[sel], job["tol"], job["Pm"], opt["output_curves"],
+                             want3d)
+        r["parts"] = [(sel[sg],) + tuple(rest) for sg, *rest in r["parts"]]
+        n_pieces += r["pieces"]
+        results.append(r)
+    cubs, segk, tt0, tt1, w3 = _merge_by_segment(results, S_total)
+    results = r = None                                             # merged: free the parts
+    vis_piece = None
+    if opt["clip_partial"] and segk.size:
+        # visibility of every output piece at the surface point of its middle
+        uv = _segment_points(ctrl_uv, deg, segk, 0.5 * (tt0 + tt1))
+        X = np.zeros((segk.size, 3))
+        ss = seg_surf[segk]
+        for i, s in enumerate(surfaces):
+            m = np.flatnonzero(ss == i)
+            if m.size:
+                (u0, u1), (v0, v1) = s.domain
+                X[m] = s.evaluate(np.clip(uv[m, 0], u0, u1), np.clip(uv[m, 1], v0, v1))
+        vis_piece = job["depth_map"].visible(X)
+    t0 = tick("compose+approximate", t0)
+    job["report"](0.85, "drawing")
+    n_strokes = 0
+    fill_width = None
+    if opt["fill"] and segk.size:
+        if opt["fill_rule"] == "threshold":
+            fill_width = _threshold_fill_widths(f, job["wmax"])
+        elif opt["fill_rule"] == "area":
+            cell = _cell_areas(lay, keep, surfaces, job["camera"], job["fnt"])
+            fill_width, cal = _fill_widths(
+                cubs, seg_glyph[segk], seg_contour[segk], keep.size, lib, lay.glyph[keep], cell, f,
+                job["page_h"], float(opt["fill_bold_max"]), float(opt["fill_erode_max"]))
+            drawing.meta["text_fill"] = cal
+        else:
+            raise InputError(f"fill_rule must be 'area' or 'threshold', got {opt['fill_rule']!r}")
+    if segk.size:
+        n_strokes = _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f,
+                          job["wlo"], job["wmax"], job["ink"], job["paper"], col, bool(opt["fill"]),
+                          vis_piece, opt["output_curves"], lib, job["surf_names"], w3,
+                          fill_width, patch_names)
+    t0 = tick("drawing", t0)
+    return t0, n_strokes, S_total, n_pieces, int(cubs.shape[0])
 
 
 def _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f, wmin, wmax, ink,
