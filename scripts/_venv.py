@@ -21,12 +21,9 @@ PACKAGE_DIR = os.path.join(ROOT, "textart_addon")
 def ensure(required=("numpy", "fontTools")):
     if "bpy" in sys.modules or os.environ.get("TEXTART_NO_REEXEC"):
         return
-    try:
-        for name in required:
-            __import__(name)
+    missing = next((name for name in required if importlib.util.find_spec(name) is None), None)
+    if missing is None:         # found, not imported: a run imports only what it needs
         return
-    except ImportError as exc:
-        missing = exc.name
     venv = os.path.join(ROOT, ".venv")
     py = os.path.join(venv, "bin", "python")
     if os.path.exists(py) and os.path.realpath(sys.prefix) != os.path.realpath(venv):

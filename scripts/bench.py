@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """TextArt benchmarks: ``python scripts/bench.py SUBCOMMAND [options]`` prints JSON.
 
-Subcommands: compose, zbuffer, text, hatch, blender (``--help`` on each). Each lives in
-``scripts/bench_<name>.py`` with ``add_arguments(parser)`` and ``run(args) -> dict``. Times are
+Subcommands: compose, zbuffer, text, hatch, compare, blender (``--help`` on each). Each lives in
+``scripts/bench_<name>.py`` with ``add_arguments(parser)`` and ``run(args) -> dict``. text, hatch and
+compare time the whole CLI process as a child (``bench_cli.py``: wall, CPU, OS peak RSS). Times are
 medians of several runs on this machine; ratios are measured in the same run.
 ``--out FILE`` also writes the JSON to FILE. ``all`` runs every bpy-free benchmark.
 """
@@ -20,7 +21,7 @@ import _venv  # noqa: E402
 
 _venv.ensure()
 
-NAMES = ("compose", "zbuffer", "text", "hatch", "blender")
+NAMES = ("compose", "zbuffer", "text", "hatch", "compare", "blender")
 
 
 def main(argv=None):

@@ -1,97 +1,40 @@
-"""Hatching benchmark (paper 001): the teapot with about 2,000 isocurves, visibility on, SVG written.
+"""Hatching benchmark (paper 001): the teapot, z-buffer 1000², visibility on, SVG written.
 
-Reports the curve count, the median time of ``render_hatch`` with a depth map built once per camera
-(the z-buffer is timed separately, as is the SVG writer), peak Python memory (tracemalloc) and the
-growth when ξ is divided by 10 (about 10× the curves): ``time_ratio / curve_ratio`` ≈ 1 is linear.
+Headline: the whole CLI process (``textart_batch.py --style hatch``: start-up, scene, z-buffer,
+coverage, visibility, output, SVG written) as a child process, median of ``--runs`` after a
+warm-up, with the stage seconds of its ``--stats`` beside it, CPU seconds and the OS peak RSS.
+Counts: ``curves`` (every iso-curve of the coverage, hidden ones too) and ``drawn_curves``
+(distinct curves with a visible stroke, the count to compare with IRIT's output).
+Cases: ``--density`` values (default 0.0013 ≈ 1.4k drawn curves, 0.00013 ≈ 14k, 0.0000433 ≈ 40k).
 """
-import os
-import statistics
-import sys
-import tempfile
-import time
-import tracemalloc
-
-HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(HERE)
+import bench_cli
 
 
 def add_arguments(parser):
     parser.add_argument("--model", default="teapot")
-    parser.add_argument("--density", type=float, default=0.0013,
-                        help="ξ (0.0013 gives about 2,000 curves on the teapot)")
-    parser.add_argument("--runs", type=int, default=5)
+    parser.add_argument("--density", type=float, nargs="+", default=[0.0013, 0.00013, 0.0000433],
+                        help="ξ values (one case each)")
+    parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--resolution", type=int, default=1000, help="z-buffer pixels (larger side)")
-    parser.add_argument("--scale", type=float, default=10.0,
-                        help="curve-count factor of the growth run (ξ / scale); 0 skips it")
-    parser.add_argument("--svg", default=None, help="keep the SVG here (default: a temp file)")
-    parser.add_argument("--output", default="polyline", choices=["polyline", "cubic"],
-                        help="hatch output (both fitted to the exact curves within --tolerance)")
-    parser.add_argument("--tolerance", type=float, default=0.05, help="page mm")
-    parser.add_argument("--taper", type=float, default=None,
-                        help="taper_mm (Section V zero-set tapers; default: render_hatch's)")
+    parser.add_argument("--output", default="polyline", choices=["polyline", "cubic"])
     return parser
 
 
-def _scene(model):
-    from textart_addon.core import models
-    from textart_addon.core.scene.camera import Camera
-    from textart_addon.core.scene.lights import Light, Scene
-    S = models.load(model)
-    cam = Camera.from_view(S, (1, -1.5, 0.8))
-    return Scene(S, cam, [Light.directional((1, -0.5, 1))])
-
-
-def _time(fn, runs):
-    ts = []
-    out = None
-    for _ in range(max(1, runs)):
-        t = time.perf_counter()
-        out = fn()
-        ts.append(time.perf_counter() - t)
-    return statistics.median(ts), out
+def cli_args(model, density, resolution=1000, output="polyline"):
+    return ["--model", model, "--style", "hatch", "--density", repr(float(density)),
+            "--resolution", str(resolution), "--hatch-output", output]
 
 
 def run(args):
-    from textart_addon.core.styles.hatch.render import render_hatch
-    from textart_addon.core.scene.visibility import zbuffer
-    from textart_addon.core.writers.svg import write_svg
-    sc = _scene(args.model)
-    kw = {"output": getattr(args, "output", "polyline"), "tolerance": getattr(args, "tolerance", 0.05)}
-    if getattr(args, "taper", None) is not None:
-        kw["taper_mm"] = args.taper
-    t_zb, dm = _time(lambda: zbuffer(sc.surfaces, sc.camera, resolution=args.resolution), 1)
-    render_hatch(sc, density=args.density, depth_map=dm, **kw)             # warm-up
-    t, (drawing, st) = _time(lambda: render_hatch(sc, density=args.density, depth_map=dm, **kw), args.runs)
-    path = args.svg or os.path.join(tempfile.mkdtemp(prefix="bench_hatch_"), "teapot_hatch.svg")
-    t_svg, _ = _time(lambda: write_svg(drawing, path), 1)
-    tracemalloc.start()
-    render_hatch(sc, density=args.density, depth_map=dm, **kw)
-    _, peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
-    res = {
-        "model": args.model, "density": args.density, "curves": st["curves"],
-        "strokes": st["strokes"], "levels": st["levels"], "pairs": st["pairs"],
-        "options": kw, "error_bound_mm": round(st["error_bound"], 5),
-        "tapered_ends": st["tapered_ends"],
-        "seconds_median": round(t, 4), "goal_seconds": 0.25, "meets_goal": bool(t <= 0.25),
-        "stages": {k: round(v, 4) for k, v in st["seconds"].items()},
-        "zbuffer_seconds": round(t_zb, 4), "zbuffer_resolution": args.resolution,
-        "svg_seconds": round(t_svg, 4), "svg_bytes": os.path.getsize(path),
-        "svg": path if args.svg else None,
-        "peak_memory_mb": round(peak / 2 ** 20, 2), "runs": args.runs,
-    }
-    if args.scale and args.scale > 0:
-        xi2 = args.density / args.scale
-        t2, (_, st2) = _time(lambda: render_hatch(sc, density=xi2, depth_map=dm, **kw), max(1, args.runs // 2))
-        cr = st2["curves"] / max(st["curves"], 1)
-        tr = t2 / t
-        res["growth"] = {"density": xi2, "curves": st2["curves"], "seconds_median": round(t2, 4),
-                         "curve_ratio": round(cr, 2), "time_ratio": round(tr, 2),
-                         "time_per_curve_ratio": round(tr / cr, 3)}
-    if not args.svg:                      # the temporary SVG was only written to time it
-        import shutil
-        shutil.rmtree(os.path.dirname(path), ignore_errors=True)
-    return res
+    cases = []
+    for xi in args.density:
+        r = bench_cli.measure(cli_args(args.model, xi, args.resolution, args.output), runs=args.runs)
+        r["density"] = xi
+        r["drawn_curves"] = r["stats"].get("drawn_curves")
+        r["curves"] = r["stats"].get("curves")
+        r["us_per_drawn_curve_cpu"] = round(1e6 * r["cpu_s"] / max(r["drawn_curves"] or 1, 1), 1)
+        cases.append(r)
+    return {"model": args.model, "resolution": args.resolution, "cases": cases}
 
 
 if __name__ == "__main__":

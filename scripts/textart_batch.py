@@ -21,6 +21,11 @@ import importlib.util
 import os
 import sys
 
+# one BLAS thread: the numpy work here is many small products, where OpenBLAS's threads only
+# spin and wait (64 4x4 inversions: 0.3 ms on one thread, up to 0.6 s with two on a busy
+# machine); set before numpy is first imported
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 # scripts/_venv.py by its path: inside the blender program the script's folder is not importable
 _spec = importlib.util.spec_from_file_location(
     "_venv", os.path.join(os.path.dirname(os.path.abspath(__file__)), "_venv.py"))

@@ -12,8 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from fontTools.pens.basePen import BasePen
-from fontTools.pens.recordingPen import RecordingPen
 
 from .errors import OutputError, InputError
 
@@ -153,6 +151,45 @@ def _flatten(page, cubic, nw, segments_per_cubic=12):
     W = (nw[:-1, None] * (1 - t) + nw[1:, None] * t).reshape(-1)
     W = np.append(W, nw[-1])
     return P, W
+
+
+_LIBC = []
+
+
+def release_memory():
+    """Give freed heap memory back to the OS (glibc ``malloc_trim``; a no-op elsewhere), so a
+    big array freed while another is built does not count twice in the process's peak RSS."""
+    if not _LIBC:
+        try:
+            import ctypes
+            lib = ctypes.CDLL(None)           # the process's own symbols (libc on Linux)
+            _LIBC.append(lib.malloc_trim if hasattr(lib, "malloc_trim") else None)
+        except (OSError, AttributeError, ImportError):
+            _LIBC.append(None)
+    if _LIBC[0] is not None:
+        _LIBC[0](0)
+
+
+def _adjacent(arrays):
+    """One view spanning ``arrays`` (C-contiguous, same dtype and row shape) when they lie end
+    to end in memory of one base array, in order; else None."""
+    if not arrays:
+        return None
+    base = arrays[0].base
+    if base is None or any(a.base is not base or not a.flags.c_contiguous or a.dtype != arrays[0].dtype
+                           or a.shape[1:] != arrays[0].shape[1:] for a in arrays):
+        return None
+    ptr = [a.__array_interface__["data"][0] for a in arrays]
+    if any(ptr[i] + arrays[i].nbytes != ptr[i + 1] for i in range(len(arrays) - 1)):
+        return None
+    b = np.asarray(base)
+    if b.dtype != arrays[0].dtype or not b.flags.c_contiguous:
+        return None
+    row = arrays[0].itemsize * int(np.prod(arrays[0].shape[1:], dtype=np.int64))
+    o = (ptr[0] - b.__array_interface__["data"][0]) // row
+    n = sum(len(a) for a in arrays)
+    out = b.reshape((-1,) + arrays[0].shape[1:])[o:o + n]
+    return out if out.__array_interface__["data"][0] == ptr[0] else None
 
 
 def _ranges(starts, counts):
@@ -306,7 +343,9 @@ class Packed:
         parts = [p for p in parts if len(p)]
         if not parts:
             return Packed.from_strokes([], layer_names)
-        P.pts = np.concatenate([p.pts for p in parts])
+        P.pts = _adjacent([p.pts for p in parts])
+        if P.pts is None:
+            P.pts = np.concatenate([p.pts for p in parts])
         off = np.cumsum([0] + [len(p.pts) for p in parts])
         P.start = np.concatenate([[0]] + [p.start[1:] + o for p, o in zip(parts, off)])
         woff = np.cumsum([0] + [len(p.wvals) for p in parts])
@@ -542,7 +581,10 @@ class Drawing:
         return range(n0, n0 + S)
 
     def packed(self) -> Packed:
-        """All strokes as one :class:`Packed` (layers in first-use order)."""
+        """All strokes as one :class:`Packed` (layers in first-use order).  The points of
+        consecutive bulk blocks are first moved into one buffer block by block (each block
+        keeps a view of it), so packing a big drawing does not hold its points twice."""
+        self._pool_points()
         names = []
         parts = []
         for sg in self._segs:
@@ -561,6 +603,25 @@ class Drawing:
             parts[0].layer_names = names
             return parts[0]
         return Packed.concat(parts, names)
+
+    def _pool_points(self):
+        """Move the ``pts`` of consecutive bulk blocks into one array (copy one block, drop
+        its own array, next): peak memory = the drawing's points + one block, not twice them."""
+        run = []
+        for sg in self._segs + [[]]:
+            if not isinstance(sg, list) and len(sg):
+                run.append(sg)
+                continue
+            if len(run) > 1 and _adjacent([b.pts for b in run]) is None:
+                buf = np.empty((sum(len(b.pts) for b in run), 2))
+                o = 0
+                for b in run:
+                    n = len(b.pts)
+                    buf[o:o + n] = b.pts
+                    b.pts = buf[o:o + n]
+                    o += n
+                    release_memory()          # the block's own array, freed just now
+            run = []
 
     def layers(self) -> list[str]:
         seen = {}
@@ -596,7 +657,7 @@ class Drawing:
     def pen(self, transform=None, **attrs):
         """A fontTools-style pen adding one stroke per contour with ``attrs`` (see
         :class:`DrawingPen`)."""
-        return DrawingPen(self, transform=transform, **attrs)
+        return __getattr__("DrawingPen")(self, transform=transform, **attrs)
 
     def validate(self, packed=None):
         """Raise :class:`OutputError` if the drawing cannot be written; returns :meth:`packed`."""
@@ -629,80 +690,102 @@ class Drawing:
         return {"strokes": len(self), "layers": self.layers(), "segments": int(segs)}
 
 
-class DrawingPen(BasePen):
-    """fontTools pen (moveTo/lineTo/qCurveTo/curveTo/closePath/endPath) that adds strokes to a
-    :class:`Drawing`.  ``transform``: None, a 2×3 affine matrix ``[[a, b, tx], [c, d, ty]]``
-    or a callable ``(n, 2) -> (n, 2)`` applied to every point (e.g. font units -> page mm).
-    Quadratic segments become exact cubics.  A contour of straight lines only becomes a polyline
-    stroke; any curve makes the whole contour a cubic chain (lines as degree-elevated cubics)."""
+def _pen_class():
+    """:class:`DrawingPen`, made on first use (fontTools is imported only when a pen is used,
+    not by every run that imports the drawing model)."""
+    from fontTools.pens.basePen import BasePen
 
-    def __init__(self, drawing, transform=None, **attrs):
-        super().__init__(glyphSet=None)
-        self.drawing = drawing
-        self.attrs = attrs
-        if transform is None:
-            self._tf = lambda p: p
-        elif callable(transform):
-            self._tf = transform
-        else:
-            M = np.asarray(transform, dtype=float).reshape(2, 3)
-            self._tf = lambda p: p @ M[:, :2].T + M[:, 2]
-        self._pts = None
-        self._curved = False
-        self.added: list[Stroke] = []
+    class DrawingPen(BasePen):
+        """fontTools pen (moveTo/lineTo/qCurveTo/curveTo/closePath/endPath) that adds strokes to a
+        :class:`Drawing`.  ``transform``: None, a 2×3 affine matrix ``[[a, b, tx], [c, d, ty]]``
+        or a callable ``(n, 2) -> (n, 2)`` applied to every point (e.g. font units -> page mm).
+        Quadratic segments become exact cubics.  A contour of straight lines only becomes a polyline
+        stroke; any curve makes the whole contour a cubic chain (lines as degree-elevated cubics)."""
 
-    def _moveTo(self, pt):
-        self._flush(False)
-        self._pts = [tuple(pt)]
-        self._curved = False
+        def __init__(self, drawing, transform=None, **attrs):
+            super().__init__(glyphSet=None)
+            self.drawing = drawing
+            self.attrs = attrs
+            if transform is None:
+                self._tf = lambda p: p
+            elif callable(transform):
+                self._tf = transform
+            else:
+                M = np.asarray(transform, dtype=float).reshape(2, 3)
+                self._tf = lambda p: p @ M[:, :2].T + M[:, 2]
+            self._pts = None
+            self._curved = False
+            self.added: list[Stroke] = []
 
-    def _lineTo(self, pt):
-        last = self._pts[-1]
-        a = last if len(self._pts) == 1 else last[-1]
-        b = tuple(pt)
-        self._pts += [("L", a, b)]
+        def _moveTo(self, pt):
+            self._flush(False)
+            self._pts = [tuple(pt)]
+            self._curved = False
 
-    def _curveToOne(self, p1, p2, p3):
-        self._pts += [("C", tuple(p1), tuple(p2), tuple(p3))]
-        self._curved = True
+        def _lineTo(self, pt):
+            last = self._pts[-1]
+            a = last if len(self._pts) == 1 else last[-1]
+            b = tuple(pt)
+            self._pts += [("L", a, b)]
 
-    def _closePath(self):
-        # close with a straight segment when the last point differs from the first
-        if self._pts and len(self._pts) > 1:
-            start = self._pts[0]
-            last = self._pts[-1][-1]
-            if tuple(last) != tuple(start) and self._curved:
-                self._lineTo(start)
-        self._flush(True)
+        def _curveToOne(self, p1, p2, p3):
+            self._pts += [("C", tuple(p1), tuple(p2), tuple(p3))]
+            self._curved = True
 
-    def _endPath(self):
-        self._flush(False)
+        def _closePath(self):
+            # close with a straight segment when the last point differs from the first
+            if self._pts and len(self._pts) > 1:
+                start = self._pts[0]
+                last = self._pts[-1][-1]
+                if tuple(last) != tuple(start) and self._curved:
+                    self._lineTo(start)
+            self._flush(True)
 
-    def _flush(self, closed):
-        pts, self._pts = self._pts, None
-        if not pts or len(pts) < 2:
-            return
-        start = pts[0]
-        if not self._curved:
-            P = [start] + [seg[2] for seg in pts[1:]]
-            arr = np.array(P, dtype=float)
-            if closed and len(arr) > 2 and np.allclose(arr[0], arr[-1]):
-                arr = arr[:-1]
-            kind = "polyline"
-        else:
-            P = [start]
-            for seg in pts[1:]:
-                if seg[0] == "L":
-                    a, b = np.array(seg[1], float), np.array(seg[2], float)
-                    P += [tuple(a + (b - a) / 3), tuple(a + 2 * (b - a) / 3), tuple(b)]
-                else:
-                    P += [seg[1], seg[2], seg[3]]
-            arr = np.array(P, dtype=float)
-            kind = "cubic"
-        arr = np.asarray(self._tf(arr), dtype=float)
-        s = Stroke(arr, kind=kind, closed=closed, **self.attrs)
-        self.drawing.add(s)
-        self.added.append(s)
+        def _endPath(self):
+            self._flush(False)
+
+        def _flush(self, closed):
+            pts, self._pts = self._pts, None
+            if not pts or len(pts) < 2:
+                return
+            start = pts[0]
+            if not self._curved:
+                P = [start] + [seg[2] for seg in pts[1:]]
+                arr = np.array(P, dtype=float)
+                if closed and len(arr) > 2 and np.allclose(arr[0], arr[-1]):
+                    arr = arr[:-1]
+                kind = "polyline"
+            else:
+                P = [start]
+                for seg in pts[1:]:
+                    if seg[0] == "L":
+                        a, b = np.array(seg[1], float), np.array(seg[2], float)
+                        P += [tuple(a + (b - a) / 3), tuple(a + 2 * (b - a) / 3), tuple(b)]
+                    else:
+                        P += [seg[1], seg[2], seg[3]]
+                arr = np.array(P, dtype=float)
+                kind = "cubic"
+            arr = np.asarray(self._tf(arr), dtype=float)
+            s = Stroke(arr, kind=kind, closed=closed, **self.attrs)
+            self.drawing.add(s)
+            self.added.append(s)
+
+    return DrawingPen
+
+
+_LAZY = {}
+
+
+def __getattr__(name):
+    """``DrawingPen`` and ``RecordingPen`` (fontTools) on first access."""
+    if name == "DrawingPen":
+        if name not in _LAZY:
+            _LAZY[name] = _pen_class()
+        return _LAZY[name]
+    if name == "RecordingPen":
+        from fontTools.pens.recordingPen import RecordingPen
+        return RecordingPen
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 __all__ = ["Stroke", "Drawing", "DrawingPen", "Packed", "RecordingPen"]

@@ -38,8 +38,12 @@ def fmt(x, nd=4):
 
 
 # ---------------------------------------------------------------------------- bulk numbers
-_DIG4 = np.array([list(f"{i:04d}".encode()) for i in range(10000)], dtype=np.uint8)     # (10000, 4)
-_TZ4 = np.array([0] + [len(str(i)) - len(str(i).rstrip("0")) for i in range(1, 10000)], dtype=np.int8)
+_I4 = np.arange(10000)
+_DIG4 = (48 + (_I4[:, None] // np.array([1000, 100, 10, 1])) % 10).astype(np.uint8)    # (10000, 4) "0000".."9999"
+_TZ4 = np.zeros(10000, np.int8)                      # trailing zeros of i (0 for i = 0)
+for _p in (10, 100, 1000):
+    _TZ4[1:] += (_I4[1:] % _p == 0)
+del _I4, _p
 
 
 def _byte_table(strings):
@@ -301,7 +305,38 @@ def render_items(items, pts, coord, pre_table, post_table, codes, preamble="", p
     ``coord(P (m, 2)) -> (m, 2)`` maps points to output numbers; ``codes(l, cubic, closed) ->
     (pre (m, 2), post (m, 2))`` table indices for the x and y number of each point given its
     index ``l`` in the subpath (dots: a single open polyline point is written twice)."""
+    return b"".join(render_items_chunks(items, pts, coord, pre_table, post_table, codes,
+                                        preamble, postamble))
+
+
+CHUNK_POINTS = 1 << 17      # points formatted at a time by the streaming writers (~3 MB of text)
+
+
+def render_items_chunks(items, pts, coord, pre_table, post_table, codes, preamble="", postamble="",
+                        chunk=CHUNK_POINTS):
+    """:func:`render_items` as an iterator of byte chunks of about ``chunk`` points each (their
+    concatenation is the same bytes), so a writer streams a big drawing to its file with
+    bounded memory.  The items are ordered up front; the numbers are formatted per chunk."""
     (a, n, cubic, closed), heads, tails = items.ordered()
+    N = len(heads)
+    if N == 0:
+        yield (preamble + postamble).encode("utf-8")
+        return
+    m = n + ((n == 1) & ~closed)
+    cum = np.cumsum(m)
+    i0 = 0
+    while i0 < N:
+        base = int(cum[i0 - 1]) if i0 else 0
+        i1 = min(N, max(int(np.searchsorted(cum, base + chunk, side="right")), i0 + 1))
+        yield _render_slice(a[i0:i1], n[i0:i1], cubic[i0:i1], closed[i0:i1], heads[i0:i1],
+                            tails[i0:i1], pts, coord, pre_table, post_table, codes,
+                            preamble if i0 == 0 else "", postamble if i1 == N else "")
+        i0 = i1
+
+
+def _render_slice(a, n, cubic, closed, heads, tails, pts, coord, pre_table, post_table, codes,
+                  preamble, postamble):
+    """Bytes of one run of ordered items (see :func:`render_items`)."""
     dup = (n == 1) & ~closed
     m = n + dup
     cubic = cubic & (n >= 4)
@@ -319,6 +354,32 @@ def render_items(items, pts, coord, pre_table, post_table, codes, preamble="", p
     seps += [t + h for t, h in zip(tails[:-1], heads[1:])]
     seps.append((tails[-1] if tails else "") + postamble)
     return interleave(seps, buf, e)
+
+
+def write_chunks_atomic(path, chunks):
+    """Write the byte chunks of an iterator to ``path`` atomically (a temporary file next to it,
+    renamed into place when every chunk is written; nothing is left behind on failure)."""
+    p = check_path(path)
+    fd, tmp = tempfile.mkstemp(prefix=".textart-", suffix=".tmp", dir=temp_dir_for(p))
+    try:
+        with os.fdopen(fd, "wb") as f:
+            for c in chunks:
+                f.write(c)
+        os.chmod(tmp, 0o644)
+        replace_into(tmp, p)
+    except OSError as e:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise OutputError(f"cannot write {p}: {e.strerror or e}.") from None
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    return p
 
 
 def _ranges(starts, counts):

@@ -83,68 +83,77 @@ class GlyphOutline:
         return pts
 
 
-try:                                      # fontTools is a hard dependency of core
-    from fontTools.pens.basePen import BasePen
-except ImportError as exc:               # pragma: no cover
-    raise ImportError("textart core needs fontTools (pip install fonttools)") from exc
+_PEN_CLASS = []
 
 
-class _SegmentPen(BasePen):
-    """Collects closed contours of lines and cubics. ``BasePen._qCurveToOne`` elevates each
-    quadratic to the exact cubic (P0, P0 + 2/3 (Q - P0), P2 + 2/3 (Q - P2), P2); implied
-    on-curve points of TrueType and all-off-curve contours are resolved by BasePen."""
+def _segment_pen(glyph_set):
+    """A :class:`_SegmentPen` (its class made on first use: fontTools is imported only when a
+    font is actually read, not by every run that merely imports the text style)."""
+    if not _PEN_CLASS:
+        try:                                  # fontTools is a hard dependency of core
+            from fontTools.pens.basePen import BasePen
+        except ImportError as exc:           # pragma: no cover
+            raise ImportError("textart core needs fontTools (pip install fonttools)") from exc
 
-    def __init__(self, glyph_set):
-        super().__init__(glyph_set)
-        self.ctrl, self.degree, self.contour = [], [], []
-        self._ci = -1
-        self._start = None
-        self._open = False
+        class _SegmentPen(BasePen):
+            """Collects closed contours of lines and cubics. ``BasePen._qCurveToOne`` elevates each
+            quadratic to the exact cubic (P0, P0 + 2/3 (Q - P0), P2 + 2/3 (Q - P2), P2); implied
+            on-curve points of TrueType and all-off-curve contours are resolved by BasePen."""
 
-    def _moveTo(self, pt):
-        if self._open:
-            self._close()
-        self._ci += 1
-        self._start = pt
-        self._open = True
+            def __init__(self, glyph_set):
+                super().__init__(glyph_set)
+                self.ctrl, self.degree, self.contour = [], [], []
+                self._ci = -1
+                self._start = None
+                self._open = False
 
-    def _lineTo(self, pt):
-        cur = self._getCurrentPoint()
-        if cur is None or (pt[0] == cur[0] and pt[1] == cur[1]):
-            return
-        self.ctrl.append((cur, pt, pt, pt))
-        self.degree.append(1)
-        self.contour.append(self._ci)
+            def _moveTo(self, pt):
+                if self._open:
+                    self._close()
+                self._ci += 1
+                self._start = pt
+                self._open = True
 
-    def _curveToOne(self, p1, p2, p3):
-        cur = self._getCurrentPoint()
-        if cur == p1 == p2 == p3:
-            return
-        self.ctrl.append((cur, p1, p2, p3))
-        self.degree.append(3)
-        self.contour.append(self._ci)
+            def _lineTo(self, pt):
+                cur = self._getCurrentPoint()
+                if cur is None or (pt[0] == cur[0] and pt[1] == cur[1]):
+                    return
+                self.ctrl.append((cur, pt, pt, pt))
+                self.degree.append(1)
+                self.contour.append(self._ci)
 
-    def _close(self):
-        cur = self._getCurrentPoint()
-        if self._start is not None and cur is not None and tuple(cur) != tuple(self._start):
-            self._lineTo(self._start)
-        self._open = False
+            def _curveToOne(self, p1, p2, p3):
+                cur = self._getCurrentPoint()
+                if cur == p1 == p2 == p3:
+                    return
+                self.ctrl.append((cur, p1, p2, p3))
+                self.degree.append(3)
+                self.contour.append(self._ci)
 
-    def _closePath(self):
-        self._close()
+            def _close(self):
+                cur = self._getCurrentPoint()
+                if self._start is not None and cur is not None and tuple(cur) != tuple(self._start):
+                    self._lineTo(self._start)
+                self._open = False
 
-    def _endPath(self):                  # open contours do not occur in text fonts: close them
-        self._close()
+            def _closePath(self):
+                self._close()
 
-    def arrays(self):
-        if not self.degree:
-            return (np.zeros((0, 4, 2)), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
-        ctrl = np.asarray(self.ctrl, dtype=float).reshape(-1, 4, 2)
-        deg = np.asarray(self.degree, dtype=np.int64)
-        cont = np.asarray(self.contour, dtype=np.int64)
-        # renumber contours 0..n-1 (empty contours dropped)
-        _, cont = np.unique(cont, return_inverse=True)
-        return ctrl, deg, cont
+            def _endPath(self):                  # open contours do not occur in text fonts: close them
+                self._close()
+
+            def arrays(self):
+                if not self.degree:
+                    return (np.zeros((0, 4, 2)), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+                ctrl = np.asarray(self.ctrl, dtype=float).reshape(-1, 4, 2)
+                deg = np.asarray(self.degree, dtype=np.int64)
+                cont = np.asarray(self.contour, dtype=np.int64)
+                # renumber contours 0..n-1 (empty contours dropped)
+                _, cont = np.unique(cont, return_inverse=True)
+                return ctrl, deg, cont
+
+        _PEN_CLASS.append(_SegmentPen)
+    return _PEN_CLASS[0](glyph_set)
 
 
 def _have_brotli():
@@ -448,7 +457,7 @@ class Font:
                              np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), None)
             self._outlines[name] = g
             return g
-        pen = _SegmentPen(self._glyph_set)
+        pen = _segment_pen(self._glyph_set)
         try:
             self._glyph_set[name].draw(pen)
             if pen._open:
