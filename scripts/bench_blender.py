@@ -20,6 +20,9 @@ def add_arguments(parser):
     parser.add_argument("--visibility", choices=["cycles", "bvh", "zbuffer"], default="cycles")
     parser.add_argument("--resolution", type=int, default=1000, help="depth map pixels (longer side)")
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--line-height", type=float, default=0.063,
+                        help="text line height (world units): 0.063 is the text bench's 1x case "
+                             "(about 9.8k glyphs on the teapot), not the panel's 12-line default")
 
 
 def run(args):
@@ -40,6 +43,8 @@ def run(args):
     s.output = args.output_type.upper()
     s.visibility = args.visibility.upper()
     s.resolution = args.resolution
+    if args.style == "text" and args.line_height:
+        s.line_height = args.line_height              # the text bench's glyph count
     from textart_addon.blender import run as tr
     times, last = [], None
     for _ in range(max(1, args.repeat)):
@@ -65,6 +70,7 @@ def run(args):
         "scene": args.blend or "teapot (32 NURBS surface objects, in memory)",
         "style": args.style, "output": args.output_type, "visibility": args.visibility,
         "depth_resolution": args.resolution, "surfaces": surfaces,
+        "line_height": args.line_height if args.style == "text" else None,
         "objects": len(coll.objects), "splines": n_splines,
         "strokes": stats.get("strokes"), "glyphs": stats.get("glyphs"), "curves": stats.get("curves"),
         "seconds_median": statistics.median(times), "seconds_all": times,
