@@ -9,11 +9,11 @@ from __future__ import annotations
 
 from ..core.errors import InputError
 from ..core.options import (PageOptions, OutputOptions, ShadingOptions, TextOptions,
-                            HatchOptions, BoundaryOptions, OutlineOptions)
+                            HatchOptions, BoundaryOptions, OutlineOptions, MeshOptions)
 from ..core.styles import STYLES
 
 #: argparse group of the flags first declared by each options class
-GROUPS = ((PageOptions, "scene"), (ShadingOptions, "style"), (OutlineOptions, "style"),
+GROUPS = ((PageOptions, "scene"), (MeshOptions, "scene"), (ShadingOptions, "style"), (OutlineOptions, "style"),
           (TextOptions, "text style"), (HatchOptions, "hatching (paper 001)"),
           (BoundaryOptions, "boundary style"), (OutputOptions, "output"))
 

@@ -34,9 +34,12 @@ from ..scene.visibility import MAX_RESOLUTION
 from .base import Options, opt
 
 __all__ = ["ShadingOptions", "TextOptions", "HatchOptions", "BoundaryOptions", "OutlineOptions",
-           "PageOptions", "OutputOptions", "HATCH_SHADERS", "MAX_ISO_CURVES"]
+           "PageOptions", "OutputOptions", "MeshOptions", "HATCH_SHADERS", "MAX_ISO_CURVES",
+           "UV_PROJECTIONS", "MAX_MESH_TRIANGLES"]
 
 HATCH_SHADERS = SHADERS + ("point",)
+UV_PROJECTIONS = ("smart", "cube", "sphere", "cylinder")
+MAX_MESH_TRIANGLES = 4_000_000    # core/geometry/mesh.MAX_TRIANGLES
 MAX_ISO_CURVES = 200_000          # default work limit of hatching (raise with --opt max_curves=N)
 
 
@@ -398,3 +401,17 @@ class OutputOptions(Options):
     dpi: float = opt(150.0, "PNG resolution", unit="dpi", lo=1.0, hi=10_000.0, flag="--dpi")
     stats: str = opt(None, "statistics as JSON (counts, seconds per stage)", kind="str",
                      flag="--stats", cli={"metavar": "OUT.json"})
+
+
+@dataclass(frozen=True)
+class MeshOptions(Options):
+    """Triangle meshes drawn on their UV islands (``--mesh FILE``, MESH objects of a Blender
+    scene; :mod:`textart_addon.blender.mesh`, :mod:`textart_addon.core.geometry.mesh`)."""
+    _label = "mesh"
+    uv_map: str = opt(None, "meshes: the UV map to use (default: the active one)", kind="str",
+                      flag="--uv-map", cli={"metavar": "NAME"})
+    uv_projection: str = opt(None, "meshes without a UV map: unwrap a temporary copy with "
+                             "Blender's projection (default: report and skip them)",
+                             kind="choice", choices=UV_PROJECTIONS, flag="--uv-projection")
+    max_triangles: int = opt(MAX_MESH_TRIANGLES, "refuse meshes with more triangles than this",
+                             lo=1, hi=50_000_000)
