@@ -261,8 +261,10 @@ def _run_blend(args, style, options, page_opts, out, outline, frames, t_start):
                 dm = zbuffer(scene.surfaces, scene.camera,
                              resolution=int(options.get("zbuffer_resolution") or 1200))
                 fsecs["zbuffer"] = time.perf_counter() - t
+            from .shadows import blend_options
             t = time.perf_counter()
-            drawing, st = render(scene, style, options, depth_map=dm)
+            fopts, caster = blend_options(args, session, scene, style, options)
+            drawing, st = render(scene, style, fopts, depth_map=dm)
             fsecs["render"] = time.perf_counter() - t
             if outline.enabled:
                 t = time.perf_counter()
@@ -272,6 +274,8 @@ def _run_blend(args, style, options, page_opts, out, outline, frames, t_start):
             for k, v in (st.get("seconds") or {}).items():
                 fsecs[f"render.{k}"] = v
             fst = {k: v for k, v in st.items() if k != "seconds"}
+            if caster is not None:
+                fst["shadows"] = caster.stats()
             fst.setdefault("strokes", len(drawing))
             outs = [frame_path(p, fr) for p in (out.svg, out.ps, out.png)]
             fst.update(frame=fr, style=style, visibility=vis, model=args.blend or session.source_file or "<blender scene>",

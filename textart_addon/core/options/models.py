@@ -5,6 +5,7 @@
 * :class:`HatchOptions` — the hatching style (paper 001);
 * :class:`BoundaryOptions` — the boundary style;
 * :class:`OutlineOptions` — the ``--outline`` overlay;
+* :class:`ShadowOptions` — cast shadows (``core/scene/shadow.py``), both styles;
 * :class:`PageOptions` — page, camera, visibility (the scene the styles draw);
 * :class:`OutputOptions` — the files written.
 
@@ -34,7 +35,7 @@ from ..scene.visibility import MAX_RESOLUTION
 from .base import Options, opt
 
 __all__ = ["ShadingOptions", "TextOptions", "HatchOptions", "BoundaryOptions", "OutlineOptions",
-           "PageOptions", "OutputOptions", "MeshOptions", "HATCH_SHADERS", "MAX_ISO_CURVES",
+           "ShadowOptions", "PageOptions", "OutputOptions", "MeshOptions", "HATCH_SHADERS", "MAX_ISO_CURVES",
            "UV_PROJECTIONS", "MAX_MESH_TRIANGLES"]
 
 HATCH_SHADERS = SHADERS + ("point",)
@@ -348,6 +349,30 @@ class OutlineOptions(Options):
         d["color"] = d.pop("line_color")
         return d
 
+
+
+
+# ---------------------------------------------------------------------------- shadows
+@dataclass(frozen=True)
+class ShadowOptions(Options):
+    """Cast shadows (issue 16): :func:`textart_addon.core.scene.shadow.cast_shadows` (shadow maps
+    from each light) or, in Blender, ``blender/shadow.py`` (BVH ray casts). The caster built
+    from these goes to ``ShadingOptions.shadows``."""
+    _label = "shadow"
+    enabled: bool = opt(None, "cast shadows: in shadow only the ambient term is left (default: on "
+                        "for Blender scenes whose light casts shadows, off for built-in models; "
+                        "--no-shadows turns them off)", kind="bool", flag="--shadows",
+                        cli={"action": "store_true"})
+    resolution: int = opt(512, "shadow-map pixels of the larger side (core shadow maps)", unit="px",
+                          lo=16, hi=8192, soft_lo=128, soft_hi=4096, flag="--shadow-resolution",
+                          cli={"metavar": "PX"})
+    softness: float = opt(0.0, "penumbra radius as a fraction of the model size (0: hard)", lo=0.0,
+                          hi=0.2, soft_hi=0.05, flag="--shadow-softness", cli={"metavar": "F"})
+    bias: float = opt(1.5, "constant depth bias against self-shadowing, in shadow-map pixels "
+                      "(Blender: quarter triangle edges)", unit="px", lo=0.0, hi=20.0,
+                      flag="--shadow-bias", cli={"metavar": "PX"})
+    samples: int = opt(12, "penumbra samples (PCF taps / rays) when softness > 0", lo=1, hi=64,
+                       flag="--shadow-samples", cli={"metavar": "N"})
 
 # ---------------------------------------------------------------------------- page, output
 @dataclass(frozen=True)
