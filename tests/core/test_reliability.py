@@ -184,3 +184,17 @@ def test_extreme_weights_keep_the_cubic_fit_bound():
     from textart_addon.core.geometry import bezier as bz
     X = bz.evaluate(h[0], fit.s_range[:, 0])
     np.testing.assert_allclose(fit.cubics[:, 0], X[:, :3] / X[:, 3:], rtol=0, atol=1e-9)
+
+
+def test_hatch_distance_shader_works_with_a_point_light(tmp_path):
+    """``--shader distance`` used to fail whenever the scene also had its directional light (the
+    distance factor was applied to every light); directional lights are now unattenuated."""
+    import json
+    rc, err, _ = cli("--model", "sphere", "--style", "hatch", "--shader", "distance",
+                     "--svg", tmp_path / "a.svg")
+    assert rc == 2 and "--hatch-point-light" in one_error(err)
+    rc, err, _ = cli("--model", "sphere", "--style", "hatch", "--shader", "distance",
+                     "--hatch-point-light", 2, -2, 2, "--svg", tmp_path / "b.svg",
+                     "--stats", tmp_path / "b.json")
+    assert rc == 0, err
+    assert json.loads((tmp_path / "b.json").read_text())["strokes"] > 50

@@ -131,12 +131,14 @@ def _check(shader, lights):
         raise InputError(f"unknown shader {shader!r}; choose one of {', '.join(SHADERS)}")
     if shader != "silhouette" and not lights:
         raise RenderError(f"the {shader} shader needs at least one light")
+    if shader == "distance" and not any(getattr(l, "kind", "") == "point" for l in lights):
+        raise RenderError("the distance shader needs a point light")
 
 
 def _distance_factor(dist, params):
     finite = np.isfinite(dist)
     if not np.any(finite):
-        raise RenderError("the distance shader needs a point light")
+        return np.ones_like(dist)        # a directional light has no distance: not attenuated
     ref = params.distance_ref
     if ref is None:
         ref = float(dist[finite].min()) if np.any(finite) else 1.0
