@@ -232,7 +232,9 @@ class Camera:
             probe = cls.look_at(eye, centre, up, fov_deg=fov_deg, page=(w, h))
         for _ in range(4):          # sampled fit, then make sure nothing between samples sticks out
             P = _fit_matrix(probe.page_matrix, probe.project(pts), w, h, avail_w, avail_h)
-            extra = overflow_points(surfaces, P, (0.0, 0.0), (w, h))
+            # half the margin stays free for stroke widths (the sampled fit touches the margin)
+            extra = overflow_points(surfaces, P, (margin_mm / 2, margin_mm / 2),
+                                    (w - margin_mm / 2, h - margin_mm / 2))
             if not len(extra):
                 break
             pts = np.concatenate([pts, extra])
