@@ -198,3 +198,11 @@ def test_hatch_distance_shader_works_with_a_point_light(tmp_path):
                      "--stats", tmp_path / "b.json")
     assert rc == 0, err
     assert json.loads((tmp_path / "b.json").read_text())["strokes"] > 50
+
+
+def test_negative_letter_spacing_that_erases_words_is_a_clear_error():
+    from textart_addon.core import pipeline
+    from textart_addon.core.errors import LayoutError
+    sc = pipeline.build_scene(model="sphere")
+    with pytest.raises(LayoutError, match="letter spacing is too negative"):
+        pipeline.render(sc, "text", text="ill lit", lines=4, letter_spacing=-1.0)

@@ -263,6 +263,9 @@ def break_lines(word_widths, space, capacities, repeat=False):
     cap = np.asarray(capacities, dtype=float)
     if ww.size == 0:
         raise LayoutError("the text has no words to lay out")
+    if not np.all(np.isfinite(ww)) or ww.min() <= 0 or not (np.isfinite(space) and space >= 0):
+        raise LayoutError("some words of the text have no width (or a negative one): the letter "
+                          "spacing is too negative for this font; use a letter_spacing nearer 0")
     n = cap.size
     if n == 0:
         return []
