@@ -36,7 +36,7 @@ def check_input_file(path, what, limit_mb=None):
     try:
         st = os.stat(p)
     except FileNotFoundError:
-        raise InputError(f"{what} {p}: no such file.") from None
+        raise InputError(f"{what} {p} does not exist.") from None
     except OSError as e:
         raise InputError(f"{what} {p}: cannot read it ({e.strerror or e}).") from None
     if not stat.S_ISREG(st.st_mode):

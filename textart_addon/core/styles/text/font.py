@@ -156,10 +156,14 @@ def _have_brotli():
 
 
 def _check_font_path(path):
-    if os.path.isdir(path):
-        raise FontError(f"Font path {path!r} is a directory, not a font file.")
-    if not os.path.isfile(path):
-        raise FontError(f"Font file {path!r} does not exist.")
+    """A readable regular file within the font size limit (a directory, device or FIFO is
+    refused with the right reason), else :class:`FontError`."""
+    from ...files import DEFAULT_LIMITS_MB, check_input_file
+    from ...errors import InputError
+    try:
+        check_input_file(path, "font file", DEFAULT_LIMITS_MB["font"])
+    except InputError as e:
+        raise FontError(str(e)[:1].upper() + str(e)[1:]) from None
 
 
 def _detect_format(path: str) -> str:
