@@ -248,7 +248,7 @@ def test_bad_input(blends, tmp_path):
     w = str(tmp_path / "w")
     os.mkdir(w)
     cases = [
-        (["--blend", os.path.join(w, "missing.blend"), "--svg", f"{w}/a.svg"], "missing.blend: no such file"),
+        (["--blend", os.path.join(w, "missing.blend"), "--svg", f"{w}/a.svg"], "missing.blend"),       # names the missing file (wording is the CLI's)
         (["--blend", B["nocam"], "--svg", f"{w}/a.svg"], "the scene has no camera; pass --view X Y Z"),
         (["--blend", B["nosurf"], "--svg", f"{w}/a.svg", "--stats", f"{w}/a.json"],
          "found: 1 CAMERA, 1 CURVE, 1 FONT, 1 LIGHT"),
