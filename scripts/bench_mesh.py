@@ -50,8 +50,9 @@ def _per_glyph(surfaces, lines, runs):
         ts.append(time.perf_counter() - t)
     med = float(np.median(ts))
     return {"triangles": int(sum(s.n_triangles for s in sc.surfaces)), "glyphs": st["glyphs"],
+            "segments": st["segments"], "pieces": st["pieces"], "cubics": st["cubics"],
             "seconds_render": med, "us_per_glyph": 1e6 * med / max(st["glyphs"], 1),
-            "seconds_stages": st["seconds"]}
+            "us_per_piece": 1e6 * med / max(st["pieces"], 1), "seconds_stages": st["seconds"]}
 
 
 def run(args):
@@ -72,6 +73,10 @@ def run(args):
     b = _per_glyph(big, args.lines, args.runs)
     out["per_glyph_small"], out["per_glyph_250k"] = a, b
     out["per_glyph_ratio"] = b["us_per_glyph"] / a["us_per_glyph"]
+    # exact splitting at every triangle edge: a glyph crosses ~sqrt(T) times more edges, so the
+    # pieces per glyph grow; the time per exact piece is the linear measure
+    out["per_piece_ratio"] = b["us_per_piece"] / a["us_per_piece"]
+    out["pieces_per_glyph"] = [a["pieces"] / max(a["glyphs"], 1), b["pieces"] / max(b["glyphs"], 1)]
     out["per_glyph_goal_ratio"] = 1.2
     for f in os.listdir(tmp):
         os.unlink(os.path.join(tmp, f))

@@ -52,10 +52,12 @@ def test_text_lies_on_the_evaluated_mesh(blank, bpy_mod, what):
         bpy.ops.mesh.primitive_grid_add(x_subdivisions=40, y_subdivisions=10, size=2.0)
         o = bpy.context.active_object
         o.scale = (2.0, 0.6, 1.0)
+        o.rotation_euler = (np.radians(90), 0.0, 0.0)          # standing: the plane in local XZ
+        bpy.ops.object.transform_apply(rotation=True, scale=True)
         m = o.modifiers.new("bend", "SIMPLE_DEFORM")
         m.deform_method = 'BEND'
         m.angle = np.radians(120)
-        m.deform_axis = 'Z'
+        m.deform_axis = 'Z'                    # bends x around z: out of the plane
     bpy.ops.object.shade_smooth()
     _add_camera_light(bpy)
     before = _snapshot(o)
