@@ -507,7 +507,11 @@ class MeshSurface:
     def _split_general(self, C, eps):
         """:meth:`split_curves` by candidate triangles and exact edge intersections."""
         N, k1 = C.shape[:2]
-        lo, hi = C.min(1), C.max(1)
+        # curves spanning many grid cells are searched by their halves (de Casteljau), so the
+        # candidate triangles grow with the curve's length, not with its box's area; the roots
+        # found on a half map back to the whole curve (the same curve: no extra pieces)
+        S, par, ta, tb = self._search_pieces(C)
+        lo, hi = S.min(1), S.max(1)
         own, cand = self._cells_of(lo, hi)
         if own.size:
             tlo, thi = self._tri_lo[cand], self._tri_hi[cand]
@@ -525,19 +529,19 @@ class MeshSurface:
             B = A[:, [1, 2, 0]]
             d = B - A
             nrm = np.stack([-d[..., 1], d[..., 0]], -1)                 # (K, 3, 2)
-            f = np.einsum("kej,kij->kei", nrm, C[own]) - np.einsum("kej,kej->ke", nrm, A)[..., None]
+            f = np.einsum("kej,kij->kei", nrm, S[own]) - np.einsum("kej,kej->ke", nrm, A)[..., None]
             mn, mx = f.min(2), f.max(2)
             pk, pe = np.nonzero((mn <= 0) & (mx >= 0))                  # the polygon straddles
             if pk.size:
                 roots, rk = _bernstein_roots(f[pk, pe])
                 kk, ee = pk[rk], pe[rk]
                 o = own[kk]
-                P = _bez_eval(C[o], roots)
+                P = _bez_eval(S[o], roots)
                 dd = d[kk, ee]
                 s = np.einsum("kj,kj->k", P - A[kk, ee], dd) / np.maximum(np.einsum("kj,kj->k", dd, dd), 1e-300)
                 on = (s >= -1e-9) & (s <= 1 + 1e-9)
-                ts_c.append(o[on])
-                ts_t.append(roots[on])
+                ts_c.append(par[o[on]])
+                ts_t.append(ta[o[on]] + roots[on] * (tb[o[on]] - ta[o[on]]))
         cc = np.concatenate(ts_c)
         tt = np.clip(np.concatenate(ts_t), 0.0, 1.0)
         o = np.lexsort((tt, cc))
@@ -557,6 +561,29 @@ class MeshSurface:
     def compose_glyph_segments(self, ctrl_uv, degree, tol, page_matrix, mode="cubic", world=False):
         """See :func:`compose_glyph_segments` (the text style's composition stage)."""
         return compose_glyph_segments(self, ctrl_uv, degree, tol, page_matrix, mode, world)
+
+    def _search_pieces(self, C, max_cells=2.0, depth=8):
+        """Halves of curves ``C (N, k+1, 2)`` until each control box spans at most
+        ``max_cells`` grid cells: ``(pieces (M, k+1, 2), parent (M,), t0 (M,), t1 (M,))``."""
+        cell = self._index()[1]
+        par = np.arange(C.shape[0])
+        ta, tb = np.zeros(par.size), np.ones(par.size)
+        done_S, done_p, done_a, done_b = [], [], [], []
+        S = C
+        for _ in range(depth):
+            ext = (S.max(1) - S.min(1)).max(1)
+            big = ext > max_cells * cell
+            if not big.any():
+                break
+            done_S.append(S[~big]); done_p.append(par[~big]); done_a.append(ta[~big]); done_b.append(tb[~big])
+            L, R = bz.subdivide(S[big], 0.5)
+            m = 0.5 * (ta[big] + tb[big])
+            S = np.concatenate([L, R])
+            par = np.concatenate([par[big], par[big]])
+            ta, tb = np.concatenate([ta[big], m]), np.concatenate([m, tb[big]])
+        done_S.append(S); done_p.append(par); done_a.append(ta); done_b.append(tb)
+        return (np.concatenate(done_S), np.concatenate(done_p), np.concatenate(done_a),
+                np.concatenate(done_b))
 
     def map_control_points(self, tri, ctrl_uv):
         """Affine image in 3D of UV control points ``(M, k+1, 2)`` by triangles ``tri (M,)``."""

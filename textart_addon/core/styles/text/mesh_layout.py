@@ -336,99 +336,28 @@ def plan_mesh_layout(surfaces, font, text, *, lines=None, line_height=None, dire
 
 def _fill_runs(font, words, usable, scale, repeat, letter_spacing, word_spacing, max_word_gap,
                align, min_len):
-    """Eq. 4.2 over the runs and the justified pen positions (the filling rules of
-    :func:`~.layout.plan_layout`). Returns per glyph ``(gid, line, x0 font units)``, chars and
-    the glyph tables, per line text / scale / natural length, capacities (font units)."""
+    """Eq. 4.2 over the runs and the justified pen positions: the very filling stages of
+    :func:`~.layout.plan_layout` (word tables, wide words, line breaks, word placement, glyph
+    instances); only the line geometry differs between the surface kinds. Returns per glyph
+    ``(gid, line, x0 font units)``, chars, the glyph tables, per line text / scale / natural
+    length, capacities (font units)."""
+    from .layout import _word_tables, _drop_wide_words, _place_words, _glyph_instances
+    if align not in ("justify", "left", "center"):
+        raise InputError(f"align must be 'justify', 'left' or 'center', got {align!r}")
     upm = font.units_per_em
     active = usable >= min_len
     cap_font = np.where(active, usable, 0.0) / scale
     ls = letter_spacing * upm
-    names_index, g_names, g_adv, g_cen = {}, [], [], []
-    wdict, word_id = {}, np.empty(len(words), dtype=np.int64)
-    W_gid, W_x, W_start, W_count, W_width, W_chars = [], [], [], [], [], []
-    for wi, w in enumerate(words):
-        k = wdict.get(w)
-        if k is None:
-            k = wdict[w] = len(W_width)
-            names, x, width = font.shape(w, ls)
-            gids, xs, chs = [], [], []
-            for c, (nm, xx) in enumerate(zip(names, x)):
-                g = font.outline(nm)
-                if g.n_segments == 0:
-                    continue
-                if nm not in names_index:
-                    names_index[nm] = len(g_names)
-                    g_names.append(nm)
-                    g_adv.append(max(g.advance, 1e-3 * upm))
-                    bb = g.bbox
-                    g_cen.append((0.5 * (bb[0] + bb[2]), 0.5 * (bb[1] + bb[3])))
-                gids.append(names_index[nm])
-                xs.append(xx)
-                chs.append(w[c])
-            W_start.append(len(W_gid))
-            W_count.append(len(gids))
-            W_gid += gids
-            W_x += xs
-            W_chars += chs
-            W_width.append(width)
-        word_id[wi] = k
-    if not g_names:
-        raise LayoutError("no glyph could be placed: the text has no drawable characters")
-    W_gid, W_x = np.asarray(W_gid, np.int64), np.asarray(W_x, float)
-    W_start, W_count = np.asarray(W_start, np.int64), np.asarray(W_count, np.int64)
-    g_adv, g_cen = np.asarray(g_adv), np.asarray(g_cen, float).reshape(-1, 2)
-    wwidth = np.asarray(W_width, float)[word_id]
+    wt = _word_tables(words, font, ls)
     space = font.advance(font.glyph_name(" ")) * word_spacing + ls
-    if align not in ("justify", "left", "center"):
-        raise InputError(f"align must be 'justify', 'left' or 'center', got {align!r}")
-    max_gap = float(max_word_gap) * space
     act = np.flatnonzero(active)
     if act.size == 0:
         raise LayoutError("every run of text is shorter than the margins: use a smaller line height")
-    fits = wwidth <= float(cap_font[act].max())
-    if not fits.any():
-        raise LayoutError("every word of the text is wider than the longest run of text on the "
-                          "UV islands; use shorter words, fewer lines or a smaller line height")
-    words = [w for w, f in zip(words, fits) if f]
-    word_id, wwidth = word_id[fits], wwidth[fits]
+    words, word_id, wwidth = _drop_wide_words(words, wt["word_id"], wt["width"][wt["word_id"]],
+                                              float(cap_font[act].max()))
     brk = break_lines(wwidth, space, cap_font[act], repeat=repeat)
-    nl, nw = usable.size, len(words)
-    line_text, line_scale, word_len = [""] * nl, np.zeros(nl), [0.0] * nl
-    I_line, I_word, I_pen = [], [], []
-    for li, (first, count) in zip(act, brk):
-        if count <= 0:
-            continue
-        idx = (first + np.arange(count)) % nw
-        widths = wwidth[idx]
-        natural = widths.sum() + space * (count - 1)
-        word_len[li] = natural
-        cap = cap_font[li]
-        gap, ragged = space, align != "justify"
-        if repeat and count > 1:
-            need = (cap - widths.sum()) / (count - 1)
-            if align == "justify" and need > max_gap:
-                ragged = True
-            gap = max(need, 0.4 * space) if not ragged else max(min(need, space), 0.4 * space)
-            sx = cap / (widths.sum() + gap * (count - 1))
-        else:
-            sx = cap / natural if natural > 0 else 1.0
-        if repeat and sx > 1.0:
-            sx = 1.0
-        used = (widths.sum() + gap * (count - 1)) * sx
-        line_scale[li] = scale * sx
-        line_text[li] = " ".join(words[k] for k in idx)
-        lead = 0.0 if align == "left" else 0.5 * (cap - used) / sx
-        I_line.append(np.full(count, li))
-        I_word.append(word_id[idx])
-        I_pen.append(np.concatenate([[0.0], np.cumsum(widths + gap)[:-1]]) + lead)
-    if not I_line:
-        raise LayoutError("no run of text received any text")
-    I_line, I_word, I_pen = np.concatenate(I_line), np.concatenate(I_word), np.concatenate(I_pen)
-    cnt = W_count[I_word]
-    G = int(cnt.sum())
-    inst = np.repeat(np.arange(I_word.size), cnt)
-    first_g = np.concatenate([[0], np.cumsum(cnt)[:-1]])
-    src = W_start[I_word][inst] + (np.arange(G) - first_g[inst])
-    chars = [W_chars[k] for k in src.tolist()]
-    return (W_gid[src], I_line[inst], I_pen[inst] + W_x[src], chars, g_names, g_adv, g_cen,
-            line_text, line_scale, word_len, cap_font)
+    placed = _place_words(act, brk, words, word_id, wwidth, cap_font, space,
+                          float(max_word_gap) * space, align, repeat, scale, usable.size)
+    gid, gline, gx0, chars = _glyph_instances(wt, placed)
+    return (gid, gline, gx0, chars, wt["g_names"], wt["g_adv"], wt["g_cen"], placed["line_text"],
+            placed["line_scale"], placed["word_len"], cap_font)
