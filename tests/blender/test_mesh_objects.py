@@ -96,3 +96,29 @@ def test_mesh_without_uv_map_is_reported_or_projected(blank, bpy_mod):
     assert m.n_triangles == len(me.polygons) > 100
     assert _snapshot(o)[2] == [] and len(bpy.data.objects) == 1
     assert np.array_equal(_snapshot(o)[1], before[1])
+
+
+def test_batch_cli_draws_a_mesh_scene_with_the_cycles_depth_pass(blank, bpy_mod, tmp_path):
+    """``--blend`` with a MESH object (Suzanne + subdivision): drawn through its evaluated
+    mesh, hidden parts removed by Blender's own Cycles depth pass."""
+    import json
+    import os
+    import subprocess
+    import sys
+    bpy = bpy_mod
+    bpy.ops.mesh.primitive_monkey_add(size=2.0)
+    o = bpy.context.active_object
+    m = o.modifiers.new("sub", "SUBSURF")
+    m.levels = m.render_levels = 1
+    _add_camera_light(bpy)
+    blend = tmp_path / "suz.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    stats = tmp_path / "s.json"
+    r = subprocess.run([sys.executable, os.path.join(root, "scripts", "textart_batch.py"),
+                        "--blend", str(blend), "--style", "text", "--lines", "15",
+                        "--svg", str(tmp_path / "o.svg"), "--stats", str(stats)],
+                       capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=root))
+    assert r.returncode == 0, r.stderr
+    st = json.loads(stats.read_text())
+    assert st["visibility"] == "cycles" and st["glyphs"] > 100

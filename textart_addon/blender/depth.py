@@ -185,6 +185,8 @@ def cycles_depth(context, resolution=1000, surface_objects=(), hide_collection="
         for vl in scene.view_layers:          # render only the active view layer
             s.set(vl, "use", vl == view_layer)
         for obj in surface_objects:
+            if obj.type != 'SURFACE':         # meshes (issue 10) render as they are
+                continue
             cu = obj.data
             s.set(cu, "render_resolution_u", 0)
             s.set(cu, "render_resolution_v", 0)
