@@ -153,16 +153,19 @@ class DepthMap:
             return out.reshape(shp), rng.reshape(shp)
         return out.reshape(shp)
 
-    def _bilinear(self, q):
+    def _bilinear(self, q, chunk=1 << 15):
         """:meth:`lookup` of ``q (N, 2)`` page points, bilinear, without the range: the same
         arithmetic on a padded copy of the map holding ``(depth or 0, covered)`` pairs, so each
-        corner is one gather."""
+        corner is one gather; in chunks of ``chunk`` points (the temporaries stay in cache)."""
         zo = getattr(self, "_zo", None)
         H, W = self.depth.shape
         if zo is None or zo.shape[:2] != (H + 1, W + 1):
             d = np.pad(self.depth, ((0, 1), (0, 1)), mode="edge")
             ok = np.isfinite(d)
             zo = self._zo = np.ascontiguousarray(np.stack([np.where(ok, d, 0.0), ok.astype(float)], -1))
+        if len(q) > chunk:
+            return np.concatenate([self._bilinear(q[a:a + chunk], chunk)
+                                   for a in range(0, len(q), chunk)])
         sx, sy = self.mm_per_px
         c = q[:, 0] / sx - 0.5
         r = q[:, 1] / sy - 0.5
