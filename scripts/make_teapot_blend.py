@@ -2,8 +2,11 @@
 """Save the Utah teapot as a .blend: 32 NURBS surface objects (Newell's bicubic patches, from
 ``core.models.load('teapot')``), a camera and a sun.
 
-    python scripts/make_teapot_blend.py [--output teapot.blend] [--resolution 4]
+    python scripts/make_teapot_blend.py [--output teapot.blend] [--resolution 4] [--animate 24]
     blender -b --python scripts/make_teapot_blend.py -- --output teapot.blend
+
+``--animate N``: the patches are parented to an empty "Turntable" whose keyframes turn the teapot
+once about z over frames 1..N+1 (linear) and lift it a little (a scene for ``--frames``).
 """
 from __future__ import annotations
 
@@ -60,15 +63,48 @@ def build_teapot_scene(resolution=4, render_size=(1200, 900)):
     return objs, cam, sun
 
 
+def animate_teapot(objs, frames=24, lift=0.5):
+    """Parent ``objs`` to an empty "Turntable" at the origin keyed to turn 360 degrees about z
+    over frames 1..frames+1 (linear, so every frame differs) and rise by ``lift`` world units;
+    sets the scene's frame range to 1..frames. Returns the empty."""
+    import math
+    import bpy
+    scene = bpy.context.scene
+    pivot = bpy.data.objects.new("Turntable", None)
+    scene.collection.objects.link(pivot)
+    for o in objs:
+        o.parent = pivot
+    for f, turn, z in ((1, 0.0, 0.0), (frames + 1, 2 * math.pi, lift)):
+        pivot.rotation_euler = (0.0, 0.0, turn)
+        pivot.location = (0.0, 0.0, z)
+        pivot.keyframe_insert("rotation_euler", frame=f)
+        pivot.keyframe_insert("location", frame=f)
+    act = pivot.animation_data.action
+    curves = getattr(act, "fcurves", None)
+    if curves is None:                      # Blender 5.0: layered actions (channelbags)
+        curves = [fc for layer in act.layers for strip in layer.strips
+                  for bag in strip.channelbags for fc in bag.fcurves]
+    for fc in curves:
+        for k in fc.keyframe_points:
+            k.interpolation = 'LINEAR'
+    scene.frame_start, scene.frame_end = 1, int(frames)
+    scene.frame_set(1)
+    return pivot
+
+
 def main(argv=None):
     if argv is None:
         argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--output", default=os.path.join(ROOT, "out", "teapot.blend"))
     ap.add_argument("--resolution", type=int, default=4, help="surface resolution u/v per patch")
+    ap.add_argument("--animate", type=int, default=0, metavar="N",
+                    help="turn the teapot once about z over frames 1..N (default: no animation)")
     a = ap.parse_args(argv)
     import bpy
     objs, cam, sun = build_teapot_scene(a.resolution)
+    if a.animate > 0:
+        animate_teapot(objs, a.animate)
     os.makedirs(os.path.dirname(os.path.abspath(a.output)), exist_ok=True)
     bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(a.output), compress=True)
     print(f"make_teapot_blend: wrote {a.output} ({len(objs)} surfaces, camera, sun)")

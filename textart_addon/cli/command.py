@@ -140,6 +140,8 @@ def build_parser():
     out.add_argument("--png", metavar="OUT")
     out.add_argument("--dpi", type=float, default=150, help="PNG resolution (default 150)")
     out.add_argument("--stats", metavar="OUT.json")
+    from ..farm.options import add_cli_arguments as add_farm_arguments
+    add_farm_arguments(ap)                      # --workers / --scheduler / --resume / --retries
     # style modules' own flags (lazy, optional)
     for spec in STYLES.values():
         try:
@@ -241,6 +243,14 @@ def run(args, in_blender=False):
         options.update(ofa(args))
     if args.resolution is not None:
         options.setdefault("zbuffer_resolution", args.resolution)
+    from ..farm.options import farm_requested, FarmOptions
+    if farm_requested(args):
+        FarmOptions.from_args(args)             # bounds first
+        if not (blend_mode and frames):
+            raise InputError("--workers / --scheduler / --resume / --retries render animation "
+                             "frames: give --frames RANGE with a Blender scene (--blend FILE).")
+        from ..farm.cli import run_frames
+        return run_frames(args, style, frames, t_start)
     if blend_mode:
         return _run_blend(args, style, text, options, frames, t_start)
     t = time.perf_counter()
@@ -361,6 +371,8 @@ def _run_blend(args, style, text, options, frames, t_start):
                                     frame=fr if multi else None)
                 fsecs["objects"] = time.perf_counter() - t
             fst["seconds"] = fsecs
+            if multi and style == "text" and "line_height" not in options and st.get("line_height"):
+                options["line_height"] = float(st["line_height"])   # one layout for all frames
             if per_frame_stats:
                 write_temporaries(None, temps, stats=frame_path(args.stats, fr), stats_data=fst)
             frame_stats.append(fst)

@@ -1,0 +1,190 @@
+"""Frames on Dask (``textart_addon/farm``): ``--frames A-B --workers N`` against the serial CLI.
+
+An animated NURBS sphere (keyframed rotation, location and a growing z scale, so the surface's
+height changes and one layout for all frames matters) is saved once; every CLI run is a
+subprocess whose local Dask workers import bpy.  Small pictures (160x120 px, 120 px depth maps,
+8 lines) keep each frame well under a second.
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SCRIPT = os.path.join(ROOT, "scripts", "textart_batch.py")
+pytest.importorskip("distributed")
+
+from textart_addon.farm.outputs import output_complete  # noqa: E402
+
+FAST = ["--resolution", "120", "--lines", "8"]
+
+
+def _scene(bpy, hole_frame=None):
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    sc = bpy.context.scene
+    bpy.ops.surface.primitive_nurbs_surface_sphere_add(location=(0, 0, 0))
+    sph = bpy.context.active_object
+    for f, rz, x, sz in ((1, 0.0, 0.0, 1.0), (7, 1.2, 0.6, 1.6)):
+        sph.rotation_euler = (0.0, 0.0, rz)
+        sph.location = (x, 0.0, 0.0)
+        sph.scale = (1.0, 1.0, sz)
+        for path in ("rotation_euler", "location", "scale"):
+            sph.keyframe_insert(path, frame=f)
+    if hole_frame is not None:          # the only surface is hidden on that frame: it fails
+        for f, hide in ((hole_frame - 1, False), (hole_frame, True), (hole_frame + 1, False)):
+            sph.hide_viewport = sph.hide_render = hide
+            sph.keyframe_insert("hide_viewport", frame=f)
+            sph.keyframe_insert("hide_render", frame=f)
+    bpy.ops.object.camera_add(location=(0.5, -7, 1.0), rotation=(np.radians(83), 0, np.radians(4)))
+    sc.camera = bpy.context.active_object
+    bpy.ops.object.light_add(type='SUN', rotation=(np.radians(50), 0, np.radians(-30)))
+    sc.render.resolution_x, sc.render.resolution_y = 160, 120
+    sc.frame_start, sc.frame_end = 1, 6
+    sc.frame_set(1)
+
+
+@pytest.fixture(scope="module")
+def blends(tmp_path_factory):
+    import bpy
+    d = tmp_path_factory.mktemp("farm")
+    out = {}
+    for name, hole in (("anim", None), ("hole", 4)):
+        _scene(bpy, hole)
+        out[name] = str(d / f"{name}.blend")
+        bpy.ops.wm.save_as_mainfile(filepath=out[name])
+    bad = d / "bad.blend"
+    bad.write_bytes(b"not a blend file at all " * 20)
+    out["bad"] = str(bad)
+    return out
+
+
+def _cli(args, cwd, **kw):
+    return subprocess.run([sys.executable, SCRIPT] + args, cwd=cwd, capture_output=True,
+                          text=True, timeout=300, **kw)
+
+
+def _err_lines(r):
+    return [ln for ln in r.stderr.splitlines() if ln.strip()]
+
+
+@pytest.fixture(scope="module")
+def serial(blends, tmp_path_factory):
+    d = tmp_path_factory.mktemp("serial")
+    r = _cli(["--blend", blends["anim"], "--frames", "1-6", "--svg", "s_####.svg",
+              "--stats", "s.json"] + FAST, d)
+    assert r.returncode == 0, r.stderr
+    return d
+
+
+def test_two_workers_byte_identical_to_serial_then_resume(blends, serial, tmp_path):
+    r = _cli(["--blend", blends["anim"], "--frames", "1-6", "--workers", "2", "--svg", "d_####.svg",
+              "--stats", "sum.json"] + FAST, tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert _err_lines(r) == [] and r.stdout == ""          # no Blender chatter, no bar off a tty
+    for f in range(1, 7):
+        a = (serial / f"s_{f:04d}.svg").read_bytes()
+        assert (tmp_path / f"d_{f:04d}.svg").read_bytes() == a, f"frame {f} differs"
+    s = json.loads((tmp_path / "sum.json").read_text())
+    assert s["rendered"] == [1, 2, 3, 4, 5, 6] and s["failed"] == {} and s["skipped"] == []
+    # one layout: frame 1's line height on every frame although the sphere grows
+    lh = s["layout"]["line_height"]
+    assert s["layout"]["frame"] == 1 and lh > 0
+    assert [p["stats"]["line_height"] for p in s["per_frame"]] == [lh] * 6
+    serial_st = json.loads((serial / "s.json").read_text())["per_frame"]
+    assert [p["line_height"] for p in serial_st] == [lh] * 6
+    assert [p["stats"]["glyphs"] for p in s["per_frame"]] == [p["glyphs"] for p in serial_st]
+    pids = {p["pid"] for p in s["per_frame"]}
+    assert 1 <= len(pids) <= 2
+    assert all(p["seconds"]["task"] > 0 for p in s["per_frame"])
+    # --resume: a deleted and a truncated frame are rendered again, the rest skipped
+    (tmp_path / "d_0003.svg").unlink()
+    p5 = tmp_path / "d_0005.svg"
+    p5.write_bytes(p5.read_bytes()[:500])
+    r = _cli(["--blend", blends["anim"], "--frames", "1-6", "--workers", "1", "--resume",
+              "--svg", "d_####.svg", "--stats", "sum2.json"] + FAST, tmp_path)
+    assert r.returncode == 0, r.stderr
+    s2 = json.loads((tmp_path / "sum2.json").read_text())
+    assert s2["rendered"] == [3, 5] and s2["skipped"] == [1, 2, 4, 6]
+    assert s2["layout"]["line_height"] == lh        # laid out from frame 1, not rewritten
+    for f in (3, 5):
+        assert (tmp_path / f"d_{f:04d}.svg").read_bytes() == (serial / f"s_{f:04d}.svg").read_bytes()
+
+
+def _workers_of(pid):
+    import psutil
+    try:
+        kids = psutil.Process(pid).children(recursive=True)
+    except psutil.NoSuchProcess:
+        return []
+    out = []
+    for k in kids:
+        try:
+            cmd = " ".join(k.cmdline())
+        except psutil.Error:
+            continue
+        if "spawn_main" in cmd and "resource_tracker" not in cmd:
+            out.append(k)
+    return out
+
+
+def test_worker_killed_mid_render_frames_all_valid(blends, tmp_path):
+    args = ["--blend", blends["anim"], "--frames", "1-6", "--workers", "2", "--retries", "2",
+            "--svg", "k_####.svg", "--stats", "sum.json", "--resolution", "400", "--lines", "8"]
+    proc = subprocess.Popen([sys.executable, SCRIPT] + args, cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    killed = None
+    t_end = time.time() + 120
+    while time.time() < t_end and proc.poll() is None:
+        if (tmp_path / "k_0001.svg").exists():      # layout done: both workers take frames
+            time.sleep(0.3)
+            ws = _workers_of(proc.pid)
+            if len(ws) == 2:
+                killed = ws[0].pid
+                os.kill(killed, signal.SIGKILL)
+                break
+        time.sleep(0.05)
+    out, err = proc.communicate(timeout=300)
+    assert killed is not None, "no worker to kill"
+    assert proc.returncode == 0, err
+    s = json.loads((tmp_path / "sum.json").read_text())
+    assert s["rendered"] == [1, 2, 3, 4, 5, 6] and s["failed"] == {}
+    assert sum(s["retries"].values()) >= 1, s["retries"]
+    assert killed not in {p["pid"] for p in s["per_frame"] if str(p["frame"]) in s["retries"]}
+    for f in range(1, 7):
+        assert output_complete("svg", str(tmp_path / f"k_{f:04d}.svg"))
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".textart-")]
+
+
+def test_failing_frame_bad_blend_bad_scheduler_one_line_each(blends, tmp_path):
+    # a frame that fails: the others are written, one line names it, exit 2
+    r = _cli(["--blend", blends["hole"], "--frames", "3-5", "--workers", "2", "--svg", "h_####.svg",
+              "--stats", "sum.json"] + FAST, tmp_path)
+    assert r.returncode == 2
+    lines = _err_lines(r)
+    assert len(lines) == 1 and lines[0].startswith("textart: error: frame 4: ")
+    assert "no visible NURBS surface" in lines[0]
+    s = json.loads((tmp_path / "sum.json").read_text())
+    assert s["rendered"] == [3, 5] and list(s["failed"]) == ["4"]
+    assert not (tmp_path / "h_0004.svg").exists()
+    for f in (3, 5):
+        assert output_complete("svg", str(tmp_path / f"h_{f:04d}.svg"))
+    # a .blend the workers cannot read: one line for all its frames, nothing written
+    r = _cli(["--blend", blends["bad"], "--frames", "1-2", "--workers", "1", "--svg", "b_####.svg"],
+             tmp_path)
+    lines = _err_lines(r)
+    assert r.returncode == 2 and len(lines) == 1, r.stderr
+    assert lines[0].startswith("textart: error: frames 1-2: ") and "not a .blend file" in lines[0]
+    assert not list(tmp_path.glob("b_*"))
+    # no scheduler there: one line, quickly
+    t = time.perf_counter()
+    r = _cli(["--blend", blends["anim"], "--frames", "1-2", "--scheduler", "tcp://127.0.0.1:9",
+              "--connect-timeout", "1", "--svg", "c_####.svg"], tmp_path)
+    lines = _err_lines(r)
+    assert r.returncode == 2 and len(lines) == 1, r.stderr
+    assert lines[0].startswith("textart: error: cannot use the Dask scheduler at tcp://127.0.0.1:9")
+    assert time.perf_counter() - t < 30

@@ -1,0 +1,317 @@
+"""Client side of the frame farm: a :class:`FrameJob` spreads ``--frames`` over Dask workers.
+
+One task per frame (:func:`.task.render_frame`).  Text frames share one layout: the first frame
+is rendered first and its line height is given to every other frame (as ``--line-height``), so
+the text size does not jump when the surfaces move.  A worker that dies has its frames re-run
+elsewhere by the scheduler (``distributed.scheduler.allowed-failures`` = ``retries`` on a local
+cluster); a frame that fails is recorded with its one-line error and the others go on.
+
+The job is polled (:meth:`FrameJob.poll`), so the CLI's progress loop and Blender's modal
+operator drive the same code.
+"""
+from __future__ import annotations
+
+import logging
+import os
+import time
+import uuid
+
+from ..core.errors import InputError
+from .options import FarmOptions
+from .outputs import frame_complete, remove_stale_temporaries
+
+__all__ = ["FrameJob", "default_workers"]
+
+
+def default_workers():
+    """The number of cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def _import_distributed():
+    try:
+        import distributed
+        return distributed
+    except ImportError as e:
+        raise InputError(f"--workers / --scheduler need Dask ({e}); install the pinned "
+                         f"'dask[distributed]' of requirements.txt.") from None
+
+
+def _suspicious(keys, dask_scheduler=None):
+    """On the scheduler: times each task's worker died while it ran (its re-runs)."""
+    tasks = dask_scheduler.tasks
+    return {k: int(getattr(tasks[k], "suspicious", 0)) for k in keys if k in tasks}
+
+
+def _blend_path(args):
+    p = args.blend
+    if not p:
+        import bpy  # the CLI inside Blender: the open, saved file
+        p = bpy.data.filepath
+        if not p or bpy.data.is_dirty:
+            raise InputError("--workers / --scheduler need --blend FILE (or a saved, unmodified "
+                             "open file): the workers open the file themselves.")
+    p = os.path.abspath(p)
+    if not os.path.isfile(p):
+        raise InputError(f"blend file {p} does not exist.")
+    if not os.access(p, os.R_OK):
+        raise InputError(f"cannot read blend file {p}.")
+    return p
+
+
+def _absolute(args):
+    """A copy of ``args`` whose file paths are absolute (the workers may run elsewhere)."""
+    import copy
+    a = copy.copy(args)
+    for k in ("svg", "ps", "png", "font", "text_file"):
+        if getattr(a, k, None):
+            setattr(a, k, os.path.abspath(getattr(a, k)))
+    return a
+
+
+class FrameJob:
+    """``frames`` of ``args.blend`` on Dask.  ``style``: the resolved style name; ``options``:
+    a :class:`FarmOptions`.  Use :meth:`start`, then :meth:`poll` until :attr:`done`, then
+    :meth:`summary` and :meth:`close` (or :meth:`cancel`)."""
+
+    def __init__(self, args, frames, style, options=None):
+        self.options = options or FarmOptions()
+        self.args = _absolute(args)
+        self.frames = [int(f) for f in frames]
+        self.style = style
+        self.blend = _blend_path(args)
+        self.records = {}             # frame -> task record (see task.render_frame)
+        self.skipped = []
+        self.failed = {}              # frame -> one-line error
+        self.retries = {}             # frame -> re-runs after worker deaths
+        self.pending = {}             # future -> (frame, role)
+        self.layout = None            # {"line_height": ...} once known, {} when not needed
+        self.layout_frame = None
+        self.client = self.cluster = None
+        self.cancelled = False
+        self.seconds = {}
+        self._warm = []
+        self.stale_removed = []
+        self._todo = []
+        self._t0 = time.perf_counter()
+        self._epoch0 = time.time()
+        self._tag = uuid.uuid4().hex[:8]
+
+    # ------------------------------------------------------------------ set-up
+    def start(self):
+        """Check resumable frames, start / reach the cluster, submit the first tasks."""
+        if self.options.resume:
+            self.skipped = [f for f in self.frames if frame_complete(self.args, f)]
+        done = set(self.skipped)
+        self._todo = [f for f in self.frames if f not in done]
+        t = time.perf_counter()
+        self._connect()
+        self.seconds["cluster"] = time.perf_counter() - t
+        self._t_submit = time.perf_counter()
+        needs_layout = (self.style == "text" and getattr(self.args, "line_height", None) is None
+                        and len(self.frames) > 1 and self._todo)
+        if needs_layout:
+            self._warm_up()
+            self._submit_layout(self.frames[0])
+        else:
+            self.layout = {}
+            self._submit(self._todo)
+        return self
+
+    def _connect(self):
+        distributed = _import_distributed()
+        import dask
+        o = self.options
+        if o.scheduler:
+            addr = o.scheduler if "://" in o.scheduler else "tcp://" + o.scheduler
+            try:
+                self.client = distributed.Client(addr, timeout=o.connect_timeout,
+                                                 set_as_default=False)
+                self.client.wait_for_workers(1, timeout=o.connect_timeout)
+            except (OSError, TimeoutError, ValueError) as e:
+                self.close()
+                why = " ".join(str(e).split()) or type(e).__name__
+                raise InputError(f"cannot use the Dask scheduler at {o.scheduler}: {why}.") from None
+            return
+        n = int(o.workers or default_workers())
+        dask.config.set({"distributed.scheduler.allowed-failures": int(o.retries)})
+        self.cluster = distributed.LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+            dashboard_address=None, memory_limit=0, silence_logs=logging.ERROR)
+        self.client = distributed.Client(self.cluster, set_as_default=False)
+
+    def _warm_up(self):
+        """Every worker imports bpy and opens the file while the layout frame renders."""
+        from .task import warm_up
+        for w in self.client.scheduler_info(n_workers=-1).get("workers", {}):
+            self._warm.append(self.client.submit(warm_up, self.blend, workers=[w],
+                                                 allow_other_workers=False, pure=False,
+                                                 priority=10, key=f"textart-warm-{self._tag}-{w}"))
+
+    def _key(self, frame, role):
+        return f"textart-{role}-{int(frame)}-{self._tag}"
+
+    def _submit_layout(self, frame):
+        """The layout frame: rendered (with outputs unless resumed) before the others."""
+        from .task import render_frame
+        self.layout_frame = frame
+        outputs = frame in self._todo
+        fut = self.client.submit(render_frame, self.args, self.blend, frame, None, outputs,
+                                 key=self._key(frame, "layout"), pure=False, priority=5)
+        self.pending[fut] = (frame, "frame" if outputs else "layout-only")
+
+    def _submit(self, frames):
+        from .task import render_frame
+        for f in frames:
+            fut = self.client.submit(render_frame, self.args, self.blend, f, self.layout, True,
+                                     key=self._key(f, "frame"), pure=False, priority=-f)
+            self.pending[fut] = (f, "frame")
+
+    # ------------------------------------------------------------------ running
+    @property
+    def done(self):
+        return not self.pending
+
+    @property
+    def total(self):
+        """Frames this job renders (not counting resumed ones)."""
+        return len(self._todo)
+
+    @property
+    def finished(self):
+        return len([f for f in self._todo if f in self.records or f in self.failed])
+
+    def poll(self, timeout=0.0):
+        """Handle the tasks finished so far (waiting up to ``timeout`` seconds for one); returns
+        the frames completed (rendered or failed) in this call."""
+        if not self.pending:
+            return []
+        futs = list(self.pending)
+        end = time.perf_counter() + max(0.0, timeout)
+        ready = [f for f in futs if f.done()]
+        while not ready and time.perf_counter() < end:
+            time.sleep(min(0.02, max(0.0, end - time.perf_counter())))
+            ready = [f for f in futs if f.done()]
+        if not ready:
+            return []
+        try:
+            susp = self.client.run_on_scheduler(_suspicious, [f.key for f in ready])
+        except Exception:                   # noqa: BLE001 - the counts are informative only
+            susp = {}
+        out = []
+        for fut in ready:
+            frame, role = self.pending.pop(fut)
+            if susp.get(fut.key):
+                self.retries[frame] = self.retries.get(frame, 0) + susp[fut.key]
+            rec = self._outcome(fut, frame)
+            if role == "layout-only":
+                self._layout_done(frame, rec)
+                continue
+            if rec["ok"]:
+                self.records[frame] = rec
+            else:
+                self.failed[frame] = rec["error"]
+            out.append(frame)
+            if self.layout is None and frame == self.layout_frame:
+                self._layout_done(frame, rec)
+            fut.release()
+        return out
+
+    def _outcome(self, fut, frame):
+        """The task record of a finished future (errors of the Dask layer included)."""
+        if fut.status == "finished":
+            return fut.result()
+        if fut.status == "cancelled":
+            return {"frame": frame, "ok": False, "error": "cancelled"}
+        exc = fut.exception()
+        name = type(exc).__name__
+        if name == "KilledWorker":
+            n = self.retries.get(frame, 0)
+            msg = (f"its worker died {n + 1 if n else 'too many'} time(s) while rendering it "
+                   f"(limit --retries {self.options.retries})")
+        else:
+            msg = " ".join(str(exc).split()) or name
+        return {"frame": frame, "ok": False, "error": msg, "error_type": name}
+
+    def _layout_done(self, frame, rec):
+        """Fix the layout from the first frame that rendered; with none yet, try the next."""
+        lh = (rec.get("stats") or {}).get("line_height") if rec.get("ok") else None
+        if lh is not None:
+            self.layout = {"line_height": float(lh)}
+            self.seconds["layout"] = time.perf_counter() - self._t_submit
+            self._submit([f for f in self._todo if f != frame])
+            return
+        rest = [f for f in self.frames if f > frame]
+        if not rest:
+            self.layout = {}
+            return
+        self._submit_layout(rest[0])    # (a resumed frame is laid out without writing)
+
+    def wait(self, progress=None, interval=0.5):
+        """Poll until done; ``progress(job, frames_just_completed)`` after each change."""
+        while not self.done:
+            got = self.poll(interval)
+            if got and progress is not None:
+                progress(self, got)
+        return self
+
+    # ------------------------------------------------------------------ ending
+    def cancel(self):
+        """Stop: pending frames are cancelled, local workers stopped (finished frames stay)."""
+        self.cancelled = True
+        if self.client is not None and self.pending:
+            try:
+                self.client.cancel(list(self.pending), force=True)
+            except Exception:               # noqa: BLE001
+                pass
+        for fut, (frame, role) in list(self.pending.items()):
+            if role == "frame":
+                self.failed.setdefault(frame, "cancelled")
+        self.pending.clear()
+        self.close()
+
+    def close(self):
+        """Release the client and stop the local cluster (its worker processes)."""
+        for obj in (self.client, self.cluster):
+            if obj is not None:
+                try:
+                    obj.close()
+                except Exception:           # noqa: BLE001
+                    pass
+        self.client = self.cluster = None
+        self._warm.clear()
+        self.seconds.setdefault("total", time.perf_counter() - self._t0)
+        if not (self.cancelled and self.options.scheduler):   # no task of ours still writes
+            self.stale_removed = remove_stale_temporaries(self.args, self.frames, self._epoch0)
+
+    def summary(self):
+        """One JSON-able dict: frames rendered / skipped / failed, retries, layout, per-frame
+        stats and timings."""
+        per = []
+        for f in self.frames:
+            if f in self.skipped:
+                per.append({"frame": f, "status": "skipped"})
+                continue
+            rec = self.records.get(f)
+            row = {"frame": f, "status": "ok" if rec else "failed",
+                   "retries": self.retries.get(f, 0)}
+            if rec:
+                row.update(worker=rec.get("worker"), pid=rec.get("pid"),
+                           seconds=rec.get("seconds"), stats=rec.get("stats"))
+            else:
+                row["error"] = self.failed.get(f, "not rendered")
+            per.append(row)
+        o = self.options
+        secs = dict(self.seconds)
+        secs.setdefault("total", time.perf_counter() - self._t0)
+        return {"frames": self.frames, "rendered": sorted(self.records),
+                "skipped": list(self.skipped), "failed": {str(k): v for k, v in sorted(self.failed.items())},
+                "retries": {str(k): v for k, v in sorted(self.retries.items())},
+                "layout": dict(self.layout or {}, frame=self.layout_frame) if self.layout else {},
+                "cluster": ({"scheduler": o.scheduler} if o.scheduler else
+                            {"local_workers": int(o.workers or default_workers())}),
+                "cancelled": self.cancelled, "style": self.style, "blend": self.blend,
+                "seconds": secs, "per_frame": per}

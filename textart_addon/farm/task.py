@@ -1,0 +1,135 @@
+"""Worker side of the frame farm: one Dask task renders one frame through the serial CLI's own
+code path (:func:`textart_addon.cli.command.run` with ``--frames F``), in a worker process that
+imports bpy and keeps the .blend open between its tasks.  Outputs are written by the CLI's
+writers (temporary file + rename), so a worker killed mid-frame leaves no partial output."""
+from __future__ import annotations
+
+import contextlib
+import copy
+import os
+import sys
+import time
+
+__all__ = ["render_frame", "warm_up", "open_session"]
+
+# the farm's own flags are cleared in the per-frame arguments (a task never starts a farm)
+FARM_FLAGS = ("workers", "scheduler", "resume", "retries", "connect_timeout")
+
+_open = {"key": None}          # the .blend this worker process has open: (path, mtime, size)
+
+
+def _file_key(path):
+    st = os.stat(path)
+    return (os.path.abspath(path), st.st_mtime_ns, st.st_size)
+
+
+def open_session(path):
+    """Open ``path`` in this process's Blender unless it is open already (same file, unchanged);
+    returns the seconds spent (0 when reused)."""
+    t = time.perf_counter()
+    from ..core.errors import InputError
+    try:
+        key = _file_key(path)
+    except OSError as e:
+        raise InputError(f"the worker cannot read blend file {path}: {e.strerror or e}") from None
+    if _open["key"] == key:
+        return 0.0
+    _open["key"] = None
+    try:
+        import bpy  # noqa: F401
+    except ImportError as e:
+        raise InputError(f"the worker has no bpy module ({e}); install bpy==the project's "
+                         f"version in the workers' Python") from None
+    from ..blender.convert import open_blend
+    open_blend(path)
+    _open["key"] = key
+    return time.perf_counter() - t
+
+
+@contextlib.contextmanager
+def quiet_stdout():
+    """Blender's C code prints progress ('Read blend', 'Saved: ...exr') on file descriptor 1;
+    a worker sends it to /dev/null while it renders (the client shows a progress bar)."""
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+    except (OSError, ValueError):
+        yield
+        return
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1)
+        yield
+    finally:
+        try:
+            sys.stdout.flush()
+        except (OSError, ValueError):
+            pass
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(null)
+
+
+def frame_arguments(args, frame, layout=None, outputs=True):
+    """The CLI arguments of one frame: ``args`` with ``--frames F``, the open file as the scene,
+    no farm flags, the shared ``layout`` fields (e.g. ``line_height``); ``outputs=False``: no
+    files (layout only)."""
+    a = copy.copy(args)
+    for k in FARM_FLAGS:
+        if hasattr(a, k):
+            setattr(a, k, None)
+    a.frames, a.blend, a.stats, a.save = str(int(frame)), None, None, None
+    for k, v in (layout or {}).items():
+        setattr(a, k, v)
+    if not outputs:
+        a.svg = a.ps = a.png = None
+        a.stats = os.devnull
+    return a
+
+
+def _worker_name():
+    try:
+        from distributed import get_worker
+        return get_worker().address
+    except (ImportError, ValueError):
+        return None
+
+
+def render_frame(args, blend, frame, layout=None, outputs=True):
+    """Render ``frame`` of ``blend`` as the serial CLI would (with ``layout`` fixed); returns
+    ``{"frame", "ok", "error", "stats", "seconds": {"open", "run", "task"}, "pid", "worker"}``.
+    Errors are returned (``ok`` False, one-line ``error``), not raised: a frame that fails is not
+    retried; only a worker that dies is (by the scheduler)."""
+    t0 = time.perf_counter()
+    rec = {"frame": int(frame), "ok": False, "error": None, "stats": None, "pid": os.getpid(),
+           "worker": _worker_name(), "seconds": {}}
+    try:
+        with quiet_stdout():
+            rec["seconds"]["open"] = open_session(blend)
+            t = time.perf_counter()
+            from ..cli.command import run
+            rec["stats"] = run(frame_arguments(args, frame, layout, outputs), in_blender=True)
+            rec["seconds"]["run"] = time.perf_counter() - t
+        rec["ok"] = True
+    except Exception as e:                 # noqa: BLE001 - every failure becomes the frame's error
+        _open["key"] = None                # reopen the file for the next frame
+        rec["error"] = _one_line(e)
+        rec["error_type"] = type(e).__name__
+    rec["seconds"]["task"] = time.perf_counter() - t0
+    return rec
+
+
+def warm_up(blend):
+    """Import bpy and open ``blend`` ahead of this worker's first frame; returns seconds or the
+    error text (the frames report errors themselves)."""
+    try:
+        with quiet_stdout():
+            return open_session(blend)
+    except Exception as e:                 # noqa: BLE001
+        _open["key"] = None
+        return _one_line(e)
+
+
+def _one_line(e):
+    s = " ".join(str(e).split()).rstrip(".")
+    return s or type(e).__name__
