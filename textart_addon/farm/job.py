@@ -137,7 +137,11 @@ class FrameJob:
                 raise InputError(f"cannot use the Dask scheduler at {o.scheduler}: {why}.") from None
             return
         n = int(o.workers or default_workers())
-        dask.config.set({"distributed.scheduler.allowed-failures": int(o.retries)})
+        # one BLAS thread per worker as Dask does, but without its MALLOC_TRIM_THRESHOLD_=65536:
+        # trimming the heap on every free costs ~0.35 s of system time per teapot frame
+        dask.config.set({"distributed.scheduler.allowed-failures": int(o.retries),
+                         "distributed.nanny.pre-spawn-environ": {
+                             "OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1}})
         self.cluster = distributed.LocalCluster(
             n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
             dashboard_address=None, memory_limit=0, silence_logs=logging.ERROR)
@@ -147,7 +151,7 @@ class FrameJob:
         """Every worker imports bpy and opens the file while the layout frame renders."""
         from .task import warm_up
         for w in self.client.scheduler_info(n_workers=-1).get("workers", {}):
-            self._warm.append(self.client.submit(warm_up, self.blend, workers=[w],
+            self._warm.append(self.client.submit(warm_up, self.blend, self.args, workers=[w],
                                                  allow_other_workers=False, pure=False,
                                                  priority=10, key=f"textart-warm-{self._tag}-{w}"))
 

@@ -119,12 +119,19 @@ def render_frame(args, blend, frame, layout=None, outputs=True):
     return rec
 
 
-def warm_up(blend):
-    """Import bpy and open ``blend`` ahead of this worker's first frame; returns seconds or the
-    error text (the frames report errors themselves)."""
+def warm_up(blend, args=None):
+    """Import bpy, open ``blend``, import the pipeline and load the font ahead of this worker's
+    first frame; returns seconds or the error text (the frames report errors themselves)."""
+    t = time.perf_counter()
     try:
         with quiet_stdout():
-            return open_session(blend)
+            open_session(blend)
+            from ..cli import command  # noqa: F401
+            from ..core.styles.text.font import load_font
+            from ..blender import depth  # noqa: F401
+            if args is None or getattr(args, "style", None) in (None, "text"):
+                load_font(getattr(args, "font", None))
+        return time.perf_counter() - t
     except Exception as e:                 # noqa: BLE001
         _open["key"] = None
         return _one_line(e)

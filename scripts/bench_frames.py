@@ -1,0 +1,121 @@
+"""Animation frames: serial ``--frames`` vs ``--workers N`` local Dask workers (needs bpy + Dask).
+
+``python scripts/bench.py frames [--frames 12] [--workers 2] [--repeat 3] [--line-height H]``
+builds the 32-patch teapot turning about z (``make_teapot_blend.py --animate``), renders frames
+1..F as SVG with the serial CLI and with the Dask farm, alternating the order in each repeat (same
+run), checks that the farm's files are byte-identical to the serial ones, and reports whole-command
+wall times (as a user runs them: process start, imports, cluster start included), medians, the
+same-run speed-up, OS peak RSS and the Dask path's overheads per frame:
+
+* ``cluster_s``: starting the local cluster (worker processes up);
+* ``task_overhead_s``: per frame, worker time outside the CLI's own run (task wrapper, file reuse);
+* ``extra_core_s_per_frame``: (workers x farm wall - serial wall) / frames: the core-seconds each
+  frame costs more on the Dask path than serially (cluster start, imports per worker, idle while
+  frame 1 fixes the layout, scheduling).
+"""
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+BATCH = os.path.join(HERE, "textart_batch.py")
+
+_WRAP = ("import resource, subprocess, sys, time, json; t = time.perf_counter(); "
+         "r = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True); "
+         "print(json.dumps({'rc': r.returncode, 'wall': time.perf_counter() - t, 'err': r.stderr[-400:], "
+         "'peak_rss_mb': resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024}))")
+
+
+def add_arguments(parser):
+    parser.add_argument("--frames", type=int, default=12, help="frames 1..F (default 12)")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--line-height", type=float, default=None,
+                        help="fixed text line height (no first-frame layout step)")
+    parser.add_argument("--keep", help="keep the outputs in this folder")
+
+
+def _timed(cmd, env):
+    """Run ``cmd`` in a fresh wrapper process: wall seconds, exit status, OS peak RSS (MB) of
+    the largest process of the command (worker processes included)."""
+    r = subprocess.run([sys.executable, "-c", _WRAP] + cmd, capture_output=True, text=True, env=env)
+    return json.loads(r.stdout)
+
+
+def _identical(a, b, n):
+    return all(open(os.path.join(a, f"f_{i:04d}.svg"), "rb").read()
+               == open(os.path.join(b, f"f_{i:04d}.svg"), "rb").read() for i in range(1, n + 1))
+
+
+def run(args):
+    try:
+        import distributed  # noqa: F401
+        import importlib.util
+        if importlib.util.find_spec("bpy") is None:
+            raise ImportError("no bpy module")
+    except ImportError as exc:
+        return {"error": f"bpy and dask[distributed] are needed ({exc})"}
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([ROOT] + [p for p in os.environ.get(
+        "PYTHONPATH", "").split(os.pathsep) if p]))
+    work = args.keep or tempfile.mkdtemp(prefix="textart-bench-frames-")
+    os.makedirs(work, exist_ok=True)
+    try:
+        blend = os.path.join(work, "teapot_anim.blend")
+        subprocess.run([sys.executable, os.path.join(HERE, "make_teapot_blend.py"), "--output", blend,
+                        "--animate", str(args.frames)], check=True, capture_output=True, env=env)
+        base = [sys.executable, BATCH, "--blend", blend, "--frames", f"1-{args.frames}"]
+        if args.line_height:
+            base += ["--line-height", repr(args.line_height)]
+        rows = []
+        for rep in range(max(1, args.repeat)):
+            got = {}
+            for mode in (("serial", "farm") if rep % 2 == 0 else ("farm", "serial")):
+                out = os.path.join(work, mode)
+                shutil.rmtree(out, ignore_errors=True)
+                os.makedirs(out)
+                cmd = base + ["--svg", os.path.join(out, "f_####.svg"),
+                              "--stats", os.path.join(out, "stats.json")]
+                if mode == "farm":
+                    cmd += ["--workers", str(args.workers)]
+                got[mode] = _timed(cmd, env)
+                if got[mode]["rc"] != 0:
+                    return {"error": f"{mode} run failed: {got[mode]['err']}"}
+                got[mode]["stats"] = json.load(open(os.path.join(out, "stats.json")))
+            same = _identical(os.path.join(work, "serial"), os.path.join(work, "farm"), args.frames)
+            rows.append(_row(got, args, same))
+        return _summary(rows, args)
+    finally:
+        if not args.keep:
+            shutil.rmtree(work, ignore_errors=True)
+
+
+def _row(got, args, same):
+    s, f = got["serial"], got["farm"]
+    per = [p for p in f["stats"]["per_frame"] if p["status"] == "ok"]
+    secs = f["stats"]["seconds"]
+    return {"serial_s": s["wall"], "farm_s": f["wall"], "speedup": s["wall"] / f["wall"],
+            "identical": same, "serial_rss_mb": s["peak_rss_mb"], "farm_rss_mb": f["peak_rss_mb"],
+            "cluster_s": secs.get("cluster"), "layout_s": secs.get("layout"),
+            "task_overhead_s": statistics.median(p["seconds"]["task"] - p["seconds"].get("run", 0)
+                                                 for p in per),
+            "frame_task_s": statistics.median(p["seconds"]["task"] for p in per),
+            "serial_frame_s": statistics.median(sum(v for k, v in p["seconds"].items() if "." not in k)
+                                                for p in s["stats"]["per_frame"]),
+            "extra_core_s_per_frame": (args.workers * f["wall"] - s["wall"]) / args.frames,
+            "retries": sum(f["stats"]["retries"].values())}
+
+
+def _summary(rows, args):
+    med = {k: statistics.median(r[k] for r in rows) for k in rows[0]
+           if isinstance(rows[0][k], (int, float)) and not isinstance(rows[0][k], bool)
+           and all(r[k] is not None for r in rows)}
+    return {"frames": args.frames, "workers": args.workers, "repeat": len(rows),
+            "line_height": args.line_height, "cpus": os.cpu_count(),
+            "all_identical": all(r["identical"] for r in rows), "median": med, "runs": rows,
+            "when": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())}
