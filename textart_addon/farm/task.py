@@ -4,10 +4,8 @@ imports bpy and keeps the .blend open between its tasks.  Outputs are written by
 writers (temporary file + rename), so a worker killed mid-frame leaves no partial output."""
 from __future__ import annotations
 
-import contextlib
 import copy
 import os
-import sys
 import time
 
 __all__ = ["render_frame", "warm_up", "open_session"]
@@ -46,28 +44,11 @@ def open_session(path):
     return time.perf_counter() - t
 
 
-@contextlib.contextmanager
 def quiet_stdout():
-    """Blender's C code prints progress ('Read blend', 'Saved: ...exr') on file descriptor 1;
-    a worker sends it to /dev/null while it renders (the client shows a progress bar)."""
-    try:
-        sys.stdout.flush()
-        saved = os.dup(1)
-    except (OSError, ValueError):
-        yield
-        return
-    null = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(null, 1)
-        yield
-    finally:
-        try:
-            sys.stdout.flush()
-        except (OSError, ValueError):
-            pass
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(null)
+    """Blender's C code prints progress ('Read blend', 'Saved: ...exr') on file descriptor 1; a
+    worker keeps it off its standard output while it opens and renders (the CLI's own guard)."""
+    from ..cli.report import quiet_stdout as quiet
+    return quiet()
 
 
 def frame_arguments(args, frame, layout=None, outputs=True):
