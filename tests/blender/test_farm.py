@@ -188,3 +188,55 @@ def test_failing_frame_bad_blend_bad_scheduler_one_line_each(blends, tmp_path):
     assert r.returncode == 2 and len(lines) == 1, r.stderr
     assert lines[0].startswith("textart: error: cannot use the Dask scheduler at tcp://127.0.0.1:9")
     assert time.perf_counter() - t < 30
+
+
+# ----------------------------------------------------------------------------- Blender operator
+def _addon(bpy):
+    import textart_addon
+    if not hasattr(bpy.types.Scene, "textart"):
+        textart_addon.register()
+
+
+def test_render_frames_operator_matches_serial(blends, serial, tmp_path):
+    import bpy
+    _addon(bpy)
+    bpy.ops.wm.open_mainfile(filepath=blends["anim"])
+    _addon(bpy)
+    s = bpy.context.scene.textart
+    s.style, s.lines, s.resolution, s.visibility = 'TEXT', 8, 120, 'CYCLES'
+    res = bpy.ops.textart.render_frames(filepath=str(tmp_path / "op_####.svg"), workers=2,
+                                        frame_start=1, frame_end=3)
+    assert res == {'FINISHED'}
+    from textart_addon.ui.frames import TEXTART_OT_render_frames as Op
+    summ = Op.last_summary
+    assert summ["rendered"] == [1, 2, 3] and summ["failed"] == {}
+    for f in (1, 2, 3):
+        assert (tmp_path / f"op_{f:04d}.svg").read_bytes() == (serial / f"s_{f:04d}.svg").read_bytes()
+    assert "3 rendered" in s.last_stats
+    assert not list(tmp_path.glob("*.blend"))           # the workers' copy is removed
+
+
+def test_cancel_stops_workers_keeps_finished_frames(blends, tmp_path):
+    import psutil
+    from textart_addon.cli.command import build_parser
+    from textart_addon.farm.job import FrameJob
+    from textart_addon.farm.options import FarmOptions
+    args = build_parser().parse_args(["--blend", blends["anim"], "--frames", "1-6",
+                                      "--svg", str(tmp_path / "c_####.svg")] + FAST)
+    job = FrameJob(args, list(range(1, 7)), "text", FarmOptions(workers=2)).start()
+    t_end = time.time() + 120
+    while not job.records and time.time() < t_end:
+        job.poll(0.2)
+    workers = [p for p in _workers_of(os.getpid())]
+    assert job.records and workers
+    job.cancel()
+    s = job.summary()
+    assert s["cancelled"] and s["rendered"] and len(s["rendered"]) < 6
+    gone, alive = psutil.wait_procs(workers, timeout=10)
+    assert not alive                                    # worker processes stopped
+    for f in range(1, 7):       # a frame may finish on its worker after the last poll: kept too
+        p = tmp_path / f"c_{f:04d}.svg"
+        assert p.exists() or f not in s["rendered"]
+        if p.exists():
+            assert output_complete("svg", str(p))
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".textart-")]

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import copy
 import os
+import sys
 import time
 
 __all__ = ["render_frame", "warm_up", "open_session"]
@@ -33,6 +34,7 @@ def open_session(path):
     if _open["key"] == key:
         return 0.0
     _open["key"] = None
+    _drop_blender_script_paths()
     try:
         import bpy  # noqa: F401
     except ImportError as e:
@@ -42,6 +44,21 @@ def open_session(path):
     open_blend(path)
     _open["key"] = key
     return time.perf_counter() - t
+
+
+def _drop_blender_script_paths():
+    """A worker spawned by a process that had imported bpy inherits its ``sys.path``, where
+    Blender's ``bpy/5.0/scripts/modules`` (the Python half of bpy, needing ``_bpy``) would shadow
+    the bpy module itself (``bpy/__init__.so``); those entries are dropped until bpy is imported
+    (it adds them again)."""
+    if "bpy" in sys.modules:
+        return
+    import glob
+    pkgs = [os.path.join(os.path.abspath(p), "bpy") + os.sep for p in sys.path
+            if p and any(glob.glob(os.path.join(glob.escape(p), "bpy", "__init__*" + ext))
+                         for ext in (".so", ".pyd"))]
+    sys.path[:] = [p for p in sys.path
+                   if not any(os.path.abspath(p or ".").startswith(w) for w in pkgs)]
 
 
 def quiet_stdout():

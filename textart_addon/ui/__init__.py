@@ -9,9 +9,10 @@ from . import operators
 from . import panels
 from . import presets
 from . import preferences
+from . import frames
 
 _classes = (properties.classes + presets.classes + operators.classes + panels.classes
-            + preferences.classes)
+            + preferences.classes + frames.classes)
 
 _register_classes, _unregister_classes = bpy.utils.register_classes_factory(_classes)
 
