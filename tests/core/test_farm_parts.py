@@ -65,7 +65,7 @@ def test_failure_messages_group_frames():
 
 
 def test_options_bounds():
-    assert FarmOptions(workers=2).retries == 2
+    assert FarmOptions(workers=2).retries == 2 and FarmOptions().workers is None
     for kw in ({"workers": 0}, {"retries": -1}, {"connect_timeout": 0},
                {"workers": 2, "scheduler": "tcp://127.0.0.1:8786"}):
         with pytest.raises(InputError):
@@ -75,7 +75,7 @@ def test_options_bounds():
 @pytest.mark.parametrize("argv, words", [
     (["--model", "teapot", "--svg", "{d}/a.svg", "--workers", "2"], "give --frames RANGE"),
     (["--model", "teapot", "--svg", "{d}/a.svg", "--resume"], "give --frames RANGE"),
-    (["--model", "teapot", "--svg", "{d}/a.svg", "--workers", "0"], "--workers must be between"),
+    (["--model", "teapot", "--svg", "{d}/a.svg", "--workers", "0"], "--workers must be at least 1"),
 ])
 def test_cli_refusals_one_line(argv, words, tmp_path, capsys):
     rc = main([a.format(d=tmp_path) for a in argv])

@@ -9,6 +9,6 @@
 
 Dask is optional for the rest of TextArt: only this package imports it, when a job starts.
 """
-from .options import FarmOptions, add_cli_arguments, farm_requested
+from .options import FarmOptions, farm_requested
 
-__all__ = ["FarmOptions", "add_cli_arguments", "farm_requested"]
+__all__ = ["FarmOptions", "farm_requested"]
