@@ -9,12 +9,12 @@ from __future__ import annotations
 
 from ..core.errors import InputError
 from ..core.options import (PageOptions, OutputOptions, ShadingOptions, TextOptions,
-                            HatchOptions, BoundaryOptions, OutlineOptions)
+                            HatchOptions, BoundaryOptions, OutlineOptions, MeshOptions)
 from ..core.styles import STYLES
 from ..farm.options import FarmOptions
 
 #: argparse group of the flags first declared by each options class
-GROUPS = ((PageOptions, "scene"), (ShadingOptions, "style"), (OutlineOptions, "style"),
+GROUPS = ((PageOptions, "scene"), (MeshOptions, "scene"), (ShadingOptions, "style"), (OutlineOptions, "style"),
           (TextOptions, "text style"), (HatchOptions, "hatching (paper 001)"),
           (BoundaryOptions, "boundary style"), (OutputOptions, "output"),
           (FarmOptions, "frames on Dask (--frames on several processes or machines)"))
