@@ -12,7 +12,8 @@ import bpy
 from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty,
                        IntProperty, PointerProperty, StringProperty)
 
-from ..core.options import HatchOptions, OutlineOptions, PageOptions, ShadingOptions, TextOptions
+from ..core.options import (HatchOptions, OutlineOptions, PageOptions, ShadingOptions, ShadowOptions,
+                            TextOptions)
 from ..core.styles import STYLES
 
 #: panel property -> (options class, field name) of the engine option it sets
@@ -26,6 +27,8 @@ DIFFERS = {
     "resolution": "Blender's depth pass default 1000 (the model's None: 1000 for Blender "
                   "scenes, each style's z-buffer default otherwise)",
     "visibility": "Blender scenes default to the Cycles depth pass (the model's None)",
+    "shadows": "on: shadows wherever the light casts them (the model's None: automatic, the "
+               "light's own Shadow setting)",
 }
 
 _INT32 = 2 ** 31 - 1
@@ -167,6 +170,9 @@ class TextArtSettings(bpy.types.PropertyGroup):
     negative: field_prop("negative", ShadingOptions, "negative", "Negative")
     colour_shading: field_prop("colour_shading", TextOptions, "color_shading", "Colour Shading")
     color: field_prop("color", HatchOptions, "line_color", "Colour")
+    shadows: field_prop("shadows", ShadowOptions, "enabled", "Cast Shadows", default=True)
+    shadow_softness: field_prop("shadow_softness", ShadowOptions, "softness", "Shadow Softness",
+                                precision=3)
 
     # --- visibility
     visibility: enum_prop("visibility", PageOptions, "visibility", "Visibility", default='CYCLES',
