@@ -1,6 +1,7 @@
 """Animation frames: serial ``--frames`` vs ``--workers N`` local Dask workers (needs bpy + Dask).
 
-``python scripts/bench.py frames [--frames 12] [--workers 2] [--repeat 3] [--line-height H]``
+``python scripts/bench.py frames [--frames 12] [--workers 2] [--repeat 3] [--line-height H]
+[--visibility zbuffer]``
 builds the 32-patch teapot turning about z (``make_teapot_blend.py --animate``), renders frames
 1..F as SVG with the serial CLI and with the Dask farm, alternating the order in each repeat (same
 run), checks that the farm's files are byte-identical to the serial ones, and reports whole-command
@@ -9,6 +10,8 @@ same-run speed-up, OS peak RSS and the Dask path's overheads per frame:
 
 * ``cluster_s``: starting the local cluster (worker processes up);
 * ``task_overhead_s``: per frame, worker time outside the CLI's own run (task wrapper, file reuse);
+* ``dask_cpu_s_per_frame``: (farm CPU - serial CPU) / frames, user + system time of every process
+  (the part of the overhead that does not depend on how busy the machine is);
 * ``extra_core_s_per_frame``: (workers x farm wall - serial wall) / frames: the core-seconds each
   frame costs more on the Dask path than serially (cluster start, imports per worker, idle while
   frame 1 fixes the layout, scheduling).
@@ -29,7 +32,9 @@ BATCH = os.path.join(HERE, "textart_batch.py")
 _WRAP = ("import resource, subprocess, sys, time, json; t = time.perf_counter(); "
          "r = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True); "
          "print(json.dumps({'rc': r.returncode, 'wall': time.perf_counter() - t, 'err': r.stderr[-400:], "
-         "'peak_rss_mb': resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024}))")
+         "'peak_rss_mb': resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024, "
+         "'cpu': resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime "
+         "+ resource.getrusage(resource.RUSAGE_CHILDREN).ru_stime}))")
 
 
 def add_arguments(parser):
@@ -38,6 +43,8 @@ def add_arguments(parser):
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--line-height", type=float, default=None,
                         help="fixed text line height (no first-frame layout step)")
+    parser.add_argument("--visibility", choices=["cycles", "bvh", "zbuffer"], default=None,
+                        help="hidden-line test (default: the CLI's, Cycles' depth pass)")
     parser.add_argument("--keep", help="keep the outputs in this folder")
 
 
@@ -72,6 +79,8 @@ def run(args):
         base = [sys.executable, BATCH, "--blend", blend, "--frames", f"1-{args.frames}"]
         if args.line_height:
             base += ["--line-height", repr(args.line_height)]
+        if args.visibility:
+            base += ["--visibility", args.visibility]
         rows = []
         for rep in range(max(1, args.repeat)):
             got = {}
@@ -108,6 +117,8 @@ def _row(got, args, same):
             "serial_frame_s": statistics.median(sum(v for k, v in p["seconds"].items() if "." not in k)
                                                 for p in s["stats"]["per_frame"]),
             "extra_core_s_per_frame": (args.workers * f["wall"] - s["wall"]) / args.frames,
+            "serial_cpu_s": s["cpu"], "farm_cpu_s": f["cpu"],
+            "dask_cpu_s_per_frame": (f["cpu"] - s["cpu"]) / args.frames,
             "retries": sum(f["stats"]["retries"].values())}
 
 
@@ -116,6 +127,7 @@ def _summary(rows, args):
            if isinstance(rows[0][k], (int, float)) and not isinstance(rows[0][k], bool)
            and all(r[k] is not None for r in rows)}
     return {"frames": args.frames, "workers": args.workers, "repeat": len(rows),
-            "line_height": args.line_height, "cpus": os.cpu_count(),
+            "line_height": args.line_height, "visibility": args.visibility or "cycles (default)",
+            "cpus": os.cpu_count(),
             "all_identical": all(r["identical"] for r in rows), "median": med, "runs": rows,
             "when": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())}
