@@ -26,7 +26,7 @@ import numpy as np
 
 from ..errors import InputError, RenderError
 
-__all__ = ["ShadingParams", "SHADERS", "shade", "shade_rgb", "light_vectors"]
+__all__ = ["ShadingParams", "SHADERS", "shade", "shade_rgb", "light_vectors", "lit_fraction"]
 
 SHADERS = ("cosine", "diffuse", "specular", "silhouette", "distance")
 
@@ -111,6 +111,15 @@ def _components(shader, P, N, V, lights, params):
     return out
 
 
+def lit_fraction(shadows, light, points, normals):
+    """Lit fractions ``(N,)`` in [0, 1] of samples ``points, normals (N, 3)`` from ``light``
+    by the cast-shadow test ``shadows`` (``ShadingParams.shadows``), for shaders that do not
+    weigh the light by the normal (the hatching's trivariate point-light field)."""
+    P = np.asarray(points, dtype=float).reshape(-1, 3)
+    N = np.asarray(normals, dtype=float).reshape(-1, 3)
+    return _lit(shadows, light, P, N, np.ones(P.shape[0]))
+
+
 def _lit(shadows, light, P, N, nl):
     """Lit fractions ``(N,)`` of the samples from ``light`` (only those facing it are tested:
     the others get no diffuse or specular light anyway)."""
@@ -131,12 +140,14 @@ def _check(shader, lights):
         raise InputError(f"unknown shader {shader!r}; choose one of {', '.join(SHADERS)}")
     if shader != "silhouette" and not lights:
         raise RenderError(f"the {shader} shader needs at least one light")
+    if shader == "distance" and not any(getattr(l, "kind", "") == "point" for l in lights):
+        raise RenderError("the distance shader needs a point light")
 
 
 def _distance_factor(dist, params):
     finite = np.isfinite(dist)
     if not np.any(finite):
-        raise RenderError("the distance shader needs a point light")
+        return np.ones_like(dist)        # a directional light has no distance: not attenuated
     ref = params.distance_ref
     if ref is None:
         ref = float(dist[finite].min()) if np.any(finite) else 1.0
