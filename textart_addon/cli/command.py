@@ -136,6 +136,14 @@ def run(args, in_blender=False):
     options = style_options(args, style, page, text)
     from .shadows import shadow_options
     shadow_opts = shadow_options(args)          # validated up front (bad values exit 2)
+    from ..farm.options import farm_requested, FarmOptions
+    if farm_requested(args):
+        FarmOptions.from_args(args)             # bounds first
+        if not (blend_mode and frames):
+            raise InputError("--workers / --scheduler / --resume / --retries render animation "
+                             "frames: give --frames RANGE with a Blender scene (--blend FILE).")
+        from ..farm.cli import run_frames
+        return run_frames(args, style.name, frames, t_start)
     if blend_mode:
         with quiet_stdout():               # Blender's C code logs to fd 1
             return _run_blend(args, style.name, options, page, out, outline, frames, t_start)
@@ -290,6 +298,9 @@ def _run_blend(args, style, options, page_opts, out, outline, frames, t_start):
                                     frame=fr if multi else None)
                 fsecs["objects"] = time.perf_counter() - t
             fst["seconds"] = fsecs
+            if multi and style == "text" and options.get("line_height") is None and st.get("line_height"):
+                # one layout for all frames: the first frame's line height (as the Dask farm)
+                options = options.replace(line_height=float(st["line_height"]))
             if per_frame_stats:
                 write_temporaries(None, temps, stats=frame_path(out.stats, fr), stats_data=fst)
             frame_stats.append(fst)
