@@ -259,7 +259,7 @@ def cycles_depth(context, resolution=1000, surface_objects=(), hide_collection="
         s.set(view_layer, "use_pass_z", True)
         for vl in scene.view_layers:          # render only the active view layer
             s.set(vl, "use", vl == view_layer)
-        for cu in _surface_data(surface_objects):
+        for cu in _surface_data(surface_objects):     # meshes (issue 10) render as they are
             s.set(cu, "render_resolution_u", 0)
             s.set(cu, "render_resolution_v", 0)
         coll = bpy.data.collections.get(hide_collection) if hide_collection else None
