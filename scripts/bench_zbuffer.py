@@ -1,4 +1,7 @@
-"""zbuffer: numpy z-buffer of the teapot (tessellation + rasterisation), median of several runs."""
+"""zbuffer: numpy z-buffer of the teapot (tessellation + rasterisation), median of several runs.
+
+A component benchmark (not a user job): wall ms and CPU ms (``time.process_time``) of each
+stage, since on a loaded machine the wall time mostly measures the other processes."""
 import os
 import sys
 import time
@@ -22,15 +25,17 @@ def run(args):
     S = models.load(args.model)
     cam = Camera.from_view(S, (1, -2, 1), page=(200, 200))
     shape = map_shape(cam.page_size, args.resolution)
-    tt, tr, tv = [], [], []
+    tt, tr, ct, cr = [], [], [], []
     for _ in range(args.repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         m = tessellate(S, cam, resolution=args.resolution)
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         D = rasterize(m.vertices, m.triangles, cam, shape, boundary=m.boundary)
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.process_time()
         tt.append(t1 - t0)
         tr.append(t2 - t1)
+        ct.append(c1 - c0)
+        cr.append(c2 - c1)
     dm = zbuffer(S, cam, resolution=args.resolution, mesh=m)
     rng = np.random.default_rng(0)
     k = max(1, args.points // len(S))
@@ -43,6 +48,7 @@ def run(args):
     med = lambda x: float(np.median(x)) * 1000
     return {"model": args.model, "resolution": list(shape), "triangles": int(len(m.triangles)),
             "tessellate_ms": med(tt), "rasterize_ms": med(tr), "zbuffer_ms": med(np.add(tt, tr)),
+            "tessellate_cpu_ms": med(ct), "rasterize_cpu_ms": med(cr), "zbuffer_cpu_ms": med(np.add(ct, cr)),
             "covered_pixels": int(np.isfinite(D).sum()), "lookup_ms_per_1000_points": (t1 - t0) * 1e6 / len(P),
             "raycast_ms_per_1000_points": (t2 - t1) * 1e6 / len(P), "points": int(len(P)),
             "agreement": float(np.mean(a == b)), "repeat": args.repeat}
