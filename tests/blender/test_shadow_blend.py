@@ -22,8 +22,10 @@ def _ball_and_ground(bpy, ground="MESH"):
     ball.data.resolution_u = ball.data.resolution_v = 12
     if ground == "MESH":
         bpy.ops.mesh.primitive_plane_add(size=8.0, location=(0, 0, 0))
-    else:
-        bpy.ops.surface.primitive_nurbs_surface_surface_add(radius=4.0, location=(0, 0, 0))
+    else:                       # the core model's bicubic 8 x 8 plane as a SURFACE object
+        from textart_addon.blender.convert import object_from_surface
+        from textart_addon.core import models
+        return ball, object_from_surface(models.load("sphere_plane")[0], "ground")
     return ball, bpy.context.active_object
 
 
