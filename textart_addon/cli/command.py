@@ -140,6 +140,8 @@ def build_parser():
     out.add_argument("--png", metavar="OUT")
     out.add_argument("--dpi", type=float, default=150, help="PNG resolution (default 150)")
     out.add_argument("--stats", metavar="OUT.json")
+    from . import plotter as _plotter
+    _plotter.add_arguments(ap)
     # style modules' own flags (lazy, optional)
     for spec in STYLES.values():
         try:
@@ -175,7 +177,12 @@ def run(args, in_blender=False):
     if (args.frames or args.save) and not blend_mode:
         flag = "--frames" if args.frames else "--save"
         raise InputError(f"{flag} needs a Blender scene (--blend FILE, or run inside Blender).")
-    if not (args.svg or args.ps or args.png or args.stats or (blend_mode and args.save)):
+    from . import plotter as _plotter
+    plotter = _plotter.wanted(args)
+    popts = _plotter.options(args) if plotter else None
+    if plotter and blend_mode:
+        raise InputError("--plotter works with built-in models here; in Blender use 'Export for plotter'.")
+    if not (args.svg or args.ps or args.png or args.stats or plotter or (blend_mode and args.save)):
         raise InputError("no output requested: give --svg, --ps, --png or --stats"
                          + (" or --save." if blend_mode else "."))
     if args.lines is not None and args.lines < 1:
@@ -210,12 +217,12 @@ def run(args, in_blender=False):
                 ext = os.path.splitext(p)[1] or "." + flag
                 raise InputError(f"--frames {args.frames} renders {len(frames)} frames: put #### in the "
                                  f"--{flag} path for the frame number (e.g. out_####{ext}).")
-    for p in (args.svg, args.ps, args.png, args.stats, args.save):
+    for p in (args.svg, args.ps, args.png, args.stats, args.save, args.hpgl, args.gcode):
         if p:
             check_path(frame_path(p, frames[0] if frames else 0))
     seen = {}
     for flag, p in (("--svg", args.svg), ("--ps", args.ps), ("--png", args.png), ("--stats", args.stats),
-                    ("--save", args.save)):
+                    ("--save", args.save), ("--hpgl", args.hpgl), ("--gcode", args.gcode)):
         if p:
             key = os.path.realpath(frame_path(p, frames[0] if frames else 0))
             if key in seen:
@@ -241,6 +248,8 @@ def run(args, in_blender=False):
         options.update(ofa(args))
     if args.resolution is not None:
         options.setdefault("zbuffer_resolution", args.resolution)
+    if plotter:
+        _plotter.style_defaults(style, popts, options)
     if blend_mode:
         return _run_blend(args, style, text, options, frames, t_start)
     t = time.perf_counter()
@@ -272,7 +281,10 @@ def run(args, in_blender=False):
     stats.setdefault("strokes", len(drawing))
     stats.update(style=style, model=args.model or args.blend or "<blender scene>", visibility="zbuffer",
                  page_mm=list(drawing.page_size), outputs=[p for p in (args.svg, args.ps, args.png) if p])
-    secs["write"] = write_outputs(drawing, svg=args.svg, ps=args.ps, png=args.png, dpi=args.dpi)
+    if plotter:
+        secs["plotter"] = _plotter.run(args, drawing, stats, popts)
+    else:
+        secs["write"] = write_outputs(drawing, svg=args.svg, ps=args.ps, png=args.png, dpi=args.dpi)
     secs["total"] = time.perf_counter() - t_start
     stats["seconds"] = secs
     if args.stats:

@@ -72,6 +72,7 @@ def optimize(doc, options):
         for lid, lc in out.layers.items():
             if len(lc) > options.two_opt_max_lines:
                 blocks[int(lid)] = two_opt_blocks(lc, options.block_gap * PX_PER_MM, options.two_opt_max_blocks)
+                seams_to_pen(lc, options.merge_tolerance * PX_PER_MM)
     finally:
         np.random.set_state(state)
     return out, {"pipeline": pipe, "two_opt_layers": sorted(small), "seam_rounds": rounds,
@@ -219,7 +220,9 @@ def gcode_text(doc, profile="gcodemm"):
     fd, tmp = tempfile.mkstemp(prefix=".textart-", suffix=".gcode")
     os.close(fd)
     try:
-        vpc.execute(f"gwrite --profile {shlex.quote(profile)} {shlex.quote(tmp)}", doc)
+        import contextlib
+        with contextlib.redirect_stderr(io.StringIO()):        # the profile's info line
+            vpc.execute(f"gwrite --profile {shlex.quote(profile)} {shlex.quote(tmp)}", doc)
         with open(tmp, encoding="utf-8") as f:
             return f.read()
     finally:
