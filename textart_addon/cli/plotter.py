@@ -74,15 +74,16 @@ def style_defaults(style, opts, options):
         options.setdefault("line_width", opts.pens[0])
 
 
-def run(args, drawing, stats, popts):
-    """Pen paths of ``drawing`` written to the requested files; stats['plotter'] filled.
+def run(args, drawing, stats, popts, temps):
+    """Pen paths of ``drawing`` written to temporary files of the requested outputs (appended
+    to ``temps``, committed by the caller with the rest); stats['plotter'] filled.
     Returns the seconds spent."""
     import time
-    from ..core.plotter import plot, write_plot
+    from ..core.plotter import plot, plot_temporaries
     t = time.perf_counter()
     res = plot(drawing, popts)
-    written = write_plot(res, svg=args.svg, hpgl=args.hpgl, gcode=args.gcode, png=args.png,
-                         ps=args.ps, dpi=args.dpi)
+    written = plot_temporaries(res, temps, svg=args.svg, hpgl=args.hpgl, gcode=args.gcode,
+                               png=args.png, ps=args.ps, dpi=args.dpi)
     st = dict(res.stats)
     st["outputs"] = written
     stats["plotter"] = st

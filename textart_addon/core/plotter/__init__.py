@@ -112,14 +112,14 @@ def plot_files(result, svg=None, hpgl=None, gcode=None):
     return jobs
 
 
-def write_plot(result, svg=None, hpgl=None, gcode=None, png=None, ps=None, dpi=150):
-    """Write the requested files, all or none (temporary files renamed at the end).  PNG / PS:
-    the pen paths stroked with the pen widths.  Returns the list of paths written."""
-    from ..writers import check_path, temp_dir_for, replace_into, write_png, write_ps
+def plot_temporaries(result, temps, svg=None, hpgl=None, gcode=None, png=None, ps=None, dpi=150):
+    """Write the requested files to temporary files next to their targets, appending
+    ``(tmp, path)`` to ``temps`` (commit with :func:`..pipeline.commit_temporaries`).  PNG / PS:
+    the pen paths stroked with the pen widths.  Returns the list of target paths."""
+    from ..writers import check_path, temp_dir_for, write_png, write_ps
     files = plot_files(result, svg, hpgl, gcode)
-    for p, _ in files:
+    for p, _ in files + [(p, None) for p in (png, ps) if p]:
         check_path(p)
-    temps = []
     try:
         for p, text in files:
             fd, tmp = tempfile.mkstemp(prefix=".textart-", suffix=".tmp", dir=temp_dir_for(p))
@@ -128,35 +128,29 @@ def write_plot(result, svg=None, hpgl=None, gcode=None, png=None, ps=None, dpi=1
                 f.write(text)
         if png or ps:
             pd = result.pen_drawing()
-            for p, fn in ((png, lambda d, x: write_png(d, x, dpi=dpi)), (ps, lambda d, x: write_ps(
-                    d, x, eps=str(ps).lower().endswith(".eps")))):
+            for p, fn in ((png, lambda d, x: write_png(d, x, dpi=dpi)),
+                          (ps, lambda d, x: write_ps(d, x, eps=str(ps).lower().endswith(".eps")))):
                 if p:
-                    check_path(p)
                     fd, tmp = tempfile.mkstemp(prefix=".textart-", suffix=".tmp", dir=temp_dir_for(p))
                     os.close(fd)
                     temps.append((tmp, p))
                     fn(pd, tmp)
-        mode = 0o666 & ~_umask()
-        for tmp, p in temps:
-            os.chmod(tmp, mode)
-            replace_into(tmp, p)
-        temps = []
     except OSError as e:
         raise OutputError(f"cannot write plotter output: {e.strerror or e}.") from None
+    return [str(p) for p, _ in files] + [str(p) for p in (png, ps) if p]
+
+
+def write_plot(result, svg=None, hpgl=None, gcode=None, png=None, ps=None, dpi=150):
+    """Write the requested files, all or none; returns the list of paths written."""
+    from ..pipeline import commit_temporaries, discard_temporaries
+    temps = []
+    try:
+        out = plot_temporaries(result, temps, svg, hpgl, gcode, png, ps, dpi)
+        commit_temporaries(temps)
     finally:
-        for tmp, _ in temps:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-    return [p for p, _ in files] + [p for p in (png, ps) if p]
+        discard_temporaries(temps)
+    return out
 
 
-def _umask():
-    m = os.umask(0)
-    os.umask(m)
-    return m
-
-
-__all__ = ["PlotterOptions", "PlotResult", "plot", "write_plot", "plot_files", "parse_pens",
+__all__ = ["PlotterOptions", "PlotResult", "plot", "write_plot", "plot_temporaries", "plot_files", "parse_pens",
            "vpype_available", "missing_vpype", "AXIDRAW_MAX_MM_S"]
