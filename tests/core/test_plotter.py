@@ -178,21 +178,23 @@ def test_margin_crops_and_bad_options_fail():
 # ---------------------------------------------------------------------------- tone
 def _raster(drawing, shape, px):
     """Ink coverage per pixel of pen-width strokes: segment length x pen width / pixel area,
-    sampled along the segments, saturated at 1 (overlapping passes do not ink twice)."""
+    sampled every quarter pixel along the segments, saturated at 1 (overlapping passes do not
+    ink twice)."""
+    P = drawing.packed()
+    seg = np.diff(P.pts, axis=0)
+    own = np.searchsorted(P.start, np.arange(len(P.pts) - 1), side="right") - 1
+    ok = np.ones(len(seg), bool)
+    ok[P.start[1:-1] - 1] = False                    # no segment across two strokes
+    seg, p0, wd = seg[ok], P.pts[:-1][ok], P.width[own[ok]]
+    ln = np.hypot(seg[:, 0], seg[:, 1])
+    n = np.maximum(1, np.ceil(ln / (0.25 * px))).astype(int)
+    k = np.repeat(np.arange(len(seg)), n)
+    t = (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n) + 0.5) / np.repeat(n, n)
+    Q = p0[k] + seg[k] * t[:, None]
     ink = np.zeros(shape)
-    for s in drawing.strokes:
-        P = s.page
-        seg = np.diff(P, axis=0)
-        ln = np.hypot(seg[:, 0], seg[:, 1])
-        n = np.maximum(1, np.ceil(ln / (0.25 * px))).astype(int)
-        t = (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n) + 0.5) / np.repeat(n, n)
-        Q = P[:-1][np.repeat(np.arange(len(seg)), n)] + seg[np.repeat(np.arange(len(seg)), n)] * t[:, None]
-        dl = np.repeat(ln / n, n)
-        c = np.clip((Q[:, 0] / px).astype(int), 0, shape[1] - 1)
-        r = np.clip((Q[:, 1] / px).astype(int), 0, shape[0] - 1)
-        one = np.zeros(shape)
-        np.add.at(one, (r, c), dl * s.width / px ** 2)
-        ink = np.maximum(ink, 0) + one
+    c = np.clip((Q[:, 0] / px).astype(int), 0, shape[1] - 1)
+    r = np.clip((Q[:, 1] / px).astype(int), 0, shape[0] - 1)
+    np.add.at(ink, (r, c), (ln / n * wd)[k] / px ** 2)
     return np.minimum(ink, 1.0)
 
 

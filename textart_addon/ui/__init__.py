@@ -9,9 +9,10 @@ from . import operators
 from . import panels
 from . import presets
 from . import preferences
+from . import plotter
 
 _classes = (properties.classes + presets.classes + operators.classes + panels.classes
-            + preferences.classes)
+            + preferences.classes + plotter.classes)
 
 _register_classes, _unregister_classes = bpy.utils.register_classes_factory(_classes)
 

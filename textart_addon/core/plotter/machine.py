@@ -5,9 +5,6 @@ layers, HPGL with vpype's devices, G-code with vpype-gcode's ``gwrite``)."""
 from __future__ import annotations
 
 import io
-import os
-import shlex
-import tempfile
 
 import numpy as np
 
@@ -217,16 +214,16 @@ def gcode_text(doc, profile="gcodemm"):
     profiles = [p for p in vp.config_manager.config.get("gwrite", {}) if p != "default_profile"]
     if profile not in profiles:
         raise InputError(f"unknown G-code profile {profile!r} (vpype-gcode: {', '.join(profiles)}).")
-    fd, tmp = tempfile.mkstemp(prefix=".textart-", suffix=".gcode")
-    os.close(fd)
-    try:
-        import contextlib
-        with contextlib.redirect_stderr(io.StringIO()):        # the profile's info line
-            vpc.execute(f"gwrite --profile {shlex.quote(profile)} {shlex.quote(tmp)}", doc)
-        with open(tmp, encoding="utf-8") as f:
-            return f.read()
-    finally:
-        os.unlink(tmp)
+    from vpype_gcode.gwrite import gwrite
+    raw = getattr(gwrite.callback, "__wrapped__", None)     # the plugin's own function
+    if raw is None:
+        raise InputError("this vpype-gcode version has no gwrite function to call (pin vpype-gcode==0.13.0).")
+    buf = io.StringIO()
+    buf.name = "output.gcode"
+    import contextlib
+    with contextlib.redirect_stderr(io.StringIO()):            # the profile's info line
+        raw(doc, buf, profile, ())
+    return buf.getvalue()
 
 
 def layer_document(doc, lid):
