@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """TextArt benchmarks: ``python scripts/bench.py SUBCOMMAND [options]`` prints JSON.
 
-Subcommands: compose, zbuffer, text, hatch, blender (``--help`` on each). Each lives in
+Subcommands: compose, zbuffer, text, hatch, plotter, blender (``--help`` on each). Each lives in
 ``scripts/bench_<name>.py`` with ``add_arguments(parser)`` and ``run(args) -> dict``. Times are
 medians of several runs on this machine; ratios are measured in the same run.
 ``--out FILE`` also writes the JSON to FILE. ``all`` runs every bpy-free benchmark.
@@ -20,7 +20,7 @@ import _venv  # noqa: E402
 
 _venv.ensure()
 
-NAMES = ("compose", "zbuffer", "text", "hatch", "blender")
+NAMES = ("compose", "zbuffer", "text", "hatch", "plotter", "blender")
 
 
 def main(argv=None):

@@ -67,6 +67,9 @@ FIGURES = [
     ("extra_fill", "a", "-", f"{T} --model sphere --lines 30 --text-fill"),
     ("extra_taper", "a", "-", f"{H} --model teapot --density 0.003 --hatch-taper 2 --hatch-width 0.4"),
     ("extra_pawn", "a", "-", f"{H} --model pawn --density 0.003 --hatch-dir uv --outline"),
+    # pen plotter (vpype): the optimised pen paths, the PNG rendered with the pen width
+    ("extra_plotter_text", "a", "-", f"{T} --model teapot --plotter --pen 0.1"),
+    ("extra_plotter_hatch", "a", "-", f"{H} --model teapot --plotter --pen 0.3"),
 ]
 
 

@@ -65,15 +65,106 @@ def optimize(doc, options):
                 break
             out = vpc.execute("linesort", out)
             rounds += 1
-        blocks = {}
+        blocks, or_moves = {}, {}
         for lid, lc in out.layers.items():
             if len(lc) > options.two_opt_max_lines:
                 blocks[int(lid)] = two_opt_blocks(lc, options.block_gap * PX_PER_MM, options.two_opt_max_blocks)
                 seams_to_pen(lc, options.merge_tolerance * PX_PER_MM)
+        tol = options.merge_tolerance * PX_PER_MM
+        for lid, lc in out.layers.items():
+            for _ in range(2 if options.or_opt and len(lc) > 3 else 1):
+                if options.or_opt and len(lc) > 3:
+                    or_moves[int(lid)] = or_moves.get(int(lid), 0) + or_opt(lc)
+                for _ in range(3):
+                    if not seams_between(lc, tol):
+                        break
     finally:
         np.random.set_state(state)
     return out, {"pipeline": pipe, "two_opt_layers": sorted(small), "seam_rounds": rounds,
-                 "two_opt_blocks": blocks}
+                 "two_opt_blocks": blocks, "or_opt_moves": or_moves}
+
+
+def seams_between(lc, tol):
+    """Start every closed line at the vertex that minimises the travel from the previous line's
+    end plus the travel to the next line's start (order unchanged).  Returns the seams moved."""
+    lines = lc.lines
+    n = len(lines)
+    moved = 0
+    for i in range(n):
+        L = lines[i]
+        if len(L) <= 3 or abs(L[0] - L[-1]) > tol:
+            continue
+        ring = L[:-1]
+        a = lines[i - 1][-1] if i else 0j
+        b = lines[i + 1][0] if i + 1 < n else 0j
+        j = int(np.argmin(np.abs(ring - a) + np.abs(ring - b)))
+        if j:
+            lines[i] = np.concatenate([ring[j:], ring[:j], ring[j:j + 1]])
+            moved += 1
+    return moved
+
+
+def or_opt(lc, sweeps=3, neighbours=10):
+    """Or-opt on the order of ``lc``'s lines (in place): a line whose removal saves more travel
+    than inserting it between two lines near it costs moves there (either direction for open
+    lines).  Candidates come from a k-d tree of the line ends; the tour is a linked list, so
+    each move is O(1).  Returns the number of moves."""
+    from scipy.spatial import cKDTree
+    lines = lc.lines
+    n = len(lines)
+    s = np.array([L[0] for L in lines])
+    e = np.array([L[-1] for L in lines])
+    rev = np.zeros(n, bool)
+    S = lambda k: e[k] if rev[k] else s[k]
+    E = lambda k: s[k] if rev[k] else e[k]
+    nxt = np.append(np.arange(1, n), -1)
+    prv = np.arange(-1, n - 1)
+    tree = cKDTree(np.stack([e.real, e.imag], 1))
+    tree_s = cKDTree(np.stack([s.real, s.imag], 1))
+    moves = 0
+    for _ in range(sweeps):
+        jump = np.abs(s[1:] - e[:-1])
+        thr = 0.5 * float(np.median(jump)) if jump.size else 0.0
+        done = 0
+        for k in range(n):
+            p, q = prv[k], nxt[k]
+            if p < 0 or q < 0:
+                continue
+            g = abs(E(p) - S(k)) + abs(E(k) - S(q)) - abs(E(p) - S(q))
+            if g <= thr:
+                continue
+            c = np.array([S(k).real, S(k).imag])
+            cand = set(tree.query(c, neighbours)[1].tolist()) | set(tree_s.query(c, neighbours)[1].tolist())
+            best, bi, br = -1e-9, -1, False
+            for i in cand:
+                if i >= n or i == k or i == p:
+                    continue
+                j = nxt[i]
+                if j < 0:
+                    continue
+                base = abs(E(i) - S(j))
+                for r in ((False, True) if abs(s[k] - e[k]) > 1e-9 else (False,)):
+                    a, b = (E(k), S(k)) if r else (S(k), E(k))
+                    gain = g - (abs(E(i) - a) + abs(b - S(j)) - base)
+                    if gain > best:
+                        best, bi, br = gain, i, r
+            if bi < 0:
+                continue
+            nxt[p], prv[q] = q, p                       # unlink k
+            j = nxt[bi]
+            nxt[bi], prv[k], nxt[k], prv[j] = k, bi, j, k
+            if br:
+                rev[k] = not rev[k]
+            done += 1
+        moves += done
+        if not done:
+            break
+    order, k = [], int(np.flatnonzero(prv < 0)[0])
+    while k >= 0:
+        order.append(k)
+        k = nxt[k]
+    lc.lines[:] = [np.flip(lines[k]) if rev[k] else lines[k] for k in order]
+    return moves
 
 
 def two_opt_blocks(lc, gap, max_blocks):

@@ -28,6 +28,7 @@ class PlotterOptions:
     two_opt_max_lines: int = 3000        # linesort --two-opt on layers of at most this many lines
     two_opt_max_blocks: int = 6000       # big layers: at most this many blocks for the 2-opt
     block_gap: float = 1.0               # mm: big layers: 2-opt over the blocks between longer jumps
+    or_opt: bool = True                  # big layers: Or-opt moves of lines next to nearer ones
     seam_rounds: int = 3                 # closed lines start nearest the pen, then linesort again
     speed_down: float = 0.25 * AXIDRAW_MAX_MM_S    # mm/s pen down
     speed_up: float = 0.75 * AXIDRAW_MAX_MM_S      # mm/s pen up
