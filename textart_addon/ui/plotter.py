@@ -25,7 +25,7 @@ class TEXTART_OT_export_plotter(bpy.types.Operator, ExportHelper):
     filename_ext = ".svg"
     filter_glob: StringProperty(default="*.svg;*.hpgl;*.plt;*.gcode;*.nc", options={'HIDDEN'})
 
-    pens: StringProperty(name="Pens (mm)", default=f"{_O.pens[0]:g}",
+    pens: StringProperty(name="Pens (mm)", default="0.3",
                          description="Pen width in mm, or several comma-separated (tone bands, one layer each)")
     fill: EnumProperty(name="Fill", default='CONCENTRIC', items=[
         ('CONCENTRIC', "Concentric", "Filled shapes as concentric passes"),

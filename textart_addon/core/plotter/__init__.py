@@ -86,7 +86,7 @@ def plot(drawing, options=None):
         doc, oinfo = optimize(doc, opts)
         secs["optimize"] = time.perf_counter() - t
     after = travel(doc, opts)
-    stats = dict(info, pens_mm=list(opts.pens), layers=[L.name for L in layers],
+    stats = dict(info, pens_mm=list(opts.pen_widths), layers=[L.name for L in layers],
                  before=before, after=after, optimize=oinfo, seconds=secs,
                  pen_up_ratio=after["pen_up_mm"] / before["pen_up_mm"] if before["pen_up_mm"] > 0 else 0.0)
     return PlotResult(doc, layers, tuple(drawing.page_size), opts, stats)

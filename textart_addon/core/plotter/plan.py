@@ -78,7 +78,7 @@ def plan(drawing, options):
     """``(layers: list of PenLayer, info dict)`` for ``drawing`` with validated ``options``."""
     drawing.validate()
     paper = tuple(drawing.background) if drawing.background is not None else (1.0, 1.0, 1.0)
-    pens, tol = options.pens, options.tolerance
+    pens, tol = options.pen_widths, options.tolerance
     strokes = drawing.strokes
     items = []          # (pen index, rgb, (n, 2) line, drawing-order key)
     info = {"strokes_in": len(strokes), "paper_strokes_skipped": 0, "glyph_regions": 0,
