@@ -20,6 +20,7 @@ from textart_addon.core.scene.camera import Camera
 from textart_addon.core.scene.lights import Light, Scene
 from textart_addon.core.styles.text.render import render_text
 from textart_addon.core.styles.hatch.render import render_hatch, hatch_coverage
+from textart_addon.core.options import HatchOptions
 
 
 def _sphere(view=(0, -1, 0.3), light=(-1, -0.6, 0.8)):
@@ -243,8 +244,8 @@ def test_plotted_hatch_tone_follows_request(mode):
     P = S.evaluate(u.ravel(), v.ravel())
     N = S.normal(u.ravel(), v.ravel())
     front = (N * sc.camera.view_dirs(P)).sum(1) > 0
-    _, info = hatch_coverage(sc, density=0.005, floor=0.15)
-    tone = np.maximum(info["tone_fn"](P[front], N[front], None), 0.15)
+    _, info = hatch_coverage(sc, HatchOptions(density=0.005, floor=0.15))
+    tone = np.maximum(info.tone_fn(P[front], N[front], None), 0.15)
     q = sc.camera.project(P[front])
     c = np.clip((q[:, 0] / px).astype(int), 0, shape[1] - 1)
     rr = np.clip((q[:, 1] / px).astype(int), 0, shape[0] - 1)
