@@ -20,8 +20,10 @@ _register_classes, _unregister_classes = bpy.utils.register_classes_factory(_cla
 def register():
     _register_classes()
     properties.register()
+    plotter.register_menu()
 
 
 def unregister():
+    plotter.unregister_menu()
     properties.unregister()
     _unregister_classes()

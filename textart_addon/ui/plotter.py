@@ -88,4 +88,16 @@ class TEXTART_OT_export_plotter(bpy.types.Operator, ExportHelper):
         return {'FINISHED'}
 
 
+def _menu(self, context):
+    self.layout.operator(TEXTART_OT_export_plotter.bl_idname, text="TextArt for Plotter (.svg/.hpgl/.gcode)")
+
+
+def register_menu():
+    bpy.types.TOPBAR_MT_file_export.append(_menu)
+
+
+def unregister_menu():
+    bpy.types.TOPBAR_MT_file_export.remove(_menu)
+
+
 classes = (TEXTART_OT_export_plotter,)

@@ -44,6 +44,8 @@ def _rgb(c):
 def ps_bytes(drawing, eps=False, packed=None):
     """The PostScript (or EPS) program of ``drawing`` as UTF-8 bytes (validated; ``packed``:
     its :meth:`~..drawing.Drawing.packed` result, when the caller already has it)."""
+    from ..compound import compound_fills          # filled text: counters are holes
+    drawing, packed = compound_fills(drawing, packed)
     P = drawing.validate(packed)
     w, h = drawing.page_size
     if eps:

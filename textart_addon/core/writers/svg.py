@@ -64,6 +64,8 @@ def _svg_codes(l, cubic, closed):
 def svg_bytes(drawing, packed=None):
     """The SVG document of ``drawing`` as UTF-8 bytes (validated; ``packed``: its
     :meth:`~..drawing.Drawing.packed` result, when the caller already has it)."""
+    from ..compound import compound_fills          # filled text: counters are holes
+    drawing, packed = compound_fills(drawing, packed)
     P = drawing.validate(packed)
     w, h = drawing.page_size
     lines = ['<?xml version="1.0" encoding="UTF-8" standalone="no"?>',
