@@ -9,10 +9,11 @@ from . import operators
 from . import panels
 from . import presets
 from . import preferences
+from . import frames
 from . import plotter
 
 _classes = (properties.classes + presets.classes + operators.classes + panels.classes
-            + preferences.classes + plotter.classes)
+            + preferences.classes + frames.classes + plotter.classes)
 
 _register_classes, _unregister_classes = bpy.utils.register_classes_factory(_classes)
 
