@@ -7,7 +7,7 @@ from ..core.files import DEFAULT_LIMITS_MB, check_input_file, check_no_clobber, 
 from ..core.pipeline import frame_path
 from ..core.writers import check_path
 
-OUTPUT_FLAGS = ("svg", "ps", "png", "stats", "save")
+OUTPUT_FLAGS = ("svg", "ps", "png", "stats", "save", "hpgl", "gcode")
 INPUT_FLAGS = (("font", "font"), ("text_file", "text"), ("blend", "scene"), ("mesh", "mesh"))
 
 
