@@ -77,6 +77,9 @@ FIGURES = [
                         ("b", f"{H} --density 0.003 --hatch-reverse table.top --hatch-object-density "
                               "table.top=2", "--shadows"),
                         ("c", f"{T} --lines 50", "--no-shadows"), ("d", f"{T} --lines 50", "--shadows"))],
+    # pen plotter (vpype): the optimised pen paths, the PNG rendered with the pen width
+    ("extra_plotter_text", "a", "-", f"{T} --model teapot --plotter --pen 0.1"),
+    ("extra_plotter_hatch", "a", "-", f"{H} --model teapot --plotter --pen 0.3"),
 ]
 
 

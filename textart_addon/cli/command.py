@@ -114,7 +114,11 @@ def run(args, in_blender=False):
         flag = "--frames" if args.frames else "--save"
         raise InputError(f"{flag} needs a Blender scene (--blend FILE, or run inside Blender).")
     out = OutputOptions.from_kwargs(**flag_values(args, OutputOptions))
-    if not (out.svg or out.ps or out.png or out.stats or (blend_mode and args.save)):
+    from . import plotter as _plotter
+    popts = _plotter.options(args)
+    if popts.enabled and blend_mode:
+        raise InputError("--plotter works with built-in models here; in Blender use 'Export for Plotter'.")
+    if not (out.svg or out.ps or out.png or out.stats or popts.enabled or (blend_mode and args.save)):
         raise InputError("no output requested: give --svg, --ps, --png or --stats"
                          + (" or --save." if blend_mode else "."))
     page = PageOptions.from_kwargs(**flag_values(args, PageOptions))
@@ -134,6 +138,8 @@ def run(args, in_blender=False):
     _check_frame_paths(args, out, frames)
     text = check_files(args, frames)           # inputs readable, outputs clobber nothing
     options = style_options(args, style, page, text)
+    if popts.enabled:
+        options = _plotter.style_defaults(style.name, popts, options)
     from .shadows import shadow_options
     shadow_opts = shadow_options(args)          # validated up front (bad values exit 2)
     from ..farm.options import farm_requested, FarmOptions
@@ -147,10 +153,11 @@ def run(args, in_blender=False):
     if blend_mode:
         with quiet_stdout():               # Blender's C code logs to fd 1
             return _run_blend(args, style.name, options, page, out, outline, frames, t_start)
-    return _run_model(args, style.name, options, page, out, outline, shadow_opts, t_start)
+    return _run_model(args, style.name, options, page, out, outline, shadow_opts, t_start,
+                      popts if popts.enabled else None)
 
 
-def _run_model(args, style, options, page, out, outline, shadow_opts, t_start):
+def _run_model(args, style, options, page, out, outline, shadow_opts, t_start, plotter=None):
     """A built-in model: scene, style, outline overlay, files (all or none), stats."""
     secs = {}
     t = time.perf_counter()
@@ -202,8 +209,12 @@ def _run_model(args, style, options, page, out, outline, shadow_opts, t_start):
     temps = []                  # every output, the stats included, committed all or none
     try:
         t = time.perf_counter()
-        write_temporaries(drawing, temps, svg=out.svg, ps=out.ps, png=out.png, dpi=out.dpi)
-        secs["write"] = time.perf_counter() - t
+        if plotter is not None:
+            from . import plotter as _plotter
+            secs["plotter"] = _plotter.run(args, drawing, stats, plotter, out, temps)
+        else:
+            write_temporaries(drawing, temps, svg=out.svg, ps=out.ps, png=out.png, dpi=out.dpi)
+            secs["write"] = time.perf_counter() - t
         secs["total"] = time.perf_counter() - t_start
         stats["seconds"] = secs
         if out.stats:

@@ -10,9 +10,10 @@ from . import panels
 from . import presets
 from . import preferences
 from . import frames
+from . import plotter
 
 _classes = (properties.classes + presets.classes + operators.classes + panels.classes
-            + preferences.classes + frames.classes)
+            + preferences.classes + frames.classes + plotter.classes)
 
 _register_classes, _unregister_classes = bpy.utils.register_classes_factory(_classes)
 
@@ -20,8 +21,10 @@ _register_classes, _unregister_classes = bpy.utils.register_classes_factory(_cla
 def register():
     _register_classes()
     properties.register()
+    plotter.register_menu()
 
 
 def unregister():
+    plotter.unregister_menu()
     properties.unregister()
     _unregister_classes()
