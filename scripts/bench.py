@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """TextArt benchmarks: ``python scripts/bench.py SUBCOMMAND [options]`` prints JSON.
 
-Subcommands: compose, zbuffer, text, hatch, compare, mesh, blender, frames (``--help`` on each). Each lives in
+Subcommands: compose, zbuffer, text, hatch, compare, mesh, plotter, blender, frames (``--help`` on each). Each lives in
 ``scripts/bench_<name>.py`` with ``add_arguments(parser)`` and ``run(args) -> dict``. text, hatch and
 compare time the whole CLI process as a child (``bench_cli.py``: wall, CPU, OS peak RSS). Times are
 medians of several runs on this machine; ratios are measured in the same run.
@@ -21,7 +21,7 @@ import _venv  # noqa: E402
 
 _venv.ensure()
 
-NAMES = ("compose", "zbuffer", "text", "hatch", "compare", "mesh", "blender", "frames")
+NAMES = ("compose", "zbuffer", "text", "hatch", "compare", "mesh", "plotter", "blender", "frames")
 
 
 def main(argv=None):
