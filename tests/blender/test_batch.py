@@ -29,6 +29,9 @@ def _base(bpy, camera=True, light='SUN', surfaces=True, animate=False, ortho=Fal
         bpy.ops.surface.primitive_nurbs_surface_torus_add(location=(2.2, 0.5, 0.0))
     else:
         bpy.ops.mesh.primitive_cube_add(location=(0, 0, 0))
+        cube = bpy.context.active_object
+        while cube.data.uv_layers:                 # a mesh without a UV map cannot be drawn
+            cube.data.uv_layers.remove(cube.data.uv_layers[0])
         bpy.ops.curve.primitive_bezier_curve_add(location=(1, 0, 0))
     if camera:
         bpy.ops.object.camera_add(location=(0.8, -8, 1.0), rotation=(np.radians(85), 0, np.radians(5)))
@@ -246,10 +249,10 @@ def test_bad_input(blends, tmp_path):
         (["--blend", os.path.join(w, "missing.blend"), "--svg", f"{w}/a.svg"], "does not exist"),
         (["--blend", B["nocam"], "--svg", f"{w}/a.svg"], "the scene has no camera; pass --view X Y Z"),
         (["--blend", B["nosurf"], "--svg", f"{w}/a.svg", "--stats", f"{w}/a.json"],
-         "found: 1 CAMERA, 1 CURVE, 1 LIGHT, 1 MESH"),
+         "Cube: skipped: object 'Cube' has no UV map"),
         (["--blend", B["scene"], "--frames", "1-3", "--svg", f"{w}/a.svg"], "put #### in the --svg path"),
         (["--blend", B["scene"], "--frames", "x-3", "--svg", f"{w}/a_#.svg"], "is not a frame number"),
-        (["--blend", B["scene"], "--save", B["scene"], "--svg", f"{w}/a.svg"], "would overwrite the input"),
+        (["--blend", B["scene"], "--save", B["scene"], "--svg", f"{w}/a.svg"], "is the input file of --blend"),
         (["--blend", B["scene"], "--style", "hatch", "--svg", f"{w}/no/a.svg", "--save", f"{w}/s.blend"],
          "does not exist"),
         # no camera but --view given: works; no light: works with a warning
@@ -275,7 +278,7 @@ def test_bad_input(blends, tmp_path):
     # the real script: exit status 2, one line, no file
     r = _cli(["--blend", B["nosurf"], "--style", "text", "--svg", "x.svg"], w)
     assert r.returncode == 2 and r.stderr.strip().count("\n") == 0, r.stderr
-    assert "no visible NURBS surface" in r.stderr and not os.path.exists(os.path.join(w, "x.svg"))
+    assert "nothing to draw" in r.stderr and not os.path.exists(os.path.join(w, "x.svg"))
 
 
 # ----------------------------------------------------------------------------- in process

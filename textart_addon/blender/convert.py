@@ -424,7 +424,7 @@ def scene_from_context(context=None, objects=None, light_obj=None, view=None, li
     for name, reason in skipped:
         _report(report, name, reason)
     if not surfaces:
-        raise InputError("there is no drawable NURBS surface object to draw"
+        raise InputError("there is nothing to draw: no visible NURBS surface or UV-mapped mesh"
                          + (f" ({skipped[0][0]}: {skipped[0][1]})" if skipped else ""))
     if page is None:
         page = page_size_for(bscene)
@@ -488,7 +488,7 @@ def check_drawable(bscene, view=None, view_layer=None):
         from collections import Counter
         c = Counter(o.type for o in objs)
         found = ", ".join(f"{n} {t}" for t, n in sorted(c.items())) or "no visible objects"
-        raise InputError(f"the scene has no visible NURBS surface (SURFACE) object; found: {found}")
+        raise InputError(f"the scene has no visible NURBS surface (SURFACE) or mesh (MESH) object; found: {found}")
     if view is None and (bscene.camera is None or bscene.camera.type != 'CAMERA'):
         raise RenderError("the scene has no camera; pass --view X Y Z")
 
