@@ -161,5 +161,5 @@ def test_absurd_line_counts_fail_fast_with_a_clear_error():
     from textart_addon.core.styles.text.font import load_font
     from textart_addon.core.styles.text.layout import plan_layout
     # refused from an estimate before any work (the layout itself would run for hours)
-    with pytest.raises(LayoutError, match=r"100000 lines of text would place about .* glyphs"):
+    with pytest.raises(LayoutError, match=r"100000 lines of text would place up to about .* glyphs"):
         plan_layout(models.load("sphere"), load_font(), "a few words", lines=100000)

@@ -206,3 +206,18 @@ def test_negative_letter_spacing_that_erases_words_is_a_clear_error():
     sc = pipeline.build_scene(model="sphere")
     with pytest.raises(LayoutError, match="letter spacing is too negative"):
         pipeline.render(sc, "text", text="ill lit", lines=4, letter_spacing=-1.0)
+
+
+@pytest.mark.parametrize("model,kw", [("sphere", dict(lines=40)), ("pawn", dict(lines=25)),
+                                       ("torus", dict(lines=30, repeat=False))])
+def test_glyph_budget_is_checked_against_an_estimate_that_is_never_low(model, kw):
+    """``max_glyphs`` is checked before any glyph is laid out, against an estimate; the estimate
+    must never be below the real count (it was 5x low: max_glyphs=20000 laid out 96,611)."""
+    from textart_addon.core import pipeline
+    from textart_addon.core.errors import LayoutError
+    sc = pipeline.build_scene(model=model)
+    _, st = pipeline.render(sc, "text", **kw)
+    laid = st["glyphs_laid_out"]
+    assert laid > 100
+    with pytest.raises(LayoutError, match="more than the limit"):
+        pipeline.render(sc, "text", max_glyphs=laid - 1, **kw)

@@ -408,8 +408,8 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
     across_tabs, heights = _surface_heights(surfaces, dirs, sub)
     line_height = _resolve_line_height(heights, lines, line_height)
     scale = line_height / extent                       # world units per font unit
-    _check_glyph_budget(surfaces, dirs, heights, line_height, line_height * upm / extent,
-                        max_glyphs)
+    _check_glyph_budget(surfaces, dirs, heights, line_height,
+                        scale * _narrowest_pitch(font, text, letter_spacing * upm), max_glyphs)
     strips, L_surf, L_across, L_mid = _strip_lines(surfaces, dirs, flips, heights, across_tabs,
                                                    line_height)
     line_tab, line_local, lengths = _line_tables(surfaces, dirs, L_surf, L_mid, sub)
@@ -480,8 +480,18 @@ def _resolve_line_height(heights, lines, line_height):
     return line_height
 
 
-def _check_glyph_budget(surfaces, dirs, heights, line_height, em, max_glyphs):
-    """Refuse absurd layouts before doing the work: lines x line length / (half an em)."""
+def _narrowest_pitch(font, text, extra):
+    """Font units of the narrowest glyph step the text can make: the smallest advance of its
+    characters (spaces included) plus the letter spacing ``extra``; at least 1/20 em."""
+    chars = {c for c in (text or "") if c.isprintable()} or {"n"}
+    adv = min(font.advance(font.glyph_name(c)) for c in sorted(chars)[:4096])
+    return max(adv + extra, 0.05 * font.units_per_em)
+
+
+def _check_glyph_budget(surfaces, dirs, heights, line_height, pitch, max_glyphs):
+    """Refuse absurd layouts before doing the work, with an estimate that is never low:
+    lines × the longest line of each surface (5 across parameters) / the narrowest glyph step
+    ``pitch`` (world units)."""
     n_lines = np.floor(heights / line_height * (1 + 1e-9))
     if not (n_lines.sum() > 0 and max_glyphs):
         return
@@ -490,12 +500,12 @@ def _check_glyph_budget(surfaces, dirs, heights, line_height, em, max_glyphs):
         if n_lines[i] < 1:
             continue
         along = _along(dirs[i])
-        mid_across = 0.5 * sum(s.domain[1 - along])
-        along_len[i] = ArcLengthTable(s, along, [mid_across], sub=2).length[0]
-    estimate = float(np.sum(n_lines * along_len) / max(0.5 * em, 1e-300))
+        a0, a1 = s.domain[1 - along]
+        along_len[i] = ArcLengthTable(s, along, list(np.linspace(a0, a1, 5)), sub=2).length.max()
+    estimate = float(np.sum(n_lines * along_len) / max(pitch, 1e-300))
     if estimate > max_glyphs:
         raise LayoutError(
-            f"{int(n_lines.sum())} lines of text would place about {estimate:.3g} glyphs, "
+            f"{int(n_lines.sum())} lines of text would place up to about {estimate:.3g} glyphs, "
             f"more than the limit of {int(max_glyphs):,}; use fewer lines or a larger line "
             f"height (or raise the limit: --opt max_glyphs=N)")
 
