@@ -10,9 +10,10 @@ from . import panels
 from . import presets
 from . import preferences
 from . import frames
+from . import plotter
 
 _classes = (properties.classes + presets.classes + operators.classes + panels.classes
-            + preferences.classes + frames.classes)
+            + preferences.classes + frames.classes + plotter.classes)
 
 _register_classes, _unregister_classes = bpy.utils.register_classes_factory(_classes)
 
@@ -24,9 +25,11 @@ def register():
     for h in (bpy.app.handlers.depsgraph_update_post, bpy.app.handlers.load_post):
         if operators.invalidate_poll_cache not in h:
             h.append(operators.invalidate_poll_cache)
+    plotter.register_menu()
 
 
 def unregister():
+    plotter.unregister_menu()
     for h in (bpy.app.handlers.depsgraph_update_post, bpy.app.handlers.load_post):
         if operators.invalidate_poll_cache in h:
             h.remove(operators.invalidate_poll_cache)

@@ -34,6 +34,8 @@ def ps_bytes(drawing, eps=False, packed=None):
 def ps_chunks(drawing, eps=False, packed=None):
     """The PostScript (or EPS) program as an iterator of UTF-8 byte chunks (bounded memory);
     validation and layout happen before it returns."""
+    from ..compound import compound_fills          # filled text: counters are holes
+    drawing, packed = compound_fills(drawing, packed)
     P = drawing.validate(packed)
     w, h = drawing.page_size
     if eps:
