@@ -1,6 +1,6 @@
 """Text style end to end (paper 000): layout → cull → exact composition → shading → Drawing.
 
-Stages of :func:`render_text`:
+Stages of :func:`text_style` (each a function: ``_layout_stage``, ``_cull_stage``, ...):
 
 1. orientation: per surface the text direction / flip / mirror is chosen (``orient='auto'``) so
    that the text reads left to right and upright on the page where the surface is visible;
@@ -21,17 +21,21 @@ from __future__ import annotations
 
 import re
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
-from ...drawing import _ranges
+from ...drawing import Drawing, _ranges
 from ...errors import InputError, LayoutError, RenderError
 from ...options import TextOptions
+from ...scene import shading as _sh
+from ...scene.lights import Light
 from .. import StyleResult
 from ...geometry import bezier as bz
 from ...geometry.compose import compose_curves, compose_to_cubics, grouped_positions
+from ...geometry.merge import merge_patches, merged_name
 from .font import load_font, default_text, Font
-from .layout import plan_layout
+from .layout import plan_layout, words_of
 
 __all__ = ["text_style", "render_text", "compose_glyph_segments", "fig10_params", "zoomed_camera"]
 
@@ -268,94 +272,149 @@ def text_style(scene, options: TextOptions, *, depth_map=None, progress=None) ->
     lines (N lines on the tallest surface) or line_height (world height of a line), shader
     ('cosine' | 'specular' | 'diffuse' | 'silhouette' | 'distance' | callable), negative (wide
     outlines where lit, Fig. 7a), ... ``depth_map``: a DepthMap (None: the core z-buffer at
-    ``zbuffer_resolution``)."""
-    from ...scene import shading as _sh
-    from ...drawing import Drawing
-    opt = options
-    text, font, lines, line_height = opt.text, opt.font, opt.lines, opt.line_height
-    shader, negative = opt.shader, opt.negative
-    t_start = time.perf_counter()
-    secs = {}
+    ``zbuffer_resolution``).
 
-    def tick(name, t0):
-        secs[name] = secs.get(name, 0.0) + time.perf_counter() - t0
-        return time.perf_counter()
+    Stages (each a function below): :func:`_text_inputs`, the depth map, :func:`_merge_stage`,
+    :func:`_layout_stage` (orientation + layout), :func:`_cull_stage`, :func:`_shade_stage`,
+    :func:`_tone_stage` (widths / colours), :func:`_compose_stage`, :func:`_emit_stage`."""
+    o = options
+    clock = _Clock(progress)
+    fnt, text = _text_inputs(scene, o)
+    camera = zoomed_camera(scene.camera, o.zoom, o.zoom_center)
+    clock.report(0.0, "depth map")
+    if depth_map is None:       # of the input surfaces: merging does not change the geometry
+        from ...scene.visibility import zbuffer
+        depth_map = zbuffer(list(scene.surfaces), camera, resolution=int(o.zbuffer_resolution))
+    clock.tick("zbuffer")
+    ms = _merge_stage(scene, o)
+    clock.tick("merge")
+    clock.report(0.1, "layout")
+    lay = _layout_stage(ms.surfaces, fnt, text, camera, depth_map, o)
+    clock.tick("layout")
+    clock.report(0.25, "visibility")
+    cull = _cull_stage(lay, ms, fnt, camera, depth_map, o)
+    clock.tick("cull")
+    clock.report(0.3, "shading")
+    inten, rgb = _shade_stage(scene, ms.surfaces, cull, camera, o)
+    clock.tick("shading")
+    tone = _tone_stage(lay, cull, camera, inten, rgb, o)
+    clock.report(0.4, "composition")
+    comp = _compose_stage(lay, cull, fnt, ms.surfaces, camera, depth_map, o, clock)
+    clock.tick("compose+approximate")
+    clock.report(0.85, "drawing")
+    drawing, n_strokes = _emit_stage(lay, cull, ms, comp, tone, fnt, camera, o)
+    clock.tick("drawing")
+    clock.report(1.0, "done")
+    stats = _text_stats(lay, cull, ms, comp, tone, n_strokes, clock)
+    drawing.meta["text_stats"] = stats
+    # per drawn glyph: page position of its centre, requested ink amount (0..1), width, intensity
+    keep = cull.keep
+    drawing.meta["text_glyphs"] = {
+        "page": camera.project(cull.centers[keep]) if keep.size else np.zeros((0, 2)),
+        "ink": np.asarray(tone.f, dtype=float),
+        "width": tone.wlo + (tone.wmax - tone.wlo) * np.clip(tone.f, 0, 1),
+        "intensity": np.asarray(inten, dtype=float), "chars": [lay.chars[i] for i in keep],
+    }
+    return StyleResult(drawing, stats)
 
-    def report(frac, msg):
-        if progress is not None:
-            progress(float(frac), msg)
 
-    surfaces = list(scene.surfaces)
-    camera = zoomed_camera(scene.camera, opt.zoom, opt.zoom_center)
-    if not surfaces:
+class _Clock:
+    """Seconds per stage (``tick(name)`` adds the time since the last tick) and progress."""
+
+    def __init__(self, progress):
+        self.progress = progress
+        self.start = self.t0 = time.perf_counter()
+        self.secs = {}
+
+    def tick(self, name):
+        self.secs[name] = self.secs.get(name, 0.0) + time.perf_counter() - self.t0
+        self.t0 = time.perf_counter()
+
+    def report(self, frac, msg):
+        if self.progress is not None:
+            self.progress(float(frac), msg)
+
+
+def _text_inputs(scene, o):
+    """The font (loaded) and the text (default: the bundled sonnet); refuses empty input."""
+    if not list(scene.surfaces):
         raise InputError("the scene has no surfaces to draw")
-    fnt = font if isinstance(font, Font) else load_font(font)
-    if text is None:
-        text = default_text()
-    if not isinstance(text, str):
-        raise InputError(f"the text must be a string, got {type(text).__name__}")
-    from .layout import words_of
+    fnt = o.font if isinstance(o.font, Font) else load_font(o.font)
+    text = default_text() if o.text is None else o.text
     if not words_of(text):
         raise LayoutError("the text is empty: nothing to lay out")
-    if opt["output_curves"] not in ("cubic", "polyline"):
-        raise InputError(f"output_curves must be 'cubic' or 'polyline', got {opt['output_curves']!r}")
-    tol = float(opt["tolerance"])
-    if not tol > 0:
-        raise InputError(f"tolerance must be positive, got {tol}")
+    return fnt, text
 
-    # ---- visibility map (of the input surfaces: merging does not change the geometry)
-    t0 = time.perf_counter()
-    report(0.0, "depth map")
-    if depth_map is None:
-        from ...scene.visibility import zbuffer
-        depth_map = zbuffer(surfaces, camera, resolution=int(opt["zbuffer_resolution"]))
-    t0 = tick("zbuffer", t0)
 
-    # ---- merge patches sharing whole boundaries: text flows across the seams
+@dataclass
+class _Merged:
+    """The surfaces the text is laid on (input patches joined where they share a boundary)."""
+    surfaces: list
+    groups: list            # input indices of every surface
+    maps: list | None       # merge_patches' maps (None: not merged)
+    in_names: list
+    in_domains: list
+    names: list             # name of every surface
+    sizes: np.ndarray       # visibility push size of every surface (largest input patch)
+
+
+def _merge_stage(scene, o):
+    """Merge patches sharing whole boundaries (text flows across the seams) -> :class:`_Merged`."""
+    surfaces = list(scene.surfaces)
     in_names = list(scene_names(scene, surfaces))
     in_sizes = [s.size for s in surfaces]
     groups = [[i] for i in range(len(surfaces))]
-    merge_maps = None
+    maps = None
     in_domains = [s.domain for s in surfaces]
-    from ...geometry.merge import merge_patches, merged_name
-    if opt["merge"] and len(surfaces) > 1:
-        surfaces, groups, merge_maps = merge_patches(surfaces, tol=float(opt["merge_tol"]),
-                                                     names=in_names, maps=True)
-    surf_names = [merged_name([in_names[k] for k in sorted(g)]) or in_names[g[0]] for g in groups]
-    # visibility push: the size of the largest input patch (as without merging)
+    if o.merge and len(surfaces) > 1:
+        surfaces, groups, maps = merge_patches(surfaces, tol=float(o.merge_tol), names=in_names,
+                                               maps=True)
+    names = [merged_name([in_names[k] for k in sorted(g)]) or in_names[g[0]] for g in groups]
     sizes = np.array([max(in_sizes[k] for k in g) for g in groups], dtype=float)
-    t0 = tick("merge", t0)
+    return _Merged(surfaces, groups, maps, in_names, in_domains, names, sizes)
 
-    # ---- orientation and layout
-    report(0.1, "layout")
+
+def _layout_stage(surfaces, fnt, text, camera, depth_map, o):
+    """Orientation (per surface, then per line with ``orient='auto'``) and the layout."""
     dirs, flips, mirrors = [], [], []
-    if opt["orient"] == "auto" or opt["direction"] == "auto":
-        ori = _auto_orient(surfaces, camera, depth_map, opt["direction"])
-        for d, f, m, _ in ori:
+    if o.orient == "auto" or o.direction == "auto":
+        for d, f, m, _ in _auto_orient(surfaces, camera, depth_map, o.direction):
             dirs.append(d)
-            flips.append(f if opt["orient"] == "auto" else False)
-            mirrors.append(m if opt["orient"] == "auto" else False)
+            flips.append(f if o.orient == "auto" else False)
+            mirrors.append(m if o.orient == "auto" else False)
     else:
-        dirs = [opt["direction"]] * len(surfaces)
+        dirs = [o.direction] * len(surfaces)
         flips = [False] * len(surfaces)
         mirrors = [False] * len(surfaces)
-    flips = [f ^ bool(opt["flip"]) for f in flips]
-    mirrors = [m ^ bool(opt["mirror"]) for m in mirrors]
+    flips = [f ^ bool(o.flip) for f in flips]
+    mirrors = [m ^ bool(o.mirror) for m in mirrors]
     orient_cb = None
-    if opt["orient"] == "auto":
+    if o.orient == "auto":
         def orient_cb(i, along, mids, f0, m0):
             return _orient_lines(surfaces[i], along, mids, camera, depth_map, f0, m0,
-                                 bool(opt["flip"]), bool(opt["mirror"]))
-    lay = plan_layout(surfaces, fnt, text, orient_lines=orient_cb, lines=lines, line_height=line_height, direction=dirs,
-                      flip=flips, mirror=mirrors, margin=float(opt["margin"]),
-                      letter_spacing=float(opt["letter_spacing"]),
-                      word_spacing=float(opt["word_spacing"]), repeat=bool(opt["repeat"]),
-                      max_word_gap=float(opt["max_word_gap"]), align=str(opt["align"]),
-                      max_glyphs=int(opt["max_glyphs"]))
-    t0 = tick("layout", t0)
+                                 bool(o.flip), bool(o.mirror))
+    return plan_layout(surfaces, fnt, text, orient_lines=orient_cb, lines=o.lines,
+                       line_height=o.line_height, direction=dirs, flip=flips, mirror=mirrors,
+                       margin=float(o.margin), letter_spacing=float(o.letter_spacing),
+                       word_spacing=float(o.word_spacing), repeat=bool(o.repeat),
+                       max_word_gap=float(o.max_word_gap), align=str(o.align),
+                       max_glyphs=int(o.max_glyphs))
 
-    # ---- cull: centre of every glyph's parametric bounding box
-    report(0.25, "visibility")
+
+@dataclass
+class _Culled:
+    """The glyphs kept for drawing: ``centers (G, 3)`` of every laid-out glyph, ``keep (K,)``
+    indices of the kept ones, their ``normals (K, 3)`` and input patch ``patch_of (K,)`` (or
+    None)."""
+    centers: np.ndarray
+    keep: np.ndarray
+    normals: np.ndarray
+    patch_of: np.ndarray | None
+
+
+def _cull_stage(lay, ms, fnt, camera, depth_map, o):
+    """Depth test of the centre of every glyph's parametric box (culled before composing)."""
+    surfaces = ms.surfaces
     G = lay.n_glyphs
     centers = np.zeros((G, 3))
     for i, s in enumerate(surfaces):
@@ -364,9 +423,9 @@ def text_style(scene, options: TextOptions, *, depth_map=None, progress=None) ->
             centers[sel] = s.evaluate(lay.center_uv[sel, 0], lay.center_uv[sel, 1])
     # push toward the viewer by a fraction of the glyph's own surface size (thin parts of
     # small objects in a big scene must not see through themselves)
-    push = depth_map.push_distances(centers, sizes[lay.surface]) if G else None
+    push = depth_map.push_distances(centers, ms.sizes[lay.surface]) if G else None
     vis = depth_map.visible(centers, push=push)
-    if opt["clip_partial"]:
+    if o.clip_partial:
         # also compose glyphs whose centre is hidden but a corner of their box is visible
         vis = vis | _corners_visible(lay, surfaces, fnt, depth_map, push)
     # off-page glyphs (close-ups) are not composed: centre farther than 4 line heights outside
@@ -383,35 +442,43 @@ def text_style(scene, options: TextOptions, *, depth_map=None, progress=None) ->
         sel = np.flatnonzero(ks == i)
         if sel.size:
             normals[sel] = s.normal(lay.center_uv[keep[sel], 0], lay.center_uv[keep[sel], 1])
-    # merged surfaces spanning several input names: every kept glyph's input patch (its name
-    # goes to the strokes' meta['patch'] and, "[i]" stripped, meta['object'])
-    patch_of = None
-    if merge_maps is not None and any(len({in_names[k] for k in g}) > 1 for g in groups):
-        patch_of = np.full(keep.size, -1, dtype=np.int64)
-        for i, members in enumerate(merge_maps):
-            sel = np.flatnonzero(ks == i)
-            if sel.size == 0 or len(members) == 1:
-                patch_of[sel] = members[0][0]
-                continue
-            uv = lay.center_uv[keep[sel]]
-            left = np.ones(sel.size, dtype=bool)
-            for k, A, c in members:
-                (a0, a1), (b0, b1) = in_domains[k]
-                box = A @ np.array([[a0, a1], [b0, b1]]) + c[:, None]
-                lo, hi = box.min(axis=1), box.max(axis=1)
-                m = left & np.all((uv >= lo) & (uv <= hi), axis=1)
-                patch_of[sel[m]] = k
-                left &= ~m
-            patch_of[sel[left]] = members[0][0]
-    t0 = tick("cull", t0)
+    return _Culled(centers, keep, normals, _input_patches(lay, ms, keep))
 
-    # ---- shading
-    report(0.3, "shading")
-    params = opt.shading_params()
-    use_color = bool(opt.color_shading)
+
+def _input_patches(lay, ms, keep):
+    """Merged surfaces spanning several input names: every kept glyph's input patch (its name
+    goes to the strokes' meta['patch'] and, "[i]" stripped, meta['object']); else None."""
+    if ms.maps is None or not any(len({ms.in_names[k] for k in g}) > 1 for g in ms.groups):
+        return None
+    ks = lay.surface[keep]
+    patch_of = np.full(keep.size, -1, dtype=np.int64)
+    for i, members in enumerate(ms.maps):
+        sel = np.flatnonzero(ks == i)
+        if sel.size == 0 or len(members) == 1:
+            patch_of[sel] = members[0][0]
+            continue
+        uv = lay.center_uv[keep[sel]]
+        left = np.ones(sel.size, dtype=bool)
+        for k, A, c in members:
+            (a0, a1), (b0, b1) = ms.in_domains[k]
+            box = A @ np.array([[a0, a1], [b0, b1]]) + c[:, None]
+            lo, hi = box.min(axis=1), box.max(axis=1)
+            m = left & np.all((uv >= lo) & (uv <= hi), axis=1)
+            patch_of[sel[m]] = k
+            left &= ~m
+        patch_of[sel[left]] = members[0][0]
+    return patch_of
+
+
+def _shade_stage(scene, surfaces, cull, camera, o):
+    """Intensity ``(K,)`` of every kept glyph (Eqs. 4.6-4.9) and, in colour mode, its unclipped
+    shaded colour ``(K, 3)`` (else None)."""
+    shader = o.shader
+    params = o.shading_params()
+    use_color = bool(o.color_shading)
     if use_color and shader in ("cosine", "specular", "distance", "diffuse"):
         params = fig10_params(params)
-    P, N = centers[keep], normals
+    P, N = cull.centers[cull.keep], cull.normals
     V = camera.view_dirs(P)
     lights = [l for l in scene.lights if getattr(l, "kind", "directional") != "ambient"]
     amb = float(getattr(scene, "ambient_total", 0.0) or 0.0)
@@ -419,37 +486,52 @@ def text_style(scene, options: TextOptions, *, depth_map=None, progress=None) ->
         params = params.with_(ambient=params.ambient + amb)
     if shader == "distance" and not any(getattr(l, "kind", "") == "point" for l in lights):
         # Eq. 4.9 needs a point light: put one toward each directional light
-        from ...scene.lights import Light
         bb = np.array([s.bbox() for s in surfaces])
         lo, hi = bb[:, 0].min(axis=0), bb[:, 1].max(axis=0)
         c, size = 0.5 * (lo + hi), float(np.linalg.norm(hi - lo))
-        lights = [Light.point(c + float(opt["light_distance"]) * size * np.asarray(l.direction),
+        lights = [Light.point(c + float(o.light_distance) * size * np.asarray(l.direction),
                               color=l.color, energy=l.energy) if l.kind == "directional" else l
                   for l in lights]
-    if keep.size:
-        inten = _sh.shade(shader, P, N, V, lights, params)
-        rgb = (_sh.shade_rgb(shader, P, N, V, lights, params.with_(clip=False))
-               if use_color else None)                            # unclipped: keeps the hue
-    else:
-        inten, rgb = np.zeros(0), None
-    t0 = tick("shading", t0)
+    if not cull.keep.size:
+        return np.zeros(0), None
+    inten = _sh.shade(shader, P, N, V, lights, params)
+    rgb = (_sh.shade_rgb(shader, P, N, V, lights, params.with_(clip=False))
+           if use_color else None)                                # unclipped: keeps the hue
+    return inten, rgb
 
-    # ---- widths / colours
-    page_h = _page_line_heights(lay, keep, centers, camera)
+
+@dataclass
+class _Tone:
+    """Ink amount ``f (K,)`` per kept glyph, outline widths (mm), ink / paper colours."""
+    f: np.ndarray
+    wmin: float
+    wmax: float
+    wlo: float              # thinnest drawn width (colour mode: the colour floor)
+    ink: tuple
+    paper: tuple
+    col: np.ndarray | None  # per-glyph colour (K, 3) in colour mode
+    page_h: np.ndarray      # page line height (mm) of every kept glyph
+    ref_h: float
+
+
+def _tone_stage(lay, cull, camera, inten, rgb, o):
+    """Widths and colours from the intensities -> :class:`_Tone`."""
+    page_h = _page_line_heights(lay, cull.keep, cull.centers, camera)
     ref_h = float(np.median(page_h)) if page_h.size else 1.0
-    wmin = float(opt["min_width"]) if opt["min_width"] is not None else 0.006 * ref_h
-    wmax = float(opt["max_width"]) if opt["max_width"] is not None else 0.07 * ref_h
+    wmin = float(o.min_width) if o.min_width is not None else 0.006 * ref_h
+    wmax = float(o.max_width) if o.max_width is not None else 0.07 * ref_h
     if not (0 <= wmin <= wmax):
-        raise InputError(f"widths must satisfy 0 <= min_width <= max_width, got {wmin}, {wmax}")
-    dark = bool(opt["dark"])
+        raise InputError(f"widths must satisfy 0 <= min_width <= max_width (--min-width, "
+                         f"--max-width), got {wmin:g}, {wmax:g}")
+    dark = bool(o.dark)
     # ink amount f in [0, 1]: on white paper ink is dark, so more ink where darker (Fig. 7b);
     # on a dark background ink is light, so more ink where lit (Fig. 11). negative swaps.
     f = (inten if dark else 1.0 - inten)
-    if negative:
+    if o.negative:
         f = 1.0 - f
     ink = (1.0, 1.0, 1.0) if dark else (0.0, 0.0, 0.0)
     paper = (0.0, 0.0, 0.0) if dark else (1.0, 1.0, 1.0)
-    wlo = wmin
+    wlo, col = wmin, None
     if rgb is not None:
         # colour ink follows the shaded colour (shade_rgb) at full strength: its hue, scaled so
         # the brightest channel is 1 (on white paper slightly darkened). The tone is still
@@ -458,16 +540,28 @@ def text_style(scene, options: TextOptions, *, depth_map=None, progress=None) ->
         sat = rgb - 0.6 * rgb.min(axis=1, keepdims=True)       # more saturated: red reads red
         hue = sat / np.maximum(sat.max(axis=1, keepdims=True), 1e-6)
         col = hue if dark else np.clip(hue * 0.85, 0, 1)
-        fl = float(opt["color_floor"])
-        if not 0.0 <= fl <= 1.0:
-            raise InputError(f"color_floor must be in [0, 1], got {fl}")
-        wlo = max(wmin, fl * wmax)
-    else:
-        col = None
+        wlo = max(wmin, float(o.color_floor) * wmax)
+    return _Tone(f, wmin, wmax, wlo, ink, paper, col, page_h, ref_h)
 
-    # ---- compose the kept glyphs
-    report(0.4, "composition")
-    lib = _glyph_library(fnt, lay.glyph_names)
+
+@dataclass
+class _Composed:
+    """The kept glyphs' segments composed with their surfaces and approximated on the page."""
+    lib: dict               # glyph library (_glyph_library)
+    n_segments: int
+    seg_glyph: np.ndarray   # (S,) kept glyph of every segment
+    seg_contour: np.ndarray  # (S,) contour of every segment
+    seg_surf: np.ndarray    # (S,) surface of every segment
+    cubs: np.ndarray        # (C, 4, 2) page cubics sorted by (segment, t)
+    segk: np.ndarray        # (C,) their segment
+    w3: np.ndarray | None   # (C, 4, 3) world control points (points3d) or None
+    vis_piece: np.ndarray | None   # (C,) visibility of every piece (clip_partial)
+    n_pieces: int
+
+
+def _glyph_segments(lay, keep, lib):
+    """Every kept glyph's outline segments in (u, v): ``(seg_glyph (S,), ctrl_uv (S, 4, 2),
+    degree (S,), contour (S,), surface (S,))`` through each glyph's affine font -> (u, v) map."""
     gk = lay.glyph[keep]
     nseg = lib["count"][gk]
     S_total = int(nseg.sum())
@@ -480,25 +574,30 @@ def text_style(scene, options: TextOptions, *, depth_map=None, progress=None) ->
     ctrl_uv = np.empty_like(ctrl_f)
     ctrl_uv[..., 0] = A[0, :, None] * fx + A[1, :, None] * fy + A[2, :, None]
     ctrl_uv[..., 1] = A[3, :, None] * fx + A[4, :, None] * fy + A[5, :, None]
-    deg = lib["degree"][seg_src]
-    seg_contour = lib["contour"][seg_src]
-    seg_surf = lay.surface[keep][seg_glyph]
-    Pm = camera.page_matrix
-    want3d = bool(opt["points3d"])
+    return (seg_glyph, ctrl_uv, lib["degree"][seg_src], lib["contour"][seg_src],
+            lay.surface[keep][seg_glyph])
+
+
+def _compose_stage(lay, cull, fnt, surfaces, camera, depth_map, o, clock):
+    """Exact composition of the kept glyphs, batched per surface -> :class:`_Composed`."""
+    lib = _glyph_library(fnt, lay.glyph_names)
+    seg_glyph, ctrl_uv, deg, seg_contour, seg_surf = _glyph_segments(lay, cull.keep, lib)
+    S_total = seg_glyph.size
     results, n_pieces = [], 0
     nsurf = max(len(surfaces), 1)
     for i, s in enumerate(surfaces):
         sel = np.flatnonzero(seg_surf == i)
         if sel.size == 0:
             continue
-        report(0.4 + 0.45 * i / nsurf, f"composition: surface {i + 1} of {nsurf}")
-        r = _compose_surface(s, ctrl_uv[sel], deg[sel], tol, Pm, opt["output_curves"], want3d)
+        clock.report(0.4 + 0.45 * i / nsurf, f"composition: surface {i + 1} of {nsurf}")
+        r = _compose_surface(s, ctrl_uv[sel], deg[sel], float(o.tolerance), camera.page_matrix,
+                             o.output_curves, bool(o.points3d))
         r["parts"] = [(sel[sg],) + tuple(rest) for sg, *rest in r["parts"]]
         n_pieces += r["pieces"]
         results.append(r)
     cubs, segk, tt0, tt1, w3 = _merge_by_segment(results, S_total)
     vis_piece = None
-    if opt["clip_partial"] and segk.size:
+    if o.clip_partial and segk.size:
         # visibility of every output piece at the surface point of its middle
         uv = _segment_points(ctrl_uv, deg, segk, 0.5 * (tt0 + tt1))
         X = np.zeros((segk.size, 3))
@@ -509,55 +608,55 @@ def text_style(scene, options: TextOptions, *, depth_map=None, progress=None) ->
                 (u0, u1), (v0, v1) = s.domain
                 X[m] = s.evaluate(np.clip(uv[m, 0], u0, u1), np.clip(uv[m, 1], v0, v1))
         vis_piece = depth_map.visible(X)
-    t0 = tick("compose+approximate", t0)
-    report(0.85, "drawing")
-    drawing = Drawing(camera.page_size, background=paper if dark else None,
+    return _Composed(lib, S_total, seg_glyph, seg_contour, seg_surf, cubs, segk, w3, vis_piece,
+                     n_pieces)
+
+
+def _emit_stage(lay, cull, ms, comp, tone, fnt, camera, o):
+    """The Drawing: fill widths (filled text) and the strokes (:func:`_emit`) -> (drawing, n)."""
+    keep = cull.keep
+    drawing = Drawing(camera.page_size, background=tone.paper if o.dark else None,
                       title="TextArt text")
-    n_strokes = 0
+    if not comp.segk.size:
+        return drawing, 0
     fill_width = None
-    if opt["fill"] and segk.size:
-        if opt["fill_rule"] == "threshold":
-            fill_width = _threshold_fill_widths(f, wmax)
-        elif opt["fill_rule"] == "area":
-            cell = _cell_areas(lay, keep, surfaces, camera, fnt)
-            fill_width, cal = _fill_widths(
-                cubs, seg_glyph[segk], seg_contour[segk], keep.size, lib, lay.glyph[keep], cell, f,
-                page_h, float(opt["fill_bold_max"]), float(opt["fill_erode_max"]))
-            drawing.meta["text_fill"] = cal
+    if o.fill:
+        if o.fill_rule == "threshold":
+            fill_width = _threshold_fill_widths(tone.f, tone.wmax)
         else:
-            raise InputError(f"fill_rule must be 'area' or 'threshold', got {opt['fill_rule']!r}")
-    if segk.size:
-        n_strokes = _emit(drawing, cubs, segk, seg_glyph, seg_contour, seg_surf, keep, lay, f,
-                          wlo, wmax, ink, paper, col, bool(opt["fill"]), vis_piece,
-                          opt["output_curves"], lib, surf_names, w3,
-                          fill_width, None if patch_of is None else [in_names[k] for k in patch_of])
-    t0 = tick("drawing", t0)
-    report(1.0, "done")
+            cell = _cell_areas(lay, keep, ms.surfaces, camera, fnt)
+            fill_width, cal = _fill_widths(
+                comp.cubs, comp.seg_glyph[comp.segk], comp.seg_contour[comp.segk], keep.size,
+                comp.lib, lay.glyph[keep], cell, tone.f, tone.page_h, float(o.fill_bold_max),
+                float(o.fill_erode_max))
+            drawing.meta["text_fill"] = cal
+    patch_names = None if cull.patch_of is None else [ms.in_names[k] for k in cull.patch_of]
+    n = _emit(drawing, comp.cubs, comp.segk, comp.seg_glyph, comp.seg_contour, comp.seg_surf,
+              keep, lay, tone.f, tone.wlo, tone.wmax, tone.ink, tone.paper, tone.col,
+              bool(o.fill), comp.vis_piece, o.output_curves, comp.lib, ms.names, comp.w3,
+              fill_width, patch_names)
+    return drawing, n
+
+
+def _text_stats(lay, cull, ms, comp, tone, n_strokes, clock):
     stats = {
         "strokes": int(n_strokes),
-        "glyphs": int(keep.size),
-        "glyphs_laid_out": int(G),
+        "glyphs": int(cull.keep.size),
+        "glyphs_laid_out": int(lay.n_glyphs),
         "lines": int(sum(1 for t in lay.line_text if t)),
-        "surfaces": len(surfaces),
-        "surfaces_in": int(sum(len(g) for g in groups)),
-        "merged": [list(map(int, g)) for g in groups if len(g) > 1],
-        "segments": int(S_total),
-        "pieces": int(n_pieces),
-        "cubics": int(cubs.shape[0]),
+        "surfaces": len(ms.surfaces),
+        "surfaces_in": int(sum(len(g) for g in ms.groups)),
+        "merged": [list(map(int, g)) for g in ms.groups if len(g) > 1],
+        "segments": int(comp.n_segments),
+        "pieces": int(comp.n_pieces),
+        "cubics": int(comp.cubs.shape[0]),
         "line_height": float(lay.line_height),
-        "page_line_height_mm": ref_h,
-        "widths_mm": [wmin, wmax],
-        "seconds": secs,
+        "page_line_height_mm": tone.ref_h,
+        "widths_mm": [tone.wmin, tone.wmax],
+        "seconds": clock.secs,
     }
-    secs["total"] = time.perf_counter() - t_start
-    drawing.meta["text_stats"] = stats
-    # per drawn glyph: page position of its centre, requested ink amount (0..1), width, intensity
-    drawing.meta["text_glyphs"] = {
-        "page": camera.project(centers[keep]) if keep.size else np.zeros((0, 2)),
-        "ink": np.asarray(f, dtype=float), "width": wlo + (wmax - wlo) * np.clip(f, 0, 1),
-        "intensity": np.asarray(inten, dtype=float), "chars": [lay.chars[i] for i in keep],
-    }
-    return StyleResult(drawing, stats)
+    clock.secs["total"] = time.perf_counter() - clock.start
+    return stats
 
 
 def _corners_visible(lay, surfaces, fnt, depth_map, push=None):
