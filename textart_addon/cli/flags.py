@@ -53,7 +53,7 @@ def dest_of(flag):
 
 
 def _help(spec):
-    h = spec.help
+    h = spec.cli.get("help") or spec.help
     extra = []
     if spec.unit and spec.unit not in ("1",):
         extra.append(spec.unit)
@@ -61,13 +61,14 @@ def _help(spec):
                                                                                 "store_false"):
         extra.append(f"default {spec.default:g}" if isinstance(spec.default, float)
                      else f"default {spec.default}")
-    return h + (f" ({'; '.join(extra)})" if extra else "")
+    return h + (f" [{', '.join(extra)}]" if extra else "")
 
 
 def argparse_kwargs(spec):
     """``add_argument`` keyword arguments of one option field."""
     kw = {"dest": dest_of(spec.flag), "default": None, "help": _help(spec).replace("%", "%%")}
     cli = dict(spec.cli)
+    cli.pop("help", None)
     action = cli.pop("action", None)
     if action in ("store_true", "store_false"):
         kw["action"] = action
@@ -89,8 +90,13 @@ def add_option_flags(parser, groups=None):
     """Add one flag per declared option flag to ``parser`` (in argument groups)."""
     groups = dict(groups or {})
     titles = dict(GROUPS)
+    styles = {st.options for st in STYLES.values()}
     for flag, (spec, owners) in flag_table().items():
-        title = titles.get(owners[0][0], owners[0][0].__name__)
+        classes = [c for c, _ in owners]
+        if sum(c in styles for c in classes) > 1:
+            title = "style"                      # an option of several styles (--seed)
+        else:
+            title = titles.get(classes[0], classes[0].__name__)
         if title not in groups:
             groups[title] = parser.add_argument_group(title)
         groups[title].add_argument(flag, **argparse_kwargs(spec))

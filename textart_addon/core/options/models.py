@@ -127,7 +127,9 @@ class TextOptions(ShadingOptions):
     max_glyphs: int = opt(3_000_000, "refuse layouts estimated to place more glyph slots than "
                           "this", lo=1, raise_hint="raise it with --opt max_glyphs=N")
     repeat: bool = opt(True, "repeat the text to fill every line (false: spread it once by "
-                       "Eq. 4.2)", flag="--no-repeat", cli={"action": "store_false"})
+                       "Eq. 4.2)", flag="--no-repeat",
+                       cli={"action": "store_false", "help": "lay the text out once (Eq. 4.2) "
+                            "instead of repeating it to fill every line"})
     min_width: float = opt(None, "outline width of the lightest tone (default: 0.6% of the line "
                            "height on the page)", kind="float", unit="mm", lo=0.0, hi=1000.0,
                            flag="--min-width")
@@ -249,7 +251,9 @@ class HatchOptions(ShadingOptions):
     tolerance: float = opt(0.05, "approximation tolerance of the output curves on the page",
                            unit="mm", lo=0.0, lo_open=True, hi=100.0)
     visibility: bool = opt(True, "hidden-line removal (false: draw hidden curves too)",
-                           flag="--hatch-no-visibility", cli={"action": "store_false"})
+                           flag="--hatch-no-visibility",
+                           cli={"action": "store_false", "help": "draw the hidden curves too (no "
+                                "hidden-line removal)"})
     zbuffer_resolution: int = _zbuffer(1200)
     seg_len: float = opt(0.1, "iso-curve segment length for orientation, fraction of the larger "
                          "page side", lo=0.0, lo_open=True, hi=10.0)
