@@ -243,3 +243,48 @@ def test_python_api_gets_the_same_checks():
                 dict(seed=-1), dict(gamma=math.inf), dict(density=1.5)):
         with pytest.raises(InputError):
             render_hatch(sc, **bad)
+
+
+# ------------------------------------------------------------------------------- one place
+def test_a_new_style_is_added_in_one_place(capsys, tmp_path):
+    """A style registered once (its options class + entry point) runs from the CLI with its
+    generated flag and --opt, its options validated by the model."""
+    import sys
+    import types
+    from dataclasses import dataclass
+    from textart_addon.core.options import Options, opt
+    from textart_addon.core.styles import Style, register_style, STYLES, StyleResult
+    from textart_addon.core.drawing import Drawing
+
+    @dataclass(frozen=True)
+    class DotOptions(Options):
+        _label = "dots"
+        n: int = opt(4, "dots per surface", lo=1, hi=100, flag="--dots-n")
+        width: float = opt(0.5, "dot size", unit="mm", lo=0.0, lo_open=True, hi=10.0)
+
+    def dot_style(scene, options, *, depth_map=None, progress=None):
+        d = Drawing(scene.camera.page_size)
+        for s in scene.surfaces:
+            (u0, u1), (v0, v1) = s.domain
+            for k in range(options.n):
+                p = scene.camera.project(s.evaluate(u0 + (u1 - u0) * (k + 0.5) / options.n,
+                                                    0.5 * (v0 + v1))[None])[0]
+                d.add_polyline([p, p + options.width], width=options.width)
+        return StyleResult(d, {"strokes": len(d)})
+
+    mod = types.ModuleType("textart_test_dots")
+    mod.dot_style = dot_style
+    sys.modules[mod.__name__] = mod
+    register_style(Style("dots", DotOptions, mod.__name__, "dot_style", "test dots"))
+    try:
+        rc, err = _cli(capsys, tmp_path, "--model", "sphere", "--style", "dots", "--dots-n", "7",
+                       "--opt", "width=0.25", "--stats", tmp_path / "s.json")
+        assert rc == 0, err
+        assert json.loads((tmp_path / "s.json").read_text())["strokes"] == 7
+        bad = tmp_path / "bad"
+        bad.mkdir()
+        _refused(capsys, bad, "dots", "--opt", "width=0", needle="--opt width must be a positive")
+        _refused(capsys, bad, "dots", "--dots-n", "1000", needle="--dots-n must be at most 100")
+    finally:
+        STYLES.pop("dots")
+        sys.modules.pop(mod.__name__)

@@ -309,7 +309,7 @@ class BoundaryOptions(Options):
 @dataclass(frozen=True)
 class OutlineOptions(Options):
     """Silhouettes and boundaries overlay (``--outline``):
-    :func:`textart_addon.core.styles.outline.outline_drawing`."""
+    :func:`textart_addon.core.styles.outline.outline_style`."""
     _label = "outline"
     _aliases = {"color": "line_color"}
     enabled: bool = opt(False, "also draw the visible silhouettes and patch boundaries (layer "
@@ -341,13 +341,6 @@ class OutlineOptions(Options):
                          lo=0.0, hi=100.0)
     crease_deg: float = opt(30.0, "a shared boundary is drawn where the normals differ by more "
                             "than this (0: always)", unit="degree", lo=0.0, hi=180.0)
-
-    def kwargs(self):
-        """Keyword arguments of :func:`~textart_addon.core.styles.outline.outline_drawing`."""
-        d = self.to_dict()
-        d.pop("enabled")
-        d["color"] = d.pop("line_color")
-        return d
 
 
 # ---------------------------------------------------------------------------- page, output
