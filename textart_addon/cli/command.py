@@ -49,6 +49,8 @@ def build_parser():
     src = ap.add_argument_group("scene")
     src.add_argument("--model", help="built-in model: teapot, sphere, torus, pawn, glass, cones, table")
     src.add_argument("--blend", metavar="FILE", help="a .blend file (needs bpy); every visible SURFACE object")
+    src.add_argument("--mesh", metavar="FILE",
+                     help="a mesh file (OBJ, PLY, STL, glTF/GLB, FBX, USD; needs bpy): drawn on its UV islands")
     src.add_argument("--frames", metavar="RANGE",
                      help="with a Blender scene: render frames (5, 1-24, 1-10:2); '####' in output paths = frame")
     src.add_argument("--save", metavar="OUT.blend",
@@ -105,8 +107,8 @@ def style_options(args, style, page, text=None):
 def run(args, in_blender=False):
     """Execute parsed CLI args; returns the stats dict.  Raises TextArtError on bad input."""
     t_start = time.perf_counter()
-    if args.model and args.blend:
-        raise InputError("give either --model or --blend, not both.")
+    if sum(bool(x) for x in (args.model, args.blend, getattr(args, "mesh", None))) > 1:
+        raise InputError("give only one of --model, --blend and --mesh.")
     blend_mode = bool(args.blend) or (in_blender and not args.model)
     if (args.frames or args.save) and not blend_mode:
         flag = "--frames" if args.frames else "--save"
@@ -144,8 +146,21 @@ def _run_model(args, style, options, page, out, outline, shadow_opts, t_start):
     """A built-in model: scene, style, outline overlay, files (all or none), stats."""
     secs = {}
     t = time.perf_counter()
-    scene = build_scene(model=args.model, view=page.view, light=page.light, ortho=page.ortho,
-                        page=page.page, width=page.width, height=page.height, margin_mm=page.margin)
+    surfaces = None
+    if getattr(args, "mesh", None):             # Blender's importers (bpy), then the core
+        from ..core.options import MeshOptions
+        mo = MeshOptions.from_kwargs(**flag_values(args, MeshOptions))
+        try:
+            import bpy  # noqa: F401
+        except ImportError:
+            raise InputError("--mesh needs the bpy module (pip install bpy).") from None
+        from ..blender.mesh import load_mesh_file
+        with quiet_stdout():               # Blender's importers log to fd 1
+            surfaces = load_mesh_file(args.mesh, projection=mo.uv_projection, uv_map=mo.uv_map,
+                                      max_triangles=mo.max_triangles)
+    scene = build_scene(model=args.model, surfaces=surfaces, view=page.view, light=page.light,
+                        ortho=page.ortho, page=page.page, width=page.width, height=page.height,
+                        margin_mm=page.margin)
     scene = _zoomed(scene, page)
     if shadow_opts.enabled and style != "boundary":
         from ..core.scene.shadow import cast_shadows
@@ -174,7 +189,7 @@ def _run_model(args, style, options, page, out, outline, shadow_opts, t_start):
         stats["shadows"] = options["shadows"].stats()
         secs["render.shadow_maps"] = stats["shadows"]["seconds"]
     stats.setdefault("strokes", len(drawing))
-    stats.update(style=style, model=args.model or args.blend or "<blender scene>", visibility="zbuffer",
+    stats.update(style=style, model=args.model or getattr(args, "mesh", None) or args.blend or "<blender scene>", visibility="zbuffer",
                  page_mm=list(drawing.page_size), outputs=[p for p in (out.svg, out.ps, out.png) if p])
     temps = []                  # every output, the stats included, committed all or none
     try:

@@ -289,7 +289,8 @@ def text_style(scene, options: TextOptions, *, depth_map=None, progress=None) ->
     ms = _merge_stage(scene, o)
     clock.tick("merge")
     clock.report(0.1, "layout")
-    lay = _layout_stage(ms.surfaces, fnt, text, camera, depth_map, o)
+    lay = (_mesh_layout(ms.surfaces, fnt, text, camera, depth_map, o) if ms.meshes else
+           _layout_stage(ms.surfaces, fnt, text, camera, depth_map, o))
     clock.tick("layout")
     clock.report(0.25, "visibility")
     cull = _cull_stage(lay, ms, fnt, camera, depth_map, o)
@@ -356,6 +357,7 @@ class _Merged:
     in_domains: list
     names: list             # name of every surface
     sizes: np.ndarray       # visibility push size of every surface (largest input patch)
+    meshes: bool = False    # triangle meshes (UV islands), not NURBS
 
 
 def _merge_stage(scene, o):
@@ -366,12 +368,40 @@ def _merge_stage(scene, o):
     groups = [[i] for i in range(len(surfaces))]
     maps = None
     in_domains = [s.domain for s in surfaces]
-    if o.merge and len(surfaces) > 1:
+    meshes = any(getattr(s, "kind", "nurbs") == "mesh" for s in surfaces)
+    if meshes and not all(getattr(s, "kind", "nurbs") == "mesh" for s in surfaces):
+        raise InputError("text on a scene that mixes NURBS surfaces and meshes is not supported "
+                         "yet; draw them apart")
+    if o.merge and len(surfaces) > 1 and not meshes:
         surfaces, groups, maps = merge_patches(surfaces, tol=float(o.merge_tol), names=in_names,
                                                maps=True)
     names = [merged_name([in_names[k] for k in sorted(g)]) or in_names[g[0]] for g in groups]
     sizes = np.array([max(in_sizes[k] for k in g) for g in groups], dtype=float)
-    return _Merged(surfaces, groups, maps, in_names, in_domains, names, sizes)
+    return _Merged(surfaces, groups, maps, in_names, in_domains, names, sizes, meshes)
+
+
+def _mesh_layout(surfaces, fnt, text, camera, depth_map, o):
+    """Layout on UV islands (:func:`.mesh_layout.plan_mesh_layout`) with the orientation
+    options of :func:`text_style`."""
+    from .mesh_layout import plan_mesh_layout, orient_islands
+    auto = o.orient == "auto"
+    if auto or o.direction == "auto":
+        ori = orient_islands(surfaces, camera, depth_map, o.direction)
+        dirs = [d for d, _, _ in ori]
+        flips = [f if auto else False for _, f, _ in ori]
+        mirrors = [m if auto else False for _, _, m in ori]
+    else:
+        dirs = [o.direction] * len(surfaces)
+        flips, mirrors = [False] * len(surfaces), [False] * len(surfaces)
+    flips = [f ^ bool(o.flip) for f in flips]
+    mirrors = [m ^ bool(o.mirror) for m in mirrors]
+    return plan_mesh_layout(surfaces, fnt, text, lines=o.lines, line_height=o.line_height,
+                            direction=dirs, flip=flips, mirror=mirrors, margin=float(o.margin),
+                            letter_spacing=float(o.letter_spacing),
+                            word_spacing=float(o.word_spacing), repeat=bool(o.repeat),
+                            max_word_gap=float(o.max_word_gap), align=str(o.align),
+                            max_glyphs=int(o.max_glyphs), camera=camera,
+                            depth_map=depth_map, orient_runs=auto)
 
 
 def _layout_stage(surfaces, fnt, text, camera, depth_map, o):
@@ -590,13 +620,20 @@ def _compose_stage(lay, cull, fnt, surfaces, camera, depth_map, o, clock):
         if sel.size == 0:
             continue
         clock.report(0.4 + 0.45 * i / nsurf, f"composition: surface {i + 1} of {nsurf}")
-        r = _compose_surface(s, ctrl_uv[sel], deg[sel], float(o.tolerance), camera.page_matrix,
-                             o.output_curves, bool(o.points3d))
+        args = (ctrl_uv[sel], deg[sel], float(o.tolerance), camera.page_matrix, o.output_curves,
+                bool(o.points3d))
+        if hasattr(s, "compose_glyph_segments"):           # a surface kind's own exact composition
+            r = s.compose_glyph_segments(*args)
+        else:
+            r = _compose_surface(s, *args)
         r["parts"] = [(sel[sg],) + tuple(rest) for sg, *rest in r["parts"]]
         n_pieces += r["pieces"]
         results.append(r)
     cubs, segk, tt0, tt1, w3 = _merge_by_segment(results, S_total)
     vis_piece = None
+    on_surface = np.isfinite(cubs[:, 0, 0])  # pieces off a UV island come back NaN: clipped
+    if not on_surface.all():
+        vis_piece = on_surface
     if o.clip_partial and segk.size:
         # visibility of every output piece at the surface point of its middle
         uv = _segment_points(ctrl_uv, deg, segk, 0.5 * (tt0 + tt1))
@@ -607,7 +644,7 @@ def _compose_stage(lay, cull, fnt, surfaces, camera, depth_map, o, clock):
             if m.size:
                 (u0, u1), (v0, v1) = s.domain
                 X[m] = s.evaluate(np.clip(uv[m, 0], u0, u1), np.clip(uv[m, 1], v0, v1))
-        vis_piece = depth_map.visible(X)
+        vis_piece = depth_map.visible(X) & (on_surface if vis_piece is not None else True)
     return _Composed(lib, S_total, seg_glyph, seg_contour, seg_surf, cubs, segk, w3, vis_piece,
                      n_pieces)
 
