@@ -170,6 +170,8 @@ def test_opt_density_is_the_density_option(capsys, tmp_path):
     ("seed=-3", "--seed must be zero or a positive integer"),
     ("negative=maybe", "--negative must be true or false"),
     ("font=", "--font needs a file name"),
+    ("text=", "the text is empty"),
+    ("text", "--opt needs KEY=VALUE"),
 ])
 def test_opt_keys_of_the_flags_are_typed_not_duplicated(capsys, tmp_path, item, needle):
     _refused(capsys, tmp_path, "text", "--opt", item, needle=needle)
