@@ -290,3 +290,18 @@ def test_a_new_style_is_added_in_one_place(capsys, tmp_path):
     finally:
         STYLES.pop("dots")
         sys.modules.pop(mod.__name__)
+
+
+def test_the_shared_depth_map_keeps_its_resolution_rule():
+    """--outline / --save share one depth map: --opt zbuffer_resolution, else --resolution, else
+    1200 -- not the text style's own default 500 (the pictures would change)."""
+    from textart_addon.cli.command import build_parser, _shared_depth_resolution
+    from textart_addon.cli.flags import flag_values
+    ap = build_parser()
+
+    def res(*a):
+        args = ap.parse_args(["--model", "teapot", *a])
+        return _shared_depth_resolution(args, PageOptions(**flag_values(args, PageOptions)), "text")
+    assert res() == 1200
+    assert res("--resolution", "800") == 800
+    assert res("--resolution", "800", "--opt", "zbuffer_resolution=300") == 300

@@ -142,6 +142,14 @@ def run(args, in_blender=False):
     return _run_model(args, style.name, options, page, out, outline, shadow_opts, t_start)
 
 
+def _shared_depth_resolution(args, page, style):
+    """Pixels of the one depth map a style shares with its outlines (or the objects of --save):
+    ``--opt zbuffer_resolution``, else ``--resolution``, else 1200 (not the style's own
+    default)."""
+    given = opt_values(args.opt, get_style(style).options).get("zbuffer_resolution")
+    return int(given or page.resolution or 1200)
+
+
 def _run_model(args, style, options, page, out, outline, shadow_opts, t_start):
     """A built-in model: scene, style, outline overlay, files (all or none), stats."""
     secs = {}
@@ -172,7 +180,7 @@ def _run_model(args, style, options, page, out, outline, shadow_opts, t_start):
         from ..core.scene.visibility import zbuffer
         t = time.perf_counter()
         depth_map = zbuffer(scene.surfaces, scene.camera,
-                            resolution=int(options.get("zbuffer_resolution") or 1200))
+                            resolution=_shared_depth_resolution(args, page, style))
         secs["zbuffer"] = time.perf_counter() - t
     t = time.perf_counter()
     drawing, st = render(scene, style, options, depth_map=depth_map)
@@ -259,7 +267,7 @@ def _run_blend(args, style, options, page_opts, out, outline, frames, t_start):
             elif args.save:      # one depth map for the style and for lifting strokes onto the surfaces
                 t = time.perf_counter()
                 dm = zbuffer(scene.surfaces, scene.camera,
-                             resolution=int(options.get("zbuffer_resolution") or 1200))
+                             resolution=_shared_depth_resolution(args, po, style))
                 fsecs["zbuffer"] = time.perf_counter() - t
             t = time.perf_counter()
             drawing, st = render(scene, style, options, depth_map=dm)
