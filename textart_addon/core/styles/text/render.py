@@ -82,6 +82,9 @@ def compose_glyph_segments(surface, ctrl_uv, degree, tol, page_matrix, mode="cub
     return cubs, seg, t0, t1, r["pieces"]
 
 
+_COMPOSE_CHUNK = 1 << 15      # glyph segments composed at a time (bounded memory)
+
+
 def _compose_surface(surface, ctrl_uv, degree, tol, page_matrix, mode="cubic", world=False):
     """Output cubics of glyph segments on one surface, per degree group (not merged):
     dict(parts=[(seg (K,), cubics (K,4,2), t (K,2), world (K,4,3)|None), ...], pieces=int)."""
@@ -93,6 +96,9 @@ def _compose_surface(surface, ctrl_uv, degree, tol, page_matrix, mode="cubic", w
     # one call per degree: split_curves finds roots only for the segments whose hull crosses a
     # knot line and places the others in their patch directly
     groups = [(k, np.flatnonzero(degree == k)) for k in (1, 3)]
+    # bounded chunks: the composed degree-(m+n)k pieces of a whole dense page would take GBs
+    groups = [(k, sel[a:a + _COMPOSE_CHUNK]) for k, sel in groups
+              for a in range(0, sel.size, _COMPOSE_CHUNK)]
     for k, sel in groups:
         if sel.size == 0:
             continue
@@ -276,7 +282,8 @@ def text_style(scene, options: TextOptions, *, depth_map=None, progress=None) ->
 
     Stages (each a function below): :func:`_text_inputs`, the depth map, :func:`_merge_stage`,
     :func:`_layout_stage` (orientation + layout), :func:`_cull_stage`, :func:`_shade_stage`,
-    :func:`_tone_stage` (widths / colours), :func:`_compose_stage`, :func:`_emit_stage`."""
+    :func:`_tone_stage` (widths / colours), then :func:`_compose_stage` and :func:`_emit_stage` in
+    bounded chunks of glyphs (:func:`_compose_and_emit`)."""
     o = options
     clock = _Clock(progress)
     fnt, text = _text_inputs(scene, o)
@@ -300,13 +307,12 @@ def text_style(scene, options: TextOptions, *, depth_map=None, progress=None) ->
     clock.tick("shading")
     tone = _tone_stage(lay, cull, camera, inten, rgb, o)
     clock.report(0.4, "composition")
-    comp = _compose_stage(lay, cull, fnt, ms.surfaces, camera, depth_map, o, clock)
-    clock.tick("compose+approximate")
-    clock.report(0.85, "drawing")
-    drawing, n_strokes = _emit_stage(lay, cull, ms, comp, tone, fnt, camera, o)
+    drawing = Drawing(camera.page_size, background=tone.paper if o.dark else None,
+                      title="TextArt text")
+    counts = _compose_and_emit(drawing, lay, cull, ms, tone, fnt, camera, depth_map, o, clock)
     clock.tick("drawing")
     clock.report(1.0, "done")
-    stats = _text_stats(lay, cull, ms, comp, tone, n_strokes, clock)
+    stats = _text_stats(lay, cull, ms, counts, tone, clock)
     drawing.meta["text_stats"] = stats
     # per drawn glyph: page position of its centre, requested ink amount (0..1), width, intensity
     keep = cull.keep
@@ -608,10 +614,10 @@ def _glyph_segments(lay, keep, lib):
             lay.surface[keep][seg_glyph])
 
 
-def _compose_stage(lay, cull, fnt, surfaces, camera, depth_map, o, clock):
-    """Exact composition of the kept glyphs, batched per surface -> :class:`_Composed`."""
-    lib = _glyph_library(fnt, lay.glyph_names)
-    seg_glyph, ctrl_uv, deg, seg_contour, seg_surf = _glyph_segments(lay, cull.keep, lib)
+def _compose_stage(lay, keep, lib, surfaces, camera, depth_map, o, clock):
+    """Exact composition of the glyphs ``keep`` (a chunk of the kept ones), batched per
+    surface -> :class:`_Composed`."""
+    seg_glyph, ctrl_uv, deg, seg_contour, seg_surf = _glyph_segments(lay, keep, lib)
     S_total = seg_glyph.size
     results, n_pieces = [], 0
     nsurf = max(len(surfaces), 1)
@@ -630,6 +636,7 @@ def _compose_stage(lay, cull, fnt, surfaces, camera, depth_map, o, clock):
         n_pieces += r["pieces"]
         results.append(r)
     cubs, segk, tt0, tt1, w3 = _merge_by_segment(results, S_total)
+    results = r = None                                             # merged: free the parts
     vis_piece = None
     on_surface = np.isfinite(cubs[:, 0, 0])  # pieces off a UV island come back NaN: clipped
     if not on_surface.all():
@@ -649,44 +656,68 @@ def _compose_stage(lay, cull, fnt, surfaces, camera, depth_map, o, clock):
                      n_pieces)
 
 
-def _emit_stage(lay, cull, ms, comp, tone, fnt, camera, o):
-    """The Drawing: fill widths (filled text) and the strokes (:func:`_emit`) -> (drawing, n)."""
-    keep = cull.keep
-    drawing = Drawing(camera.page_size, background=tone.paper if o.dark else None,
-                      title="TextArt text")
+def _emit_stage(drawing, lay, keep, f, col, patch_names, ms, comp, tone, fnt, camera, o):
+    """Strokes of the glyphs ``keep`` (a chunk; ``f``, ``col``, ``patch_names`` theirs) added
+    to ``drawing``: fill widths (filled text) and :func:`_emit` -> number of strokes."""
     if not comp.segk.size:
-        return drawing, 0
+        return 0
     fill_width = None
     if o.fill:
         if o.fill_rule == "threshold":
-            fill_width = _threshold_fill_widths(tone.f, tone.wmax)
+            fill_width = _threshold_fill_widths(f, tone.wmax)
         else:
             cell = _cell_areas(lay, keep, ms.surfaces, camera, fnt)
             fill_width, cal = _fill_widths(
                 comp.cubs, comp.seg_glyph[comp.segk], comp.seg_contour[comp.segk], keep.size,
-                comp.lib, lay.glyph[keep], cell, tone.f, tone.page_h, float(o.fill_bold_max),
+                comp.lib, lay.glyph[keep], cell, f, tone.page_h, float(o.fill_bold_max),
                 float(o.fill_erode_max))
             drawing.meta["text_fill"] = cal
-    patch_names = None if cull.patch_of is None else [ms.in_names[k] for k in cull.patch_of]
-    n = _emit(drawing, comp.cubs, comp.segk, comp.seg_glyph, comp.seg_contour, comp.seg_surf,
-              keep, lay, tone.f, tone.wlo, tone.wmax, tone.ink, tone.paper, tone.col,
-              bool(o.fill), comp.vis_piece, o.output_curves, comp.lib, ms.names, comp.w3,
-              fill_width, patch_names)
-    return drawing, n
+    return _emit(drawing, comp.cubs, comp.segk, comp.seg_glyph, comp.seg_contour, comp.seg_surf,
+                 keep, lay, f, tone.wlo, tone.wmax, tone.ink, tone.paper, col, bool(o.fill),
+                 comp.vis_piece, o.output_curves, comp.lib, ms.names, comp.w3, fill_width,
+                 patch_names)
 
 
-def _text_stats(lay, cull, ms, comp, tone, n_strokes, clock):
+def _compose_and_emit(drawing, lay, cull, ms, tone, fnt, camera, depth_map, o, clock):
+    """:func:`_compose_stage` then :func:`_emit_stage` in bounded chunks of kept glyphs (same
+    strokes in the same order; filled text is calibrated over all glyphs: one chunk).  Returns
+    the counts ``{strokes, segments, pieces, cubics}``."""
+    lib = _glyph_library(fnt, lay.glyph_names)
+    keep = cull.keep
+    n = dict(strokes=0, segments=0, pieces=0, cubics=0)
+    step = keep.size if o.fill else _GLYPH_CHUNK
+    for c0 in range(0, keep.size, max(step, 1)):
+        kc = slice(c0, c0 + step)
+        comp = _compose_stage(lay, keep[kc], lib, ms.surfaces, camera, depth_map, o, clock)
+        clock.tick("compose+approximate")
+        clock.report(0.85, "drawing")
+        pn = None if cull.patch_of is None else [ms.in_names[k] for k in cull.patch_of[kc]]
+        n["strokes"] += _emit_stage(drawing, lay, keep[kc], tone.f[kc],
+                                    None if tone.col is None else tone.col[kc], pn, ms, comp,
+                                    tone, fnt, camera, o)
+        clock.tick("drawing")
+        n["segments"] += comp.n_segments
+        n["pieces"] += comp.n_pieces
+        n["cubics"] += int(comp.cubs.shape[0])
+        comp = None
+    return n
+
+
+_GLYPH_CHUNK = 8192           # kept glyphs composed and emitted at a time (bounded memory)
+
+
+def _text_stats(lay, cull, ms, counts, tone, clock):
     stats = {
-        "strokes": int(n_strokes),
+        "strokes": int(counts["strokes"]),
         "glyphs": int(cull.keep.size),
         "glyphs_laid_out": int(lay.n_glyphs),
         "lines": int(sum(1 for t in lay.line_text if t)),
         "surfaces": len(ms.surfaces),
         "surfaces_in": int(sum(len(g) for g in ms.groups)),
         "merged": [list(map(int, g)) for g in ms.groups if len(g) > 1],
-        "segments": int(comp.n_segments),
-        "pieces": int(comp.n_pieces),
-        "cubics": int(comp.cubs.shape[0]),
+        "segments": int(counts["segments"]),
+        "pieces": int(counts["pieces"]),
+        "cubics": int(counts["cubics"]),
         "line_height": float(lay.line_height),
         "page_line_height_mm": tone.ref_h,
         "widths_mm": [tone.wmin, tone.wmax],
