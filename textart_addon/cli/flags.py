@@ -12,12 +12,14 @@ from ..core.options import (PageOptions, OutputOptions, ShadingOptions, TextOpti
                             HatchOptions, BoundaryOptions, OutlineOptions, MeshOptions,
                             ShadowOptions)
 from ..core.styles import STYLES
+from ..farm.options import FarmOptions
 
 #: argparse group of the flags first declared by each options class
 GROUPS = ((PageOptions, "scene"), (MeshOptions, "scene"), (ShadingOptions, "style"), (OutlineOptions, "style"),
           (ShadowOptions, "shadows"),
           (TextOptions, "text style"), (HatchOptions, "hatching (paper 001)"),
-          (BoundaryOptions, "boundary style"), (OutputOptions, "output"))
+          (BoundaryOptions, "boundary style"), (OutputOptions, "output"),
+          (FarmOptions, "frames on Dask (--frames on several processes or machines)"))
 
 
 def option_classes():
