@@ -12,6 +12,7 @@ from ..core.options import (PageOptions, OutputOptions, ShadingOptions, TextOpti
                             HatchOptions, BoundaryOptions, OutlineOptions, MeshOptions,
                             ShadowOptions)
 from ..core.styles import STYLES
+from ..core.plotter.options import PlotterOptions
 from ..farm.options import FarmOptions
 
 #: argparse group of the flags first declared by each options class
@@ -19,6 +20,7 @@ GROUPS = ((PageOptions, "scene"), (MeshOptions, "scene"), (ShadingOptions, "styl
           (ShadowOptions, "shadows"),
           (TextOptions, "text style"), (HatchOptions, "hatching (paper 001)"),
           (BoundaryOptions, "boundary style"), (OutputOptions, "output"),
+          (PlotterOptions, "plotter (needs vpype)"),
           (FarmOptions, "frames on Dask (--frames on several processes or machines)"))
 
 
