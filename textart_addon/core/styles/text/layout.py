@@ -483,8 +483,9 @@ def _resolve_line_height(heights, lines, line_height):
 def _narrowest_pitch(font, text, extra):
     """Font units of the narrowest glyph step the text can make: the smallest advance of its
     characters (spaces included) plus the letter spacing ``extra``; at least 1/20 em."""
-    chars = {c for c in (text or "") if c.isprintable()} or {"n"}
-    adv = min(font.advance(font.glyph_name(c)) for c in sorted(chars)[:4096])
+    # in text order: missing characters are then reported in the order the text has them
+    chars = list(dict.fromkeys(c for c in (text or "") if c.isprintable())) or ["n"]
+    adv = min(font.advance(font.glyph_name(c)) for c in chars[:4096])
     return max(adv + extra, 0.05 * font.units_per_em)
 
 
