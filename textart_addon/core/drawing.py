@@ -16,6 +16,7 @@ from fontTools.pens.basePen import BasePen
 from fontTools.pens.recordingPen import RecordingPen
 
 from .errors import OutputError, InputError
+from .geometry.bezier import basis
 
 
 def _color(c, what):
@@ -147,7 +148,7 @@ def _flatten(page, cubic, nw, segments_per_cubic=12):
         return page.copy(), np.asarray(nw, dtype=float).copy()
     C = np.stack([page[0:-1:3], page[1::3], page[2::3], page[3::3]], 1)  # (k,4,2)
     t = np.linspace(0, 1, segments_per_cubic + 1)[:-1]
-    b = np.stack([(1 - t) ** 3, 3 * t * (1 - t) ** 2, 3 * t ** 2 * (1 - t), t ** 3], 1)     # (s,4)
+    b = basis(3, t)                                                                          # (s,4)
     P = np.einsum("sj,kjd->ksd", b, C).reshape(-1, 2)
     P = np.vstack([P, page[-1]])
     W = (nw[:-1, None] * (1 - t) + nw[1:, None] * t).reshape(-1)

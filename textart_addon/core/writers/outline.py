@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..drawing import _ranges
+from ..geometry.bezier import basis
 
 
 def flatten_packed(P, idx, segments_per_cubic=12):
@@ -56,7 +57,7 @@ def flatten_packed(P, idx, segments_per_cubic=12):
         sa = np.repeat(a[ci], kc) + 3 * qn
         C = np.stack([P.pts[sa], P.pts[sa + 1], P.pts[sa + 2], P.pts[sa + 3]], 1)   # (K, 4, 2)
         t = np.linspace(0, 1, s + 1)[:-1]
-        b = np.stack([(1 - t) ** 3, 3 * t * (1 - t) ** 2, 3 * t ** 2 * (1 - t), t ** 3], 1)
+        b = basis(3, t)                                                 # (s, 4)
         Q = np.einsum("sj,kjd->ksd", b, C).reshape(-1, 2)
         nb = np.repeat(node_off[:-1][ci], kc) + qn              # node index of each segment start
         WQ = (NW[nb][:, None] * (1 - t) + NW[nb + 1][:, None] * t).reshape(-1)

@@ -22,6 +22,7 @@ from functools import lru_cache
 import numpy as np
 
 from ...errors import FontError, TextArtWarning
+from ...geometry.bezier import basis
 
 _MAX_MISSING_WARNINGS = 5      # distinct missing characters warned about one by one
 FONTS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fonts")
@@ -74,7 +75,7 @@ class GlyphOutline:
     def evaluate(self, samples: int = 8) -> np.ndarray:
         """(S, samples, 2) points on each segment (testing / previews)."""
         t = np.linspace(0.0, 1.0, samples)
-        b = np.stack([(1 - t) ** 3, 3 * t * (1 - t) ** 2, 3 * t ** 2 * (1 - t), t ** 3], -1)
+        b = basis(3, t)                                                 # (samples, 4)
         pts = np.einsum("tk,skd->std", b, self.ctrl)
         lin = self.degree == 1
         if lin.any():
