@@ -261,17 +261,31 @@ def product(a, b, axis=-2):
     a ``(..., m+1, da)``, b ``(..., n+1, db)`` with broadcastable batch axes and coordinate axes
     (e.g. a scalar ``(..., m+1, 1)`` times a homogeneous ``(..., n+1, 4)``); returns
     ``(..., m+n+1, dim)`` with ``c_l = sum_{i+j=l} C(m,i) C(n,j) / C(m+n,l) a_i b_j``.
-    ``axis=-1``: scalar polynomials a ``(..., m+1)``, b ``(..., n+1)`` -> ``(..., m+n+1)``.
-    One matmul of the outer product with :func:`product_matrix`.
+    ``axis=-1``: scalar polynomials a ``(..., m+1)``, b ``(..., n+1)`` -> ``(..., m+n+1)``, as
+    one matmul of the outer product with :func:`product_matrix` (the faster form for many short
+    scalar polynomials); point batches are summed coefficient by coefficient in scaled form
+    (contiguous coefficient-major slices, the faster form there).
     """
     if axis == -1:
         A, B = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        m, n = A.shape[-1] - 1, B.shape[-1] - 1
+        outer = A[..., :, None] * B[..., None, :]                # (..., m+1, n+1)
+        return outer.reshape(outer.shape[:-2] + ((m + 1) * (n + 1),)) @ _prod(m, n)
+    a = _ctrl(a)
+    b = _ctrl(b)
+    m, n = a.shape[-2] - 1, b.shape[-2] - 1
+    as_ = np.moveaxis(a * binomials(m)[:, None], -2, 0)          # (m+1, ..., da)
+    bs = np.moveaxis(b * binomials(n)[:, None], -2, 0)           # (n+1, ..., db)
+    shape = (m + n + 1,) + np.broadcast_shapes(as_.shape[1:], bs.shape[1:])
+    out = np.zeros(shape)                                        # coefficient-major: contiguous slices
+    if m <= n:
+        for i in range(m + 1):
+            out[i:i + n + 1] += as_[i] * bs
     else:
-        A, B = np.moveaxis(_ctrl(a), -2, -1), np.moveaxis(_ctrl(b), -2, -1)   # (..., dim, d+1)
-    m, n = A.shape[-1] - 1, B.shape[-1] - 1
-    outer = A[..., :, None] * B[..., None, :]                    # (..., m+1, n+1)
-    out = outer.reshape(outer.shape[:-2] + ((m + 1) * (n + 1),)) @ _prod(m, n)
-    return out if axis == -1 else np.moveaxis(out, -1, -2)
+        for j in range(n + 1):
+            out[j:j + m + 1] += bs[j] * as_
+    out /= binomials(m + n).reshape((-1,) + (1,) * (out.ndim - 1))
+    return np.moveaxis(out, 0, -2)
 
 
 def squared_norm(E):
