@@ -114,7 +114,11 @@ def run(args, in_blender=False):
         flag = "--frames" if args.frames else "--save"
         raise InputError(f"{flag} needs a Blender scene (--blend FILE, or run inside Blender).")
     out = OutputOptions.from_kwargs(**flag_values(args, OutputOptions))
-    if not (out.svg or out.ps or out.png or out.stats or (blend_mode and args.save)):
+    from . import plotter as _plotter
+    popts = _plotter.options(args)
+    if popts.enabled and blend_mode:
+        raise InputError("--plotter works with built-in models here; in Blender use 'Export for Plotter'.")
+    if not (out.svg or out.ps or out.png or out.stats or popts.enabled or (blend_mode and args.save)):
         raise InputError("no output requested: give --svg, --ps, --png or --stats"
                          + (" or --save." if blend_mode else "."))
     page = PageOptions.from_kwargs(**flag_values(args, PageOptions))
@@ -134,15 +138,26 @@ def run(args, in_blender=False):
     _check_frame_paths(args, out, frames)
     text = check_files(args, frames)           # inputs readable, outputs clobber nothing
     options = style_options(args, style, page, text)
+    if popts.enabled:
+        options = _plotter.style_defaults(style.name, popts, options)
     from .shadows import shadow_options
     shadow_opts = shadow_options(args)          # validated up front (bad values exit 2)
+    from ..farm.options import farm_requested, FarmOptions
+    if farm_requested(args):
+        FarmOptions.from_args(args)             # bounds first
+        if not (blend_mode and frames):
+            raise InputError("--workers / --scheduler / --resume / --retries render animation "
+                             "frames: give --frames RANGE with a Blender scene (--blend FILE).")
+        from ..farm.cli import run_frames
+        return run_frames(args, style.name, frames, t_start)
     if blend_mode:
         with quiet_stdout():               # Blender's C code logs to fd 1
             return _run_blend(args, style.name, options, page, out, outline, frames, t_start)
-    return _run_model(args, style.name, options, page, out, outline, shadow_opts, t_start)
+    return _run_model(args, style.name, options, page, out, outline, shadow_opts, t_start,
+                      popts if popts.enabled else None)
 
 
-def _run_model(args, style, options, page, out, outline, shadow_opts, t_start):
+def _run_model(args, style, options, page, out, outline, shadow_opts, t_start, plotter=None):
     """A built-in model: scene, style, outline overlay, files (all or none), stats."""
     secs = {}
     t = time.perf_counter()
@@ -194,8 +209,12 @@ def _run_model(args, style, options, page, out, outline, shadow_opts, t_start):
     temps = []                  # every output, the stats included, committed all or none
     try:
         t = time.perf_counter()
-        write_temporaries(drawing, temps, svg=out.svg, ps=out.ps, png=out.png, dpi=out.dpi)
-        secs["write"] = time.perf_counter() - t
+        if plotter is not None:
+            from . import plotter as _plotter
+            secs["plotter"] = _plotter.run(args, drawing, stats, plotter, out, temps)
+        else:
+            write_temporaries(drawing, temps, svg=out.svg, ps=out.ps, png=out.png, dpi=out.dpi)
+            secs["write"] = time.perf_counter() - t
         secs["total"] = time.perf_counter() - t_start
         stats["seconds"] = secs
         if out.stats:
@@ -290,6 +309,9 @@ def _run_blend(args, style, options, page_opts, out, outline, frames, t_start):
                                     frame=fr if multi else None)
                 fsecs["objects"] = time.perf_counter() - t
             fst["seconds"] = fsecs
+            if multi and style == "text" and options.get("line_height") is None and st.get("line_height"):
+                # one layout for all frames: the first frame's line height (as the Dask farm)
+                options = options.replace(line_height=float(st["line_height"]))
             if per_frame_stats:
                 write_temporaries(None, temps, stats=frame_path(out.stats, fr), stats_data=fst)
             frame_stats.append(fst)

@@ -32,6 +32,8 @@ def svg_chunks(drawing, packed=None):
     """The SVG document of ``drawing`` as an iterator of UTF-8 byte chunks (bounded memory:
     the numbers are formatted a chunk of strokes at a time).  Validation and the layout of
     the document happen before it returns, so errors come before anything is written."""
+    from ..compound import compound_fills          # filled text: counters are holes
+    drawing, packed = compound_fills(drawing, packed)
     P = drawing.validate(packed)
     w, h = drawing.page_size
     lines = ['<?xml version="1.0" encoding="UTF-8" standalone="no"?>',
