@@ -170,19 +170,19 @@ def commit_all(temps):
                 pass
         raise OutputError(f"cannot write {path}: {e.strerror or e}; no output was changed.") from None
     finally:
-        for bak in backups.values():
-            if bak and os.path.lexists(bak):
-                try:
-                    os.unlink(bak)
-                except OSError:
-                    pass
-    for tmp, _ in special:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
+        unlink_quietly(b for b in backups.values() if b)
+    unlink_quietly(tmp for tmp, _ in special)
     temps.clear()
 
 
+def unlink_quietly(paths):
+    """Remove each of ``paths`` that exists; errors are ignored (clean-up after a failure)."""
+    for p in paths:
+        try:
+            os.unlink(p)
+        except OSError:
+            pass
+
+
 __all__ = ["DEFAULT_LIMITS_MB", "check_input_file", "read_text_file", "check_no_clobber",
-           "is_special", "commit_all"]
+           "is_special", "commit_all", "unlink_quietly"]

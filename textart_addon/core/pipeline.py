@@ -168,11 +168,9 @@ def commit_temporaries(temps):
 
 
 def discard_temporaries(temps):
-    for tmp, _ in temps:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
+    """Remove every temporary file of ``temps`` (a failed run leaves nothing behind)."""
+    from .files import unlink_quietly
+    unlink_quietly(tmp for tmp, _ in temps)
     temps.clear()
 
 

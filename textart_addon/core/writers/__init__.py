@@ -217,31 +217,12 @@ def replace_into(tmp, path):
 
 
 def write_text_atomic(path_or_stream, text, binary=False):
-    """Write ``text`` (str, or bytes with ``binary``) to a stream or atomically to a path."""
+    """Write ``text`` (str, or bytes with ``binary``) to a stream or atomically to a path
+    (:func:`write_chunks_atomic`)."""
     if hasattr(path_or_stream, "write"):
         path_or_stream.write(text)
         return None
-    p = check_path(path_or_stream)
-    fd, tmp = tempfile.mkstemp(prefix=".textart-", suffix=".tmp", dir=temp_dir_for(p))
-    try:
-        with os.fdopen(fd, "wb" if binary else "w", encoding=None if binary else "utf-8",
-                       **({} if binary else {"newline": "\n"})) as f:
-            f.write(text)
-        os.chmod(tmp, 0o644)
-        replace_into(tmp, p)
-    except OSError as e:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise OutputError(f"cannot write {p}: {e.strerror or e}.") from None
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return p
+    return write_chunks_atomic(path_or_stream, [text if binary else text.encode("utf-8")])
 
 
 # ---------------------------------------------------------------------------- outlines
