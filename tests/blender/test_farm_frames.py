@@ -133,9 +133,11 @@ def _workers_of(pid):
     return out
 
 
+@pytest.mark.latest_only        # on a quiet machine the older bpy's frames end before the kill lands
 def test_worker_killed_mid_render_frames_all_valid(blends, tmp_path):
+    # frames heavy enough (~1 s each) that the killed worker is surely rendering one
     args = ["--blend", blends["anim"], "--frames", "1-6", "--workers", "2", "--retries", "2",
-            "--svg", "k_####.svg", "--stats", "sum.json", "--resolution", "400", "--lines", "8"]
+            "--svg", "k_####.svg", "--stats", "sum.json", "--resolution", "900", "--lines", "24"]
     proc = subprocess.Popen([sys.executable, SCRIPT] + args, cwd=tmp_path,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     killed = None
