@@ -416,32 +416,48 @@ def plan_layout(surfaces, font, text, *, lines=None, line_height=None, direction
     L_flip, L_mirror = _line_orientation(dirs, flips, mirrors, L_surf, L_mid, orient_lines)
     marg = margin * line_height
     usable = lengths - 2 * marg
-    active = usable >= min_line_length * line_height
-    cap_font = np.where(active, usable, 0.0) / scale
+    (gid, gline, gx0, chars, g_names, g_adv, g_cen, line_text, line_scale, word_len,
+     cap_font) = fill_lines(font, words, usable, scale, repeat, letter_spacing, word_spacing,
+                            max_word_gap, align, min_line_length * line_height,
+                            empty="every line is shorter than the margins")
+    gsurf = L_surf[gline]
+    A = _glyph_affines(surfaces, dirs, font, line_tab, line_local, lengths, L_across, L_flip,
+                       L_mirror, line_scale, marg, gid, gline, gx0, gsurf, g_adv, refine)
+    cen = np.einsum("gij,gj->gi", A[:, :, :2], g_cen[gid]) + A[:, :, 2]
+    return Layout(
+        glyph_names=g_names, surface=gsurf, glyph=gid, line=gline, affine=A,
+        center_uv=cen, chars=chars, line_surface=L_surf, line_across=L_across, line_mid=L_mid,
+        line_length=usable, line_capacity=cap_font, line_text=line_text,
+        line_scale=line_scale, line_height=line_height, font_scale=scale,
+        strips=strips, word_lengths=word_len, line_flip=L_flip, line_mirror=L_mirror)
 
+
+def fill_lines(font, words, usable, scale, repeat, letter_spacing, word_spacing, max_word_gap,
+               align, min_len, empty="every run of text is shorter than the margins"):
+    """Eq. 4.2 over the runs and the justified pen positions: the very filling stages of
+    :func:`plan_layout` and of the mesh layout (word tables, wide words, line breaks, word placement, glyph
+    instances); only the line geometry differs between the surface kinds. Returns per glyph
+    ``(gid, line, x0 font units)``, chars, the glyph tables, per line text / scale / natural
+    length, capacities (font units)."""
+    if align not in ("justify", "left", "center"):
+        raise InputError(f"align must be 'justify', 'left' or 'center', got {align!r}")
+    upm = font.units_per_em
+    active = usable >= min_len
+    cap_font = np.where(active, usable, 0.0) / scale
     ls = letter_spacing * upm
     wt = _word_tables(words, font, ls)
     space = font.advance(font.glyph_name(" ")) * word_spacing + ls
-    act_idx = np.flatnonzero(active)
-    if act_idx.size == 0:
-        raise LayoutError("every line is shorter than the margins: use a smaller line height")
+    act = np.flatnonzero(active)
+    if act.size == 0:
+        raise LayoutError(f"{empty}: use a smaller line height")
     words, word_id, wwidth = _drop_wide_words(words, wt["word_id"], wt["width"][wt["word_id"]],
-                                              float(cap_font[act_idx].max()))
-    brk = break_lines(wwidth, space, cap_font[act_idx], repeat=repeat)
-    placed = _place_words(act_idx, brk, words, word_id, wwidth, cap_font, space,
-                          float(max_word_gap) * space, align, repeat, scale, L_surf.size)
+                                              float(cap_font[act].max()))
+    brk = break_lines(wwidth, space, cap_font[act], repeat=repeat)
+    placed = _place_words(act, brk, words, word_id, wwidth, cap_font, space,
+                          float(max_word_gap) * space, align, repeat, scale, usable.size)
     gid, gline, gx0, chars = _glyph_instances(wt, placed)
-    gsurf = L_surf[gline]
-    A = _glyph_affines(surfaces, dirs, font, line_tab, line_local, lengths, L_across, L_flip,
-                       L_mirror, placed["line_scale"], marg, gid, gline, gx0, gsurf,
-                       wt["g_adv"], refine)
-    cen = np.einsum("gij,gj->gi", A[:, :, :2], wt["g_cen"][gid]) + A[:, :, 2]
-    return Layout(
-        glyph_names=wt["g_names"], surface=gsurf, glyph=gid, line=gline, affine=A,
-        center_uv=cen, chars=chars, line_surface=L_surf, line_across=L_across, line_mid=L_mid,
-        line_length=usable, line_capacity=cap_font, line_text=placed["line_text"],
-        line_scale=placed["line_scale"], line_height=line_height, font_scale=scale,
-        strips=strips, word_lengths=placed["word_len"], line_flip=L_flip, line_mirror=L_mirror)
+    return (gid, gline, gx0, chars, wt["g_names"], wt["g_adv"], wt["g_cen"], placed["line_text"],
+            placed["line_scale"], placed["word_len"], cap_font)
 
 
 def _along(d):

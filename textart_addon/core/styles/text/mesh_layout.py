@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...errors import LayoutError, InputError
-from .layout import Layout, break_lines, words_of
+from .layout import Layout, fill_lines, words_of
 
 __all__ = ["plan_mesh_layout", "island_heights", "island_runs"]
 
@@ -297,7 +297,7 @@ def plan_mesh_layout(surfaces, font, text, *, lines=None, line_height=None, dire
     if max_glyphs and estimate > max_glyphs:
         raise LayoutError(f"{nl} runs of text would place about {estimate:.3g} glyphs, more than the "
                           f"limit of {int(max_glyphs):,}; use fewer lines or a larger line height")
-    fill = _fill_runs(font, words, usable, scale, repeat, letter_spacing, word_spacing,
+    fill = fill_lines(font, words, usable, scale, repeat, letter_spacing, word_spacing,
                       max_word_gap, align, min_line_length * line_height)
     gid, gline, gx0, chars, g_names, g_adv, g_cen, line_text, line_scale, word_len, cap_font = fill
     G = gid.size
@@ -332,32 +332,3 @@ def plan_mesh_layout(surfaces, font, text, *, lines=None, line_height=None, dire
         line_length=usable, line_capacity=cap_font, line_text=line_text, line_scale=line_scale,
         line_height=line_height, font_scale=scale, strips=strips, word_lengths=word_len,
         line_flip=L_flip, line_mirror=L_mirror)
-
-
-def _fill_runs(font, words, usable, scale, repeat, letter_spacing, word_spacing, max_word_gap,
-               align, min_len):
-    """Eq. 4.2 over the runs and the justified pen positions: the very filling stages of
-    :func:`~.layout.plan_layout` (word tables, wide words, line breaks, word placement, glyph
-    instances); only the line geometry differs between the surface kinds. Returns per glyph
-    ``(gid, line, x0 font units)``, chars, the glyph tables, per line text / scale / natural
-    length, capacities (font units)."""
-    from .layout import _word_tables, _drop_wide_words, _place_words, _glyph_instances
-    if align not in ("justify", "left", "center"):
-        raise InputError(f"align must be 'justify', 'left' or 'center', got {align!r}")
-    upm = font.units_per_em
-    active = usable >= min_len
-    cap_font = np.where(active, usable, 0.0) / scale
-    ls = letter_spacing * upm
-    wt = _word_tables(words, font, ls)
-    space = font.advance(font.glyph_name(" ")) * word_spacing + ls
-    act = np.flatnonzero(active)
-    if act.size == 0:
-        raise LayoutError("every run of text is shorter than the margins: use a smaller line height")
-    words, word_id, wwidth = _drop_wide_words(words, wt["word_id"], wt["width"][wt["word_id"]],
-                                              float(cap_font[act].max()))
-    brk = break_lines(wwidth, space, cap_font[act], repeat=repeat)
-    placed = _place_words(act, brk, words, word_id, wwidth, cap_font, space,
-                          float(max_word_gap) * space, align, repeat, scale, usable.size)
-    gid, gline, gx0, chars = _glyph_instances(wt, placed)
-    return (gid, gline, gx0, chars, wt["g_names"], wt["g_adv"], wt["g_cen"], placed["line_text"],
-            placed["line_scale"], placed["word_len"], cap_font)
