@@ -14,7 +14,7 @@ import numpy as np
 
 from .errors import TextArtError, InputError, OutputError
 from .options import OutlineOptions
-from .scene.camera import Camera, page_size as _page_size
+from .scene.camera import Camera, page_size as _page_size, sample_surfaces
 from .scene.lights import Light, Scene
 from .styles import STYLES, get_style, render_style, StyleResult
 
@@ -64,17 +64,18 @@ def build_scene(model=None, surfaces=None, view=DEFAULT_VIEW, light=DEFAULT_LIGH
     view = _vec(DEFAULT_VIEW if view is None else view, "--view")
     light = _vec(DEFAULT_LIGHT if light is None else light, "--light")
     auto = isinstance(page, str) and page.strip().lower().endswith("auto") and width is None
+    pts = None
     if auto:
         base = page.strip()[:-4].rstrip("-_ ") or "A4"
         pw, ph = resolve_page(base)
-        probe = Camera.from_view(surfaces, view, ortho=ortho, page=(pw, ph), margin_mm=0)
-        from .scene.camera import sample_surfaces
+        pts = sample_surfaces(surfaces, 24)           # the fitting samples, shared by both cameras
+        probe = Camera.from_view(surfaces, view, ortho=ortho, page=(pw, ph), margin_mm=0, points=pts)
         q = probe.project(sample_surfaces(surfaces, 16))
         ext = q.max(0) - q.min(0)
         size = (max(pw, ph), min(pw, ph)) if ext[0] > ext[1] else (min(pw, ph), max(pw, ph))
     else:
         size = resolve_page(page, width, height)
-    cam = Camera.from_view(surfaces, view, ortho=ortho, page=size, margin_mm=margin_mm)
+    cam = Camera.from_view(surfaces, view, ortho=ortho, page=size, margin_mm=margin_mm, points=pts)
     names = [getattr(s, "name", None) or f"{model or 'surface'}{i}" for i, s in enumerate(surfaces)]
     return Scene(surfaces, cam, [Light.directional(light)], names=names,
                  meta={"model": model, "view": view.tolist(), "light": light.tolist(), "ortho": bool(ortho)})

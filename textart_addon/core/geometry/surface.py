@@ -17,6 +17,13 @@ __all__ = ["NurbsSurface"]
 _DEGENERATE = 1e-10
 
 
+def _parameters(u, v):
+    """``u``, ``v`` as float arrays (not broadcast: a grid ``u (n, 1)``, ``v (1, m)`` keeps its
+    basis functions per row / column) and their broadcast shape."""
+    u, v = np.asarray(u, dtype=float), np.asarray(v, dtype=float)
+    return u, v, np.broadcast_shapes(u.shape, v.shape)
+
+
 class NurbsSurface:
     """A NURBS surface ``S(u, v) = sum_ij w_ij P_ij N_i(u) N_j(v) / sum_ij w_ij N_i(u) N_j(v)``.
 
@@ -94,29 +101,40 @@ class NurbsSurface:
     # ------------------------------------------------------------- evaluation
     def _homogeneous_derivs(self, u, v, nder):
         """Derivatives of the homogeneous surface: ``(..., nder+1, nder+1, 4)``; [a, b] = d^a/du^a d^b/dv^b."""
-        u, v = np.broadcast_arrays(np.asarray(u, dtype=float), np.asarray(v, dtype=float))
+        u, v, shape = _parameters(u, v)
         p, q = self.degree_u, self.degree_v
         su = bspline.find_span(self.knots_u, p, u)
         sv = bspline.find_span(self.knots_v, q, v)
         Du = bspline.basis_funs_derivs(self.knots_u, p, su, u, nder)       # (..., nder+1, p+1)
         Dv = bspline.basis_funs_derivs(self.knots_v, q, sv, v, nder)       # (..., nder+1, q+1)
+        Pw = self._net_at(su, sv, shape)                                    # (..., p+1, q+1, 4)
+        Du = np.broadcast_to(Du, shape + Du.shape[-2:])
+        Dv = np.broadcast_to(Dv, shape + Dv.shape[-2:])
+        return np.einsum("...ai,...bj,...ijc->...abc", Du, Dv, Pw)
+
+    def _net_at(self, su, sv, shape):
+        """Homogeneous control points ``(*shape, p+1, q+1, 4)`` of the spans ``su``, ``sv``
+        (arrays broadcasting to ``shape``): a broadcast view of one block when every point is
+        in the same span pair (a Bézier patch, most grids), else gathered."""
+        p, q = self.degree_u, self.degree_v
+        Hw = self.homogeneous
+        if su.size and sv.size:
+            a, b = su.flat[0], sv.flat[0]
+            if np.all(su == a) and np.all(sv == b):
+                return np.broadcast_to(Hw[a - p:a + 1, b - q:b + 1], shape + (p + 1, q + 1, 4))
         iu = su[..., None] - p + np.arange(p + 1)                           # (..., p+1)
         iv = sv[..., None] - q + np.arange(q + 1)
-        Pw = self.homogeneous[iu[..., :, None], iv[..., None, :]]          # (..., p+1, q+1, 4)
-        return np.einsum("...ai,...bj,...ijc->...abc", Du, Dv, Pw)
+        return Hw[iu[..., :, None], iv[..., None, :]]
 
     def evaluate(self, u, v):
         """Points ``S(u, v)``: broadcast shape of u and v plus ``(3,)``."""
-        u, v = np.broadcast_arrays(np.asarray(u, dtype=float), np.asarray(v, dtype=float))
+        u, v, shape = _parameters(u, v)
         p, q = self.degree_u, self.degree_v
         su = bspline.find_span(self.knots_u, p, u)
         sv = bspline.find_span(self.knots_v, q, v)
-        Nu = bspline.basis_funs(self.knots_u, p, su, u)
-        Nv = bspline.basis_funs(self.knots_v, q, sv, v)
-        iu = su[..., None] - p + np.arange(p + 1)
-        iv = sv[..., None] - q + np.arange(q + 1)
-        Pw = self.homogeneous[iu[..., :, None], iv[..., None, :]]
-        H = np.einsum("...i,...j,...ijc->...c", Nu, Nv, Pw)
+        Nu = np.broadcast_to(bspline.basis_funs(self.knots_u, p, su, u), shape + (p + 1,))
+        Nv = np.broadcast_to(bspline.basis_funs(self.knots_v, q, sv, v), shape + (q + 1,))
+        H = np.einsum("...i,...j,...ijc->...c", Nu, Nv, self._net_at(su, sv, shape))
         return H[..., :3] / H[..., 3:4]
 
     __call__ = evaluate

@@ -197,15 +197,16 @@ class Camera:
 
     @classmethod
     def from_view(cls, surfaces, view_dir, ortho=False, page="A4", margin_mm=10.0, fov_deg=30.0,
-                  samples=24):
+                  samples=24, points=None):
         """Camera looking at the model centre from ``view_dir`` (a direction *toward the viewer*),
         page up = world +z (or +y when the view is along z), the picture fitted into the page
         minus ``margin_mm`` on every side and centred.  Fitting uses the projected hull of
         ``samples × samples`` points per surface (plus its control-point bbox corners are not
-        used: the drawn surface is what must fit)."""
+        used: the drawn surface is what must fit).  ``points``: ``sample_surfaces(surfaces,
+        samples)`` when the caller already has it (it is not modified)."""
         w, h = page_size(page)
         v = _unit(view_dir, "view direction")
-        pts = sample_surfaces(surfaces, samples)
+        pts = sample_surfaces(surfaces, samples) if points is None else points
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         centre = (lo + hi) / 2
         size = float(np.linalg.norm(hi - lo))

@@ -5,8 +5,6 @@ Constant-width strokes become ``<path>`` with ``stroke-width``; cubic chains use
 variable-width strokes become filled outline paths (``fill-rule="nonzero"``)."""
 from __future__ import annotations
 
-from xml.sax.saxutils import escape, quoteattr
-
 import numpy as np
 
 from . import (PathItems, clean_name, fmt, fmt_many, hex_color, hex_colors, outline_items,
@@ -14,6 +12,23 @@ from . import (PathItems, clean_name, fmt, fmt_many, hex_color, hex_colors, outl
 
 
 _PRE = ("", "M", "C", "L", " ")
+
+
+def escape(text):
+    """``&``, ``<``, ``>`` as entities (what ``xml.sax.saxutils.escape`` does; that module
+    imports ``urllib.request``, 18 ms of every run's start-up)."""
+    return text.replace("&", "&amp;").replace(">", "&gt;").replace("<", "&lt;")
+
+
+def quoteattr(text):
+    """``text`` escaped and quoted as an attribute value, byte for byte what
+    ``xml.sax.saxutils.quoteattr`` returns."""
+    text = escape(text).replace("\n", "&#10;").replace("\r", "&#13;").replace("\t", "&#9;")
+    if '"' not in text:
+        return f'"{text}"'
+    if "'" not in text:
+        return f"'{text}'"
+    return '"' + text.replace('"', "&quot;") + '"'
 
 
 def _svg_codes(l, cubic, closed):

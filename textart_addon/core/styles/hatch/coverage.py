@@ -71,12 +71,14 @@ def positive_intervals(coef, depth=10):
     index then ``lo``.  Pieces whose coefficients all share a sign are classified exactly (convex
     hull property); the remaining ones are halved ``depth`` times, after which a root inside a
     piece is located by regula falsi on its end values (a piece of relative width 2^-depth).
+    The pieces are kept coefficient-major, ``(D+1, n)``: every de Casteljau step and every
+    min / max is one contiguous vector operation over the pieces.
     """
-    coef = np.asarray(coef, dtype=float)
-    N = coef.shape[0]
+    C = np.ascontiguousarray(np.asarray(coef, dtype=float).T)       # (D+1, N)
+    N = C.shape[1]
     idx_out, lo_out, hi_out = [], [], []
-    cmin = coef.min(axis=1)
-    cmax = coef.max(axis=1)
+    cmin = C.min(axis=0)
+    cmax = C.max(axis=0)
     allpos = cmin > 0
     mixed = (~allpos) & (cmax > 0)
     ip = np.nonzero(allpos)[0]
@@ -84,27 +86,26 @@ def positive_intervals(coef, depth=10):
     lo_out.append(np.zeros(ip.size))
     hi_out.append(np.ones(ip.size))
     im = np.nonzero(mixed)[0]
-    c = coef[im]
+    c = C[:, im]
     lo = np.zeros(im.size)
     w = 1.0
     for _ in range(depth):
         if im.size == 0:
             break
-        L, R = (h[..., 0] for h in bz.subdivide(c[..., None]))
+        c = _halves_cm(c)                                              # (D+1, 2n): left | right
         w *= 0.5
-        c = np.concatenate([L, R])
         im = np.concatenate([im, im])
         lo = np.concatenate([lo, lo + w])
-        cmin = c.min(axis=1)
-        cmax = c.max(axis=1)
+        cmin = c.min(axis=0)
+        cmax = c.max(axis=0)
         p = cmin > 0
         idx_out.append(im[p])
         lo_out.append(lo[p])
         hi_out.append(lo[p] + w)
-        keep = (~p) & (cmax > 0)
-        c, im, lo = c[keep], im[keep], lo[keep]
+        keep = np.flatnonzero((~p) & (cmax > 0))
+        c, im, lo = c[:, keep], im[keep], lo[keep]
     if im.size:
-        f0, f1 = c[:, 0], c[:, -1]
+        f0, f1 = c[0], c[-1]
         with np.errstate(divide="ignore", invalid="ignore"):
             r = np.clip(np.where(f0 != f1, f0 / (f0 - f1), 0.5), 0.0, 1.0)
         both = (f0 > 0) & (f1 > 0)
@@ -128,6 +129,21 @@ def positive_intervals(coef, depth=10):
     idx, lo = idx[starts], lo[starts]
     ok = hi_m - lo > 1e-9
     return idx[ok], lo[ok], hi_m[ok]
+
+
+def _halves_cm(c):
+    """Both halves (de Casteljau at ½, the arithmetic of :func:`bezier.subdivide`) of
+    coefficient-major scalar polynomials ``c (d+1, n)`` -> ``(d+1, 2n)``: left halves in the
+    first ``n`` columns, right halves in the last ``n``."""
+    d, n = c.shape[0] - 1, c.shape[1]
+    out = np.empty((d + 1, 2 * n))
+    out[0, :n] = c[0]
+    out[d, n:] = c[d]
+    for r in range(1, d + 1):
+        c = 0.5 * (c[:-1] + c[1:])
+        out[r, :n] = c[0]
+        out[d - r, n:] = c[-1]
+    return out
 
 
 # ----------------------------------------------------------------------------- surfaces as patches
@@ -322,6 +338,56 @@ def patch_points_normals(patches, pid, s, t, _depth=0):
     H = np.einsum("ki,kic->kc", Bs, T)
     Hu = np.einsum("ki,kic->kc", dBs, T)
     Hv = np.einsum("ki,kic->kc", Bs, Tv)
+    return _points_normals(H, Hu, Hv, lambda bad: (patches, pid[bad], s[bad], t[bad]), _depth)
+
+
+def column_values(patches, tk):
+    """Every patch ``(N, p+1, q+1, 4)`` contracted along v with the Bernstein basis and its
+    derivative at ``tk (M,)``: ``(T, Tv)``, each ``(N, M, p+1, 4)`` (the first half of
+    :func:`patch_points_normals`, in its order: ``0 + Σ_j P_j B_j(t)``)."""
+    N, p1, q1 = patches.shape[:3]
+    Bt, dBt = bernstein(q1 - 1, tk), bernstein_deriv(q1 - 1, tk)   # (M, q+1)
+    T = np.zeros((N, len(tk), p1, 4))
+    Tv = np.zeros((N, len(tk), p1, 4))
+    for j in range(q1):
+        Pj = patches[:, None, :, j, :]
+        T += Pj * Bt[None, :, j, None, None]
+        Tv += Pj * dBt[None, :, j, None, None]
+    return T, Tv
+
+
+def segment_points_normals(patches, pid, s, tk, columns=None, chunk=4096):
+    """:func:`patch_points_normals` at the points ``(s[k], tk[m])`` of every patch ``pid[k]``:
+    ``(K·M, 3)`` points and normals, k-major (= ``patch_points_normals(patches, repeat(pid, M),
+    repeat(s, M), tile(tk, K))`` bit for bit: the same sums in the same order).  ``columns``:
+    :func:`column_values` ``(patches, tk)`` (computed once per patch instead of per point)."""
+    T_all, Tv_all = column_values(patches, tk) if columns is None else columns
+    K, M = pid.size, len(tk)
+    p1 = patches.shape[1]
+    Bs, dBs = bernstein(p1 - 1, s), bernstein_deriv(p1 - 1, s)     # (K, p+1)
+    H = np.zeros((K, M, 4))
+    Hu = np.zeros((K, M, 4))
+    Hv = np.zeros((K, M, 4))
+    for a in range(0, K, chunk):                 # in chunks: the gathered rows stay in cache
+        sl = slice(a, a + chunk)
+        T, Tv = T_all[pid[sl]], Tv_all[pid[sl]]   # (k, M, p+1, 4)
+        h, hu, hv = H[sl], Hu[sl], Hv[sl]
+        for i in range(p1):                      # einsum's order: 0 + Σ_i B_i(s) T_i
+            b, db = Bs[sl, None, i, None], dBs[sl, None, i, None]
+            h += b * T[:, :, i]
+            hu += db * T[:, :, i]
+            hv += b * Tv[:, :, i]
+
+    def bad_args(bad):
+        k = np.flatnonzero(bad)
+        return patches, pid[k // M], s[k // M], tk[k % M]
+    return _points_normals(H.reshape(-1, 4), Hu.reshape(-1, 4), Hv.reshape(-1, 4), bad_args, 0)
+
+
+def _points_normals(H, Hu, Hv, bad_args, _depth):
+    """Points and unit normals ``(K, 3)`` from homogeneous patch points and their u, v
+    derivatives ``(K, 4)``; the degenerate ones re-evaluated nearby (``bad_args(bad)`` ->
+    their ``(patches, pid, s, t)``)."""
     w = H[:, 3:4]
     X = H[:, :3] / w
     xu = Hu[:, :3] * w - H[:, :3] * Hu[:, 3:4]
@@ -332,9 +398,10 @@ def patch_points_normals(patches, pid, s, t, _depth=0):
     bad = ~(ln > 1e-9 * np.maximum(ref, 1e-300)) | ~(ln > 0)
     if np.any(bad) and _depth < 3:
         h = 1e-3 * (10.0 ** _depth)
-        s2 = np.where(s[bad] < 0.5, s[bad] + h, s[bad] - h)
-        t2 = np.where(t[bad] < 0.5, t[bad] + h, t[bad] - h)
-        _, n2 = patch_points_normals(patches, pid[bad], s2, t2, _depth + 1)
+        patches, pid, s, t = bad_args(bad)
+        s2 = np.where(s < 0.5, s + h, s - h)
+        t2 = np.where(t < 0.5, t + h, t - h)
+        _, n2 = patch_points_normals(patches, pid, s2, t2, _depth + 1)
         n[bad] = n2
         ln[bad] = 1.0
     n = n / np.where(ln > 0, ln, 1.0)[:, None]
@@ -455,6 +522,7 @@ class _CoverStore:
         self.scale = np.array([S.scale for S in surfaces])
         self.index = np.array([S.index for S in surfaces])
         self.tk = np.linspace(0.0, 1.0, r + 1)
+        self.columns = None                       # column_values(patches, tk), made on first use
         self.cs = {"curve": [], "seg": [], "patch": [], "s": [], "cp": [], "delta": []}
         self.n_cs = 0
         self.curves = {"surf": [], "u": [], "level": []}
@@ -485,8 +553,9 @@ class _CoverStore:
         pid = self.base[surf] + iu * self.nvs[surf] + seg
         cp = np.einsum("ki,kijc->kjc", bz.basis(p, s), self.patches_r[pid])
         # shader samples at the Greville abscissae k/r of the segment
-        X, Nrm = patch_points_normals(self.patches, np.repeat(pid, r + 1), np.repeat(s, r + 1),
-                                      np.tile(self.tk, K))
+        if self.columns is None:
+            self.columns = column_values(self.patches, self.tk)
+        X, Nrm = segment_points_normals(self.patches, pid, s, self.tk, self.columns)
         dl = np.asarray(self.delta_fn(X, Nrm, np.repeat(self.index[surf], r + 1)),
                         dtype=float).reshape(K, r + 1)
         for key, v in zip(("curve", "seg", "patch", "s", "cp", "delta"),
