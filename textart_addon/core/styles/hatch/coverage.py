@@ -74,8 +74,11 @@ def positive_intervals(coef, depth=10):
     The pieces are kept coefficient-major, ``(D+1, n)``: every de Casteljau step and every
     min / max is one contiguous vector operation over the pieces.
     """
-    C = np.ascontiguousarray(np.asarray(coef, dtype=float).T)       # (D+1, N)
-    N = C.shape[1]
+    return positive_intervals_cm(np.ascontiguousarray(np.asarray(coef, dtype=float).T), depth)
+
+
+def positive_intervals_cm(C, depth=10):
+    """:func:`positive_intervals` of coefficient-major polynomials ``C (D+1, N)``."""
     idx_out, lo_out, hi_out = [], [], []
     cmin = C.min(axis=0)
     cmax = C.max(axis=0)
@@ -426,25 +429,64 @@ def psi_coefficients(X0, X1, dh, gap2, maxgap2=None):
     one segment, dh ``(n, r+1)`` the coefficients of δ̂.  Returns ``(psi (n, D+1), force (n,))``:
     ``D = 2r`` when every ``W`` is 1 (polynomial curves, orthographic camera), else ``6r`` with
     ``Ψ̃ = ‖X0 W1 − X1 W0‖² − gap² δ̂² (W0 W1)²``.  ``force``: some coefficient of
-    ``σ − maxgap2`` (times ``(W0W1)²``) is positive (the pair may be farther than ``max_gap``)."""
-    w0, w1 = X0[..., 2], X1[..., 2]
-    if np.all(w0 == 1.0) and np.all(w1 == 1.0):
-        dx = X0[..., 0] - X1[..., 0]
-        dy = X0[..., 1] - X1[..., 1]
-        sig = bern_mul(dx, dx) + bern_mul(dy, dy)              # degree 2r
-        psi = sig - gap2 * bern_mul(dh, dh)
-        force = (np.zeros(sig.shape[0], dtype=bool) if maxgap2 is None
-                 else sig.max(axis=1) > maxgap2)
-        return psi, force
+    ``σ − maxgap2`` (times ``(W0W1)²``) is positive (the pair may be farther than ``max_gap``).
+    (:func:`psi_cm` on the transposed arrays.)"""
+    X0, X1, dh = (np.asarray(x, dtype=float) for x in (X0, X1, dh))
+    pure = bool(np.all(X0[..., 2] == 1.0) and np.all(X1[..., 2] == 1.0))
+    psi, force = psi_cm(X0.transpose(2, 1, 0), X1.transpose(2, 1, 0), dh.T, gap2, maxgap2, pure)
+    return psi.T, force
+
+
+def _scaled(c):
+    """Scaled Bernstein coefficients ``C(d, i) c_i`` of ``c (d+1, ...)`` (coefficient axis 0)."""
+    d = c.shape[0] - 1
+    return c * bz.binomials(d).reshape((-1,) + (1,) * (c.ndim - 1))
+
+
+def _conv(a, b):
+    """Product of polynomials in scaled Bernstein form (``ã_i = C(m, i) a_i``: the product's
+    scaled coefficients are the convolution ``Σ_{i+j=l} ã_i b̃_j``), coefficient axis 0:
+    ``a (m+1, ...)``, ``b (n+1, ...)`` -> ``(m+n+1, ...)``."""
+    if len(a) > len(b):
+        a, b = b, a
+    m, n = len(a) - 1, len(b) - 1
+    out = np.zeros((m + n + 1,) + np.broadcast_shapes(a.shape[1:], b.shape[1:]))
+    for i in range(m + 1):
+        out[i:i + n + 1] += a[i] * b
+    return out
+
+
+def _square(a):
+    """:func:`_conv` ``(a, a)`` by symmetry: ``(m+1, ...)`` -> ``(2m+1, ...)``."""
+    m = len(a) - 1
+    out = np.zeros((2 * m + 1,) + a.shape[1:])
+    for i in range(m + 1):
+        out[2 * i] += a[i] * a[i]
+        if i < m:
+            out[2 * i + 1:i + m + 1] += (2.0 * a[i]) * a[i + 1:]
+    return out
+
+
+def psi_cm(X0, X1, dh, gap2, maxgap2=None, pure=False):
+    """:func:`psi_coefficients` coefficient-major: X0, X1 ``(3, r+1, n)`` (``[X, Y, W]``), dh
+    ``(r+1, n)``; ``pure``: every ``W`` is 1 (then ``D = 2r``).  Returns ``(psi (D+1, n),
+    force (n,))``.  Products in scaled Bernstein form (convolutions), unscaled once at the end."""
+    x0, y0, w0 = (_scaled(c) for c in X0)
+    x1, y1, w1 = (_scaled(c) for c in X1)
+    dh = _scaled(dh)
     r = X0.shape[1] - 1
-    Dx = bern_mul(X0[..., 0], w1) - bern_mul(X1[..., 0], w0)
-    Dy = bern_mul(X0[..., 1], w1) - bern_mul(X1[..., 1], w0)
-    num = bern_mul(Dx, Dx) + bern_mul(Dy, Dy)                  # degree 4r
-    ww = bern_mul(w0, w1)
-    ww2 = bern_mul(ww, ww)                                      # degree 4r
-    psi = bz.elevate(num, 2 * r, axis=-1) - gap2 * bern_mul(bern_mul(dh, dh), ww2)
-    force = (np.zeros(num.shape[0], dtype=bool) if maxgap2 is None
-             else (num - maxgap2 * ww2).max(axis=1) > 0)
+    if pure:
+        sig = _square(x0 - x1) + _square(y0 - y1)                    # degree 2r, scaled
+        psi = (sig - gap2 * _square(dh)) / bz.binomials(2 * r)[:, None]
+        force = (np.zeros(sig.shape[1], dtype=bool) if maxgap2 is None
+                 else (sig / bz.binomials(2 * r)[:, None]).max(axis=0) > maxgap2)
+        return psi, force
+    num = _square(_conv(x0, w1) - _conv(x1, w0)) + _square(_conv(y0, w1) - _conv(y1, w0))  # 4r
+    ww2 = _square(_conv(w0, w1))                                      # degree 4r, scaled
+    ones = bz.binomials(2 * r)[:, None]                               # 1 of degree 2r, scaled
+    psi = (_conv(num, ones) - gap2 * _conv(_square(dh), ww2)) / bz.binomials(6 * r)[:, None]
+    force = (np.zeros(num.shape[1], dtype=bool) if maxgap2 is None
+             else (num - maxgap2 * ww2).max(axis=0) > 0)              # signs as unscaled
     return psi, force
 
 
@@ -619,22 +661,52 @@ def _boundary_pairs(st, M):
     return closed, pieces, pairs, items
 
 
-def _item_psi(st, items, M, gap2, maxgap2, noise, noise_seed):
-    """Ψ̃ coefficients and forcing flags of every item (:func:`psi_coefficients`), the pair's
-    two segments and δ̂ restricted to the item's interval ``[a, b]``."""
+def _item_psi(st, items, M, gap2, maxgap2, noise, noise_seed, chunk=4096):
+    """Ψ̃ coefficients ``(D+1, n)`` (coefficient-major) and forcing flags ``(n,)`` of every item
+    (:func:`psi_cm`): the pair's two segments and δ̂ restricted to the item's interval
+    ``[a, b]``, projected; in chunks of ``chunk`` items (the temporaries stay in cache)."""
     r = st.r
-    dh = 0.5 * (st.DL[items["cs0"]] + st.DL[items["cs1"]])      # δ̂ of the pair (line (1))
+    cs0, cs1, a, b = items["cs0"], items["cs1"], items["a"], items["b"]
+    dh = 0.5 * (st.DL[cs0] + st.DL[cs1])                            # δ̂ of the pair (line (1))
     if noise > 0:
         # white noise on δ̂'s B-spline coefficients, one value per (pair, coefficient): the
         # coefficients shared by neighbouring segments get the same value (δ̂ stays C0)
         node = items["seg"][:, None].astype(np.uint64) * np.uint64(r) + np.arange(r + 1, dtype=np.uint64)
         u01 = _hash_uniform(noise_seed, items["pair"].astype(np.uint64)[:, None], node)
         dh = dh * (1.0 + noise * (2.0 * u01 - 1.0))
-    stack = np.concatenate([st.CP[items["cs0"]], st.CP[items["cs1"]], dh[..., None]], axis=2)
-    stack = bern_restrict(stack, items["a"], items["b"])           # (n, r+1, 9)
-    X0 = stack[..., 0:4] @ M.T
-    X1 = stack[..., 4:8] @ M.T
-    return psi_coefficients(X0, X1, stack[..., 8], gap2, maxgap2)
+    n = dh.shape[0]
+    # every W is 1 (polynomial curves seen by an orthographic camera): Ψ̃ of degree 2r
+    pure = bool(np.all(M[2, :3] == 0) and M[2, 3] == 1.0 and np.all(st.CP[cs0, :, 3] == 1.0)
+                and np.all(st.CP[cs1, :, 3] == 1.0))
+    psi = np.empty(((2 if pure else 6) * r + 1, n))
+    force = np.empty(n, dtype=bool)
+    for k0 in range(0, n, chunk):
+        sl = slice(k0, k0 + chunk)
+        S = np.concatenate([st.CP[cs0[sl]], st.CP[cs1[sl]], dh[sl, :, None]], axis=2)
+        S = np.ascontiguousarray(S.transpose(2, 1, 0))              # (9, r+1, k)
+        aa, bb = a[sl], b[sl]
+        m = np.flatnonzero((aa > 0) | (bb < 1))
+        if m.size:
+            S[:, :, m] = segment_cm(S[:, :, m], aa[m], bb[m])
+        k = S.shape[2]
+        X0 = (M @ S[0:4].reshape(4, -1)).reshape(3, r + 1, k)
+        X1 = (M @ S[4:8].reshape(4, -1)).reshape(3, r + 1, k)
+        psi[:, sl], force[sl] = psi_cm(X0, X1, S[8], gap2, maxgap2, pure)
+    return psi, force
+
+
+def segment_cm(c, a, b):
+    """:func:`bezier.segment` (the same blossoms, the same operations) of coordinate-major
+    curves ``c (dim, d+1, k)`` over ``[a_k, b_k]`` -> ``(dim, d+1, k)``."""
+    d = c.shape[1] - 1
+    out = np.empty_like(c)
+    for i in range(d + 1):
+        q = c
+        for r in range(1, d + 1):
+            t = a if r <= d - i else b
+            q = q[:, :-1] + t * (q[:, 1:] - q[:, :-1])
+        out[:, i] = q[:, 0]
+    return out
 
 
 def _positive_parts(psi, force, items, root_depth):
@@ -642,7 +714,7 @@ def _positive_parts(psi, force, items, root_depth):
     segment parameters: (item (K,), a (K,), b (K,)); slivers shorter than 1e-7 dropped."""
     fi = np.nonzero(force)[0]
     nf = np.nonzero(~force)[0]
-    k, lo, hi = positive_intervals(psi[nf], depth=root_depth)
+    k, lo, hi = positive_intervals_cm(psi[:, nf], depth=root_depth)
     pos_item = np.concatenate([fi, nf[k]])
     pos_lo = np.concatenate([np.zeros(fi.size), lo])
     pos_hi = np.concatenate([np.ones(fi.size), hi])
