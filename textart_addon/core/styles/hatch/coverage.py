@@ -29,6 +29,8 @@ stops once its iso-distance is below ``gap · δ̂``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
+from math import comb
 
 import numpy as np
 
@@ -135,18 +137,25 @@ def positive_intervals_cm(C, depth=10):
 
 
 def _halves_cm(c):
-    """Both halves (de Casteljau at ½, the arithmetic of :func:`bezier.subdivide`) of
-    coefficient-major scalar polynomials ``c (d+1, n)`` -> ``(d+1, 2n)``: left halves in the
-    first ``n`` columns, right halves in the last ``n``."""
-    d, n = c.shape[0] - 1, c.shape[1]
-    out = np.empty((d + 1, 2 * n))
-    out[0, :n] = c[0]
-    out[d, n:] = c[d]
-    for r in range(1, d + 1):
-        c = 0.5 * (c[:-1] + c[1:])
-        out[r, :n] = c[0]
-        out[d - r, n:] = c[-1]
-    return out
+    """Both halves (subdivision at ½) of coefficient-major scalar polynomials ``c (d+1, n)`` ->
+    ``(d+1, 2n)``: left halves in the first ``n`` columns, right halves in the last ``n``; one
+    matrix product with the stacked halving matrices (exact binary fractions ``C(r, j) / 2^r``:
+    de Casteljau's midpoints collected)."""
+    n = c.shape[1]
+    return (_halving_matrix(c.shape[0] - 1) @ c).reshape(2, -1, n).transpose(1, 0, 2).reshape(-1, 2 * n)
+
+
+@lru_cache(maxsize=None)
+def _halving_matrix(d):
+    """``(2(d+1), d+1)``: rows ``0..d`` map coefficients to the left half's, rows ``d+1..`` to
+    the right half's."""
+    L = np.zeros((d + 1, d + 1))
+    for r in range(d + 1):
+        for j in range(r + 1):
+            L[r, j] = comb(r, j) / 2.0 ** r
+    H = np.concatenate([L, L[::-1, ::-1]])
+    H.setflags(write=False)
+    return H
 
 
 # ----------------------------------------------------------------------------- surfaces as patches
@@ -682,30 +691,38 @@ def _item_psi(st, items, M, gap2, maxgap2, noise, noise_seed, chunk=4096):
     force = np.empty(n, dtype=bool)
     for k0 in range(0, n, chunk):
         sl = slice(k0, k0 + chunk)
-        S = np.concatenate([st.CP[cs0[sl]], st.CP[cs1[sl]], dh[sl, :, None]], axis=2)
-        S = np.ascontiguousarray(S.transpose(2, 1, 0))              # (9, r+1, k)
+        k = dh[sl].shape[0]
+        S = np.empty((7, r + 1, k))             # projected [X, Y, W] of both curves, then δ̂
+        for j, cs in ((0, cs0), (3, cs1)):
+            H = np.ascontiguousarray(st.CP[cs[sl]].transpose(2, 1, 0))   # (4, r+1, k)
+            S[j:j + 3] = (M @ H.reshape(4, -1)).reshape(3, r + 1, k)
+        S[6] = dh[sl].T
         aa, bb = a[sl], b[sl]
         m = np.flatnonzero((aa > 0) | (bb < 1))
         if m.size:
-            S[:, :, m] = segment_cm(S[:, :, m], aa[m], bb[m])
-        k = S.shape[2]
-        X0 = (M @ S[0:4].reshape(4, -1)).reshape(3, r + 1, k)
-        X1 = (M @ S[4:8].reshape(4, -1)).reshape(3, r + 1, k)
-        psi[:, sl], force[sl] = psi_cm(X0, X1, S[8], gap2, maxgap2, pure)
+            S[:, :, m] = restrict_cm(S[:, :, m], aa[m], bb[m])
+        psi[:, sl], force[sl] = psi_cm(S[0:3], S[3:6], S[6], gap2, maxgap2, pure)
     return psi, force
 
 
-def segment_cm(c, a, b):
-    """:func:`bezier.segment` (the same blossoms, the same operations) of coordinate-major
-    curves ``c (dim, d+1, k)`` over ``[a_k, b_k]`` -> ``(dim, d+1, k)``."""
+def restrict_cm(c, a, b):
+    """Coordinate-major curves ``c (dim, d+1, k)`` restricted to ``[a_k, b_k]`` (``0 ≤ a < b ≤
+    1``), reparametrised to [0, 1]: de Casteljau at ``b`` (the left part), then at ``a / b`` (the
+    right part of that); convex combinations only."""
     d = c.shape[1] - 1
+    left = np.empty_like(c)
+    left[:, 0] = c[:, 0]
+    q = c
+    for r in range(1, d + 1):
+        q = q[:, :-1] + b * (q[:, 1:] - q[:, :-1])
+        left[:, r] = q[:, 0]
+    t = a / b
     out = np.empty_like(c)
-    for i in range(d + 1):
-        q = c
-        for r in range(1, d + 1):
-            t = a if r <= d - i else b
-            q = q[:, :-1] + t * (q[:, 1:] - q[:, :-1])
-        out[:, i] = q[:, 0]
+    out[:, d] = left[:, d]
+    q = left
+    for r in range(1, d + 1):
+        q = q[:, :-1] + t * (q[:, 1:] - q[:, :-1])
+        out[:, d - r] = q[:, -1]
     return out
 
 
