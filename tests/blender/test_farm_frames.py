@@ -117,6 +117,8 @@ def test_two_workers_byte_identical_to_serial_then_resume(blends, serial, tmp_pa
 
 
 def _workers_of(pid):
+    """The Dask worker processes of the CLI process ``pid``: forked (its own command line) or
+    spawned (``spawn_main``); not multiprocessing's resource tracker."""
     import psutil
     try:
         kids = psutil.Process(pid).children(recursive=True)
@@ -128,7 +130,7 @@ def _workers_of(pid):
             cmd = " ".join(k.cmdline())
         except psutil.Error:
             continue
-        if "spawn_main" in cmd and "resource_tracker" not in cmd:
+        if ("spawn_main" in cmd or SCRIPT in cmd) and "resource_tracker" not in cmd:
             out.append(k)
     return out
 

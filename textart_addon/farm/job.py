@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 import os
+import sys
 import time
 import uuid
 
@@ -72,6 +73,24 @@ def _absolute(args):
     return a
 
 
+def _local_config(retries):
+    """Dask settings of a local cluster.  Worker processes are forked from this process when it
+    has not imported bpy (Linux): they start with Dask and TextArt already imported, and import
+    bpy themselves (spawned otherwise: Blender's state must not be copied).  One BLAS thread per
+    worker as Dask does, but without its ``MALLOC_TRIM_THRESHOLD_=65536`` (trimming the heap on
+    every free costs ~0.35 s of system time per teapot frame).  The worker's statistical
+    profiler (a thread taking the GIL every 10 ms) and the 20 ms event-loop health tick are off /
+    slowed: a frame task holds the GIL most of the time."""
+    fork = sys.platform.startswith("linux") and "bpy" not in sys.modules
+    return {"distributed.scheduler.allowed-failures": int(retries),
+            "distributed.worker.multiprocessing-method": "fork" if fork else "spawn",
+            "distributed.worker.profile.enabled": False,
+            "distributed.admin.tick.interval": "1s",
+            "distributed.admin.system-monitor.interval": "2s",
+            "distributed.nanny.pre-spawn-environ": {
+                "OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1}}
+
+
 class FrameJob:
     """``frames`` of ``args.blend`` on Dask.  ``style``: the resolved style name; ``options``:
     a :class:`FarmOptions`.  Use :meth:`start`, then :meth:`poll` until :attr:`done`, then
@@ -91,6 +110,7 @@ class FrameJob:
         self.layout = None            # {"line_height": ...} once known, {} when not needed
         self.layout_frame = None
         self.client = self.cluster = None
+        self.threads = None           # render threads per local worker (None: the file's)
         self.cancelled = False
         self.seconds = {}
         self._warm = []
@@ -137,11 +157,8 @@ class FrameJob:
                 raise InputError(f"cannot use the Dask scheduler at {o.scheduler}: {why}.") from None
             return
         n = int(o.workers or default_workers())
-        # one BLAS thread per worker as Dask does, but without its MALLOC_TRIM_THRESHOLD_=65536:
-        # trimming the heap on every free costs ~0.35 s of system time per teapot frame
-        dask.config.set({"distributed.scheduler.allowed-failures": int(o.retries),
-                         "distributed.nanny.pre-spawn-environ": {
-                             "OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1}})
+        dask.config.set(_local_config(o.retries))
+        self.threads = max(1, default_workers() // n)
         self.cluster = distributed.LocalCluster(
             n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
             dashboard_address=None, memory_limit=0, silence_logs=logging.ERROR)
@@ -151,7 +168,7 @@ class FrameJob:
         """Every worker imports bpy and opens the file while the layout frame renders."""
         from .task import warm_up
         for w in self.client.scheduler_info(n_workers=-1).get("workers", {}):
-            self._warm.append(self.client.submit(warm_up, self.blend, self.args, workers=[w],
+            self._warm.append(self.client.submit(warm_up, self.blend, self.args, self.threads, workers=[w],
                                                  allow_other_workers=False, pure=False,
                                                  priority=10, key=f"textart-warm-{self._tag}-{w}"))
 
@@ -164,6 +181,7 @@ class FrameJob:
         self.layout_frame = frame
         outputs = frame in self._todo
         fut = self.client.submit(render_frame, self.args, self.blend, frame, None, outputs,
+                                 self.threads,
                                  key=self._key(frame, "layout"), pure=False, priority=5)
         self.pending[fut] = (frame, "frame" if outputs else "layout-only")
 
@@ -171,6 +189,7 @@ class FrameJob:
         from .task import render_frame
         for f in frames:
             fut = self.client.submit(render_frame, self.args, self.blend, f, self.layout, True,
+                                     self.threads,
                                      key=self._key(f, "frame"), pure=False, priority=-f)
             self.pending[fut] = (f, "frame")
 

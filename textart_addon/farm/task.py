@@ -22,9 +22,10 @@ def _file_key(path):
     return (os.path.abspath(path), st.st_mtime_ns, st.st_size)
 
 
-def open_session(path):
+def open_session(path, threads=None):
     """Open ``path`` in this process's Blender unless it is open already (same file, unchanged);
-    returns the seconds spent (0 when reused)."""
+    ``threads``: Blender's render threads in this worker (None: the file's setting); returns the
+    seconds spent (0 when reused)."""
     t = time.perf_counter()
     from ..core.errors import InputError
     try:
@@ -32,6 +33,7 @@ def open_session(path):
     except OSError as e:
         raise InputError(f"the worker cannot read blend file {path}: {e.strerror or e}") from None
     if _open["key"] == key:
+        _render_threads(threads)
         return 0.0
     _open["key"] = None
     _drop_blender_script_paths()
@@ -43,7 +45,23 @@ def open_session(path):
     from ..blender.convert import open_blend
     open_blend(path)
     _open["key"] = key
+    _render_threads(threads)
     return time.perf_counter() - t
+
+
+def _render_threads(threads):
+    """Fix the render threads of every scene of the open file (``threads`` None: leave them).
+    Local workers share the cores: each Cycles depth pass on its share, not on all cores (the
+    depth values do not depend on the thread count: one sample per pixel, no adaptive
+    sampling)."""
+    if not threads:
+        return
+    import bpy
+    for sc in bpy.data.scenes:
+        r = sc.render
+        if r.threads_mode != 'FIXED' or r.threads != int(threads):
+            r.threads_mode = 'FIXED'
+            r.threads = int(threads)
 
 
 def _drop_blender_script_paths():
@@ -93,17 +111,17 @@ def _worker_name():
         return None
 
 
-def render_frame(args, blend, frame, layout=None, outputs=True):
+def render_frame(args, blend, frame, layout=None, outputs=True, threads=None):
     """Render ``frame`` of ``blend`` as the serial CLI would (with ``layout`` fixed); returns
     ``{"frame", "ok", "error", "stats", "seconds": {"open", "run", "task"}, "pid", "worker"}``.
     Errors are returned (``ok`` False, one-line ``error``), not raised: a frame that fails is not
     retried; only a worker that dies is (by the scheduler)."""
-    t0 = time.perf_counter()
+    t0, c0, th0 = time.perf_counter(), time.process_time(), time.thread_time()
     rec = {"frame": int(frame), "ok": False, "error": None, "stats": None, "pid": os.getpid(),
            "worker": _worker_name(), "seconds": {}}
     try:
         with quiet_stdout():
-            rec["seconds"]["open"] = open_session(blend)
+            rec["seconds"]["open"] = open_session(blend, threads)
             t = time.perf_counter()
             from ..cli.command import run
             rec["stats"] = run(frame_arguments(args, frame, layout, outputs), in_blender=True)
@@ -114,16 +132,17 @@ def render_frame(args, blend, frame, layout=None, outputs=True):
         rec["error"] = _one_line(e)
         rec["error_type"] = type(e).__name__
     rec["seconds"]["task"] = time.perf_counter() - t0
+    rec["cpu"] = {"process": time.process_time() - c0, "thread": time.thread_time() - th0}
     return rec
 
 
-def warm_up(blend, args=None):
+def warm_up(blend, args=None, threads=None):
     """Import bpy, open ``blend``, import the pipeline and load the font ahead of this worker's
     first frame; returns seconds or the error text (the frames report errors themselves)."""
     t = time.perf_counter()
     try:
         with quiet_stdout():
-            open_session(blend)
+            open_session(blend, threads)
             from ..cli import command  # noqa: F401
             from ..core.styles.text.font import load_font
             from ..blender import depth  # noqa: F401
