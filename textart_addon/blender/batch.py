@@ -15,7 +15,12 @@ import tempfile
 
 from ..core.errors import InputError, OutputError
 
-__all__ = ["BlendSession"]
+__all__ = ["BlendSession", "PREFETCHED"]
+
+# depth maps rendered ahead of their frame by the frame farm (textart_addon/farm: a worker renders
+# a frame's depth pass while the layout frame renders elsewhere); key: BlendSession.depth_key
+PREFETCHED = {}
+ON_DEPTH = []          # callables (key, depth_map) run after each depth pass (the farm's prefetch)
 
 
 class BlendSession:
@@ -62,7 +67,20 @@ class BlendSession:
             return None
         objs = [self.scene.objects[n] for n in dict.fromkeys(source_of.values())
                 if n in self.scene.objects]
-        return depth.depth_map_for(self.context, m, scene.camera, objs, int(resolution))
+        key = self.depth_key(scene.camera, objs, m, resolution)
+        dm = PREFETCHED.pop(key, None)
+        if dm is None:
+            dm = depth.depth_map_for(self.context, m, scene.camera, objs, int(resolution))
+        for hook in list(ON_DEPTH):
+            hook(key, dm)
+        return dm
+
+    def depth_key(self, camera, objects, method, resolution):
+        """What a depth map depends on: file, frame, method, resolution, objects, core camera."""
+        c = camera
+        return (self.source_file, int(self.scene.frame_current), method, int(resolution),
+                tuple(o.name for o in objects), c.page_matrix.tobytes(), c.depth_row.tobytes(),
+                tuple(c.page_size), c.is_ortho)
 
     def add_results(self, drawing, camera, style, source_of, depth_map=None, frame=None):
         """Curve objects of ``drawing`` in the "TextArt" collection (on the surfaces: strokes

@@ -114,6 +114,8 @@ class FrameJob:
         self.cancelled = False
         self.seconds = {}
         self._warm = []
+        self._hint = {}               # frame -> worker holding its prefetched depth pass
+        self.prefetched = {}          # frame -> prefetch record (see task.prefetch_depth)
         self.stale_removed = []
         self._todo = []
         self._t0 = time.perf_counter()
@@ -134,8 +136,9 @@ class FrameJob:
         needs_layout = (self.style == "text" and getattr(self.args, "line_height", None) is None
                         and len(self.frames) > 1 and self._todo)
         if needs_layout:
-            self._warm_up()
-            self._submit_layout(self.frames[0])
+            workers = self._warm_up()
+            self._submit_layout(self.frames[0], workers[:1])
+            self._prefetch(workers[1:])
         else:
             self.layout = {}
             self._submit(self._todo)
@@ -161,35 +164,62 @@ class FrameJob:
         self.threads = max(1, default_workers() // n)
         self.cluster = distributed.LocalCluster(
             n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-            dashboard_address=None, memory_limit=0, silence_logs=logging.ERROR)
+            dashboard_address=None, memory_limit=0, silence_logs=logging.ERROR,
+            # the scheduler's HTTP routes on a free port, not 8787 (taken by any other cluster:
+            # a warning line on stderr)
+            scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})
         self.client = distributed.Client(self.cluster, set_as_default=False)
 
     def _warm_up(self):
-        """Every worker imports bpy and opens the file while the layout frame renders."""
+        """Every worker imports bpy and opens the file while the layout frame renders; returns
+        the workers' addresses."""
         from .task import warm_up
-        for w in self.client.scheduler_info(n_workers=-1).get("workers", {}):
-            self._warm.append(self.client.submit(warm_up, self.blend, self.args, self.threads, workers=[w],
-                                                 allow_other_workers=False, pure=False,
-                                                 priority=10, key=f"textart-warm-{self._tag}-{w}"))
+        workers = list(self.client.scheduler_info(n_workers=-1).get("workers", {}))
+        for w in workers:
+            self._warm.append(self.client.submit(
+                warm_up, self.blend, self.args, self.threads, workers=[w],
+                allow_other_workers=False, pure=False, priority=10,
+                key=f"textart-warm-{self._tag}-{w}"))
+        return workers
+
+    def _prefetch(self, workers):
+        """While the layout frame renders, each other worker renders the depth pass of the frame
+        it will take first (kept in that worker; the frame is sent there, loosely)."""
+        a = self.args
+        vis = getattr(a, "visibility", None) or ("zbuffer" if getattr(a, "view", None) else "cycles")
+        if str(vis).lower() == "zbuffer":
+            return
+        from .task import prefetch_depth
+        rest = [f for f in self._todo if f != self.layout_frame]
+        for w, f in zip(workers, rest):
+            fut = self.client.submit(prefetch_depth, self.args, self.blend, f, self.threads,
+                                     workers=[w], allow_other_workers=True, pure=False,
+                                     priority=4, key=self._key(f, "prefetch"))
+            self.pending[fut] = (f, "prefetch")
+            self._hint[f] = w
 
     def _key(self, frame, role):
         return f"textart-{role}-{int(frame)}-{self._tag}"
 
-    def _submit_layout(self, frame):
-        """The layout frame: rendered (with outputs unless resumed) before the others."""
+    def _submit_layout(self, frame, workers=None):
+        """The layout frame: rendered (with outputs unless resumed) before the others (on
+        ``workers``, loosely)."""
         from .task import render_frame
         self.layout_frame = frame
         outputs = frame in self._todo
         fut = self.client.submit(render_frame, self.args, self.blend, frame, None, outputs,
-                                 self.threads,
+                                 self.threads, workers=workers or None,
+                                 allow_other_workers=bool(workers),
                                  key=self._key(frame, "layout"), pure=False, priority=5)
         self.pending[fut] = (frame, "frame" if outputs else "layout-only")
 
     def _submit(self, frames):
         from .task import render_frame
         for f in frames:
+            w = self._hint.get(f)
             fut = self.client.submit(render_frame, self.args, self.blend, f, self.layout, True,
-                                     self.threads,
+                                     self.threads, workers=[w] if w else None,
+                                     allow_other_workers=bool(w),
                                      key=self._key(f, "frame"), pure=False, priority=-f)
             self.pending[fut] = (f, "frame")
 
@@ -229,6 +259,13 @@ class FrameJob:
             frame, role = self.pending.pop(fut)
             if susp.get(fut.key):
                 self.retries[frame] = self.retries.get(frame, 0) + susp[fut.key]
+            if role == "prefetch":
+                rec = fut.result() if fut.status == "finished" else {"ok": False}
+                self.prefetched[frame] = rec
+                if rec.get("ok") and rec.get("worker"):
+                    self._hint[frame] = rec["worker"]
+                fut.release()
+                continue
             rec = self._outcome(fut, frame)
             if role == "layout-only":
                 self._layout_done(frame, rec)
@@ -323,7 +360,11 @@ class FrameJob:
                    "retries": self.retries.get(f, 0)}
             if rec:
                 row.update(worker=rec.get("worker"), pid=rec.get("pid"),
-                           seconds=rec.get("seconds"), stats=rec.get("stats"))
+                           seconds=rec.get("seconds"), cpu_s=(rec.get("cpu") or {}).get("process"),
+                           depth_prefetched=bool(rec.get("depth_prefetched")),
+                           stats=rec.get("stats"))
+                if f in self.prefetched:
+                    row["prefetch_s"] = self.prefetched[f].get("seconds")
             else:
                 row["error"] = self.failed.get(f, "not rendered")
             per.append(row)

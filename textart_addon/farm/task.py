@@ -9,7 +9,7 @@ import os
 import sys
 import time
 
-__all__ = ["render_frame", "warm_up", "open_session"]
+__all__ = ["render_frame", "prefetch_depth", "warm_up", "open_session"]
 
 # the farm's own flags are cleared in the per-frame arguments (a task never starts a farm)
 FARM_FLAGS = ("workers", "scheduler", "resume", "retries", "connect_timeout")
@@ -36,6 +36,7 @@ def open_session(path, threads=None):
         _render_threads(threads)
         return 0.0
     _open["key"] = None
+    _prefetched().clear()
     _drop_blender_script_paths()
     try:
         import bpy  # noqa: F401
@@ -124,7 +125,9 @@ def render_frame(args, blend, frame, layout=None, outputs=True, threads=None):
             rec["seconds"]["open"] = open_session(blend, threads)
             t = time.perf_counter()
             from ..cli.command import run
+            n_pre = len(_prefetched())
             rec["stats"] = run(frame_arguments(args, frame, layout, outputs), in_blender=True)
+            rec["depth_prefetched"] = len(_prefetched()) < n_pre
             rec["seconds"]["run"] = time.perf_counter() - t
         rec["ok"] = True
     except Exception as e:                 # noqa: BLE001 - every failure becomes the frame's error
@@ -133,6 +136,47 @@ def render_frame(args, blend, frame, layout=None, outputs=True, threads=None):
         rec["error_type"] = type(e).__name__
     rec["seconds"]["task"] = time.perf_counter() - t0
     rec["cpu"] = {"process": time.process_time() - c0, "thread": time.thread_time() - th0}
+    return rec
+
+
+class _DepthReady(Exception):
+    """Raised by the prefetch hook to stop the CLI right after the frame's depth pass."""
+
+
+def _prefetched():
+    if "bpy" not in sys.modules:
+        return {}
+    from ..blender.batch import PREFETCHED
+    return PREFETCHED
+
+
+def prefetch_depth(args, blend, frame, threads=None):
+    """Render ``frame``'s depth pass ahead of the frame (while the layout frame renders on
+    another worker) and keep it in this process for the frame's task: the serial CLI's own path
+    up to its depth pass (:meth:`~textart_addon.blender.batch.BlendSession.depth_map`), then
+    stopped.  Returns ``{"frame", "ok", "seconds", "worker", "pid"}``; errors are left to the
+    frame's own task (``ok`` False)."""
+    t0 = time.perf_counter()
+    rec = {"frame": int(frame), "ok": False, "pid": os.getpid(), "worker": _worker_name()}
+    try:
+        with quiet_stdout():
+            open_session(blend, threads)
+            from ..blender import batch
+            from ..cli.command import run
+
+            def stop(key, dm):
+                batch.PREFETCHED[key] = dm
+                raise _DepthReady
+            batch.ON_DEPTH.append(stop)
+            try:
+                run(frame_arguments(args, frame, None, False), in_blender=True)
+            except _DepthReady:
+                rec["ok"] = True
+            finally:
+                batch.ON_DEPTH.remove(stop)
+    except Exception as e:                 # noqa: BLE001 - the frame's task will report it
+        rec["error"] = _one_line(e)
+    rec["seconds"] = time.perf_counter() - t0
     return rec
 
 
