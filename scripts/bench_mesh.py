@@ -1,8 +1,10 @@
 """Mesh benchmark (issue 10): the built-in Suzanne (Blender's monkey, subdivision level 2, 15,744
 triangles) as a user runs it -- ``textart_batch.py --model suzanne`` with text at 40 lines,
 visibility (core z-buffer), SVG written; whole process wall time (median of runs) and OS peak RSS
-of the process; hatching the same way; then, in one process, time per drawn glyph on Suzanne and
-on the same surface flat-subdivided to 251,904 triangles (ratio: linear = 1)."""
+of the process; hatching the same way; then, in one process, time per drawn glyph (CPU seconds of
+the render / glyphs: the headline ratio; wall and the composition stage alone reported too) on
+Suzanne and on the same surface flat-subdivided to 251,904 triangles (ratio: linear = 1), and the
+one-off setup per mesh (islands, indices, z-buffer)."""
 import os
 import subprocess
 import sys
@@ -17,12 +19,15 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 def add_arguments(parser):
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--lines", type=int, default=40)
+    parser.add_argument("--smooth", action="store_true",
+                        help="also a UV sphere of 16k vs 262k triangles (every triangle its own map)")
 
 
 def _cli(args_list, runs):
-    """Median wall seconds and max OS peak RSS (MB) of ``textart_batch.py ARGS`` subprocesses."""
+    """Median wall seconds, max OS peak RSS (MB), the wall runs and the median CPU seconds
+    (user + sys of the child) of ``textart_batch.py ARGS`` subprocesses."""
     env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    walls, rss = [], []
+    walls, rss, cpu = [], [], []
     for _ in range(max(1, runs)):
         t = time.perf_counter()
         p = subprocess.Popen([sys.executable, os.path.join(ROOT, "scripts", "textart_batch.py")]
@@ -33,51 +38,88 @@ def _cli(args_list, runs):
         if p.returncode != 0:
             raise RuntimeError(f"textart_batch.py {' '.join(args_list)} failed: {p.stderr.read().decode()}")
         rss.append(ru.ru_maxrss / 1024.0)
-    return float(np.median(walls)), float(max(rss)), walls
+        cpu.append(ru.ru_utime + ru.ru_stime)
+    return float(np.median(walls)), float(max(rss)), walls, float(np.median(cpu))
 
 
 def _per_glyph(surfaces, lines, runs):
+    """Text on ``surfaces`` in one process: the render (``render_text``: layout, cull, shading,
+    composition, drawing) timed in wall and CPU seconds, and its composition stage alone, per
+    drawn glyph (the depth map and the surfaces' indices are built before; warm-up run first)."""
     from textart_addon.core.pipeline import build_scene
     from textart_addon.core.styles.text.render import render_text
     from textart_addon.core.scene.visibility import zbuffer
     sc = build_scene(surfaces=surfaces)
     dm = zbuffer(sc.surfaces, sc.camera, resolution=500)
     render_text(sc, lines=lines, depth_map=dm)                 # warm-up
-    ts, st = [], None
+    wall, cpu, comp, st = [], [], [], None
     for _ in range(max(1, runs)):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         _, st = render_text(sc, lines=lines, depth_map=dm)
-        ts.append(time.perf_counter() - t)
-    med = float(np.median(ts))
+        wall.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+        comp.append(st["seconds"]["compose+approximate"])
+    g = max(st["glyphs"], 1)
     return {"triangles": int(sum(s.n_triangles for s in sc.surfaces)), "glyphs": st["glyphs"],
             "segments": st["segments"], "pieces": st["pieces"], "cubics": st["cubics"],
-            "seconds_render": med, "us_per_glyph": 1e6 * med / max(st["glyphs"], 1),
-            "us_per_piece": 1e6 * med / max(st["pieces"], 1), "seconds_stages": st["seconds"]}
+            "seconds_render_wall": float(np.median(wall)), "seconds_render_cpu": float(np.median(cpu)),
+            "us_per_glyph_wall": 1e6 * float(np.median(wall)) / g,
+            "us_per_glyph_cpu": 1e6 * float(np.median(cpu)) / g,
+            "us_per_glyph_compose": 1e6 * float(np.median(comp)) / g,
+            "us_per_piece_cpu": 1e6 * float(np.median(cpu)) / max(st["pieces"], 1),
+            "seconds_stages": st["seconds"]}
+
+
+def _setup(mesh):
+    """CPU seconds to make a mesh drawable: islands, welding, affine maps, split segments and
+    both grids, the z-buffer (O(triangles), paid once per drawing, not per glyph)."""
+    from textart_addon.core.geometry.mesh import TriMesh
+    from textart_addon.core.pipeline import build_scene
+    from textart_addon.core.scene.visibility import zbuffer
+    c = time.process_time()
+    m = TriMesh(mesh.positions, mesh.triangles, mesh.uvs, mesh.normals, name=mesh.name)
+    S = m.surfaces()
+    for s in S:
+        s._segment_grid(), s._index()
+    sc = build_scene(surfaces=S)
+    zbuffer(sc.surfaces, sc.camera, resolution=500)
+    return time.process_time() - c
 
 
 def run(args):
     from textart_addon.core import models
     tmp = tempfile.mkdtemp(prefix="bench_mesh_")
     svg = os.path.join(tmp, "suzanne.svg")
-    out = {}
-    w, rss, all_w = _cli(["--model", "suzanne", "--style", "text", "--lines", str(args.lines),
-                          "--svg", svg], args.runs)
-    out["text_whole_process"] = {"seconds_median": w, "runs": all_w, "peak_rss_mb": rss,
+    out = {"load_average_at_start": list(os.getloadavg())}
+    w, rss, all_w, cpu = _cli(["--model", "suzanne", "--style", "text", "--lines", str(args.lines),
+                               "--svg", svg], args.runs)
+    out["text_whole_process"] = {"seconds_median": w, "runs": all_w, "peak_rss_mb": rss, "cpu_seconds_median": cpu,
                                  "svg_bytes": os.path.getsize(svg), "goal_seconds": 1.5}
-    w, rss, all_w = _cli(["--model", "suzanne", "--style", "hatch", "--svg", svg], args.runs)
-    out["hatch_whole_process"] = {"seconds_median": w, "runs": all_w, "peak_rss_mb": rss,
+    w, rss, all_w, cpu = _cli(["--model", "suzanne", "--style", "hatch", "--svg", svg], args.runs)
+    out["hatch_whole_process"] = {"seconds_median": w, "runs": all_w, "peak_rss_mb": rss, "cpu_seconds_median": cpu,
                                   "svg_bytes": os.path.getsize(svg), "goal_seconds": 1.0}
     small = models.load("suzanne")
+    # the same piecewise-linear surface with 16x the triangles (flat subdivision x2): planar
+    # affine regions of 16 triangles, composed as one piece each (exact)
     big = small[0].mesh.subdivided(2).surfaces()
     a = _per_glyph(small, args.lines, args.runs)
     b = _per_glyph(big, args.lines, args.runs)
     out["per_glyph_small"], out["per_glyph_250k"] = a, b
-    out["per_glyph_ratio"] = b["us_per_glyph"] / a["us_per_glyph"]
-    # exact splitting at every triangle edge: a glyph crosses ~sqrt(T) times more edges, so the
-    # pieces per glyph grow; the time per exact piece is the linear measure
-    out["per_piece_ratio"] = b["us_per_piece"] / a["us_per_piece"]
+    out["per_glyph_ratio"] = b["us_per_glyph_cpu"] / a["us_per_glyph_cpu"]          # headline
+    out["per_glyph_ratio_wall"] = b["us_per_glyph_wall"] / a["us_per_glyph_wall"]
+    out["per_glyph_ratio_compose"] = b["us_per_glyph_compose"] / a["us_per_glyph_compose"]
     out["pieces_per_glyph"] = [a["pieces"] / max(a["glyphs"], 1), b["pieces"] / max(b["glyphs"], 1)]
     out["per_glyph_goal_ratio"] = 1.2
+    out["setup_cpu_seconds"] = {"small": _setup(small[0].mesh), "250k": _setup(big[0].mesh)}
+    if args.smooth:
+        # a mesh whose every triangle has its own map (a UV sphere): pieces per glyph grow with
+        # the triangle density under exact splitting; the time per piece is the linear measure
+        from textart_addon.core.geometry.mesh import uv_sphere_mesh
+        sa = _per_glyph(uv_sphere_mesh(128, 64).surfaces(), args.lines, args.runs)
+        sb = _per_glyph(uv_sphere_mesh(512, 256).surfaces(), args.lines, args.runs)
+        out["smooth_sphere"] = {"small": sa, "big": sb,
+                                "per_glyph_ratio": sb["us_per_glyph_cpu"] / sa["us_per_glyph_cpu"],
+                                "per_piece_ratio": sb["us_per_piece_cpu"] / sa["us_per_piece_cpu"]}
     for f in os.listdir(tmp):
         os.unlink(os.path.join(tmp, f))
     os.rmdir(tmp)

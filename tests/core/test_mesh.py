@@ -90,6 +90,53 @@ def test_composition_is_exact_and_splits_at_triangle_edges(suzanne):
             assert np.all(b12 >= -1e-9) and np.all(b12.sum(1) <= 1 + 1e-9)
 
 
+def _canon(E):
+    """Segments ``(E, 2, 2)`` as sorted rows (each with its lower end first)."""
+    E = E.copy()
+    flip = (E[:, 0, 0] > E[:, 1, 0]) | ((E[:, 0, 0] == E[:, 1, 0]) & (E[:, 0, 1] > E[:, 1, 1]))
+    E[flip] = E[flip, ::-1]
+    R = E.reshape(-1, 4)
+    return R[np.lexsort(R.T[::-1])]
+
+
+def test_planar_affine_regions_are_one_piece_and_stay_exact(suzanne):
+    """Where neighbouring triangles share one affine map (a planar region with an affine UV
+    map) the map does not change: curves are split only where it does. A flat-subdivided
+    Suzanne (16x the triangles, the same piecewise-linear surface) has the same split segments
+    and composes into the same pieces as Suzanne, exactly on the fine surface."""
+    from textart_addon.core.geometry.mesh_index import split_edges, merge_collinear
+    plane = plane_mesh(8, 6, size=(2.0, 1.5)).surfaces()[0]
+    E = plane.edges()
+    assert E.shape == (4, 2, 2)                      # only the island's boundary, 4 sides
+    assert split_edges(plane.uv, plane.corners, plane.jac, plane.mesh.size).shape[0] == 28
+    # a kink (the plane folded along x = 0) keeps its fold line as one merged segment
+    m = plane_mesh(8, 6, size=(2.0, 1.5))
+    P = m.positions.copy()
+    P[:, 2] = np.abs(P[:, 0])
+    fold = TriMesh(P, m.triangles, m.uvs).surfaces()[0].edges()
+    assert fold.shape[0] == 6 + 1                    # 4 sides (two cut at the fold) + fold
+    assert np.any(np.all(np.isclose(fold[:, :, 0], 0.5), 1))
+    big = suzanne[0].mesh.subdivided(2).surfaces()
+    assert sum(s.n_triangles for s in big) == 16 * 15744
+    rng = np.random.default_rng(5)
+    size = suzanne[0].mesh.size
+    for s, f in zip(suzanne, big):
+        assert f.edges().shape == s.edges().shape
+        assert np.abs(_canon(f.edges()) - _canon(s.edges())).max() < 1e-12
+        for k in (1, 3):
+            C = _random_curves(s, 200, 0.01, rng, k)
+            cs, ts, Xs, oks = s.compose(C)
+            cf, tf, Xf, okf = f.compose(C)
+            assert cs.size == cf.size and np.array_equal(cs, cf) and np.abs(ts - tf).max() < 1e-12
+            assert np.array_equal(oks, okf)
+            ss = rng.uniform(0, 1, cf.size)
+            uv = _bez_eval(C[cf], tf[:, 0] + ss * (tf[:, 1] - tf[:, 0]))
+            Y = f.evaluate(uv[:, 0], uv[:, 1])
+            g = okf & np.isfinite(Y).all(1)
+            assert g.mean() > 0.9
+            assert np.abs(_bez_eval(Xf, ss)[g] - Y[g]).max() <= 1e-9 * size
+
+
 def test_iso_intervals_exact_length():
     m = plane_mesh(7, 5, size=(2.0, 1.5))
     s = m.surfaces()[0]

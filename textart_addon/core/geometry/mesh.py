@@ -132,8 +132,13 @@ class TriMesh:
     def subdivided(self, times=1):
         """Flat midpoint subdivision (each triangle into 4, ``times`` times): the same
         piecewise-linear surface with 4^times as many triangles (UVs and corner normals
-        interpolated linearly; for benchmarks and tests of large meshes)."""
-        P, T, UV, N = self.positions, self.triangles, self.uvs, self.normals
+        interpolated linearly, from the islands' welded UVs; for benchmarks and tests of large
+        meshes)."""
+        P, T, UV, N = self.positions, self.triangles, self.uvs.copy(), self.normals
+        lab = self.island_labels()
+        for k in range(int(lab.max()) + 1):              # the islands' welded UVs: exactly the
+            tri = np.flatnonzero(lab == k)               # surface the islands draw on
+            UV[tri] = _weld_uvs(T[tri], UV[tri])
         for _ in range(int(times)):
             nT = len(T)
             e = np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1)
@@ -206,11 +211,12 @@ def _island_labels(T, UV, sign):
     return rank[lab]
 
 
-def _weld_uvs(T, UV, rel=1e-5):
+def _weld_uvs(T, UV, rel=1e-5, ids=False):
     """UVs ``(n, 3, 2)`` with the corners of one vertex that agree within ``rel`` of the UV size
     made bit-identical (float32 UVs of an evaluated mesh differ in the last bits from face to
     face; welded, neighbouring triangles share their edges exactly and point location and
-    splitting agree on both sides)."""
+    splitting agree on both sides). ``ids``: also return ``(n, 3)`` the welded corner's id
+    (equal ids = same vertex and same welded UV)."""
     vid = T.ravel()
     uv = UV.reshape(-1, 2).copy()
     tol = rel * float(np.linalg.norm(uv.max(0) - uv.min(0)))
@@ -220,7 +226,11 @@ def _weld_uvs(T, UV, rel=1e-5):
     new[1:] = (vs[1:] != vs[:-1]) | (np.abs(us[1:] - us[:-1]).max(1) > tol)
     rep = np.flatnonzero(new)[np.cumsum(new) - 1]
     uv[o] = us[rep]
-    return uv.reshape(UV.shape)
+    if not ids:
+        return uv.reshape(UV.shape)
+    cid = np.empty(vid.size, np.int64)
+    cid[o] = np.cumsum(new) - 1
+    return uv.reshape(UV.shape), cid.reshape(T.shape)
 
 
 # ============================================================================ island surface
@@ -238,7 +248,7 @@ class MeshSurface:
         self.triangle_index = np.asarray(tri, dtype=np.int64)
         self.name = name
         self.object_name = object_name or name
-        self.uv = _weld_uvs(mesh.triangles[tri], mesh.uvs[tri])
+        self.uv, self._corner_id = _weld_uvs(mesh.triangles[tri], mesh.uvs[tri], ids=True)
         self.corners = mesh.positions[mesh.triangles[tri]]
         self.corner_normals = mesh.normals[tri]
         E = np.stack([self.uv[:, 1] - self.uv[:, 0], self.uv[:, 2] - self.uv[:, 0]], 1)   # (n,2,2)
@@ -255,6 +265,7 @@ class MeshSurface:
         self._tri_lo, self._tri_hi = self.uv.min(1), self.uv.max(1)
         self._grid = None
         self._edges = None
+        self._sgrid = None
         self._bbox = None
 
     # ------------------------------------------------------------------ basics
@@ -305,24 +316,11 @@ class MeshSurface:
             cid = (c0[rep, 1] + local // nx[rep]) * G[0] + c0[rep, 0] + local % nx[rep]
             order = np.argsort(cid, kind="stable")
             start = np.searchsorted(cid[order], np.arange(G[0] * G[1] + 1))
-            self._grid = (self._lo.copy(), cell, G, start, rep[order])
+            tris = rep[order]
+            self._grid = (self._lo.copy(), cell, G, start, tris)
+            # the candidates' data in cell order (contiguous reads): origin u, v, inverse (4)
+            self._cell_data = np.concatenate([self.uv[tris, 0], self._inv[tris].reshape(-1, 4)], 1)
         return self._grid
-
-    def _cells_of(self, lo_uv, hi_uv):
-        """Candidate triangles of UV boxes ``(M, 2)``: ``(owner (K,), tri (K,))``."""
-        lo, cell, G, start, tris = self._index()
-        c0 = np.clip(np.floor((lo_uv - lo) / cell).astype(np.int64), 0, G - 1)
-        c1 = np.clip(np.floor((hi_uv - lo) / cell).astype(np.int64), 0, G - 1)
-        nx, ny = c1[:, 0] - c0[:, 0] + 1, c1[:, 1] - c0[:, 1] + 1
-        ncell = nx * ny
-        own = np.repeat(np.arange(len(lo_uv)), ncell)
-        local = np.arange(own.size) - np.repeat(np.cumsum(ncell) - ncell, ncell)
-        cid = (c0[own, 1] + local // nx[own]) * G[0] + c0[own, 0] + local % nx[own]
-        cnt = start[cid + 1] - start[cid]
-        own2 = np.repeat(own, cnt)
-        loc2 = np.arange(own2.size) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-        self._pair_cell = np.repeat(cid, cnt)
-        return own2, tris[np.repeat(start[cid], cnt) + loc2]
 
     def locate(self, u, v, eps=1e-9):
         """Triangle (island-local index, -1 outside) and barycentrics ``(N, 3)`` of UV points
@@ -346,13 +344,12 @@ class MeshSurface:
         s0 = start[cid]
         cnt = start[cid + 1] - s0
         own = np.repeat(np.arange(pid.size), cnt)
-        cand = tris[np.repeat(s0 - np.cumsum(cnt) + cnt, cnt) + np.arange(own.size)]
-        o0 = self.uv[cand, 0]
-        dx = p[own, 0] - o0[:, 0]
-        dy = p[own, 1] - o0[:, 1]
-        I = self._inv[cand]
-        b1 = dx * I[:, 0, 0] + dy * I[:, 1, 0]
-        b2 = dx * I[:, 0, 1] + dy * I[:, 1, 1]
+        ent = np.repeat(s0 - np.cumsum(cnt) + cnt, cnt) + np.arange(own.size)
+        D = self._cell_data[ent]                                         # (K, 6)
+        dx = p[own, 0] - D[:, 0]
+        dy = p[own, 1] - D[:, 1]
+        b1 = dx * D[:, 2] + dy * D[:, 4]
+        b2 = dx * D[:, 3] + dy * D[:, 5]
         b0 = 1.0 - b1 - b2
         hit = (b1 >= -eps) & (b2 >= -eps) & (b0 >= -eps)
         h = np.flatnonzero(hit)
@@ -361,7 +358,7 @@ class MeshSurface:
             first = np.ones(h.size, bool)
             first[1:] = ow[1:] != ow[:-1]
             h, ow = h[first], ow[first]
-            tri[pid[ow]] = cand[h]
+            tri[pid[ow]] = tris[ent[h]]
             bary[pid[ow]] = np.stack([b0[h], b1[h], b2[h]], 1)
         return tri, bary
 
@@ -418,14 +415,22 @@ class MeshSurface:
 
     # ------------------------------------------------------------------ edges
     def edges(self):
-        """Unique UV edges of the island ``(E, 2, 2)`` (each shared edge once)."""
+        """The UV segments ``(E, 2, 2)`` where the island's affine map changes: its boundary and
+        the interior edges between triangles with different maps, collinear chains joined
+        (:mod:`.mesh_index`). A planar region with an affine UV map (a subdivided flat face)
+        has no inner edges: curves and iso-lines are split where the surface changes, not at
+        every triangle edge, and stay exact."""
         if self._edges is None:
-            e = np.concatenate([self.uv[:, [0, 1]], self.uv[:, [1, 2]], self.uv[:, [2, 0]]])
-            flip = (e[:, 0, 0] > e[:, 1, 0]) | ((e[:, 0, 0] == e[:, 1, 0]) & (e[:, 0, 1] > e[:, 1, 1]))
-            e[flip] = e[flip, ::-1]
-            _, idx = np.unique(e.reshape(-1, 4), axis=0, return_index=True)
-            self._edges = e[np.sort(idx)]
+            from .mesh_index import split_edges, merge_collinear
+            self._edges = merge_collinear(split_edges(self.uv, self.corners, self.jac, self.mesh.size,
+                                                       ids=self._corner_id))
         return self._edges
+
+    def _segment_grid(self):
+        if self._sgrid is None:
+            from .mesh_index import SegmentGrid
+            self._sgrid = SegmentGrid(self.edges(), self._lo, self._hi)
+        return self._sgrid
 
     # ------------------------------------------------------------------ iso-lines
     def iso_intervals(self, axis, values):
@@ -473,77 +478,18 @@ class MeshSurface:
 
     # ------------------------------------------------------------------ composition
     def split_curves(self, ctrl, eps=1e-12):
-        """Split Bézier curves ``ctrl (N, k+1, 2)`` (UV) at every island triangle edge they cross.
+        """Split Bézier curves ``ctrl (N, k+1, 2)`` (UV) where the island's map changes.
 
-        Candidate triangles come from the UV grid (boxes overlapping the curve's control box);
-        the edge lines whose sides the control polygon straddles are intersected exactly
-        (:func:`_bernstein_roots`); crossings off the edge segment are ignored.
-        Returns ``(curve (M,), t0 (M,), t1 (M,), tri (M,))`` sorted by curve then t: the piece
-        ``[t0, t1]`` of curve ``curve`` lies in triangle ``tri`` (-1: outside the island)."""
+        The curves are intersected exactly (Bézier–line roots) with the segments of
+        :meth:`edges` found through their grid (:class:`~.mesh_index.SegmentGrid`); every piece
+        between consecutive crossings lies in one region of one affine map, the map of the
+        triangle holding its middle. Returns ``(curve (M,), t0 (M,), t1 (M,), tri (M,))``
+        sorted by curve then t (``tri`` -1: the piece is outside the island)."""
         C = np.asarray(ctrl, dtype=float)
-        N, k1 = C.shape[:2]
-        # fast path: a curve whose control points all lie in one triangle lies in it (convex
-        # hull property): one piece, no intersection needed
-        t_first, _ = self.locate(C[:, 0, 0], C[:, 0, 1], eps=0.0)
-        whole = t_first >= 0
-        tf = np.where(whole, t_first, 0)
-        d = C - self.uv[tf, 0][:, None]
-        b12 = np.einsum("nki,nij->nkj", d, self._inv[tf])
-        whole &= np.all(np.all(b12 >= 0, axis=2) & (b12.sum(2) <= 1), axis=1)
-        if whole.all():
-            return np.arange(N), np.zeros(N), np.ones(N), t_first
-        rest = np.flatnonzero(~whole)
-        if rest.size < N:
-            cr, a0, a1, tr = self._split_general(C[rest], eps)
-            w = np.flatnonzero(whole)
-            curve = np.concatenate([w, rest[cr]])
-            t0 = np.concatenate([np.zeros(w.size), a0])
-            t1 = np.concatenate([np.ones(w.size), a1])
-            tri = np.concatenate([t_first[w], tr])
-            o = np.lexsort((t0, curve))
-            return curve[o], t0[o], t1[o], tri[o]
-        return self._split_general(C, eps)
-
-    def _split_general(self, C, eps):
-        """:meth:`split_curves` by candidate triangles and exact edge intersections."""
-        N, k1 = C.shape[:2]
-        # curves spanning many grid cells are searched by their halves (de Casteljau), so the
-        # candidate triangles grow with the curve's length, not with its box's area; the roots
-        # found on a half map back to the whole curve (the same curve: no extra pieces)
-        S, par, ta, tb = self._search_pieces(C)
-        lo, hi = S.min(1), S.max(1)
-        own, cand = self._cells_of(lo, hi)
-        if own.size:
-            tlo, thi = self._tri_lo[cand], self._tri_hi[cand]
-            ov = np.all((tlo <= hi[own]) & (thi >= lo[own]), 1)
-            # a pair found in several grid cells is kept once: in the cell of its boxes'
-            # common lower corner
-            g_lo, cell, G, _, _ = self._index()
-            ref = np.maximum(tlo, lo[own])
-            rc = np.clip(np.floor((ref - g_lo) / cell).astype(np.int64), 0, G - 1)
-            ov &= (rc[:, 1] * G[0] + rc[:, 0]) == self._pair_cell
-            own, cand = own[ov], cand[ov]
-        ts_c, ts_t = [np.arange(N), np.arange(N)], [np.zeros(N), np.ones(N)]
-        if own.size:
-            A = self.uv[cand]                                           # (K, 3, 2)
-            B = A[:, [1, 2, 0]]
-            d = B - A
-            nrm = np.stack([-d[..., 1], d[..., 0]], -1)                 # (K, 3, 2)
-            f = np.einsum("kej,kij->kei", nrm, S[own]) - np.einsum("kej,kej->ke", nrm, A)[..., None]
-            mn, mx = f.min(2), f.max(2)
-            pk, pe = np.nonzero((mn <= 0) & (mx >= 0))                  # the polygon straddles
-            if pk.size:
-                roots, rk = _bernstein_roots(f[pk, pe])
-                kk, ee = pk[rk], pe[rk]
-                o = own[kk]
-                P = _bez_eval(S[o], roots)
-                dd = d[kk, ee]
-                s = np.einsum("kj,kj->k", P - A[kk, ee], dd) / np.maximum(np.einsum("kj,kj->k", dd, dd), 1e-300)
-                on = (s >= -1e-9) & (s <= 1 + 1e-9)
-                ts_c.append(par[o[on]])
-                ts_t.append(ta[o[on]] + roots[on] * (tb[o[on]] - ta[o[on]]))
-        cc = np.concatenate(ts_c)
-        tt = np.clip(np.concatenate(ts_t), 0.0, 1.0)
+        N = C.shape[0]
+        rc, rt = self._segment_grid().crossings(C)
+        cc = np.concatenate([np.arange(N), np.arange(N), rc])
+        tt = np.clip(np.concatenate([np.zeros(N), np.ones(N), rt]), 0.0, 1.0)
         o = np.lexsort((tt, cc))
         cc, tt = cc[o], tt[o]
         keep = np.ones(cc.size, bool)
@@ -561,29 +507,6 @@ class MeshSurface:
     def compose_glyph_segments(self, ctrl_uv, degree, tol, page_matrix, mode="cubic", world=False):
         """See :func:`compose_glyph_segments` (the text style's composition stage)."""
         return compose_glyph_segments(self, ctrl_uv, degree, tol, page_matrix, mode, world)
-
-    def _search_pieces(self, C, max_cells=2.0, depth=8):
-        """Halves of curves ``C (N, k+1, 2)`` until each control box spans at most
-        ``max_cells`` grid cells: ``(pieces (M, k+1, 2), parent (M,), t0 (M,), t1 (M,))``."""
-        cell = self._index()[1]
-        par = np.arange(C.shape[0])
-        ta, tb = np.zeros(par.size), np.ones(par.size)
-        done_S, done_p, done_a, done_b = [], [], [], []
-        S = C
-        for _ in range(depth):
-            ext = (S.max(1) - S.min(1)).max(1)
-            big = ext > max_cells * cell
-            if not big.any():
-                break
-            done_S.append(S[~big]); done_p.append(par[~big]); done_a.append(ta[~big]); done_b.append(tb[~big])
-            L, R = bz.subdivide(S[big], 0.5)
-            m = 0.5 * (ta[big] + tb[big])
-            S = np.concatenate([L, R])
-            par = np.concatenate([par[big], par[big]])
-            ta, tb = np.concatenate([ta[big], m]), np.concatenate([m, tb[big]])
-        done_S.append(S); done_p.append(par); done_a.append(ta); done_b.append(tb)
-        return (np.concatenate(done_S), np.concatenate(done_p), np.concatenate(done_a),
-                np.concatenate(done_b))
 
     def map_control_points(self, tri, ctrl_uv):
         """Affine image in 3D of UV control points ``(M, k+1, 2)`` by triangles ``tri (M,)``."""
