@@ -122,3 +122,70 @@ def test_batch_cli_draws_a_mesh_scene_with_the_cycles_depth_pass(blank, bpy_mod,
     assert r.returncode == 0, r.stderr
     st = json.loads(stats.read_text())
     assert st["visibility"] == "cycles" and st["glyphs"] > 100
+
+
+@pytest.fixture
+def addon(bpy_mod):
+    import textart_addon
+    if not hasattr(bpy_mod.types.Scene, "textart"):
+        textart_addon.register()
+    bpy_mod.ops.wm.read_factory_settings(use_empty=True)
+    yield bpy_mod
+
+
+def test_panel_picks_the_uv_map_and_the_projection(addon):
+    """The Meshes panel's UV Map (by name, searched among the scene's maps) and UV Projection
+    (Blender's unwrap of a temporary copy) reach the Generate job; a missing map is reported."""
+    bpy = addon
+    from textart_addon.blender.run import prepare
+    from textart_addon.core.errors import InputError
+    from textart_addon.ui import properties as P
+    assert hasattr(bpy.types, "VIEW3D_PT_textart_meshes")
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=6, y_subdivisions=4, size=2.0)
+    grid = bpy.context.active_object
+    me = grid.data
+    second = me.uv_layers.new(name="Second")
+    uv = np.empty(len(me.loops) * 2)
+    me.uv_layers["UVMap"].data.foreach_get("uv", uv)
+    second.data.foreach_set("uv", 0.25 + 0.5 * uv)            # the second map: [0.25, 0.75]^2
+    me.uv_layers.active = me.uv_layers["UVMap"]
+    _add_camera_light(bpy)
+    s = bpy.context.scene.textart
+    s.visibility = 'ZBUFFER'
+    assert "Second" in P._uv_map_search(s, bpy.context, "sec")
+
+    def domains():
+        job = prepare(bpy.context, s)
+        return np.array([[d for d in sf.domain] for sf in job.scene.surfaces]), job
+
+    d, _ = domains()
+    assert np.allclose([d[:, 0, 0].min(), d[:, 0, 1].max()], [0.0, 1.0], atol=1e-6)
+    s.uv_map = "Second"
+    d, _ = domains()
+    assert np.allclose([d[:, 0, 0].min(), d[:, 0, 1].max()], [0.25, 0.75], atol=1e-6)
+    assert bpy.ops.textart.generate() == {'FINISHED'}
+    s.uv_map = "Missing"
+    with pytest.raises(InputError, match="no UV map named 'Missing'"):
+        prepare(bpy.context, s)
+    s.uv_map = ""
+    # a mesh without a UV map: skipped (reported) by default, unwrapped on a copy when asked
+    bpy.data.objects.remove(grid)
+    import bmesh
+    bm = bmesh.new()
+    bmesh.ops.create_icosphere(bm, subdivisions=2, radius=1.0)
+    ico_me = bpy.data.meshes.new("ico")
+    bm.to_mesh(ico_me)
+    bm.free()
+    ico = bpy.data.objects.new("ico", ico_me)
+    bpy.context.scene.collection.objects.link(ico)
+    assert s.uv_projection == 'NONE'
+    with pytest.raises(InputError, match="no UV map"):
+        prepare(bpy.context, s)
+    s.uv_projection = 'SMART'
+    assert P.mesh_options(s).uv_projection == "smart"
+    n_obj, n_me = len(bpy.data.objects), len(bpy.data.meshes)
+    _, job = domains()
+    assert sum(sf.n_triangles for sf in job.scene.surfaces) == len(ico_me.polygons)
+    # the user's mesh has no UV map still; the temporary copy is gone
+    assert len(ico_me.uv_layers) == 0
+    assert (len(bpy.data.objects), len(bpy.data.meshes)) == (n_obj, n_me)

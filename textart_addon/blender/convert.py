@@ -282,10 +282,11 @@ def instance_surfaces(obj, depsgraph=None, report=None, _matrix_above=None, _dep
     return out
 
 
-def surfaces_from_objects(objects, depsgraph=None, report=None):
+def surfaces_from_objects(objects, depsgraph=None, report=None, mesh=None):
     """``(surfaces, names, sources)`` for every SURFACE object, collection instance (the source
     of an instanced surface is the instancer) and, in a scene without plain NURBS surfaces,
-    MESH object in ``objects``; the others are reported, one line per kind."""
+    MESH object in ``objects``; the others are reported, one line per kind. ``mesh``: a
+    :class:`~textart_addon.core.options.MeshOptions` (UV map, projection; None: defaults)."""
     from .mesh import needs_mesh_path, surfaces_from_mesh_object    # issue 10: meshes (mesh.py)
     surfaces, names, sources = [], [], []
     others = {}
@@ -308,7 +309,7 @@ def surfaces_from_objects(objects, depsgraph=None, report=None):
             continue
         if not plain and needs_mesh_path(obj):     # MESH objects, SURFACE objects with modifiers
             try:
-                got = surfaces_from_mesh_object(obj, depsgraph)
+                got = surfaces_from_mesh_object(obj, depsgraph, *_mesh_args(mesh))
             except (InputError, GeometryError) as err:
                 _report(report, obj.name, f"skipped: {err}")
                 continue
@@ -338,6 +339,13 @@ def surfaces_from_objects(objects, depsgraph=None, report=None):
         else:
             _report(report, _names_shown(objs), f"skipped: {len(objs)} {typ} objects, not NURBS surfaces")
     return surfaces, names, sources
+
+
+def _mesh_args(mesh):
+    """``(uv_map, projection, max_triangles)`` of MeshOptions ``mesh`` (None: defaults)."""
+    if mesh is None:
+        return None, None, None
+    return mesh.uv_map, mesh.uv_projection, mesh.max_triangles
 
 
 def _names_shown(names, n=3):
@@ -494,7 +502,7 @@ def _visible(obj, view_layer=None):
 
 
 def scene_from_context(context=None, objects=None, light_obj=None, view=None, light=None,
-                       ortho=False, page=None, report=None):
+                       ortho=False, page=None, report=None, mesh=None):
     """Core Scene of a Blender scene.
 
     objects: SURFACE objects to draw (default: every visible one). light_obj: a Blender light
@@ -502,6 +510,7 @@ def scene_from_context(context=None, objects=None, light_obj=None, view=None, li
     (direction toward a directional light) override the scene camera / light. With no light at
     all a directional light from the viewer's upper left is used and ``scene.meta['warnings']``
     says so. Light energies are normalised (the light used has energy 1.0).
+    ``mesh``: MeshOptions of the MESH objects (UV map, projection).
     Returns ``(scene, sources)`` where ``sources[i]`` is the Blender object of surface ``i``.
     """
     import bpy
@@ -515,7 +524,7 @@ def scene_from_context(context=None, objects=None, light_obj=None, view=None, li
         objects = [o for o in bscene.objects if (o.type in ('SURFACE', 'MESH') or is_instancer(o))
                    and drawable(o, view_layer)]
     skipped = []                         # broken splines (NaN points, Blender's empty cases)
-    surfaces, names, sources = surfaces_from_objects(objects, depsgraph, report=skipped)
+    surfaces, names, sources = surfaces_from_objects(objects, depsgraph, report=skipped, mesh=mesh)
     for name, reason in skipped:
         _report(report, name, reason)
     if not surfaces:

@@ -82,7 +82,7 @@ def prepare(context, settings, objects=None):
     """Core scene + depth map for the current Blender scene and settings -> :class:`Job`."""
     from . import convert
     from . import depth
-    from ..ui.properties import render_options
+    from ..ui.properties import render_options, mesh_options
     t0 = time.perf_counter()
     report = []
     if (settings.style == 'TEXT' and getattr(settings, "text_source", None) == 'STRING'
@@ -90,11 +90,11 @@ def prepare(context, settings, objects=None):
         raise InputError("the String text is empty: type a text, or set Text From to Sonnet")
     objs = objects if objects is not None else _source_objects(context, settings)
     if not objs:
-        raise InputError("select or show at least one NURBS surface object")
+        raise InputError("select or show at least one NURBS surface or mesh object")
     page = convert.page_size_for(context.scene, settings.page_long)
     scene, sources = convert.scene_from_context(context, objects=objs,
                                                 light_obj=settings.light_object, page=page,
-                                                report=report)
+                                                report=report, mesh=mesh_options(settings))
     source_of = dict(zip(scene.names, sources))
     surf_objs = [context.scene.objects[n] for n in dict.fromkeys(sources)]
     t1 = time.perf_counter()

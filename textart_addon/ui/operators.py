@@ -14,8 +14,9 @@ _SURFACE_CACHE = {}       # scene pointer -> (len(bpy.data.objects), has drawabl
 
 
 def _scan_surfaces(scene):
-    """One pass over the scene's objects: is there a SURFACE object or a collection instance?"""
-    return any(o.type == 'SURFACE' or (o.type == 'EMPTY' and o.instance_collection is not None)
+    """One pass over the scene's objects: is there a SURFACE or MESH object (drawn through its
+    UV map) or a collection instance?"""
+    return any(o.type in ('SURFACE', 'MESH') or (o.type == 'EMPTY' and o.instance_collection is not None)
                for o in scene.objects)
 
 
@@ -46,7 +47,7 @@ def _poll_common(cls, context):
         cls.poll_message_set("TextArt is generating; wait or press Esc to cancel it")
         return False
     if not _has_surfaces(context):
-        cls.poll_message_set("The scene has no NURBS surface object (Add > Surface)")
+        cls.poll_message_set("The scene has no NURBS surface or mesh object (Add > Surface, Add > Mesh)")
         return False
     if context.scene.camera is None:
         cls.poll_message_set("The scene has no active camera")

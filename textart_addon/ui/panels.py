@@ -131,6 +131,20 @@ class VIEW3D_PT_textart_visibility(_Base, bpy.types.Panel):
         layout.prop(s, "resolution")
 
 
+class VIEW3D_PT_textart_meshes(_Base, bpy.types.Panel):
+    bl_idname = "VIEW3D_PT_textart_meshes"
+    bl_parent_id = "VIEW3D_PT_textart"
+    bl_label = "Meshes"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        s = context.scene.textart
+        layout = self.layout
+        layout.use_property_split = True
+        layout.prop(s, "uv_map", icon='GROUP_UVS')
+        layout.prop(s, "uv_projection")
+
+
 class VIEW3D_PT_textart_output(_Base, bpy.types.Panel):
     bl_idname = "VIEW3D_PT_textart_output"
     bl_parent_id = "VIEW3D_PT_textart"
@@ -157,4 +171,5 @@ class VIEW3D_PT_textart_output(_Base, bpy.types.Panel):
 
 
 classes = (VIEW3D_PT_textart, VIEW3D_PT_textart_text, VIEW3D_PT_textart_hatch,
-           VIEW3D_PT_textart_shading, VIEW3D_PT_textart_visibility, VIEW3D_PT_textart_output)
+           VIEW3D_PT_textart_shading, VIEW3D_PT_textart_visibility, VIEW3D_PT_textart_meshes,
+           VIEW3D_PT_textart_output)

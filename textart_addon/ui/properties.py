@@ -12,8 +12,8 @@ import bpy
 from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty,
                        IntProperty, PointerProperty, StringProperty)
 
-from ..core.options import (HatchOptions, OutlineOptions, PageOptions, ShadingOptions, ShadowOptions,
-                            TextOptions)
+from ..core.options import (HatchOptions, MeshOptions, OutlineOptions, PageOptions, ShadingOptions,
+                            ShadowOptions, TextOptions)
 from ..core.styles import STYLES
 
 #: panel property -> (options class, field name) of the engine option it sets
@@ -29,6 +29,9 @@ DIFFERS = {
     "visibility": "Blender scenes default to the Cycles depth pass (the model's None)",
     "shadows": "on: shadows wherever the light casts them (the model's None: automatic, the "
                "light's own Shadow setting)",
+    "uv_map": "empty means each mesh's active UV map (the model's None)",
+    "uv_projection": "NONE means meshes without a UV map are reported and skipped (the model's "
+                     "None)",
 }
 
 _INT32 = 2 ** 31 - 1
@@ -67,6 +70,8 @@ def field_prop(prop, cls, field, name, default=None, **extra):
         return FloatVectorProperty(subtype='COLOR', size=3, **kw)
     if spec.kind == "float":
         return FloatProperty(**kw)
+    if spec.kind == "str":
+        return StringProperty(**kw)
     raise TypeError(f"no Blender property for option kind {spec.kind!r} ({cls.__name__}.{field})")
 
 
@@ -76,7 +81,8 @@ def enum_prop(prop, cls, field, name, items, default=None, **extra):
     spec = cls.spec(field)
     MODEL_FIELDS[prop] = (cls, field)
     ids = {i[0].lower(): i[0] for i in items}
-    bad = [i for i in ids if i not in spec.choices and i != "uv"]
+    bad = [i for i in ids if i not in spec.choices and i != "uv"
+           and not (i == "none" and spec.default is None)]       # NONE: the model's None
     if bad:
         raise TypeError(f"{prop}: items {bad} are not choices of {cls.__name__}.{field}")
     d = default if default is not None else ids[spec.default]
@@ -94,6 +100,25 @@ SHADER_ITEMS = [
     ('specular', "Specular", "Ambient + diffuse + specular highlight"),
     ('silhouette', "Silhouette", "Darker toward the silhouette (view angle)"),
     ('distance', "Distance", "Darker with distance from the light"),
+]
+
+
+def _uv_map_search(self, context, edit_text):
+    """UV map names of the scene's mesh objects (selected ones first), for the UV Map field."""
+    objs = list(getattr(context, "selected_objects", None) or []) + list(context.scene.objects)
+    names = []
+    for o in objs:
+        if o.type == 'MESH':
+            names += [l.name for l in o.data.uv_layers if l.name not in names]
+    return [n for n in names if edit_text.lower() in n.lower()]
+
+
+UV_PROJECTION_ITEMS = [
+    ('NONE', "None", "Meshes without a UV map are reported and skipped"),
+    ('SMART', "Smart UV Project", "Blender's Smart UV Project on a temporary copy"),
+    ('CUBE', "Cube Projection", "Blender's Cube Projection on a temporary copy"),
+    ('SPHERE', "Sphere Projection", "Blender's Sphere Projection on a temporary copy"),
+    ('CYLINDER', "Cylinder Projection", "Blender's Cylinder Projection on a temporary copy"),
 ]
 
 
@@ -173,6 +198,13 @@ class TextArtSettings(bpy.types.PropertyGroup):
     shadows: field_prop("shadows", ShadowOptions, "enabled", "Cast Shadows", default=True)
     shadow_softness: field_prop("shadow_softness", ShadowOptions, "softness", "Shadow Softness",
                                 precision=3)
+
+    # --- meshes (UV islands)
+    uv_map: field_prop("uv_map", MeshOptions, "uv_map", "UV Map", default="", search=_uv_map_search,
+                       description="UV map drawn on, by name, on every mesh (empty: each mesh's "
+                                   "active UV map)")
+    uv_projection: enum_prop("uv_projection", MeshOptions, "uv_projection", "UV Projection",
+                             items=UV_PROJECTION_ITEMS, default='NONE')
 
     # --- visibility
     visibility: enum_prop("visibility", PageOptions, "visibility", "Visibility", default='CYCLES',
@@ -264,6 +296,14 @@ def render_options(settings):
         opt.update(direction='uv' if settings.cross_hatch else settings.hatch_direction.lower(),
                    max_width=settings.max_width)
     return style.make_options(**opt)
+
+
+def mesh_options(settings):
+    """:class:`~textart_addon.core.options.MeshOptions` of the panel's UV map and projection
+    (validated by the model)."""
+    proj = str(getattr(settings, "uv_projection", "NONE")).lower()
+    return MeshOptions.from_kwargs(uv_map=str(getattr(settings, "uv_map", "")).strip() or None,
+                                   uv_projection=None if proj == "none" else proj)
 
 
 classes = (TextArtSettings,)
