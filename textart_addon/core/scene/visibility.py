@@ -178,25 +178,33 @@ class DepthMap:
         fx = np.clip(c - j0, 0.0, 1.0)
         fy = np.clip(r - i0, 0.0, 1.0)
         f = i0 * (W + 1) + j0
-        flat = zo.reshape(-1, 2)
+        flat = zo.reshape(-1, 2).view(np.complex128).reshape(-1)   # a (depth, covered) pair per item
         gx, gy = 1 - fx, 1 - fy
         num = np.zeros(len(c))
         den = np.zeros(len(c))
         for off, wgt in ((0, gx * gy), (1, fx * gy), (W + 1, gx * fy), (W + 2, fx * fy)):
-            g = flat[f + off]
-            num += g[:, 0] * wgt
-            den += g[:, 1] * wgt
+            g = flat.take(f + off)                      # one 16-byte gather per corner
+            num += g.real * wgt
+            den += g.imag * wgt
         res = np.where(den >= 0.5 - 1e-12, num / np.maximum(den, 1e-300), np.inf)
         if inside.all():
             return res
         out[inside] = res
         return out
 
-    def visible_depth(self, points, push=None):
+    def visible_depth(self, points, push=None, chunk=1 << 15):
         """:meth:`visible` of ``points (N, 3)`` (``push (N,)`` or the default offset) and what it
         looked at: ``(vis (N,), z (N,), view_dirs (N, 3))`` with ``z`` the map's depth at the
-        pushed points' page positions (``inf`` background, ``nan`` outside the page)."""
+        pushed points' page positions (``inf`` background, ``nan`` outside the page).  In
+        chunks of ``chunk`` points (row by row the same arithmetic; the temporaries stay in
+        cache)."""
         p = np.asarray(points, dtype=float).reshape(-1, 3)
+        if push is not None:
+            push = np.broadcast_to(np.asarray(push, dtype=float).reshape(-1), (p.shape[0],))
+        if p.shape[0] > chunk:
+            parts = [self.visible_depth(p[a:a + chunk], None if push is None else push[a:a + chunk],
+                                        chunk) for a in range(0, p.shape[0], chunk)]
+            return tuple(np.concatenate(x) for x in zip(*parts))
         vd = self.camera.view_dirs(p)
         if push is None:
             pp = p + (self.offset * self.scale) * vd

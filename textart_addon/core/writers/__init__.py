@@ -43,7 +43,22 @@ _DIG4 = (48 + (_I4[:, None] // np.array([1000, 100, 10, 1])) % 10).astype(np.uin
 _TZ4 = np.zeros(10000, np.int8)                      # trailing zeros of i (0 for i = 0)
 for _p in (10, 100, 1000):
     _TZ4[1:] += (_I4[1:] % _p == 0)
+# the same digits with the leading zeros as NUL bytes ("0" keeps its one digit): integer parts
+_DIG4Z = np.where(np.arange(4) >= (3 - (_I4 >= 10).astype(int) - (_I4 >= 100) - (_I4 >= 1000))[:, None],
+                  _DIG4, 0).astype(np.uint8)
 del _I4, _p
+_FRAC = {}
+
+
+def _frac_table(nd):
+    """``(10**nd, nd)`` uint8: the ``nd`` decimals of each fraction with the trailing zeros as
+    NUL bytes (all NUL for 0)."""
+    t = _FRAC.get(nd)
+    if t is None:
+        f = np.arange(10 ** nd)
+        nf = np.where(f == 0, 0, nd - _TZ4[f])
+        t = _FRAC[nd] = np.where(np.arange(nd) < nf[:, None], _DIG4[f][:, 4 - nd:], 0).astype(np.uint8)
+    return t
 
 
 def _byte_table(strings):
@@ -111,45 +126,41 @@ def _format_numbers(values, nd=4, pre=None, post=None, pre_table=("",), post_tab
         return b"".join(pieces), ends
     if n == 0:
         return b"", np.zeros(0, np.int64)
-    neg = (R < 0).astype(np.intp)
+    ptab, plen = _byte_table(pre_table)
+    qtab, qlen = _byte_table(post_table)
+    if any("\0" in x for x in list(pre_table) + list(post_table) if isinstance(x, str)):
+        raise ValueError("number separators must not contain NUL characters")
+    neg = R < 0
     ip, fp = np.divmod(np.abs(R), 10 ** nd)
     D = len(str(int(ip.max())))
     ndig = np.ones(n, np.intp)
     for k in range(1, D):
         ndig += ip >= 10 ** k
-    nf = np.where(fp == 0, 0, nd - _TZ4[fp]).astype(np.intp)
-    ptab, plen = _byte_table(pre_table)
-    qtab, qlen = _byte_table(post_table)
-    P, Q, np_, nq = ptab.shape[1], qtab.shape[1], len(plen), len(qlen)
-    cols = P + 1 + D + 1 + nd + Q
-    # keep-mask and length tables over every (pre, sign, ndig, nf, post) combination
-    g = np.meshgrid(np.arange(np_), np.arange(2), np.arange(D + 1), np.arange(nd + 1), np.arange(nq),
-                    indexing="ij")
-    gp, gs, gd, gf, gq = (x.reshape(-1) for x in g)
-    KT = np.concatenate([np.arange(P) < plen[gp][:, None], gs[:, None] == 1,
-                         np.arange(D) >= (D - gd)[:, None], gf[:, None] > 0,
-                         np.arange(nd) < gf[:, None], np.arange(Q) < qlen[gq][:, None]], axis=1)
-    LT = KT.sum(1)
-    key = (((pre * 2 + neg) * (D + 1) + ndig) * (nd + 1) + nf) * nq + post
-    M = np.empty((n, cols), np.uint8)
+    nf = np.where(fp == 0, 0, nd - _TZ4[fp])
+    P, Q = ptab.shape[1], qtab.shape[1]
+    # one row per number: [pre][-][integer digits, right-aligned][.][decimals][post], every byte
+    # that fmt() leaves out a NUL; the rows' bytes with the NULs deleted are the text
+    M = np.empty((n, P + 1 + D + 1 + nd + Q), np.uint8)
     M[:, :P] = ptab[pre]
-    M[:, P] = 45                                    # '-'
-    C = (D + 3) // 4
-    if C == 1:
-        M[:, P + 1:P + 1 + D] = _DIG4[ip][:, 4 - D:]
+    M[:, P] = 45 * neg                              # '-'
+    if D <= 4:
+        M[:, P + 1:P + 1 + D] = _DIG4Z[ip][:, 4 - D:]
     else:
+        C = (D + 3) // 4
         chunks, q = [], ip
         for c in range(C - 1):
             q, rch = np.divmod(q, 10000)
             chunks.append(_DIG4[rch])
         chunks.append(_DIG4[q])
-        M[:, P + 1:P + 1 + D] = np.concatenate(chunks[::-1], axis=1)[:, 4 * C - D:]
+        dig = np.concatenate(chunks[::-1], axis=1)[:, 4 * C - D:]
+        M[:, P + 1:P + 1 + D] = dig * (np.arange(D) >= (D - ndig)[:, None])
     o = P + 1 + D
-    M[:, o] = 46                                    # '.'
-    M[:, o + 1:o + 1 + nd] = _DIG4[fp][:, 4 - nd:]
+    M[:, o] = 46 * (fp != 0)                        # '.'
+    M[:, o + 1:o + 1 + nd] = _frac_table(nd)[fp]
     M[:, o + 1 + nd:] = qtab[post]
-    out = M[KT[key]].tobytes()
-    ends = np.cumsum(LT[key], dtype=np.int64)
+    out = M.tobytes().translate(None, b"\0")
+    lengths = plen[pre] + neg + ndig + (nf > 0) + nf + qlen[post]
+    ends = np.cumsum(lengths, dtype=np.int64)
     return out, ends
 
 
