@@ -138,6 +138,57 @@ def _format_numbers(values, nd=4, pre=None, post=None, pre_table=("",), post_tab
         ndig += ip >= 10 ** k
     nf = np.where(fp == 0, 0, nd - _TZ4[fp])
     P, Q = ptab.shape[1], qtab.shape[1]
+    if nd == 4 and D <= 4 and P <= 3 and Q <= 3:
+        out = _words4(ptab, qtab, pre, neg, ip, fp, post)
+    else:
+        out = _rows(ptab, qtab, pre, neg, ip, fp, post, nd, D, ndig)
+    lengths = plen[pre] + neg + ndig + (nf > 0) + nf + qlen[post]
+    ends = np.cumsum(lengths, dtype=np.int64)
+    return out, ends
+
+
+def _as_words(rows):
+    """``(k, 8)`` uint8 -> ``(k,)`` uint64 with those bytes in memory order."""
+    return np.ascontiguousarray(rows, dtype=np.uint8).view(np.uint64).reshape(-1)
+
+
+_W4 = {}
+
+
+def _word_tables():
+    """uint64 tables of the 4-decimal fast path: integer part ``i < 10000`` in bytes 4..7
+    (leading zeros NUL), ``'.'`` + the decimals of ``f < 10000`` in bytes 0..4 (trailing zeros
+    NUL, all NUL for 0), the minus sign in byte 3."""
+    if not _W4:
+        t = np.zeros((10000, 8), np.uint8)
+        t[:, 4:] = _DIG4Z
+        _W4["int"] = _as_words(t)
+        t = np.zeros((10000, 8), np.uint8)
+        t[1:, 0] = 46
+        t[:, 1:5] = _frac_table(4)
+        _W4["frac"] = _as_words(t)
+        _W4["minus"] = _as_words(np.array([[0, 0, 0, 45, 0, 0, 0, 0]]))[0]
+    return _W4
+
+
+def _words4(ptab, qtab, pre, neg, ip, fp, post):
+    """The text of numbers with 4 decimals, ``|x| < 10000`` and separators of at most 3 bytes:
+    two 8-byte words per number, ``[pre, -][integer]`` and ``[. decimals][post]``, gathered
+    whole from tables; the NULs deleted."""
+    w = _word_tables()
+    pt = np.zeros((len(ptab), 8), np.uint8)
+    pt[:, :ptab.shape[1]] = ptab
+    qt = np.zeros((len(qtab), 8), np.uint8)
+    qt[:, 5:5 + qtab.shape[1]] = qtab
+    rows = np.empty((len(ip), 2), np.uint64)
+    rows[:, 0] = _as_words(pt).take(pre) | w["int"].take(ip) | neg.astype(np.uint64) * w["minus"]
+    rows[:, 1] = w["frac"].take(fp) | _as_words(qt).take(post)
+    return rows.tobytes().translate(None, b"\0")
+
+
+def _rows(ptab, qtab, pre, neg, ip, fp, post, nd, D, ndig):
+    """The general layout: one row per number, every byte fmt() leaves out a NUL."""
+    n, P, Q = len(ip), ptab.shape[1], qtab.shape[1]
     # one row per number: [pre][-][integer digits, right-aligned][.][decimals][post], every byte
     # that fmt() leaves out a NUL; the rows' bytes with the NULs deleted are the text
     M = np.empty((n, P + 1 + D + 1 + nd + Q), np.uint8)
@@ -158,10 +209,7 @@ def _format_numbers(values, nd=4, pre=None, post=None, pre_table=("",), post_tab
     M[:, o] = 46 * (fp != 0)                        # '.'
     M[:, o + 1:o + 1 + nd] = _frac_table(nd)[fp]
     M[:, o + 1 + nd:] = qtab[post]
-    out = M.tobytes().translate(None, b"\0")
-    lengths = plen[pre] + neg + ndig + (nf > 0) + nf + qlen[post]
-    ends = np.cumsum(lengths, dtype=np.int64)
-    return out, ends
+    return M.tobytes().translate(None, b"\0")
 
 
 def fmt_many(values, nd=4):
