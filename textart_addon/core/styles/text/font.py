@@ -14,6 +14,8 @@ Outline arrays (:class:`GlyphOutline`):
 """
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 import warnings
 from dataclasses import dataclass, field
@@ -209,7 +211,9 @@ class Font:
         self._kern_pairs: dict[tuple[str, str], float] = {}
         self._gpos_subtables = []
         try:
-            if kind == "sfnt":
+            if kind == "sfnt" and self._init_frozen(path):
+                pass
+            elif kind == "sfnt":
                 self._init_sfnt(path)
             else:
                 self._init_type1(path)
@@ -268,6 +272,55 @@ class Font:
                         self._kern_pairs.setdefault(tuple(k), float(v))
         if "GPOS" in tt:
             self._gpos_subtables = self._collect_gpos_pairs(tt["GPOS"].table)
+
+    def _init_frozen(self, path):
+        """Read the font's tables from its frozen copy (``FONT.npz`` next to it, written by
+        :func:`freeze_font`; the bundled font has one) when it was made from these very bytes:
+        no fontTools import, no table parsing.  Returns False when there is none."""
+        frozen = os.path.splitext(path)[0] + ".npz"
+        if not os.path.isfile(frozen):
+            return False
+        with open(path, "rb") as fh:
+            digest = hashlib.sha256(fh.read()).hexdigest()
+        with np.load(frozen, allow_pickle=False) as z:
+            meta = json.loads(bytes(z["meta"]).decode("utf-8"))
+            if meta.get("sha256") != digest or meta.get("version") != _FROZEN_VERSION:
+                return False
+            arrays = {k: z[k] for k in z.files if k != "meta"}
+        names = meta["glyphs"]
+        self.format, self.format_detail = meta["format"], meta["format_detail"]
+        self.units_per_em = float(meta["units_per_em"])
+        self.ascender, self.descender = float(meta["ascender"]), float(meta["descender"])
+        self.name = meta["name"]
+        self._glyph_names = set(names)
+        self._cmap = dict(zip(arrays["cmap_code"].tolist(), [names[i] for i in arrays["cmap_glyph"].tolist()]))
+        self._hmtx = {n: (float(a),) for n, a in zip(names, arrays["advance"].tolist())}
+        self._kern_pairs = {(names[i], names[j]): v for i, j, v in zip(
+            arrays["kern_left"].tolist(), arrays["kern_right"].tolist(), arrays["kern_value"].tolist())}
+        self._frozen = (names, arrays)
+        return True
+
+    def __getattr__(self, attr):
+        """A font read from its frozen tables parses the file with fontTools only when code
+        asks for fontTools' own objects (``_tt``, ``_glyph_set``)."""
+        if attr in ("_tt", "_glyph_set") and self.__dict__.get("_frozen") is not None:
+            parsed = _parsed(self.path)
+            self._tt, self._glyph_set = parsed._tt, parsed._glyph_set
+            return self.__dict__[attr]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {attr!r}")
+
+    def _frozen_outline(self, name):
+        """The :class:`GlyphOutline` of ``name`` from the frozen tables (None: not frozen)."""
+        if self.__dict__.get("_frozen") is None:
+            return None
+        names, a = self._frozen
+        i = names.index(name)
+        s0, s1 = a["seg_start"][i], a["seg_start"][i + 1]
+        ctrl = a["ctrl"][s0:s1].astype(float)
+        deg, cont = a["degree"][s0:s1].astype(np.int64), a["contour"][s0:s1].astype(np.int64)
+        bbox = tuple(a["bbox"][i].tolist()) if s1 > s0 else None
+        ctrl.setflags(write=False)
+        return GlyphOutline(name, self.advance(name), ctrl, deg, cont, bbox)
 
     @staticmethod
     def _sfnt_name(tt):
@@ -462,6 +515,10 @@ class Font:
                              np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), None)
             self._outlines[name] = g
             return g
+        g = self._frozen_outline(name)
+        if g is not None:
+            self._outlines[name] = g
+            return g
         pen = _segment_pen(self._glyph_set)
         try:
             self._glyph_set[name].draw(pen)
@@ -502,6 +559,56 @@ class Font:
         return f"Font({self.name!r}, {self.format}, upm={self.units_per_em:g})"
 
 
+_FROZEN_VERSION = 1
+
+
+def freeze_font(path, out=None):
+    """Write the tables a text run reads from an sfnt font — names, metrics, cmap, advances,
+    every non-zero pair kerning (kern table and GPOS, as :meth:`Font.kerning` sums them) and
+    every glyph outline — to ``out`` (default ``FONT.npz`` next to it), with the SHA-256 of
+    the font's bytes; :class:`Font` then reads the font from there (see ``Font._init_frozen``).
+    Returns the path written."""
+    out = out or os.path.splitext(path)[0] + ".npz"
+    f = _parsed(path)
+    names = sorted(f._glyph_names)
+    idx = {n: i for i, n in enumerate(names)}
+    codes = sorted(c for c, n in f._cmap.items() if n in idx)
+    kl, kr, kv = [], [], []
+    for a in names:
+        for b in names:
+            v = f.kerning(a, b)
+            if v != 0.0:
+                kl.append(idx[a]), kr.append(idx[b]), kv.append(v)
+    outl = [f.outline(n) for n in names]
+    start = np.cumsum([0] + [g.n_segments for g in outl])
+    with open(path, "rb") as fh:
+        digest = hashlib.sha256(fh.read()).hexdigest()
+    meta = {"version": _FROZEN_VERSION, "sha256": digest, "glyphs": names, "format": f.format,
+            "format_detail": f.format_detail, "units_per_em": f.units_per_em,
+            "ascender": f.ascender, "descender": f.descender, "name": f.name}
+    arrays = {
+        "meta": np.frombuffer(json.dumps(meta).encode("utf-8"), np.uint8),
+        "cmap_code": np.array(codes, np.int64), "cmap_glyph": np.array([idx[f._cmap[c]] for c in codes], np.int64),
+        "advance": np.array([f.advance(n) for n in names]),
+        "kern_left": np.array(kl, np.int64), "kern_right": np.array(kr, np.int64), "kern_value": np.array(kv),
+        "seg_start": start.astype(np.int64),
+        "ctrl": np.concatenate([g.ctrl for g in outl]).reshape(-1, 4, 2),
+        "degree": np.concatenate([g.degree for g in outl]).astype(np.int8),
+        "contour": np.concatenate([g.contour for g in outl]).astype(np.int32),
+        "bbox": np.array([g.bbox if g.bbox else (0.0, 0.0, 0.0, 0.0) for g in outl]),
+    }
+    np.savez_compressed(out, **arrays)
+    return out
+
+
+def _parsed(path) -> Font:
+    """A :class:`Font` read with fontTools, never from a frozen copy."""
+    f = Font.__new__(Font)
+    f._init_frozen = lambda p: False
+    Font.__init__(f, path)
+    return f
+
+
 @lru_cache(maxsize=16)
 def _load_cached(path: str, mtime: float) -> Font:
     return Font(path)
@@ -517,4 +624,4 @@ def load_font(path: str | os.PathLike | None = None) -> Font:
 
 
 __all__ = ["Font", "GlyphOutline", "load_font", "default_font_path", "default_text",
-           "DEFAULT_FONT"]
+           "DEFAULT_FONT", "freeze_font"]
