@@ -193,8 +193,9 @@ def _adjacent(arrays):
     return out if out.__array_interface__["data"][0] == ptr[0] else None
 
 
-def _ranges(starts, counts):
-    """Concatenated ``arange(starts[i], starts[i] + counts[i])``."""
+def index_ranges(starts, counts):
+    """Concatenated ``arange(starts[i], starts[i] + counts[i])`` (int64; the one copy, used by
+    the drawing model, the writers and the text style)."""
     starts = np.asarray(starts, np.int64)
     counts = np.asarray(counts, np.int64)
     tot = int(counts.sum())
@@ -202,6 +203,9 @@ def _ranges(starts, counts):
         return np.zeros(0, np.int64)
     off = np.cumsum(counts) - counts
     return np.arange(tot, dtype=np.int64) + np.repeat(starts - off, counts)
+
+
+_ranges = index_ranges
 
 
 _ATTRS = __import__("operator").attrgetter("page", "kind", "closed", "width", "widths", "color",

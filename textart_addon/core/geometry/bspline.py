@@ -124,8 +124,32 @@ def _ndu(knots, p, span, t, shape):
     return ndu
 
 
+_MEMO: dict = {}
+_MEMO_SIZE = 512          # entries; inputs of at most 4096 parameters are remembered
+
+
+def _memo(fn, knots, degree, span, t, *extra):
+    """``fn(knots, degree, span, t, *extra)``, remembered for small inputs: the same knot vector
+    and parameters recur across surfaces (the 32 teapot patches share them) and across the
+    scene / tessellation / camera stages.  Returns a fresh copy."""
+    k, s, x = np.asarray(knots, dtype=float), np.asarray(span), np.asarray(t, dtype=float)
+    if x.size > 4096 or s.size > 4096:
+        return fn(k, degree, s, x, *extra)
+    key = (fn, k.tobytes(), int(degree), s.dtype.str, s.shape, s.tobytes(), x.shape, x.tobytes(), extra)
+    r = _MEMO.get(key)
+    if r is None:
+        if len(_MEMO) >= _MEMO_SIZE:
+            _MEMO.clear()
+        r = _MEMO[key] = fn(k, degree, s, x, *extra)
+    return r.copy()
+
+
 def basis_funs(knots, degree, span, t):
     """Non-zero basis functions ``(..., p+1)`` at ``t`` in the given spans (NURBS Book A2.2, vectorised)."""
+    return _memo(_basis_funs, knots, degree, span, t)
+
+
+def _basis_funs(knots, degree, span, t):
     knots, t, span, shape = _broadcast_args(knots, t, span)
     return _ndu(knots, degree, span, t, shape)[..., :, degree].copy()
 
@@ -136,6 +160,10 @@ def basis_funs_derivs(knots, degree, span, t, nder):
     ``out[..., k, j]`` is the k-th derivative of ``N_{span-p+j, p}`` at ``t``; derivatives above
     the degree are zero.
     """
+    return _memo(_basis_funs_derivs, knots, degree, span, t, int(nder))
+
+
+def _basis_funs_derivs(knots, degree, span, t, nder):
     knots, t, span, shape = _broadcast_args(knots, t, span)
     p = degree
     ndu = _ndu(knots, p, span, t, shape)

@@ -400,18 +400,19 @@ def _raster_rows(s, eps=1e-7):
     nrow = np.maximum(y1 - y0 + 1, 0).astype(np.int64)
     tri = np.repeat(np.arange(nrow.size), nrow)
     fy = np.arange(tri.size) - np.repeat(np.cumsum(nrow) - nrow - y0, nrow)
-    lo = s["x0"][tri].astype(float)
-    hi = s["x1"][tri].astype(float)
+    lo = s["x0"].take(tri).astype(float)
+    hi = s["x1"].take(tri).astype(float)
+    pl, ql, ph, qh = (np.ascontiguousarray(x.T) for x in (pl, ql, ph, qh))   # (3, T): rows take
     for k in range(3):
-        lo = np.maximum(lo, pl[:, k][tri] + ql[:, k][tri] * fy)
-        hi = np.minimum(hi, ph[:, k][tri] + qh[:, k][tri] * fy)
+        lo = np.maximum(lo, pl[k].take(tri) + ql[k].take(tri) * fy)
+        hi = np.minimum(hi, ph[k].take(tri) + qh[k].take(tri) * fy)
     lo = np.ceil(lo - eps)
     count = np.floor(hi + eps) - lo + 1.0
     keep = np.flatnonzero(count > 0)
-    tri, fy = tri[keep], fy[keep]
-    return {"y": fy.astype(np.int64), "lo": lo[keep].astype(np.int64),
-            "count": count[keep].astype(np.int64),
-            "a": s["A"][tri], "by": s["B"][tri] * fy, "c": s["C"][tri]}
+    tri, fy = tri.take(keep), fy.take(keep)
+    return {"y": fy.astype(np.int64), "lo": lo.take(keep).astype(np.int64),
+            "count": count.take(keep).astype(np.int64),
+            "a": s["A"].take(tri), "by": s["B"].take(tri) * fy, "c": s["C"].take(tri)}
 
 
 def _chunks(count, chunk):
@@ -431,9 +432,9 @@ def _raster_fragments(rows, sl, W):
     y, lo, cnt = rows["y"][sl], rows["lo"][sl], rows["count"][sl]
     rid = np.repeat(np.arange(cnt.size), cnt)
     start = np.cumsum(cnt) - cnt
-    px = np.arange(rid.size) - (start - lo)[rid]
-    z = rows["a"][sl][rid] * px + rows["by"][sl][rid] + rows["c"][sl][rid]
-    return (y * W)[rid] + px, z
+    px = np.arange(rid.size) - (start - lo).take(rid)
+    z = rows["a"][sl].take(rid) * px + rows["by"][sl].take(rid) + rows["c"][sl].take(rid)
+    return (y * W).take(rid) + px, z
 
 
 def zbuffer(surfaces, camera, resolution=1000, offset=DEFAULT_OFFSET, tol_px=0.25, mesh=None,

@@ -14,6 +14,7 @@ import tempfile
 
 import numpy as np
 
+from ..drawing import index_ranges as _ranges
 from ..errors import OutputError
 from ..files import is_special  # noqa: F401  (re-exported)
 
@@ -420,11 +421,6 @@ def write_chunks_atomic(path, chunks):
             pass
         raise
     return p
-
-
-def _ranges(starts, counts):
-    from ..drawing import _ranges as r
-    return r(starts, counts)
 
 
 def outline_items(P, order_rank, var_idx, items, head_fill, tail_fill, head_ol, tail_ol, extra):

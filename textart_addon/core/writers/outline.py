@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..drawing import _ranges
+from ..drawing import index_ranges as _ranges
 from ..geometry.bezier import basis
 
 

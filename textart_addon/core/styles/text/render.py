@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...drawing import Drawing, _ranges
+from ...drawing import Drawing, index_ranges as _ranges
 from ...errors import InputError, LayoutError, RenderError
 from ...options import TextOptions
 from ...scene import shading as _sh
