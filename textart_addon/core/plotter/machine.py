@@ -1,6 +1,6 @@
 """vpype bridge: pen layers -> :class:`vpype.Document` (CSS px, y down, as vpype works), per-layer
-optimisation with vpype's own ``linemerge``, ``reloop`` and ``linesort`` (``--two-opt`` on layers
-of at most ``two_opt_max_lines``), travel / time figures, and the writers (SVG with vpype's
+optimisation (vpype's ``linemerge``, ``reloop`` and ``linesort --two-opt`` over blocks, with the
+tour improvements of :mod:`.tour`), travel / time figures, and the writers (SVG with vpype's
 layers, HPGL with vpype's devices, G-code with vpype-gcode's ``gwrite``)."""
 from __future__ import annotations
 
@@ -46,125 +46,51 @@ def to_document(layers, page_size, margin=0.0):
 
 
 def optimize(doc, options):
-    """Optimise every layer in place with vpype (linemerge, reloop, linesort; 2-opt where the
-    layer is small enough to pay).  ``reloop``'s random seams are seeded (deterministic)."""
+    """Optimise every layer (in place): vpype ``linemerge`` and ``reloop``, then per layer a
+    nearest-vertex greedy tour, vpype's 2-opt over blocks (runs between long jumps), exact
+    seams (dynamic programming) and rounds of neighbour-list 2-opt and seam-aware relocation
+    until a round gains less than 0.2 % or ``options.optimize_seconds`` pass (see :mod:`.tour`).
+    Pen-down paths are unchanged: lines are reordered, reversed or (closed ones) re-seamed.
+    ``reloop``'s random seams are seeded (deterministic)."""
+    import time
+    from . import tour
     _, vpc = vpype_modules()
-    tol = f"{options.merge_tolerance:g}mm"
-    small = [lid for lid, lc in doc.layers.items() if len(lc) <= options.two_opt_max_lines]
-    pipe = f"linemerge --tolerance {tol} reloop --tolerance {tol} linesort"
-    if small:
-        pipe += " linesort --two-opt --passes 50 --layer " + ",".join(map(str, sorted(small)))
+    t0 = time.perf_counter()
+    deadline = t0 + options.optimize_seconds
+    tol_mm = options.merge_tolerance
+    pipe = f"linemerge --tolerance {tol_mm:g}mm reloop --tolerance {tol_mm:g}mm"
     state = np.random.get_state()
     np.random.seed(0)
     try:
         out = vpc.execute(pipe, doc)
-        rounds = 0
-        for _ in range(options.seam_rounds):      # seams toward the pen, then sort again
-            moved = sum(seams_to_pen(lc, options.merge_tolerance * PX_PER_MM) for lc in out.layers.values())
-            if not moved:
-                break
-            out = vpc.execute("linesort", out)
-            rounds += 1
-        blocks, or_moves = {}, {}
-        for lid, lc in out.layers.items():
-            if len(lc) > options.two_opt_max_lines:
-                blocks[int(lid)] = two_opt_blocks(lc, options.block_gap * PX_PER_MM, options.two_opt_max_blocks)
-                seams_to_pen(lc, options.merge_tolerance * PX_PER_MM)
-        tol = options.merge_tolerance * PX_PER_MM
-        for lid, lc in out.layers.items():
-            for _ in range(2 if options.or_opt and len(lc) > 3 else 1):
-                if options.or_opt and len(lc) > 3:
-                    or_moves[int(lid)] = or_moves.get(int(lid), 0) + or_opt(lc)
-                for _ in range(3):
-                    if not seams_between(lc, tol):
-                        break
     finally:
         np.random.set_state(state)
-    return out, {"pipeline": pipe, "two_opt_layers": sorted(small), "seam_rounds": rounds,
-                 "two_opt_blocks": blocks, "or_opt_moves": or_moves}
-
-
-def seams_between(lc, tol):
-    """Start every closed line at the vertex that minimises the travel from the previous line's
-    end plus the travel to the next line's start (order unchanged).  Returns the seams moved."""
-    lines = lc.lines
-    n = len(lines)
-    moved = 0
-    for i in range(n):
-        L = lines[i]
-        if len(L) <= 3 or abs(L[0] - L[-1]) > tol:
+    tol = tol_mm * PX_PER_MM
+    info = {"pipeline": pipe + " + greedy, block 2-opt, seams, 2-opt, relocate", "layers": {}}
+    for lid, lc in out.layers.items():
+        lines = lc.lines
+        if len(lines) < 2:
             continue
-        ring = L[:-1]
-        a = lines[i - 1][-1] if i else 0j
-        b = lines[i + 1][0] if i + 1 < n else 0j
-        j = int(np.argmin(np.abs(ring - a) + np.abs(ring - b)))
-        if j:
-            lines[i] = np.concatenate([ring[j:], ring[:j], ring[j:j + 1]])
-            moved += 1
-    return moved
-
-
-def or_opt(lc, sweeps=3, neighbours=10):
-    """Or-opt on the order of ``lc``'s lines (in place): a line whose removal saves more travel
-    than inserting it between two lines near it costs moves there (either direction for open
-    lines).  Candidates come from a k-d tree of the line ends; the tour is a linked list, so
-    each move is O(1).  Returns the number of moves."""
-    from scipy.spatial import cKDTree
-    lines = lc.lines
-    n = len(lines)
-    s = np.array([L[0] for L in lines])
-    e = np.array([L[-1] for L in lines])
-    rev = np.zeros(n, bool)
-    S = lambda k: e[k] if rev[k] else s[k]
-    E = lambda k: s[k] if rev[k] else e[k]
-    nxt = np.append(np.arange(1, n), -1)
-    prv = np.arange(-1, n - 1)
-    tree = cKDTree(np.stack([e.real, e.imag], 1))
-    tree_s = cKDTree(np.stack([s.real, s.imag], 1))
-    moves = 0
-    for _ in range(sweeps):
-        jump = np.abs(s[1:] - e[:-1])
-        thr = 0.5 * float(np.median(jump)) if jump.size else 0.0
-        done = 0
-        for k in range(n):
-            p, q = prv[k], nxt[k]
-            if p < 0 or q < 0:
-                continue
-            g = abs(E(p) - S(k)) + abs(E(k) - S(q)) - abs(E(p) - S(q))
-            if g <= thr:
-                continue
-            c = np.array([S(k).real, S(k).imag])
-            cand = set(tree.query(c, neighbours)[1].tolist()) | set(tree_s.query(c, neighbours)[1].tolist())
-            best, bi, br = -1e-9, -1, False
-            for i in cand:
-                if i >= n or i == k or i == p:
-                    continue
-                j = nxt[i]
-                if j < 0:
-                    continue
-                base = abs(E(i) - S(j))
-                for r in ((False, True) if abs(s[k] - e[k]) > 1e-9 else (False,)):
-                    a, b = (E(k), S(k)) if r else (S(k), E(k))
-                    gain = g - (abs(E(i) - a) + abs(b - S(j)) - base)
-                    if gain > best:
-                        best, bi, br = gain, i, r
-            if bi < 0:
-                continue
-            nxt[p], prv[q] = q, p                       # unlink k
-            j = nxt[bi]
-            nxt[bi], prv[k], nxt[k], prv[j] = k, bi, j, k
-            if br:
-                rev[k] = not rev[k]
-            done += 1
-        moves += done
-        if not done:
-            break
-    order, k = [], int(np.flatnonzero(prv < 0)[0])
-    while k >= 0:
-        order.append(k)
-        k = nxt[k]
-    lc.lines[:] = [np.flip(lines[k]) if rev[k] else lines[k] for k in order]
-    return moves
+        li = {"lines": len(lines)}
+        lines[:] = tour.greedy(lines, tol)
+        li["greedy_mm"] = tour.dp_seams(lines, tol) / PX_PER_MM
+        li["blocks"] = two_opt_blocks(lc, options.block_gap * PX_PER_MM, options.two_opt_max_blocks)
+        cost = tour.dp_seams(lines, tol)
+        li["rounds"] = 0
+        while time.perf_counter() < deadline:
+            tour.two_opt_lines(lines, deadline=deadline)
+            tour.dp_seams(lines, tol)
+            tour.relocate(lines, tol, deadline=deadline)
+            new = tour.dp_seams(lines, tol)
+            li["rounds"] += 1
+            if new > cost * (1 - 0.002):
+                cost = min(cost, new)
+                break
+            cost = new
+        li["after_mm"] = tour.line_travel(lines) / PX_PER_MM
+        info["layers"][int(lid)] = li
+    info["seconds"] = time.perf_counter() - t0
+    return out, info
 
 
 def two_opt_blocks(lc, gap, max_blocks):
@@ -205,23 +131,6 @@ def two_opt_blocks(lc, gap, max_blocks):
         new += [np.flip(L) for L in reversed(blk)] if rev else list(blk)
     lc.lines[:] = new
     return len(a)
-
-
-def seams_to_pen(lc, tol):
-    """Start every closed line of ``lc`` (in its order) at its vertex nearest to where the pen
-    is (the end of the previous line); returns how many seams moved.  Pen-down paths unchanged."""
-    pos = 0j
-    moved = 0
-    lines = lc.lines
-    for i, L in enumerate(lines):
-        if len(L) > 3 and abs(L[0] - L[-1]) <= tol:
-            ring = L[:-1]
-            j = int(np.argmin(np.abs(ring - pos)))
-            if j:
-                lines[i] = np.concatenate([ring[j:], ring[:j], ring[j:j + 1]])
-                moved += 1
-        pos = lines[i][-1]
-    return moved
 
 
 def travel(doc, options):

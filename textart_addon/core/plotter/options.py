@@ -53,13 +53,12 @@ class PlotterOptions(Options):
     optimize: bool = opt(True, "optimise the travel with vpype (linemerge, reloop, linesort)",
                          flag="--no-optimize", cli={"action": "store_false"})
     merge_tolerance: float = opt(0.05, "vpype linemerge / reloop tolerance", unit="mm", lo=0.0, hi=10.0)
-    two_opt_max_lines: int = opt(3000, "vpype linesort --two-opt on layers of at most this many lines",
-                                 lo=0, hi=10**7)
-    two_opt_max_blocks: int = opt(6000, "bigger layers: 2-opt over blocks, at most this many", lo=0, hi=10**7)
-    block_gap: float = opt(1.0, "bigger layers: blocks end at pen-up jumps longer than this",
-                           unit="mm", lo=0.0, hi=1e4)
-    or_opt: bool = opt(True, "Or-opt moves of lines next to nearer ones")
-    seam_rounds: int = opt(3, "rounds of 'closed lines start nearest the pen, then linesort'", lo=0, hi=100)
+    optimize_seconds: float = opt(30.0, "time budget of the tour improvement rounds (2-opt, relocation) "
+                                  "per drawing; they also stop when a round gains < 0.2 %",
+                                  unit="s", lo=0.0, hi=1e5)
+    two_opt_max_blocks: int = opt(6000, "vpype 2-opt over blocks (runs between long jumps) on layers "
+                                  "of at most this many blocks", lo=0, hi=10**7)
+    block_gap: float = opt(1.0, "blocks end at pen-up jumps longer than this", unit="mm", lo=0.0, hi=1e4)
     speed_down: float = opt(0.25 * AXIDRAW_MAX_MM_S, "pen-down speed for the time estimate (AxiDraw)",
                             unit="mm/s", lo=1e-3, hi=1e5, flag="--speed-down")
     speed_up: float = opt(0.75 * AXIDRAW_MAX_MM_S, "pen-up speed for the time estimate (AxiDraw)",
