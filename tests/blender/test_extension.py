@@ -56,7 +56,8 @@ def built(tmp_path_factory):
 @pytest.mark.latest_only
 def test_zip_layout(built):
     zip_path, be = built
-    assert zip_path.name == f"textart-{be.manifest_version()}.zip"
+    # one zip per platform (build_extension builds this machine's here; the plotter's wheels)
+    assert zip_path.name == f"textart-{be.manifest_version()}-{be.current_platform().replace('-', '_')}.zip"
     names = zipfile.ZipFile(zip_path).namelist()
     assert "blender_manifest.toml" in names and "__init__.py" in names   # manifest beside __init__
     assert "core/geometry/surface.py" in names and "ui/convert.py" in names and "blender/convert.py" in names
