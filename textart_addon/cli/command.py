@@ -84,7 +84,8 @@ def _default_style():
 def _check_frame_paths(args, out, frames):
     """With several frames every output path needs '####' for the frame number."""
     if frames is not None and len(frames) > 1:
-        for flag, p in (("svg", out.svg), ("ps", out.ps), ("png", out.png)):
+        for flag, p in (("svg", out.svg), ("ps", out.ps), ("png", out.png),
+                        ("hpgl", getattr(args, "hpgl", None)), ("gcode", getattr(args, "gcode", None))):
             if p and "#" not in p:
                 ext = os.path.splitext(p)[1] or "." + flag
                 raise InputError(f"--frames {args.frames} renders {len(frames)} frames: put #### in the "
@@ -116,8 +117,6 @@ def run(args, in_blender=False):
     out = OutputOptions.from_kwargs(**flag_values(args, OutputOptions))
     from . import plotter as _plotter
     popts = _plotter.options(args)
-    if popts.enabled and blend_mode:
-        raise InputError("--plotter works with built-in models here; in Blender use 'Export for Plotter'.")
     if not (out.svg or out.ps or out.png or out.stats or popts.enabled or (blend_mode and args.save)):
         raise InputError("no output requested: give --svg, --ps, --png or --stats"
                          + (" or --save." if blend_mode else "."))
@@ -145,6 +144,9 @@ def run(args, in_blender=False):
     from ..farm.options import farm_requested, FarmOptions
     if farm_requested(args):
         FarmOptions.from_args(args)             # bounds first
+        if popts.enabled:
+            raise InputError("--plotter renders in this process: drop --workers / --scheduler / "
+                             "--resume / --retries (or render the frames first, then plot them).")
         if not (blend_mode and frames):
             raise InputError("--workers / --scheduler / --resume / --retries render animation "
                              "frames: give --frames RANGE with a Blender scene (--blend FILE).")
@@ -152,7 +154,8 @@ def run(args, in_blender=False):
         return run_frames(args, style.name, frames, t_start)
     if blend_mode:
         with quiet_stdout():               # Blender's C code logs to fd 1
-            return _run_blend(args, style.name, options, page, out, outline, frames, t_start)
+            return _run_blend(args, style.name, options, page, out, outline, frames, t_start,
+                              popts if popts.enabled else None)
     return _run_model(args, style.name, options, page, out, outline, shadow_opts, t_start,
                       popts if popts.enabled else None)
 
@@ -242,7 +245,7 @@ def _blend_session(path):
     return BlendSession(path)
 
 
-def _run_blend(args, style, options, page_opts, out, outline, frames, t_start):
+def _run_blend(args, style, options, page_opts, out, outline, frames, t_start, plotter=None):
     """The Blender-scene branch of :func:`run`: every visible SURFACE object, the scene camera
     (or ``--view``) and first light (or ``--light``), at each of ``frames`` (None: the current
     frame); outputs per frame (``####`` -> frame number), optional ``--save`` copy of the file.
@@ -312,8 +315,12 @@ def _run_blend(args, style, options, page_opts, out, outline, frames, t_start):
                        page_mm=list(drawing.page_size), outputs=[p for p in outs if p],
                        camera=scene.meta.get("camera_object"), light=scene.meta.get("light_object"))
             t = time.perf_counter()
-            write_temporaries(drawing, temps, svg=outs[0], ps=outs[1], png=outs[2], dpi=out.dpi)
-            fsecs["write"] = time.perf_counter() - t
+            if plotter is not None:            # pen paths of this frame (cli/plotter.py)
+                from . import plotter as _plotter
+                fsecs["plotter"] = _plotter.run(args, drawing, fst, plotter, out, temps, frame=fr)
+            else:
+                write_temporaries(drawing, temps, svg=outs[0], ps=outs[1], png=outs[2], dpi=out.dpi)
+                fsecs["write"] = time.perf_counter() - t
             if args.save:
                 t = time.perf_counter()
                 session.add_results(drawing, scene.camera, style, source_of, depth_map=dm,

@@ -22,16 +22,19 @@ def style_defaults(style, popts, options):
     return options
 
 
-def run(args, drawing, stats, popts, out, temps):
+def run(args, drawing, stats, popts, out, temps, frame=None):
     """Pen paths of ``drawing`` written to temporary files of the requested outputs (appended
-    to ``temps``, committed by the caller with the rest); stats['plotter'] filled.
+    to ``temps``, committed by the caller with the rest); stats['plotter'] filled.  ``frame``
+    (a ``--blend`` scene's frame number): '#' runs of the paths become it.
     Returns the seconds spent."""
     import time
     from ..core.plotter import plot, plot_temporaries
+    from ..core.pipeline import frame_path
     t = time.perf_counter()
     res = plot(drawing, popts)
-    written = plot_temporaries(res, temps, svg=out.svg, hpgl=popts.hpgl, gcode=popts.gcode,
-                               png=out.png, ps=out.ps, dpi=out.dpi)
+    fp = (lambda p: p) if frame is None else (lambda p: frame_path(p, frame))
+    written = plot_temporaries(res, temps, svg=fp(out.svg), hpgl=fp(popts.hpgl), gcode=fp(popts.gcode),
+                               png=fp(out.png), ps=fp(out.ps), dpi=out.dpi)
     st = dict(res.stats)
     st["outputs"] = written
     stats["plotter"] = st
