@@ -52,6 +52,9 @@ def test_panel_properties_match_their_option_fields(settings, bpy_mod):
         if isinstance(p, bpy_mod.types.BoolProperty):
             assert p.default == spec.default, prop
             continue
+        if isinstance(p, bpy_mod.types.StringProperty):      # plotter device / profile names
+            assert p.default == spec.default, prop
+            continue
         if p.is_array:
             assert all(_close(a, b) for a, b in zip(p.default_array, spec.default)), prop
         else:

@@ -156,5 +156,21 @@ class VIEW3D_PT_textart_output(_Base, bpy.types.Panel):
         row.prop(s, "outline_width")
 
 
+class VIEW3D_PT_textart_plotter(_Base, bpy.types.Panel):
+    """Pen-plotter export: the plotter settings (generated from PlotterOptions) and the export."""
+    bl_idname = "VIEW3D_PT_textart_plotter"
+    bl_parent_id = "VIEW3D_PT_textart"
+    bl_label = "Plotter"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        from .plotter import draw_plotter_settings
+        s = context.scene.textart
+        draw_plotter_settings(self.layout, s)
+        self.layout.prop(s, "plotter_format")
+        self.layout.operator("textart.export_plotter", icon='EXPORT')
+
+
 classes = (VIEW3D_PT_textart, VIEW3D_PT_textart_text, VIEW3D_PT_textart_hatch,
-           VIEW3D_PT_textart_shading, VIEW3D_PT_textart_visibility, VIEW3D_PT_textart_output)
+           VIEW3D_PT_textart_shading, VIEW3D_PT_textart_visibility, VIEW3D_PT_textart_output,
+           VIEW3D_PT_textart_plotter)

@@ -1,19 +1,41 @@
 """Operator ``textart.export_plotter``: "Export for plotter" — the TextArt drawing as pen paths
-(core/plotter, vpype): SVG with vpype / AxiDraw layers, HPGL or G-code by the file extension,
-with the options of the batch CLI's plotter mode (``--pen``/``--pens``, fill, margin, speeds,
-one file per pen)."""
+(core/plotter, vpype): SVG with vpype / AxiDraw layers, HPGL or G-code by the file extension.
+Its options are the scene's plotter settings (``scene.textart.plotter_*``, generated from
+:class:`~..core.plotter.options.PlotterOptions` like the batch CLI's ``--pen``/``--pens``,
+fill, margin, speeds, one file per pen): the panel's Plotter section and this dialog show them."""
 from __future__ import annotations
 
 import os
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, FloatProperty, StringProperty
+from bpy.props import StringProperty
 from bpy_extras.io_utils import ExportHelper
 
 from ..core.errors import TextArtError
-from ..core.plotter.options import PlotterOptions as _O
 
 _EXT = {".svg": "svg", ".hpgl": "hpgl", ".plt": "hpgl", ".gcode": "gcode", ".nc": "gcode"}
+_FORMAT_EXT = {'SVG': ".svg", 'HPGL': ".hpgl", 'GCODE': ".gcode"}
+#: the plotter settings in the panel / dialog, in order (None: a separator)
+PLOTTER_PROPS = ("plotter_pen", "plotter_pens", "plotter_fill", "plotter_hatch_angle", None,
+                 "plotter_margin", "plotter_tolerance", "plotter_optimize", "plotter_split", None,
+                 "plotter_speed_down", "plotter_speed_up", "plotter_lift_time", None,
+                 "plotter_hpgl_device", "plotter_hpgl_page", "plotter_gcode_profile")
+
+
+def draw_plotter_settings(layout, s):
+    """The plotter settings of ``s`` (scene.textart) into ``layout`` (panel and dialog)."""
+    layout.use_property_split = True
+    col = layout.column()
+    for prop in PLOTTER_PROPS:
+        if prop is None:
+            col = layout.column()
+            continue
+        row = col.row()
+        if prop == "plotter_pen":
+            row.active = not s.plotter_pens.strip()
+        elif prop == "plotter_hatch_angle":
+            row.active = s.plotter_fill == 'HATCH'
+        row.prop(s, prop)
 
 
 class TEXTART_OT_export_plotter(bpy.types.Operator, ExportHelper):
@@ -25,39 +47,20 @@ class TEXTART_OT_export_plotter(bpy.types.Operator, ExportHelper):
     filename_ext = ".svg"
     filter_glob: StringProperty(default="*.svg;*.hpgl;*.plt;*.gcode;*.nc", options={'HIDDEN'})
 
-    pens: StringProperty(name="Pens (mm)", default="0.3",
-                         description="Pen width in mm, or several comma-separated (tone bands, one layer each)")
-    fill: EnumProperty(name="Fill", default='CONCENTRIC', items=[
-        ('CONCENTRIC', "Concentric", "Filled shapes as concentric passes"),
-        ('HATCH', "Hatch", "Filled shapes as hatch lines at the pen pitch")])
-    margin: FloatProperty(name="Margin (mm)", default=_O.margin, min=0.0, max=1000.0,
-                          description="Nothing is drawn closer than this to the page edge")
-    tolerance: FloatProperty(name="Tolerance (mm)", default=_O.tolerance, min=1e-4, max=1.0,
-                             description="Flattening / offset tolerance")
-    speed_down: FloatProperty(name="Pen-down speed (mm/s)", default=_O.speed_down, min=0.001, max=1e5,
-                              description="For the time estimate (AxiDraw default)")
-    speed_up: FloatProperty(name="Pen-up speed (mm/s)", default=_O.speed_up, min=0.001, max=1e5,
-                            description="For the time estimate (AxiDraw default)")
-    lift_time: FloatProperty(name="Lift time (s)", default=_O.lift_time, min=0.0, max=60.0,
-                             description="Seconds per pen lift and per pen lower")
-    split: BoolProperty(name="One file per pen", default=False,
-                        description="Write NAME_pen1.ext, NAME_pen2.ext, ... (one layer each)")
-    optimize: BoolProperty(name="Optimise travel", default=True,
-                           description="vpype linemerge, reloop, linesort (2-opt where it pays)")
-    hpgl_device: StringProperty(name="HPGL device", default=_O.hpgl_device)
-    gcode_profile: StringProperty(name="G-code profile", default=_O.gcode_profile)
+    def invoke(self, context, event):
+        self.filename_ext = _FORMAT_EXT.get(context.scene.textart.plotter_format, ".svg")
+        return ExportHelper.invoke(self, context, event)
+
+    def check(self, context):
+        return False             # keep the extension the user typed (it picks the format)
+
+    def draw(self, context):
+        draw_plotter_settings(self.layout, context.scene.textart)
 
     @classmethod
     def poll(cls, context):
         from .operators import _poll_common
         return _poll_common(cls, context)
-
-    def plotter_options(self):
-        from ..core.plotter import parse_pens
-        return _O(pens=parse_pens(self.pens), fill=self.fill.lower(), margin=self.margin,
-                  tolerance=self.tolerance, speed_down=self.speed_down, speed_up=self.speed_up,
-                  lift_time=self.lift_time, split=self.split, optimize=self.optimize,
-                  hpgl_device=self.hpgl_device, gcode_profile=self.gcode_profile).validated()
 
     def execute(self, context):
         from ..blender import run
@@ -71,7 +74,8 @@ class TEXTART_OT_export_plotter(bpy.types.Operator, ExportHelper):
             self.report({'ERROR'}, "The file name must end in .svg, .hpgl/.plt or .gcode/.nc")
             return {'CANCELLED'}
         try:
-            opts = self.plotter_options()
+            from .properties import plotter_options
+            opts = plotter_options(context.scene.textart)
             drawing = run.drawing_for_export(context, context.scene.textart)
             res = plot(drawing, opts)
             files = write_plot(res, **{kind: path})

@@ -14,6 +14,7 @@ from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorPro
 
 from ..core.options import (HatchOptions, OutlineOptions, PageOptions, ShadingOptions, ShadowOptions,
                             TextOptions)
+from ..core.plotter.options import PlotterOptions
 from ..core.styles import STYLES
 
 #: panel property -> (options class, field name) of the engine option it sets
@@ -29,6 +30,8 @@ DIFFERS = {
     "visibility": "Blender scenes default to the Cycles depth pass (the model's None)",
     "shadows": "on: shadows wherever the light casts them (the model's None: automatic, the "
                "light's own Shadow setting)",
+    "plotter_pen": "0.3 mm, the model's None (one pen of 0.3 mm unless Pens is given)",
+    "plotter_pens": "empty means one pen (the model's None)",
 }
 
 _INT32 = 2 ** 31 - 1
@@ -67,6 +70,8 @@ def field_prop(prop, cls, field, name, default=None, **extra):
         return FloatVectorProperty(subtype='COLOR', size=3, **kw)
     if spec.kind == "float":
         return FloatProperty(**kw)
+    if spec.kind == "str":
+        return StringProperty(**{k: v for k, v in kw.items() if k in ("name", "description", "default")})
     raise TypeError(f"no Blender property for option kind {spec.kind!r} ({cls.__name__}.{field})")
 
 
@@ -105,7 +110,44 @@ def _text_poll(self, text):
     return True
 
 
-class TextArtSettings(bpy.types.PropertyGroup):
+class PlotterSettings:
+    """The plotter export's options (``PlotterOptions``, core/plotter), part of scene.textart:
+    the panel's Plotter section and the Export for Plotter dialog show them."""
+    plotter_pen: field_prop("plotter_pen", PlotterOptions, "pen", "Pen", default=0.3, precision=3)
+    plotter_pens: field_prop("plotter_pens", PlotterOptions, "pens", "Pens", default="")
+    plotter_fill: enum_prop("plotter_fill", PlotterOptions, "fill", "Fill", items=[
+        ('CONCENTRIC', "Concentric", "Filled shapes as concentric passes"),
+        ('HATCH', "Hatch", "Filled shapes as hatch lines at the pen pitch")])
+    plotter_hatch_angle: field_prop("plotter_hatch_angle", PlotterOptions, "hatch_angle", "Fill Angle")
+    plotter_margin: field_prop("plotter_margin", PlotterOptions, "margin", "Margin")
+    plotter_tolerance: field_prop("plotter_tolerance", PlotterOptions, "tolerance", "Tolerance", precision=3)
+    plotter_optimize: field_prop("plotter_optimize", PlotterOptions, "optimize", "Optimise Travel")
+    plotter_speed_down: field_prop("plotter_speed_down", PlotterOptions, "speed_down", "Pen-Down Speed")
+    plotter_speed_up: field_prop("plotter_speed_up", PlotterOptions, "speed_up", "Pen-Up Speed")
+    plotter_lift_time: field_prop("plotter_lift_time", PlotterOptions, "lift_time", "Lift Time")
+    plotter_split: field_prop("plotter_split", PlotterOptions, "split", "One File per Pen")
+    plotter_hpgl_device: field_prop("plotter_hpgl_device", PlotterOptions, "hpgl_device", "HPGL Device")
+    plotter_hpgl_page: field_prop("plotter_hpgl_page", PlotterOptions, "hpgl_page", "HPGL Paper")
+    plotter_gcode_profile: field_prop("plotter_gcode_profile", PlotterOptions, "gcode_profile", "G-code Profile")
+    plotter_format: EnumProperty(name="Format", default='SVG', items=[
+        ('SVG', "SVG", "SVG with vpype / AxiDraw layers (one per pen)"),
+        ('HPGL', "HPGL", "HPGL for vpype's devices (.hpgl)"),
+        ('GCODE', "G-code", "G-code by vpype-gcode (.gcode)"),
+    ], description="File format the Export for Plotter dialog starts with (the file's extension decides)")
+
+
+def plotter_options(settings):
+    """:class:`PlotterOptions` of the settings' ``plotter_*`` properties (validated: InputError)."""
+    kw = {field: _value(settings, prop) for prop, (cls, field) in MODEL_FIELDS.items()
+          if cls is PlotterOptions}
+    kw = {k: float(f"{v:.7g}") if isinstance(v, float) else v for k, v in kw.items()}  # 32-bit floats
+    kw["pens"] = kw["pens"].strip() or None
+    if kw["pens"] is not None:
+        kw["pen"] = None
+    return PlotterOptions.from_kwargs(**kw)
+
+
+class TextArtSettings(PlotterSettings, bpy.types.PropertyGroup):
     """All options of the TextArt generator (scene.textart)."""
     # --- what
     style: EnumProperty(name="Style", items=STYLE_ITEMS, default='TEXT',
@@ -243,6 +285,8 @@ def render_options(settings):
     specs = style.options.specs()
     opt = {}
     for prop, (cls, field) in MODEL_FIELDS.items():
+        if cls is PlotterOptions:                # the plotter export's (plotter_options)
+            continue
         if prop not in _BY_HAND and field in specs and specs[field] == cls.spec(field):
             opt[field] = _value(settings, prop)
     if settings.style == 'TEXT':
