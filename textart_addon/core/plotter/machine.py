@@ -79,7 +79,6 @@ def optimize(doc, options):
         li["rounds"] = 0
         while time.perf_counter() < deadline:
             tour.two_opt_lines(lines, deadline=deadline)
-            tour.dp_seams(lines, tol)
             tour.relocate(lines, tol, deadline=deadline)
             new = tour.dp_seams(lines, tol)
             li["rounds"] += 1
