@@ -102,6 +102,9 @@ def test_two_workers_byte_identical_to_serial_then_resume(blends, serial, tmp_pa
     pids = {p["pid"] for p in s["per_frame"]}
     assert 1 <= len(pids) <= 2
     assert all(p["seconds"]["task"] > 0 for p in s["per_frame"])
+    # while frame 1 fixed the layout, the other worker rendered frame 2's depth pass ahead
+    # (same file bytes as serial, checked above)
+    assert [p["frame"] for p in s["per_frame"] if p["depth_prefetched"]] == [2]
     # --resume: a deleted and a truncated frame are rendered again, the rest skipped
     (tmp_path / "d_0003.svg").unlink()
     p5 = tmp_path / "d_0005.svg"
@@ -117,6 +120,8 @@ def test_two_workers_byte_identical_to_serial_then_resume(blends, serial, tmp_pa
 
 
 def _workers_of(pid):
+    """The Dask worker processes of the CLI process ``pid``: forked (its own command line) or
+    spawned (``spawn_main``); not multiprocessing's resource tracker."""
     import psutil
     try:
         kids = psutil.Process(pid).children(recursive=True)
@@ -128,7 +133,7 @@ def _workers_of(pid):
             cmd = " ".join(k.cmdline())
         except psutil.Error:
             continue
-        if "spawn_main" in cmd and "resource_tracker" not in cmd:
+        if ("spawn_main" in cmd or SCRIPT in cmd) and "resource_tracker" not in cmd:
             out.append(k)
     return out
 
