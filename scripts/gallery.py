@@ -79,6 +79,7 @@ FIGURES = [
                         ("c", f"{T} --lines 50", "--no-shadows"), ("d", f"{T} --lines 50", "--shadows"))],
     # pen plotter (vpype): the optimised pen paths, the PNG rendered with the pen width
     ("extra_plotter_text", "a", "-", f"{T} --model teapot --plotter --pen 0.1"),
+    ("extra_plotter_text", "b", "-", f"{T} --model teapot --plotter"),           # the 0.3 mm default pen
     ("extra_plotter_hatch", "a", "-", f"{H} --model teapot --plotter --pen 0.3"),
 ]
 

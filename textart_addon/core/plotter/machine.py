@@ -77,15 +77,15 @@ def optimize(doc, options):
         li["blocks"] = two_opt_blocks(lc, options.block_gap * PX_PER_MM, options.two_opt_max_blocks)
         cost = tour.dp_seams(lines, tol)
         li["rounds"] = 0
-        while time.perf_counter() < deadline:
+        for _ in range(8):                   # the first round always runs (same result on a busy machine)
             tour.two_opt_lines(lines, deadline=deadline)
             tour.relocate(lines, tol, deadline=deadline)
             new = tour.dp_seams(lines, tol)
             li["rounds"] += 1
-            if new > cost * (1 - 0.002):
-                cost = min(cost, new)
+            gained = new < cost * (1 - 0.002)
+            cost = min(cost, new)
+            if not gained or time.perf_counter() > deadline:
                 break
-            cost = new
         li["after_mm"] = tour.line_travel(lines) / PX_PER_MM
         info["layers"][int(lid)] = li
     info["seconds"] = time.perf_counter() - t0
