@@ -370,10 +370,55 @@ def test_text_frames_keep_one_line_height(tmp_path):
     _save(bpy, tmp_path / "grow.blend")
     bpy.ops.wm.read_factory_settings(use_empty=True)
     r = _cli(["--blend", "grow.blend", "--style", "text", "--frames", "1-5", "--visibility", "zbuffer",
-              "--svg", "t_####.svg", "--stats", "t.json"], tmp_path)
+              "--frame-layout", "per-frame", "--svg", "t_####.svg", "--stats", "t.json"], tmp_path)
     assert r.returncode == 0, r.stderr
     st = json.loads((tmp_path / "t.json").read_text())
     lh = [f["line_height"] for f in st["per_frame"]]
     assert len(lh) == 5 and max(lh) - min(lh) < 1e-12, lh
     glyphs = [f["glyphs"] for f in st["per_frame"]]
     assert glyphs[-1] > glyphs[0]          # the bigger sphere holds more lines of the same height
+
+
+def test_text_frames_pin_the_first_frames_layout(tmp_path):
+    """Issue 11 (stable animation): a sphere that moves and stretches over frames 1-3 keeps the
+    first frame's glyphs -- same count, same (u, v) of every glyph (the layout digest) -- and
+    every frame's curves lie on that frame's evaluated sphere; ``--frame-layout per-frame`` lays
+    every frame out anew (the digest changes)."""
+    import bpy
+    sc = _base(bpy)
+    sph = bpy.data.objects["SurfSphere"]
+    sc.frame_start, sc.frame_end = 1, 3
+    sph.keyframe_insert("location", frame=1)
+    sph.keyframe_insert("scale", frame=1)
+    sph.location, sph.scale = (0.4, 0.0, 0.3), (1.3, 1.0, 0.8)
+    sph.keyframe_insert("location", frame=3)
+    sph.keyframe_insert("scale", frame=3)
+    sc.frame_set(1)
+    _save(bpy, tmp_path / "move.blend")
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    base = ["--blend", "move.blend", "--style", "text", "--frames", "1-3", "--visibility",
+            "zbuffer", "--lines", "14", "--svg", "t_####.svg"]
+    r = _cli(base + ["--stats", "t.json", "--save", "out.blend"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    per = json.loads((tmp_path / "t.json").read_text())["per_frame"]
+    assert [f["layout"] for f in per] == ["computed", "pinned", "pinned"]
+    assert len({f["layout_digest"] for f in per}) == 1
+    assert len({f["glyphs_laid_out"] for f in per}) == 1 and per[0]["glyphs_laid_out"] > 300
+    r = _cli(base[:-1] + ["p_####.svg", "--frame-layout", "per-frame", "--stats", "p.json"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    pf = json.loads((tmp_path / "p.json").read_text())["per_frame"]
+    assert [f["layout"] for f in pf] == ["computed"] * 3
+    assert pf[0]["layout_digest"] == per[0]["layout_digest"] != pf[2]["layout_digest"]
+    # every frame's sphere curves on that frame's sphere: |M_f^-1 p| = 1 at every node
+    bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "out.blend"))
+    objs = [o for o in bpy.data.collections["TextArt"].objects
+            if o["textart_source"] == "SurfSphere"]
+    assert sorted({o["textart_frame"] for o in objs}) == [1, 2, 3]
+    for f in (1, 2, 3):
+        bpy.context.scene.frame_set(f)
+        Minv = np.linalg.inv(np.array(bpy.data.objects["SurfSphere"].matrix_world))
+        P = np.concatenate([np.array([b.co[:] for b in s.bezier_points]) for o in objs
+                            if o["textart_frame"] == f for s in o.data.splines])
+        P = P @ Minv[:3, :3].T + Minv[:3, 3]
+        assert len(P) > 1000 and np.abs(np.linalg.norm(P, axis=1) - 1.0).max() < 1e-3, f
+    bpy.ops.wm.read_factory_settings(use_empty=True)

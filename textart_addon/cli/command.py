@@ -99,6 +99,9 @@ def style_options(args, style, page, text=None):
     if text is not None and "text" in cls.specs():
         kw["text"] = text
     kw.update(opt_values(args.opt, cls))
+    pinned = getattr(args, "pinned_layout", None)       # a farm's frame task: the first frame's
+    if pinned is not None and "pinned_layout" in cls.specs():
+        kw["pinned_layout"] = pinned                    # layout (PinnedLayout or its bytes)
     if page.resolution is not None and "zbuffer_resolution" in cls.specs():
         kw.setdefault("zbuffer_resolution", page.resolution)
     return cls.from_kwargs(**kw)
@@ -266,6 +269,9 @@ def _run_blend(args, style, options, page_opts, out, outline, frames, t_start):
     warned = []
     frame_stats = []
     temps = []
+    pin = None                  # the first frame's text layout
+    if args.save and "points3d" in options.specs() and not options.get("points3d"):
+        options = options.replace(points3d=True)    # saved curves: exact points on the surfaces
     try:
         for f in (frames or [None]):
             t = time.perf_counter()
@@ -293,9 +299,7 @@ def _run_blend(args, style, options, page_opts, out, outline, frames, t_start):
             fopts, caster = blend_options(args, session, scene, style, options)
             drawing, st = render(scene, style, fopts, depth_map=dm)
             fsecs["render"] = time.perf_counter() - t
-            if (style == "text" and multi and options.get("line_height") is None
-                    and st.get("line_height")):     # one line height for the whole frame range
-                options = options.replace(line_height=float(st["line_height"]))
+            options = _frame_layout(options, style, multi, st, drawing)
             if outline.enabled:
                 t = time.perf_counter()
                 st["outline"] = add_outline(drawing, scene, outline, depth_map=dm,
@@ -320,9 +324,7 @@ def _run_blend(args, style, options, page_opts, out, outline, frames, t_start):
                                     frame=fr if multi else None)
                 fsecs["objects"] = time.perf_counter() - t
             fst["seconds"] = fsecs
-            if multi and style == "text" and options.get("line_height") is None and st.get("line_height"):
-                # one layout for all frames: the first frame's line height (as the Dask farm)
-                options = options.replace(line_height=float(st["line_height"]))
+            pin = drawing.meta.get("text_layout") if pin is None else pin
             if per_frame_stats:
                 write_temporaries(None, temps, stats=frame_path(out.stats, fr), stats_data=fst)
             frame_stats.append(fst)
@@ -349,7 +351,24 @@ def _run_blend(args, style, options, page_opts, out, outline, frames, t_start):
         commit_temporaries(temps)
     finally:
         discard_temporaries(temps)       # no-op after a successful commit
+    if (getattr(args, "want_layout", False) and pin is not None
+            and options.get("frame_layout") == "first"):
+        stats["pinned_layout"] = pin.to_bytes()     # a farm's layout frame (never in a file)
     return stats
+
+
+def _frame_layout(options, style, multi, st, drawing):
+    """One layout for a frame range: after the first frame of several, the text's line height
+    (unless given) and, with ``frame_layout='first'``, its placement (the first frame's glyphs,
+    re-composed onto every later frame's surfaces) are fixed -- as the Dask farm does."""
+    if style != "text" or not multi:
+        return options
+    if options.get("line_height") is None and st.get("line_height"):
+        options = options.replace(line_height=float(st["line_height"]))
+    pin = drawing.meta.get("text_layout")
+    if options.get("frame_layout") == "first" and options.get("pinned_layout") is None and pin:
+        options = options.replace(pinned_layout=pin)
+    return options
 
 
 def in_blender():

@@ -176,6 +176,14 @@ class TextOptions(ShadingOptions):
                                 "this many model sizes from the centre, toward the light",
                                 lo=0.0, lo_open=True, hi=1e6)
     shading: object = opt(None, "a ShadingParams to start from (Python API)", kind="object")
+    frame_layout: str = opt("first", "animation frames: first = line height and text placement "
+                            "of the first frame for the whole range (text sticks to moving, "
+                            "deforming surfaces); per-frame = only the line height is kept",
+                            choices=("first", "per-frame"), flag="--frame-layout")
+    pinned_layout: object = opt(None, "a pinned text layout (core.styles.text.pinned."
+                                "PinnedLayout or its bytes): its glyphs are re-composed onto "
+                                "these surfaces instead of laying the text out anew",
+                                kind="object")
     two_sided: bool = opt(None, "light both sides of the surfaces (default: the shader's, true)",
                           kind="bool")
     ambient_color: tuple = opt(None, "colour mode: ambient material colour (RGB 0-1)", kind="rgb",

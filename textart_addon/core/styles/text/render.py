@@ -36,6 +36,7 @@ from ...geometry.compose import compose_curves, compose_to_cubics, grouped_posit
 from ...geometry.merge import merge_patches, merged_name
 from .font import load_font, default_text, Font
 from .layout import plan_layout, words_of
+from .pinned import PinnedLayout, as_pinned, layout_digest
 
 __all__ = ["text_style", "render_text", "compose_glyph_segments", "fig10_params", "zoomed_camera"]
 
@@ -296,8 +297,12 @@ def text_style(scene, options: TextOptions, *, depth_map=None, progress=None) ->
     ms = _merge_stage(scene, o)
     clock.tick("merge")
     clock.report(0.1, "layout")
-    lay = (_mesh_layout(ms.surfaces, fnt, text, camera, depth_map, o) if ms.meshes else
-           _layout_stage(ms.surfaces, fnt, text, camera, depth_map, o))
+    pinned = as_pinned(o.pinned_layout)
+    if pinned is not None:       # the glyphs of an earlier frame, on this frame's surfaces
+        lay = pinned.layout_for(ms.names, ms.surfaces)
+    else:
+        lay = (_mesh_layout(ms.surfaces, fnt, text, camera, depth_map, o) if ms.meshes else
+               _layout_stage(ms.surfaces, fnt, text, camera, depth_map, o))
     clock.tick("layout")
     clock.report(0.25, "visibility")
     cull = _cull_stage(lay, ms, fnt, camera, depth_map, o)
@@ -313,7 +318,11 @@ def text_style(scene, options: TextOptions, *, depth_map=None, progress=None) ->
     clock.tick("drawing")
     clock.report(1.0, "done")
     stats = _text_stats(lay, cull, ms, counts, tone, clock)
+    stats["layout"] = "pinned" if pinned is not None else "computed"
+    stats["layout_digest"] = layout_digest(lay, ms.names)
     drawing.meta["text_stats"] = stats
+    drawing.meta["text_layout"] = (pinned if pinned is not None else       # for later frames
+                                   PinnedLayout.of(lay, ms.names, ms.surfaces))
     # per drawn glyph: page position of its centre, requested ink amount (0..1), width, intensity
     keep = cull.keep
     drawing.meta["text_glyphs"] = {
