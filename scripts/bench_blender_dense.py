@@ -1,10 +1,12 @@
 """Dense Blender output: the teapot in text with ~13.9k glyphs, click to evaluated objects, per output type.
 
-``python scripts/bench.py blender-dense [--lines N] [--repeat N] [--types auto,hair,curves,grease_pencil]``
+``python scripts/bench.py blender-dense [--lines N] [--repeat N] [--types auto,hair,curves,grease_pencil,auto_pinned]``
 (needs bpy). Each run is ``bpy.ops.textart.generate()`` followed by Blender's own evaluation of
 the new objects (``view_layer.update()`` + ``evaluated_depsgraph_get()``), i.e. what a click
 costs until the viewport can draw. Reports medians of ``--repeat`` runs per output type and
 the stage times of the operator's last run; goal <= 3 s for the default type ('auto').
+Every click lays the text out anew (Layout: Per Frame); ``auto_pinned`` is the Automatic output
+with the text layout pinned by an earlier click (Layout: Pinned, a later frame of an animation).
 """
 import os
 import statistics
@@ -19,7 +21,7 @@ if HERE not in sys.path:            # make_teapot_blend lives next to this file
 def add_arguments(parser):
     parser.add_argument("--lines", type=int, default=52, help="text lines (52: ~13.9k glyphs)")
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--types", default="auto,hair,curves,grease_pencil")
+    parser.add_argument("--types", default="auto,hair,curves,grease_pencil,auto_pinned")
     parser.add_argument("--visibility", choices=["cycles", "bvh", "zbuffer"], default="cycles")
     parser.add_argument("--resolution", type=int, default=1000)
 
@@ -52,11 +54,19 @@ def run(args):
     s = bpy.context.scene.textart
     s.style, s.lines = 'TEXT', int(args.lines)
     s.visibility, s.resolution = args.visibility.upper(), int(args.resolution)
+    if hasattr(s, "frame_layout"):  # every click lays the text out (a pinned layout skips that:
+        s.frame_layout = 'PER-FRAME'                     # measured apart, as 'auto_pinned')
     res = {"scene": "teapot (32 NURBS surface objects), text", "lines": args.lines,
            "auto_hair_points": output.AUTO_HAIR_POINTS, "goal_seconds_default_type": 3.0,
            "bpy": ".".join(map(str, bpy.app.version)), "types": {}}
     for typ in [t.strip().upper() for t in args.types.split(",") if t.strip()]:
-        s.output = typ
+        pinned = typ == "AUTO_PINNED"
+        if pinned and not hasattr(s, "frame_layout"):
+            continue
+        if pinned:                  # Automatic output, the text layout pinned by a first click
+            s.frame_layout = 'FIRST'
+            bpy.ops.textart.generate()
+        s.output = "AUTO" if pinned else typ
         times, stages = [], None
         for _ in range(max(1, args.repeat)):
             bpy.ops.textart.clear() if bpy.ops.textart.clear.poll() else None
@@ -81,6 +91,8 @@ def run(args):
                 "points": _evaluated_points(bpy, coll),
                 "panel": stats_line,
             }
+        if hasattr(s, "frame_layout"):
+            s.frame_layout = 'PER-FRAME'
     from textart_addon.blender import run as tr
     _o, _d, stats, _job = tr.generate(bpy.context, s)
     res["glyphs"] = stats.get("glyphs")

@@ -202,8 +202,9 @@ def test_cycles_depth_pass_runs_on_every_version(addon):
 
 @pytest.mark.parametrize("view", [(0.8, -8, 1.0), (6, 3, -4), (-3, 5, 6)])
 def test_hatch_curve_vertices_lie_on_the_sphere(addon, view):
-    """Hatch strokes carry their exact surface points (no back-projection from depth): every
-    curve vertex of the unit sphere's hatching is on the sphere, from any side."""
+    """Hatch and outline strokes carry their exact surface points (no back-projection from
+    depth): every curve vertex of the unit sphere's hatching and of its outline (silhouette) is
+    on the sphere, from any side."""
     bpy = addon
     sc, sphere, torus = _scene(bpy)
     bpy.data.objects.remove(torus)
@@ -213,7 +214,12 @@ def test_hatch_curve_vertices_lie_on_the_sphere(addon, view):
     cam.rotation_euler = (np.arctan2(np.hypot(d[0], d[1]), -d[2]), 0.0, np.arctan2(d[1], d[0]) - np.pi / 2)
     s = sc.textart
     s.style, s.output, s.visibility = 'HATCH', 'CURVES', 'CYCLES'
+    s.outline = True
     assert bpy.ops.textart.generate() == {'FINISHED'}
+    from textart_addon.blender.run import last_drawing
+    outl = [st for st in last_drawing(bpy.context, s).strokes if st.style == "outline"]
+    assert outl and all(st.points3d is not None for st in outl)
+    assert len(bpy.data.collections["TextArt"].objects) == 1
     o = bpy.data.collections["TextArt"].objects[0]
     P = []
     for sp in o.data.splines:
@@ -254,3 +260,34 @@ def test_batched_polylines_equal_the_per_stroke_flattening(bpy_mod):
         assert sizes.tolist() == [len(p[1]) for p in ref]
         assert np.allclose(pos, np.concatenate([p[1] for p in ref]), atol=1e-9)
         assert np.allclose(hw, np.concatenate([p[2] for p in ref]), rtol=1e-9, atol=1e-12)
+
+
+def test_grease_pencil_polylines_batched_equal_the_per_stroke_path(bpy_mod):
+    """Grease Pencil strokes are flattened in one batch (:func:`output._gp_polylines`): the same
+    points, radii and strokes as flattening stroke by stroke and dropping every closed stroke's
+    doubled end point (text: closed glyph contours; hatch: open lines)."""
+    from textart_addon.blender import output
+    from textart_addon.core import models
+    from textart_addon.core.scene.camera import Camera
+    from textart_addon.core.scene.lights import Scene, Light
+    from textart_addon.core.styles.text.render import render_text
+    from textart_addon.core.styles.hatch.render import render_hatch
+    surfs = models.load("sphere")
+    cam = Camera.from_view(surfs, np.array([0.3, -1.0, 0.4]))
+    sc = Scene(surfs, cam, [Light(kind="directional", direction=np.array([0.2, -1.0, 0.6]))])
+    for fn in (render_text, render_hatch):
+        d, _st = fn(sc, points3d=True) if fn is render_text else fn(sc)
+        strokes, pos, hw, sizes = output._gp_polylines(d.strokes, cam, 0.05, True, 0.02)
+        ref = []
+        for st, nodes, w in output._polylines(d.strokes, cam, 0.05, True, 0.02):
+            if st.closed and len(nodes) > 2 and np.allclose(nodes[0], nodes[-1]):
+                nodes, w = nodes[:-1], w[:-1]
+            if len(nodes) >= 2:
+                ref.append((st, nodes, w))
+        assert len(ref) > 50 and [id(r[0]) for r in ref] == [id(s) for s in strokes]
+        assert sizes.tolist() == [len(r[1]) for r in ref]
+        assert np.allclose(pos, np.concatenate([r[1] for r in ref]), atol=1e-9)
+        assert np.allclose(hw, np.concatenate([r[2] for r in ref]), rtol=1e-9, atol=1e-12)
+        if fn is render_text:
+            assert sum(len(r[1]) for r in ref) < sum(len(p[1]) for p in output._polylines(
+                d.strokes, cam, 0.05, True, 0.02))              # the doubled ends were dropped

@@ -202,3 +202,49 @@ def test_rotated_sphere_primitive_is_drawn_as_blender_draws_it(addon):
         assert width == pytest.approx(box[2] - box[0], rel=0.05)     # the limb by a line or so
         ratio = height / width
         assert ratio == pytest.approx(0.55 if how == "operator" else 1.0, abs=0.05), (how, ratio)
+
+
+@pytest.mark.parametrize("deg", [30, 60, 89])
+def test_sphere_rotated_about_x_matches_a_hand_rotated_control_net(addon, deg):
+    """Issue 11 item 0 as TextArt's own test: the reporter's symptom (height ~ |cos θ|) would
+    come from TextArt applying the object transform wrongly or projecting rotated objects
+    wrongly. A unit sphere whose control net is rotated by hand (object transform identity) and
+    the same sphere rotated by its object transform give the same core surface (|p| = 1), and both
+    are drawn round (page height / width = 1 within 3 %) by a camera on -y."""
+    bpy = addon
+    from textart_addon.blender import convert, run
+    th = np.radians(deg)
+    R = np.array([[1, 0, 0], [0, np.cos(th), -np.sin(th)], [0, np.sin(th), np.cos(th)]])
+    boxes = {}
+    for how in ("net", "object"):
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        sc = bpy.context.scene
+        bpy.ops.surface.primitive_nurbs_surface_sphere_add(location=(0, 0, 0))
+        obj = bpy.context.active_object
+        pts = obj.data.splines[0].points
+        co = np.empty(len(pts) * 4, np.float32)
+        pts.foreach_get("co", co)
+        co = co.reshape(-1, 4).astype(float)
+        if how == "net":                                # rotate the control points by hand
+            co[:, :3] = co[:, :3] @ R.T
+            pts.foreach_set("co", co.astype(np.float32).ravel())
+            obj.data.update_tag()
+        else:
+            obj.rotation_euler = (th, 0.0, 0.0)
+        _camera(bpy, sc)
+        sc.textart.style, sc.textart.visibility = 'HATCH', 'ZBUFFER'
+        bpy.context.view_layer.update()
+        (surf,) = convert.surfaces_from_object(obj)
+        u = np.linspace(*surf.domain[0], 23)
+        v = np.linspace(*surf.domain[1], 17)
+        U, V = np.meshgrid(u, v)
+        X = surf.evaluate(U.ravel(), V.ravel())
+        assert np.abs(np.linalg.norm(X, axis=1) - 1.0).max() < 1e-5, how
+        boxes[how] = X
+        _o, d, _s, job = run.generate(bpy.context, sc.textart, write=False)
+        P = np.concatenate([np.asarray(st.page, float) for st in d.strokes])
+        ext = P.max(axis=0) - P.min(axis=0)
+        assert ext[1] / ext[0] == pytest.approx(1.0, abs=0.03), (how, ext)
+        assert ext[0] > 0.3 * min(job.scene.camera.page_size), ext    # ~119 of 297 mm
+    # the object transform gives the very surface the hand-rotated net describes
+    assert np.abs(boxes["net"] - boxes["object"]).max() < 1e-5

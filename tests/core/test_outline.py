@@ -157,3 +157,23 @@ def test_teapot_shared_patch_boundaries_are_drawn_once_and_smooth_seams_not_at_a
     assert st2["smooth_seams"] >= 30
     assert st2["boundaries"] == st["boundaries"] - st2["smooth_seams"]
     assert 0 < len(d2) < len(d)
+
+
+@pytest.mark.parametrize("view", [(0.3, -1.0, 0.4), (2.0, 1.0, -1.5), (-1.0, 2.0, 3.0)])
+def test_outline_and_boundary_strokes_carry_their_surface_points(view):
+    """Issue 11: outline (silhouette, boundary) and boundary-style strokes carry the exact surface
+    points of their curves, so Blender places them on the surface without back-projection from
+    depth: on the unit sphere | |p| - 1 | <= 1e-3 at every point, from several views; the
+    points project onto the stroke's page points."""
+    from textart_addon.core.styles.boundary import render_boundary
+    sc = pipeline.build_scene(model="sphere", view=view)
+    dm = zbuffer(sc.surfaces, sc.camera, 600)
+    d, st = outline_drawing(sc, dm)
+    b, _ = render_boundary(sc, depth_map=dm)
+    assert st["silhouettes"] >= 1 and len(d) >= 1 and len(b) >= 1
+    for drawing in (d, b):
+        for s in drawing.strokes:
+            assert s.points3d is not None and len(s.points3d) == len(s.page)
+            P = np.asarray(s.points3d)
+            assert np.abs(np.linalg.norm(P, axis=1) - 1.0).max() <= 1e-3
+            assert np.abs(sc.camera.project(P) - s.page).max() < 1e-9

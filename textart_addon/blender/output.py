@@ -365,44 +365,47 @@ def write_grease_pencil(strokes, camera, source, style, collection, frame=1, min
         raise OutputError("Grease Pencil output needs Blender 4.3 or newer; use Curves instead")
     tol = float(tolerance) if tolerance else style_tolerance(style)
     paper_key = _color_key(paper) if paper is not None else None
-    polys = []
-    for st, nodes, hw in _polylines(strokes, camera, min_width, on_surface, tol):
-        if st.closed and len(nodes) > 2 and np.allclose(nodes[0], nodes[-1]):
-            nodes, hw = nodes[:-1], hw[:-1]            # cyclic: no doubled end point
-        if len(nodes) < 2:
-            continue
-        skey = _color_key(st.color) if st.max_width > 0 else None
+    got = _gp_polylines(strokes, camera, min_width, on_surface, tol)
+    if got is None:
+        return None
+    strokes, pos, rad, sizes = got
+    rad = rad * width_scale
+    # one material per (stroke colour, fill colour, holdouts); keys per stroke, not per point
+    skeys = [_color_key(st.color) for st in strokes]
+    mkeys = []
+    for st, sk in zip(strokes, skeys):
+        skey = sk if st.max_width > 0 else None
         fkey = _color_key(st.fill) if st.fill is not None else None
         if skey is None and fkey is None:
-            skey = _color_key(st.color)
-        mkey = (skey, fkey, skey is not None and skey == paper_key, fkey is not None and fkey == paper_key)
-        polys.append((st, nodes, hw * width_scale, mkey))
-    if not polys:
-        return None
-    polys.sort(key=lambda p: bool(p[3][3]))           # stable: holes after what they cut
+            skey = sk
+        mkeys.append((skey, fkey, skey is not None and skey == paper_key,
+                      fkey is not None and fkey == paper_key))
+    hole = np.array([k[3] for k in mkeys], dtype=bool)
+    if hole.any() and not hole[np.argmax(hole):].all():     # holes after what they cut (stable)
+        order = np.argsort(hole, kind="stable")
+        starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        idx = _ranges(starts[order], sizes[order])
+        pos, rad, sizes = pos[idx], rad[idx], sizes[order]
+        ol = order.tolist()
+        strokes, skeys, mkeys = [strokes[i] for i in ol], [skeys[i] for i in ol], [mkeys[i] for i in ol]
+    mats = list(dict.fromkeys(mkeys))
+    mindex = {k: i for i, k in enumerate(mats)}
+    mat_idx = np.fromiter((mindex[k] for k in mkeys), np.int32, len(mkeys))
+    scol = np.array(skeys, dtype=np.float32).reshape(-1, 3)
+    vcol = np.repeat(np.column_stack([scol, np.ones(len(scol), np.float32)]), sizes, axis=0)
+    fcol = np.zeros((len(strokes), 4), dtype=np.float32)
+    has_fill = np.array([k[1] is not None for k in mkeys], dtype=bool)
+    if has_fill.any():
+        fcol[has_fill, :3] = [mkeys[i][1] for i in np.flatnonzero(has_fill).tolist()]
+        fcol[has_fill, 3] = 1.0
+    fopa = has_fill.astype(np.float32)
     name = _object_name(source, style)
     gp = gps.new(name)
     layer = gp.layers.new("Lines")
     drawing = layer.frames.new(int(frame)).drawing
-    sizes = [len(p[1]) for p in polys]
-    drawing.add_strokes(sizes)
-    pos = np.concatenate([p[1] for p in polys]).astype(np.float32)
-    rad = np.concatenate([p[2] for p in polys]).astype(np.float32)
-    mats = []
-    mat_idx = np.empty(len(polys), dtype=np.int32)
-    vcol = np.empty((len(pos), 4), dtype=np.float32)
-    fcol = np.zeros((len(polys), 4), dtype=np.float32)
-    fopa = np.zeros(len(polys), dtype=np.float32)
-    o = 0
-    for i, (st, nodes, hw, mkey) in enumerate(polys):
-        if mkey not in mats:
-            mats.append(mkey)
-        mat_idx[i] = mats.index(mkey)
-        vcol[o:o + len(nodes)] = (*_color_key(st.color), 1.0)
-        if mkey[1] is not None:
-            fcol[i] = (*mkey[1], 1.0)
-            fopa[i] = 1.0
-        o += len(nodes)
+    drawing.add_strokes([int(x) for x in sizes])
+    pos = pos.astype(np.float32)
+    rad = rad.astype(np.float32)
     attrs = drawing.attributes
 
     def attr(name_, type_, domain):
@@ -416,7 +419,7 @@ def write_grease_pencil(strokes, camera, source, style, collection, frame=1, min
     if fopa.any():
         attr("fill_color", 'FLOAT_COLOR', 'CURVE').data.foreach_set("color", fcol.ravel())
         attr("fill_opacity", 'FLOAT', 'CURVE').data.foreach_set("value", fopa)
-    cyc = np.array([bool(p[0].closed) for p in polys])
+    cyc = np.array([bool(st.closed) for st in strokes])
     if cyc.any():
         attr("cyclic", 'BOOLEAN', 'CURVE').data.foreach_set("value", cyc)
     drawing.tag_positions_changed()
@@ -426,6 +429,52 @@ def write_grease_pencil(strokes, camera, source, style, collection, frame=1, min
     _tag(obj, source, style)
     collection.objects.link(obj)
     return obj
+
+
+def _gp_polylines(strokes, camera, min_width, on_surface, tol):
+    """Grease Pencil strokes as polylines: ``(strokes, positions (N, 3), half_widths (N,),
+    sizes (S,))`` in world units, or None when nothing is left. Batched
+    (:func:`_batch_polylines`) when every stroke is on the surface, else per stroke; closed
+    strokes drop their doubled end point (GP draws them cyclic); strokes of < 2 points are
+    left out."""
+    strokes = [st for st in strokes if len(st.page) >= 2]
+    got = _batch_polylines(strokes, camera, min_width, tol) if on_surface else None
+    if got is None:
+        polys = _polylines(strokes, camera, min_width, on_surface, tol)
+        strokes = [p[0] for p in polys]
+        if not polys:
+            return None
+        got = (np.concatenate([p[1] for p in polys]), np.concatenate([p[2] for p in polys]),
+               np.array([len(p[1]) for p in polys], int))
+    pos, hw, sizes = got
+    if not len(sizes):
+        return None
+    sizes = np.asarray(sizes, dtype=np.int64)
+    ends = np.cumsum(sizes) - 1
+    first = ends - sizes + 1
+    closed = np.array([bool(st.closed) for st in strokes], dtype=bool)
+    dup = closed & (sizes > 2)
+    dup[dup] = np.all(np.isclose(pos[first[dup]], pos[ends[dup]], rtol=1e-5, atol=1e-8), axis=1)
+    keep = np.ones(len(pos), dtype=bool)
+    keep[ends[dup]] = False
+    sizes = sizes - dup
+    pos, hw = pos[keep], hw[keep]
+    ok = sizes >= 2
+    if not ok.all():
+        starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        idx = _ranges(starts[ok], sizes[ok])
+        pos, hw, sizes = pos[idx], hw[idx], sizes[ok]
+        strokes = [st for st, k in zip(strokes, ok.tolist()) if k]
+    if not len(sizes):
+        return None
+    return strokes, pos, hw, sizes
+
+
+def _ranges(starts, counts):
+    """Concatenated ``arange(s, s + c)`` for every (s, c): (sum(counts),)."""
+    counts = np.asarray(counts, dtype=np.int64)
+    off = np.repeat(np.asarray(starts, dtype=np.int64) - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts)
+    return np.arange(int(counts.sum()), dtype=np.int64) + off
 
 
 def _polylines(strokes, camera, min_width, on_surface, tol):

@@ -37,6 +37,8 @@ class Job:
     fingerprint: tuple = ()
     line_color: tuple = (0.0, 0.0, 0.0)
     outline: float = 0.0                # outline stroke width in mm; 0: no outlines
+    pin_key: str | None = None          # store the result's text layout under this key
+    pinned: bool = False                # the text layout was the pinned one
 
 
 def _recolour(drawing, color):
@@ -105,6 +107,7 @@ def prepare(context, settings, objects=None):
     caster = caster_for_settings(context, settings, scene)
     if caster is not None:
         options = options.replace(shadows=caster)
+    options, pin_key = _pinned_options(context.scene, settings, options, surf_objs)
     t2 = time.perf_counter()
     return Job(scene=scene, source_of=source_of, objects=[o.name for o in surf_objs], depth_map=dm,
                style=settings.style, options=options,
@@ -112,7 +115,62 @@ def prepare(context, settings, objects=None):
                seconds={"convert": t1 - t0, "depth": t2 - t1}, report=report,
                fingerprint=_settings_fingerprint(settings),
                line_color=tuple(settings.color),
-               outline=float(settings.outline_width) if settings.outline else 0.0)
+               outline=float(settings.outline_width) if settings.outline else 0.0,
+               pin_key=pin_key, pinned=pin_key is None and settings.style == 'TEXT'
+               and options.get("pinned_layout") is not None)
+
+
+# ----------------------------------------------------------------------------- pinned text layout
+PIN_KEY = "textart_pinned_layout"       # scene ID properties: the layout (bytes), its key, frame
+#: the text options the layout depends on (a change lays the text out anew)
+LAYOUT_FIELDS = ("text", "font", "lines", "line_height", "direction", "orient", "flip", "mirror",
+                 "margin", "letter_spacing", "word_spacing", "max_word_gap", "align", "repeat",
+                 "merge", "merge_tol", "max_glyphs")
+
+
+def _layout_key(options, objects):
+    """Hash of the layout's text options and of the set of source objects."""
+    import hashlib
+    vals = [repr(options.get(k)) for k in LAYOUT_FIELDS] + sorted(o.name for o in objects)
+    return hashlib.sha256("\0".join(vals).encode()).hexdigest()[:24]
+
+
+def _pinned_options(scene, settings, options, objects):
+    """``(options, pin_key)``: with the pinned layout (Layout: Pinned) and a stored layout of
+    the same key, the options re-use it (``pin_key`` None); otherwise ``pin_key`` is the key to
+    store this Generate's layout under."""
+    if settings.style != 'TEXT' or getattr(settings, "frame_layout", 'FIRST') != 'FIRST':
+        return options, None
+    key = _layout_key(options, objects)
+    data = scene.get(PIN_KEY)
+    if data is not None and scene.get(PIN_KEY + "_key") == key:
+        return options.replace(pinned_layout=bytes(data)), None
+    return options, key
+
+
+def _store_pin(scene, job, drawing):
+    pin = drawing.meta.get("text_layout")
+    if job.pin_key is None or pin is None:
+        return
+    scene[PIN_KEY] = pin.to_bytes()
+    scene[PIN_KEY + "_key"] = job.pin_key
+    scene[PIN_KEY + "_frame"] = int(scene.frame_current)
+    scene[PIN_KEY + "_glyphs"] = int(pin.n_glyphs)
+
+
+def unpin_layout(scene):
+    """Forget the pinned text layout of ``scene``."""
+    for k in ("", "_key", "_frame", "_glyphs"):
+        if PIN_KEY + k in scene.keys():
+            del scene[PIN_KEY + k]
+
+
+def pinned_info(scene):
+    """One line for the panel (``"Pinned at frame 1: 812 glyphs"``) or None."""
+    if PIN_KEY not in scene.keys():
+        return None
+    return (f"Pinned at frame {scene.get(PIN_KEY + '_frame', '?')}: "
+            f"{scene.get(PIN_KEY + '_glyphs', '?')} glyphs")
 
 
 def compute(job, progress=None):
@@ -245,6 +303,7 @@ def finish(context, job, drawing, settings):
                                 on_surface=settings.on_surface,
                                 tolerance=output.style_tolerance(job.style, job.options))
     _LAST[context.scene.name] = (job.fingerprint, drawing, job.scene.camera)
+    _store_pin(context.scene, job, drawing)
     t1 = time.perf_counter()
     job.seconds["output"] = t1 - t0
     context.view_layer.update()        # Blender evaluates the new objects (bevels, curves) now,

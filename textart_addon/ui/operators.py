@@ -73,6 +73,8 @@ def _stats_line(stats):
             parts.append(f"{stats[k]} {k}")
     if "total" in secs:
         parts.append(f"{secs['total']:.2f} s")
+    if stats.get("layout") == "pinned":
+        parts.append("pinned layout")
     return ", ".join(parts)
 
 
@@ -288,10 +290,32 @@ class TEXTART_OT_clear(bpy.types.Operator):
         return {'FINISHED'}
 
 
+class TEXTART_OT_relayout(bpy.types.Operator):
+    """Forget the pinned text layout: the next Generate lays the text out anew (and pins that)"""
+    bl_idname = "textart.relayout"
+    bl_label = "Re-layout Text"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    @classmethod
+    def poll(cls, context):
+        from ..blender.run import PIN_KEY
+        if PIN_KEY not in context.scene.keys():
+            cls.poll_message_set("No text layout is pinned")
+            return False
+        return True
+
+    def execute(self, context):
+        from ..blender.run import unpin_layout
+        unpin_layout(context.scene)
+        self.report({'INFO'}, "TextArt: the next Generate lays the text out anew")
+        return {'FINISHED'}
+
+
 def menu_export(self, context):
     """File > Export entries."""
     self.layout.operator(TEXTART_OT_export_svg.bl_idname, text="TextArt SVG (.svg)")
     self.layout.operator(TEXTART_OT_export_ps.bl_idname, text="TextArt PostScript (.ps/.eps)")
 
 
-classes = (TEXTART_OT_generate, TEXTART_OT_export_svg, TEXTART_OT_export_ps, TEXTART_OT_clear)
+classes = (TEXTART_OT_generate, TEXTART_OT_export_svg, TEXTART_OT_export_ps, TEXTART_OT_clear,
+           TEXTART_OT_relayout)

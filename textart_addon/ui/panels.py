@@ -67,6 +67,13 @@ class VIEW3D_PT_textart_text(_Base, bpy.types.Panel):
         layout.prop(s, "spacing")
         layout.prop(s, "text_direction")
         layout.prop(s, "text_fill")
+        row = layout.row(align=True)
+        row.prop(s, "frame_layout")
+        row.operator("textart.relayout", text="", icon='FILE_REFRESH')
+        from ..blender.run import pinned_info
+        info = pinned_info(context.scene) if s.frame_layout == 'FIRST' else None
+        if info:
+            layout.label(text=info, icon='PINNED')
 
 
 class VIEW3D_PT_textart_hatch(_Base, bpy.types.Panel):

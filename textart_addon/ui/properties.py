@@ -131,6 +131,13 @@ class TextArtSettings(bpy.types.PropertyGroup):
     line_height: field_prop("line_height", TextOptions, "line_height", "Line Height", default=0.0,
                             min=0.0, soft_max=0.5, precision=4,
                             description="World height of one line of text (used when Lines is 0)")
+    frame_layout: enum_prop("frame_layout", TextOptions, "frame_layout", "Layout", items=[
+        ('FIRST', "Pinned", "Keep the text placement of the Generate that pinned it (the first "
+                            "frame): the glyphs stick to the surfaces as they move and deform "
+                            "over the frames; it is laid out anew when the text options or the "
+                            "objects change, or with Re-layout"),
+        ('PER-FRAME', "Per Frame", "Lay the text out anew on every Generate"),
+    ])
     spacing: field_prop("spacing", TextOptions, "letter_spacing", "Letter Spacing")
     text_fill: field_prop("text_fill", TextOptions, "fill", "Filled Glyphs")
     text_direction: enum_prop("text_direction", TextOptions, "direction", "Direction", items=[

@@ -312,7 +312,9 @@ def _closed(surface, samples=17):
     return bool(cu), bool(cv)
 
 
-def _visible_runs(q, vis, min_run_mm):
+def _visible_runs(q, vis, min_run_mm, X=None):
+    """Visible runs of page points ``q (n, 2)`` at least ``min_run_mm`` long: a list of page
+    polylines, or with ``X (n, 3)`` (their surface points) a list of ``(page, X)`` pairs."""
     m = np.concatenate([[False], vis, [False]])
     e = np.flatnonzero(np.diff(m.astype(np.int8)))
     out = []
@@ -321,16 +323,18 @@ def _visible_runs(q, vis, min_run_mm):
             continue
         r = q[a:b]
         if np.linalg.norm(np.diff(r, axis=0), axis=1).sum() >= min_run_mm:
-            out.append(r)
+            out.append(r if X is None else (r, X[a:b]))
     return out
 
 
-def _join_runs(polys, srcs, tol):
+def _join_runs(polys, srcs, tol, p3=None):
     """Join polylines whose ends meet within ``tol`` page mm (a contour cut by a seam or patch
-    boundary becomes one stroke).  Greedy; keeps the source of the first piece."""
+    boundary becomes one stroke).  Greedy; keeps the source of the first piece.  ``p3``: the
+    surface points of every polyline, joined alike (then ``(polys, srcs, p3)`` is returned)."""
     polys = [p for p in polys]
+    P3 = None if p3 is None else [x for x in p3]
     if len(polys) < 2 or tol <= 0:
-        return polys, srcs
+        return (polys, srcs) if P3 is None else (polys, srcs, P3)
     srcs = list(srcs)
     alive = [True] * len(polys)
     changed = True
@@ -359,6 +363,10 @@ def _join_runs(polys, srcs, tol):
                         polys[i] = np.concatenate([polys[i], q[1:]])
                     else:
                         polys[i] = np.concatenate([q[::-1], polys[i][1:]])
+                    if P3 is not None:
+                        r = P3[j] if b2 % 2 == 0 else P3[j][::-1]
+                        P3[i] = (np.concatenate([P3[i], r[1:]]) if end == 1 else
+                                 np.concatenate([r[::-1], P3[i][1:]]))
                     alive[j] = False
                     changed = True
                     break
@@ -366,7 +374,8 @@ def _join_runs(polys, srcs, tol):
                     break
             if changed:
                 break
-    return [p for p, a in zip(polys, alive) if a], [s for s, a in zip(srcs, alive) if a]
+    out = [p for p, a in zip(polys, alive) if a], [s for s, a in zip(srcs, alive) if a]
+    return out if P3 is None else out + ([x for x, a in zip(P3, alive) if a],)
 
 
 # ---------------------------------------------------------------------------- entry point
@@ -399,7 +408,7 @@ def outline_style(scene, options: OutlineOptions, *, depth_map=None, progress=No
           "visible_samples": 0}
     scene_size = float(np.linalg.norm(np.ptp(scene.bbox(), axis=0)))
     t_sil = t_bnd = t_vis = 0.0
-    polys, srcs = [], []
+    polys, srcs, p3 = [], [], []
     n_s = len(scene.surfaces)
     # boundaries first, for every surface: an edge two surfaces share is drawn once, and only
     # where they meet at a crease (normals more than ``crease_deg`` apart somewhere along it);
@@ -461,17 +470,19 @@ def outline_style(scene, options: OutlineOptions, *, depth_map=None, progress=No
                 st["boundaries"] += 1
             st["samples"] += len(vis)
             st["visible_samples"] += int(vis.sum())
-            for r in _visible_runs(q, vis, o["min_run_mm"]):
+            for r, x in _visible_runs(q, vis, o["min_run_mm"], X):
                 polys.append(r)
+                p3.append(x)                    # the exact surface points of the run
                 srcs.append(name)
         t_vis += time.perf_counter() - t
         if progress is not None:
             progress((si + 1) / n_s, f"outline {name}")
     n_runs = len(polys)
-    polys, srcs = _join_runs(polys, srcs, o["join_mm"])
+    polys, srcs, p3 = _join_runs(polys, srcs, o["join_mm"], p3)
     st["joined"] = n_runs - len(polys)
     if polys:
-        d.add_many(polys, width=float(width), color=color, layer=layer, source=srcs, style="outline")
+        d.add_many(polys, width=float(width), color=color, layer=layer, source=srcs,
+                   style="outline", points3d=np.concatenate(p3))
     sec.update(silhouettes=t_sil, boundaries=t_bnd, visibility=t_vis)
     st["strokes"] = len(d)
     st["curves"] = st["silhouettes"] + st["boundaries"]
