@@ -111,8 +111,9 @@ class FrameJob:
         self._connect()
         self.seconds["cluster"] = time.perf_counter() - t
         self._t_submit = time.perf_counter()
-        needs_layout = (self.style == "text" and getattr(self.args, "line_height", None) is None
-                        and len(self.frames) > 1 and self._todo)
+        pin = getattr(self.args, "frame_layout", None) in (None, "first")   # placement too
+        needs_layout = (self.style == "text" and (pin or getattr(self.args, "line_height", None)
+                                                  is None) and len(self.frames) > 1 and self._todo)
         if needs_layout:
             self._warm_up()
             self._submit_layout(self.frames[0])
@@ -245,6 +246,9 @@ class FrameJob:
         lh = (rec.get("stats") or {}).get("line_height") if rec.get("ok") else None
         if lh is not None:
             self.layout = {"line_height": float(lh)}
+            pinned = rec["stats"].pop("pinned_layout", None)      # bytes (cli.command)
+            if pinned is not None:          # the first frame's glyphs for every other frame
+                self.layout["pinned_layout"] = pinned
             self.seconds["layout"] = time.perf_counter() - self._t_submit
             self._submit([f for f in self._todo if f != frame])
             return
@@ -314,7 +318,9 @@ class FrameJob:
         return {"frames": self.frames, "rendered": sorted(self.records),
                 "skipped": list(self.skipped), "failed": {str(k): v for k, v in sorted(self.failed.items())},
                 "retries": {str(k): v for k, v in sorted(self.retries.items())},
-                "layout": dict(self.layout or {}, frame=self.layout_frame) if self.layout else {},
+                "layout": dict({k: v for k, v in self.layout.items() if k != "pinned_layout"},
+                               frame=self.layout_frame, pinned="pinned_layout" in self.layout)
+                if self.layout else {},
                 "cluster": ({"scheduler": o.scheduler} if o.scheduler else
                             {"local_workers": int(o.workers or default_workers())}),
                 "cancelled": self.cancelled, "style": self.style, "blend": self.blend,

@@ -77,6 +77,7 @@ def frame_arguments(args, frame, layout=None, outputs=True):
         if hasattr(a, k):
             setattr(a, k, None)
     a.frames, a.blend, a.stats, a.save = str(int(frame)), None, None, None
+    a.want_layout = layout is None         # the layout frame returns its pinned text layout
     for k, v in (layout or {}).items():
         setattr(a, k, v)
     if not outputs:
