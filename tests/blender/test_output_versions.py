@@ -291,3 +291,23 @@ def test_grease_pencil_polylines_batched_equal_the_per_stroke_path(bpy_mod):
         if fn is render_text:
             assert sum(len(r[1]) for r in ref) < sum(len(p[1]) for p in output._polylines(
                 d.strokes, cam, 0.05, True, 0.02))              # the doubled ends were dropped
+
+
+def test_generate_timing_includes_blenders_evaluation(addon):
+    """Issue 11 item 6: the reported time is click to evaluated objects -- it includes the
+    writing of the objects and Blender's own evaluation of them (bevels), and the panel shows
+    that total."""
+    bpy = addon
+    from textart_addon.blender import run
+    sc, sphere, torus = _scene(bpy)
+    sc.textart.output = 'CURVES'
+    t0 = __import__("time").perf_counter()
+    _o, _d, stats, _job = run.generate(bpy.context, sc.textart)
+    wall = __import__("time").perf_counter() - t0
+    secs = stats["seconds"]
+    assert secs["evaluate"] > 0 and secs["output"] > 0
+    assert secs["total"] >= secs["evaluate"] + secs["output"] + secs["style"]
+    assert secs["total"] == pytest.approx(wall, rel=0.05, abs=0.02)
+    assert bpy.ops.textart.generate() == {'FINISHED'}
+    shown = float(sc.textart.last_stats.split(" s")[0].split(", ")[-1])
+    assert shown > 0
