@@ -244,8 +244,11 @@ def relocate(lines, tol, neighbours=12, sweeps=20, sub=24, deadline=None):
         kk = act[:, None]
         valid = (I >= 0) & (J >= 0) & (I != kk) & (J != kk)
         X, Y = E[np.maximum(I, 0)], S[np.maximum(J, 0)]
-        Ra = R[act]
-        cc = (np.abs(X[:, :, None] - Ra[:, None, :]) + np.abs(Ra[:, None, :] - Y[:, :, None])).min(2)
+        cc = np.empty(X.shape)
+        for c0 in range(0, len(act), 1024):                  # rows in chunks: bounded memory
+            c = slice(c0, c0 + 1024)
+            Ra = R[act[c]][:, None, :]
+            cc[c] = (np.abs(X[c, :, None] - Ra) + np.abs(Ra - Y[c, :, None])).min(2)
         sa, ea = s0[act, None], e0[act, None]
         co = np.minimum(np.abs(X - sa) + np.abs(ea - Y), np.abs(X - ea) + np.abs(sa - Y))
         gain = g[:, None] - (np.where(closed[act, None], cc, co) - np.abs(X - Y))
