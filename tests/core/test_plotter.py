@@ -73,6 +73,25 @@ def test_filled_glyph_is_even_odd_with_a_hole_and_concentric_passes():
     assert rh.min() > 2.0 + 0.1 and len(Lh) > 20
 
 
+def test_flatten_many_is_flatten_of_each():
+    """The batched flattening gives exactly the per-stroke polylines (cubic chains of several
+    segments, short chains, polylines), every chord within the tolerance of its cubic."""
+    rng = np.random.default_rng(5)
+    pages = [rng.normal(0, 20, (3 * k + 1, 2)) for k in (1, 2, 5, 9)] + [rng.normal(0, 5, (3, 2)),
+                                                                         rng.normal(0, 5, (7, 2))]
+    cubic = [True, True, True, True, True, False]
+    many = ps.flatten_many(pages, cubic, 0.01)
+    for P, c, M in zip(pages, cubic, many):
+        one = ps.flatten(P, c, 0.01)
+        assert M.shape == one.shape and np.array_equal(M, one)
+        assert np.array_equal(M[0], P[0]) and np.array_equal(M[-1], P[-1])
+    C = pages[0]                                       # one cubic: dense samples vs the chords
+    t = np.linspace(0, 1, 2001)[:, None]
+    B = (1 - t) ** 3 * C[0] + 3 * t * (1 - t) ** 2 * C[1] + 3 * t ** 2 * (1 - t) * C[2] + t ** 3 * C[3]
+    assert len(many[0]) > 10
+    assert float(np.max(shapely.distance(shapely.points(B), shapely.linestrings(many[0])))) <= 0.01 + 1e-9
+
+
 # ---------------------------------------------------------------------------- files
 @pytest.fixture(scope="module")
 def sphere_text():

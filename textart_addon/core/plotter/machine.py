@@ -30,14 +30,21 @@ def to_document(layers, page_size, margin=0.0):
     vp, _ = vpype_modules()
     w, h = page_size
     doc = vp.Document(page_size=(w * PX_PER_MM, h * PX_PER_MM))
+    m = margin * PX_PER_MM
+    x0, y0, x1, y1 = m, m, w * PX_PER_MM - m, h * PX_PER_MM - m
     for L in layers:
-        lc = vp.LineCollection()
+        lines = []                               # the drawing's order, crossing lines cropped in place
         for P in L.lines:
             if len(P) < 2:
                 P = np.vstack([P, P])
-            lc.append((P[:, 0] + 1j * (h - P[:, 1])) * PX_PER_MM)
-        m = margin * PX_PER_MM
-        lc.crop(m, m, w * PX_PER_MM - m, h * PX_PER_MM - m)
+            z = (P[:, 0] + 1j * (h - P[:, 1])) * PX_PER_MM
+            if z.real.min() >= x0 and z.real.max() <= x1 and z.imag.min() >= y0 and z.imag.max() <= y1:
+                lines.append(z)                  # nothing to crop
+            else:
+                part = vp.LineCollection([z])
+                part.crop(x0, y0, x1, y1)        # vpype's crop
+                lines.extend(part.lines)
+        lc = vp.LineCollection(lines)
         lc.set_property(vp.METADATA_FIELD_NAME, L.name)
         lc.set_property(vp.METADATA_FIELD_PEN_WIDTH, L.pen * PX_PER_MM)
         lc.set_property(vp.METADATA_FIELD_COLOR, vp.Color(*(int(round(255 * c)) for c in L.color)))

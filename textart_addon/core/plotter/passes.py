@@ -54,6 +54,31 @@ def flatten(page, cubic, tol, params=False):
     return (P, np.append(seg + t, len(C))) if params else P
 
 
+def flatten_many(pages, cubic, tol):
+    """:func:`flatten` of many strokes at once: ``pages`` list of ``(n_i, 2)``, ``cubic`` list of
+    bool -> list of ``(m_i, 2)`` polylines (one batched evaluation of all their cubics)."""
+    out = [np.asarray(P, dtype=float) for P in pages]
+    idx = [i for i, (P, c) in enumerate(zip(out, cubic)) if c and len(P) >= 4]
+    if not idx:
+        return out
+    Cs = [np.stack([out[i][0:-1:3], out[i][1::3], out[i][2::3], out[i][3::3]], 1) for i in idx]
+    k = np.array([len(C) for C in Cs])
+    C = np.concatenate(Cs)                                                     # (K, 4, 2)
+    d2 = np.maximum(np.linalg.norm(C[:, 0] - 2 * C[:, 1] + C[:, 2], axis=1),
+                    np.linalg.norm(C[:, 1] - 2 * C[:, 2] + C[:, 3], axis=1))
+    n = np.maximum(1, np.ceil(np.sqrt(0.75 * d2 / tol))).astype(np.int64)      # segments per cubic
+    seg = np.repeat(np.arange(len(C)), n)
+    t = (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(n, n)
+    b = np.stack([(1 - t) ** 3, 3 * t * (1 - t) ** 2, 3 * t ** 2 * (1 - t), t ** 3], 1)
+    P = np.einsum("sj,sjd->sd", b, C[seg])
+    per = np.add.reduceat(n, np.concatenate([[0], np.cumsum(k)[:-1]]))        # segments per stroke
+    ends = np.cumsum(per)
+    P = np.insert(P, ends, np.array([out[i][-1] for i in idx]), axis=0)       # each stroke's end
+    for i, part in zip(idx, np.split(P, ends + np.arange(1, len(ends) + 1))[:-1]):
+        out[i] = part
+    return out
+
+
 def quad_segs(radius, tol):
     """Segments per quarter circle so that a round join of ``radius`` is within ``tol``."""
     r = float(radius)
@@ -219,5 +244,5 @@ def fill_passes(regions, pen, tol, mode="concentric", angle=45.0):
     return out, np.asarray(own, np.int64)
 
 
-__all__ = ["flatten", "quad_segs", "offset_distances", "constant_passes", "swept_regions",
+__all__ = ["flatten", "flatten_many", "quad_segs", "offset_distances", "constant_passes", "swept_regions",
            "evenodd_region", "fill_passes", "boundaries"]

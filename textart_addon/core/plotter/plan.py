@@ -85,11 +85,12 @@ def plan(drawing, options):
             "fill_regions": 0, "offset_strokes": 0, "swept_strokes": 0}
     tf = [i for i, s in enumerate(strokes) if s.style == "text-fill" and s.fill is not None and s.closed]
     tfs = set(tf)
+    flat = ps.flatten_many([s.page for s in strokes], [s.kind == "cubic" for s in strokes], tol)
     # ---- filled glyphs: even-odd region, emboldened / eroded by their outline, then filled
     regions, rcol, rkey = [], [], []
     for g in _glyph_groups([strokes[i] for i in tf], paper):
         ss = [strokes[tf[j]] for j in g]
-        rings = [ps.flatten(s.page, s.kind == "cubic", tol) for s in ss]
+        rings = [flat[tf[j]] for j in g]
         reg = ps.evenodd_region(rings)
         w = ss[0].width
         if w > 0:
@@ -106,7 +107,7 @@ def plan(drawing, options):
     for i, s in enumerate(strokes):
         if i in tfs:
             continue
-        pts = ps.flatten(s.page, s.kind == "cubic", tol)
+        pts = flat[i]
         if s.fill is not None and not _same(s.fill, paper) and s.closed and len(pts) >= 3:
             regions.append(ps.evenodd_region([pts]))
             rcol.append(s.fill)

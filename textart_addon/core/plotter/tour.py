@@ -201,9 +201,9 @@ def _subsample(lines, closed, sub):
     """``(n, sub)`` complex: up to ``sub`` evenly spaced vertices of each closed line (repeats
     pad short ones); open lines get their start (unused)."""
     R = np.empty((len(lines), sub), complex)
+    step = np.arange(sub)
     for k, (L, c) in enumerate(zip(lines, closed)):
-        m = len(L) - 1 if c else 1
-        R[k] = L[np.linspace(0, m - 1, sub).astype(int)] if c else L[0]
+        R[k] = L[(step * (len(L) - 2)) // (sub - 1)] if c else L[0]
     return R
 
 
