@@ -138,10 +138,16 @@ def test_non_surface_objects_and_curve_splines(blank):
         convert.surfaces_from_object(cube)
     report = []
     surfs, names, sources = convert.surfaces_from_objects([cube, curve, sphere], report=report)
-    assert sources == [sphere.name] and len(surfs) == 1
-    why = dict(report)
-    assert "MESH" in why[cube.name]
+    # the cube is a MESH with a UV map: drawn on its UV islands beside the NURBS sphere
+    assert set(sources) == {cube.name, sphere.name} and sources.count(sphere.name) == 1
+    assert all(getattr(s, "kind", "") == "mesh" for s, o in zip(surfs, sources) if o == cube.name)
     assert "at least 2 points in v" in " ".join(r for n, r in report if n.startswith(curve.name))
+    cube.data.uv_layers.remove(cube.data.uv_layers[0])        # without a UV map: reported
+    cube.data.update()
+    report = []
+    surfs, names, sources = convert.surfaces_from_objects([cube, curve, sphere], report=report)
+    assert sources == [sphere.name] and len(surfs) == 1
+    assert "no UV map" in dict(report)[cube.name]
     # the sphere is an exact rational surface of radius 1 around its origin
     S = surfs[0]
     (u0, u1), (v0, v1) = S.domain

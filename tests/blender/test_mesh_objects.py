@@ -189,3 +189,27 @@ def test_panel_picks_the_uv_map_and_the_projection(addon):
     # the user's mesh has no UV map still; the temporary copy is gone
     assert len(ico_me.uv_layers) == 0
     assert (len(bpy.data.objects), len(bpy.data.meshes)) == (n_obj, n_me)
+
+
+def test_nurbs_surfaces_and_meshes_are_drawn_together(addon):
+    """A scene with a NURBS sphere and a UV-sphere mesh: both drawn by one Generate (one result
+    object each), the NURBS sphere through its exact surface, the mesh through its UV map."""
+    bpy = addon
+    from textart_addon.blender import convert
+    bpy.ops.surface.primitive_nurbs_surface_sphere_add(radius=1.0, location=(-1.2, 0, 0))
+    nurbs = bpy.context.active_object
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=1.0, location=(1.2, 0, 0))
+    mesh = bpy.context.active_object
+    _add_camera_light(bpy)
+    scene, sources = convert.scene_from_context(bpy.context)
+    kinds = {o: {getattr(s, "kind", "nurbs") for s, so in zip(scene.surfaces, sources) if so == o}
+             for o in set(sources)}
+    assert kinds == {nurbs.name: {"nurbs"}, mesh.name: {"mesh"}}
+    s = bpy.context.scene.textart
+    s.visibility, s.output = 'ZBUFFER', 'CURVES'
+    for style in ('TEXT', 'HATCH'):
+        s.style = style
+        assert bpy.ops.textart.generate() == {'FINISHED'}
+        coll = bpy.data.collections["TextArt"]
+        got = {o["textart_source"] for o in coll.objects if o.get("textart_style", style.lower()) == style.lower()}
+        assert {nurbs.name, mesh.name} <= got, (style, got)

@@ -22,6 +22,8 @@ def _scene(bpy, sun_rotation=(0.0, 0.0, 0.0)):
     torus = bpy.context.active_object
     bpy.ops.mesh.primitive_cube_add(location=(-3, 3, 0), size=0.5)
     cube = bpy.context.active_object
+    cube.data.uv_layers.remove(cube.data.uv_layers[0])   # a mesh without UVs: reported, kept
+    cube.data.update()
     bpy.ops.object.camera_add(location=(0.8, -8, 1.0), rotation=(np.radians(85), 0, np.radians(5)))
     sc.camera = bpy.context.active_object
     bpy.ops.object.light_add(type='SUN', rotation=sun_rotation)

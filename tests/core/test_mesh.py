@@ -365,3 +365,53 @@ def test_hatch_lines_stay_on_their_island_and_are_exact():
     assert not np.any((xy[:, 0] > 1 + 1e-6) & (xy[:, 1] > 1 + 1e-6))
     ext = np.array([np.ptp(s.page, axis=0) for s in d.strokes])
     assert (ext[:, 0] > 3 * ext[:, 1]).sum() > 10 and (ext[:, 1] > 3 * ext[:, 0]).sum() > 10
+
+
+def _mixed_scene(shift=1.2):
+    """The NURBS unit sphere and a UV-sphere mesh of radius 0.8 in front of its right half."""
+    M = np.eye(4)
+    M[:3, :3] *= 0.8
+    M[:3, 3] = (shift, -0.9, 0.0)
+    mesh = uv_sphere_mesh(64, 32, name="MeshBall").transformed(M).surfaces()
+    return list(models.load("sphere")), mesh
+
+
+def _by_kind(d, nurbs_names):
+    src = [s.source for s in d.strokes]
+    n = sum(1 for x in src if x in nurbs_names)
+    return n, len(src) - n
+
+
+def test_text_and_hatching_draw_nurbs_and_meshes_together():
+    """A scene mixing a NURBS surface and a mesh: both drawn in one drawing, one line height
+    (the tallest surface or island of either kind gets ``lines`` lines), and each kind hides
+    the other (one depth map of both)."""
+    from textart_addon.core.styles.hatch.render import render_hatch
+    from textart_addon.core.styles.text import render as R
+    from textart_addon.core.styles.text.layout import _surface_heights
+    from textart_addon.core.styles.text.mesh_layout import island_heights
+    nurbs, mesh = _mixed_scene()
+    names = {s.name for s in nurbs}
+    cam = Camera.from_view(nurbs + mesh, (0.0, -1.0, 0.2))
+    both, alone_n, alone_m = (_scene(S, camera=cam) for S in (nurbs + mesh, nurbs, mesh))
+    d, st = render_text(both, lines=24, direction="u", orient="none")
+    hn = _surface_heights(nurbs, ["u"], 16)[1].max()
+    hm = island_heights(mesh, ["u"])[0].max()
+    assert hn > hm
+    assert st["line_height"] == pytest.approx(hn / 24, rel=1e-12)
+    dm, sm = render_text(alone_m, lines=24, direction="u", orient="none", line_height=hn / 24)
+    dn, sn = render_text(alone_n, lines=24, direction="u", orient="none")
+    kn, km = _by_kind(d, names)
+    assert kn > 100 and km > 100
+    # the mesh ball in front hides part of the NURBS sphere; the mesh is not hidden by it
+    assert kn < 0.85 * len(dn.strokes)
+    assert abs(km - len(dm.strokes)) <= 0.03 * len(dm.strokes)   # (depth map samples differ)
+    # hatching: both kinds, the NURBS sphere partly hidden by the mesh
+    h, hs = render_hatch(both, density=0.004)
+    hn_, hm_ = _by_kind(h, names)
+    ha, _ = render_hatch(alone_n, density=0.004)
+    hb, _ = render_hatch(alone_m, density=0.004)
+    assert hs["surface_kind"] == "mixed" and hn_ > 50 and hm_ > 50
+    ink = lambda strokes: sum(float(np.linalg.norm(np.diff(st.page, axis=0), axis=1).sum()) for st in strokes)
+    assert ink([st for st in h.strokes if st.source not in names]) == pytest.approx(ink(hb.strokes), rel=0.05)
+    assert ink([st for st in h.strokes if st.source in names]) < 0.9 * ink(ha.strokes)

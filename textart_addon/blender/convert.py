@@ -284,16 +284,14 @@ def instance_surfaces(obj, depsgraph=None, report=None, _matrix_above=None, _dep
 
 def surfaces_from_objects(objects, depsgraph=None, report=None, mesh=None):
     """``(surfaces, names, sources)`` for every SURFACE object, collection instance (the source
-    of an instanced surface is the instancer) and, in a scene without plain NURBS surfaces,
-    MESH object in ``objects``; the others are reported, one line per kind. ``mesh``: a
+    of an instanced surface is the instancer) and MESH object in ``objects`` (NURBS surfaces
+    and mesh islands are drawn together); the others are reported, one line per kind. ``mesh``: a
     :class:`~textart_addon.core.options.MeshOptions` (UV map, projection; None: defaults)."""
     from .mesh import needs_mesh_path, surfaces_from_mesh_object    # issue 10: meshes (mesh.py)
     surfaces, names, sources = [], [], []
     others = {}
-    # the styles draw one surface kind per scene: with plain NURBS surfaces present, meshes are
-    # reported and skipped (and SURFACE objects keep the exact NURBS path), as before issue 10
-    plain = any(o.type == 'SURFACE' and not needs_mesh_path(o) for o in objects)
-    meshes_skipped = []
+    # SURFACE objects without modifiers keep the exact NURBS path; MESH objects and modified
+    # SURFACE objects go through their evaluated mesh; the styles draw both kinds in one drawing
     for obj in objects:
         if is_instancer(obj):
             got = instance_surfaces(obj, depsgraph, report)
@@ -304,10 +302,7 @@ def surfaces_from_objects(objects, depsgraph=None, report=None, mesh=None):
                 names.append(label)
                 sources.append(obj.name)
             continue
-        if plain and obj.type == 'MESH':
-            meshes_skipped.append(obj.name)
-            continue
-        if not plain and needs_mesh_path(obj):     # MESH objects, SURFACE objects with modifiers
+        if needs_mesh_path(obj):                   # MESH objects, SURFACE objects with modifiers
             try:
                 got = surfaces_from_mesh_object(obj, depsgraph, *_mesh_args(mesh))
             except (InputError, GeometryError) as err:
@@ -316,7 +311,6 @@ def surfaces_from_objects(objects, depsgraph=None, report=None, mesh=None):
             surfaces += got
             names += [s.name for s in got]
             sources += [obj.name] * len(got)
-            continue
             continue
         if obj.type != 'SURFACE':
             others.setdefault(obj.type, []).append(obj.name)
@@ -328,11 +322,6 @@ def surfaces_from_objects(objects, depsgraph=None, report=None, mesh=None):
             surfaces.append(s)
             names.append(s.name)
             sources.append(obj.name)
-    if meshes_skipped:                        # one line for all meshes, not one per mesh
-        _report(report, _names_shown(meshes_skipped),
-                ("skipped: a MESH object" if len(meshes_skipped) == 1 else
-                 f"skipped: {len(meshes_skipped)} MESH objects") + " in a scene with NURBS "
-                "surfaces (meshes and NURBS surfaces are not drawn together yet)")
     for typ, objs in others.items():          # one line per object type, not one per object
         if len(objs) == 1:
             _report(report, objs[0], f"skipped: a {typ} object, not a NURBS surface")

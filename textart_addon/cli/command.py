@@ -107,8 +107,8 @@ def style_options(args, style, page, text=None):
 def run(args, in_blender=False):
     """Execute parsed CLI args; returns the stats dict.  Raises TextArtError on bad input."""
     t_start = time.perf_counter()
-    if sum(bool(x) for x in (args.model, args.blend, getattr(args, "mesh", None))) > 1:
-        raise InputError("give only one of --model, --blend and --mesh.")
+    if args.blend and (args.model or getattr(args, "mesh", None)):
+        raise InputError("give --blend alone (not with --model or --mesh).")
     blend_mode = bool(args.blend) or (in_blender and not args.model)
     if (args.frames or args.save) and not blend_mode:
         flag = "--frames" if args.frames else "--save"
@@ -181,6 +181,9 @@ def _run_model(args, style, options, page, out, outline, shadow_opts, t_start, p
         with quiet_stdout():               # Blender's importers log to fd 1
             surfaces = load_mesh_file(args.mesh, projection=mo.uv_projection, uv_map=mo.uv_map,
                                       max_triangles=mo.max_triangles)
+        if args.model:                          # a built-in model and a mesh file: one drawing
+            from ..core import models
+            surfaces = list(models.load(args.model)) + list(surfaces)
     scene = build_scene(model=args.model, surfaces=surfaces, view=page.view, light=page.light,
                         ortho=page.ortho, page=page.page, width=page.width, height=page.height,
                         margin_mm=page.margin)
@@ -212,7 +215,7 @@ def _run_model(args, style, options, page, out, outline, shadow_opts, t_start, p
         stats["shadows"] = options["shadows"].stats()
         secs["render.shadow_maps"] = stats["shadows"]["seconds"]
     stats.setdefault("strokes", len(drawing))
-    stats.update(style=style, model=args.model or getattr(args, "mesh", None) or args.blend or "<blender scene>", visibility="zbuffer",
+    stats.update(style=style, model=" + ".join(x for x in (args.model, getattr(args, "mesh", None)) if x) or args.blend or "<blender scene>", visibility="zbuffer",
                  page_mm=list(drawing.page_size), outputs=[p for p in (out.svg, out.ps, out.png) if p])
     temps = []                  # every output, the stats included, committed all or none
     try:

@@ -255,3 +255,35 @@ def _visible_polylines(scene, strokes, cam, depth_map, o, tone_fn, xi, Lp, rng):
         noise = 1.0 + float(o.width_noise) * rng.uniform(-1, 1, len(strokes))
         widths = max_w * np.clip(tone, 0, 1) * np.repeat(noise[run_owner], counts)
     return q[keep], counts, widths, [names[src[k]] for k in run_owner.tolist()]
+
+
+def hatch_mixed(scene, options, nurbs_style, *, depth_map=None, progress=None):
+    """Hatch a scene mixing NURBS surfaces and mesh islands: one depth map of every surface
+    (each kind hides the other), the NURBS surfaces by ``nurbs_style`` (the NURBS path of
+    :func:`~.render.hatch_style`), the islands by :func:`render_mesh_hatch`, one drawing (NURBS
+    strokes first). ξ is a fraction of the page, so both kinds get the same density."""
+    import dataclasses
+    from .. import StyleResult
+    o = options
+    is_mesh = [getattr(s, "kind", "nurbs") == "mesh" for s in scene.surfaces]
+    if o.visibility and depth_map is None:
+        from ...scene.visibility import zbuffer
+        depth_map = zbuffer(scene.surfaces, scene.camera, resolution=int(o.zbuffer_resolution))
+
+    def part(want):
+        idx = [i for i, m in enumerate(is_mesh) if m == want]
+        return dataclasses.replace(scene, surfaces=[scene.surfaces[i] for i in idx],
+                                   names=[scene.names[i] for i in idx])
+    ra = nurbs_style(part(False), o, depth_map=depth_map, progress=progress)
+    rb = render_mesh_hatch(part(True), o, depth_map=depth_map, progress=progress)
+    d = ra.drawing
+    d.extend(rb.drawing.strokes)
+    sa, sb = ra.stats, rb.stats
+    stats = dict(sa)
+    for k in ("strokes", "curves", "pieces"):
+        stats[k] = int(sa.get(k, 0)) + int(sb.get(k, 0))
+    stats["drawn_curves"] = int(sa.get("drawn_curves", 0)) + int(sb.get("strokes", 0) > 0 and sb.get("curves", 0))
+    stats["surface_kind"] = "mixed"
+    stats["nurbs"], stats["mesh"] = sa, sb
+    d.meta["hatch"] = stats
+    return StyleResult(d, stats)

@@ -859,10 +859,9 @@ def hatch_style(scene, options: HatchOptions, *, depth_map=None, progress=None) 
     ``drawn_curves`` (distinct isocurves with at least one visible stroke), ``pieces`` (partial-curve pieces
     before visibility), ``levels``, ``pairs``, ``seconds`` per stage."""
     if any(getattr(s, "kind", "nurbs") == "mesh" for s in scene.surfaces):
-        from .mesh_hatch import render_mesh_hatch          # UV islands of triangle meshes
+        from .mesh_hatch import render_mesh_hatch, hatch_mixed   # UV islands of triangle meshes
         if not all(getattr(s, "kind", "nurbs") == "mesh" for s in scene.surfaces):
-            raise InputError("hatching a scene that mixes NURBS surfaces and meshes is not "
-                             "supported yet; draw them apart")
+            return hatch_mixed(scene, options, hatch_style, depth_map=depth_map, progress=progress)
         return render_mesh_hatch(scene, options, depth_map=depth_map, progress=progress)
     t_all = time.perf_counter()
     sec = {}

@@ -21,7 +21,7 @@ import numpy as np
 from ...errors import LayoutError, InputError
 from .layout import Layout, fill_lines, words_of
 
-__all__ = ["plan_mesh_layout", "island_heights", "island_runs"]
+__all__ = ["plan_mesh_layout", "island_heights", "island_runs", "concat_layouts"]
 
 
 # ----------------------------------------------------------------------------- across height
@@ -332,3 +332,45 @@ def plan_mesh_layout(surfaces, font, text, *, lines=None, line_height=None, dire
         line_length=usable, line_capacity=cap_font, line_text=line_text, line_scale=line_scale,
         line_height=line_height, font_scale=scale, strips=strips, word_lengths=word_len,
         line_flip=L_flip, line_mirror=L_mirror)
+
+
+def concat_layouts(parts, n_surfaces):
+    """One :class:`Layout` of several made on subsets of a scene's surfaces (a scene mixing
+    NURBS surfaces and mesh islands): ``parts`` is a list of ``(layout, index (n_i,))`` where
+    ``index`` maps the layout's surface numbers to the scene's. Glyph tables are united (by
+    glyph name), lines renumbered; every part must have the same line height."""
+    names = list(dict.fromkeys(n for lay, _ in parts for n in lay.glyph_names))
+    pos = {n: k for k, n in enumerate(names)}
+    lh = {round(lay.line_height, 12) for lay, _ in parts}
+    if len(lh) != 1:
+        raise LayoutError(f"layouts with different line heights cannot be joined: {sorted(lh)}")
+    cat = lambda xs: np.concatenate(xs) if xs else np.zeros(0)
+    G, L, strips = [], [], [None] * n_surfaces
+    off = 0
+    for lay, idx in parts:
+        idx = np.asarray(idx, dtype=np.int64)
+        remap = np.array([pos[n] for n in lay.glyph_names], dtype=np.int64)
+        G.append((idx[lay.surface], remap[lay.glyph], lay.line + off))
+        L.append(idx[lay.line_surface])
+        for k, st in enumerate(lay.strips):
+            strips[int(idx[k])] = st
+        off += lay.line_surface.size
+    lays = [lay for lay, _ in parts]
+    flags = lambda f: (None if any(getattr(l, f) is None for l in lays)
+                       else cat([np.asarray(getattr(l, f), bool) for l in lays]))
+    return Layout(
+        glyph_names=names, surface=cat([g[0] for g in G]).astype(np.int64),
+        glyph=cat([g[1] for g in G]).astype(np.int64), line=cat([g[2] for g in G]).astype(np.int64),
+        affine=cat([l.affine for l in lays]).reshape(-1, 2, 3),
+        center_uv=cat([l.center_uv for l in lays]).reshape(-1, 2),
+        chars=[c for l in lays for c in l.chars], line_surface=cat(L).astype(np.int64),
+        line_across=cat([np.asarray(l.line_across, float).reshape(-1, 2) for l in lays]).reshape(-1, 2),
+        line_mid=cat([np.asarray(l.line_mid, float) for l in lays]),
+        line_length=cat([np.asarray(l.line_length, float) for l in lays]),
+        line_capacity=cat([np.asarray(l.line_capacity, float) for l in lays]),
+        line_text=[t for l in lays for t in l.line_text],
+        line_scale=cat([np.asarray(l.line_scale, float) for l in lays]),
+        line_height=lays[0].line_height, font_scale=lays[0].font_scale,
+        strips=[st if st is not None else (0, np.zeros(0)) for st in strips],
+        word_lengths=[w for l in lays for w in l.word_lengths],
+        line_flip=flags("line_flip"), line_mirror=flags("line_mirror"))

@@ -296,8 +296,7 @@ def text_style(scene, options: TextOptions, *, depth_map=None, progress=None) ->
     ms = _merge_stage(scene, o)
     clock.tick("merge")
     clock.report(0.1, "layout")
-    lay = (_mesh_layout(ms.surfaces, fnt, text, camera, depth_map, o) if ms.meshes else
-           _layout_stage(ms.surfaces, fnt, text, camera, depth_map, o))
+    lay = _any_layout(ms.surfaces, fnt, text, camera, depth_map, o)
     clock.tick("layout")
     clock.report(0.25, "visibility")
     cull = _cull_stage(lay, ms, fnt, camera, depth_map, o)
@@ -374,22 +373,50 @@ def _merge_stage(scene, o):
     groups = [[i] for i in range(len(surfaces))]
     maps = None
     in_domains = [s.domain for s in surfaces]
-    meshes = any(getattr(s, "kind", "nurbs") == "mesh" for s in surfaces)
-    if meshes and not all(getattr(s, "kind", "nurbs") == "mesh" for s in surfaces):
-        raise InputError("text on a scene that mixes NURBS surfaces and meshes is not supported "
-                         "yet; draw them apart")
-    if o.merge and len(surfaces) > 1 and not meshes:
-        surfaces, groups, maps = merge_patches(surfaces, tol=float(o.merge_tol), names=in_names,
-                                               maps=True)
+    is_mesh = [getattr(s, "kind", "nurbs") == "mesh" for s in surfaces]
+    meshes = any(is_mesh)
+    nurbs = [i for i, m in enumerate(is_mesh) if not m]       # NURBS patches (merged together)
+    if o.merge and len(nurbs) > 1:
+        merged, g, mp = merge_patches([surfaces[i] for i in nurbs], tol=float(o.merge_tol),
+                                      names=[in_names[i] for i in nurbs], maps=True)
+        rest = [i for i, m in enumerate(is_mesh) if m]        # mesh islands: as they are
+        groups = [[nurbs[k] for k in gg] for gg in g] + [[i] for i in rest]
+        maps = ([[(nurbs[k], A, c) for k, A, c in m] for m in mp]
+                + [[(i, np.eye(2), np.zeros(2))] for i in rest])
+        surfaces = list(merged) + [surfaces[i] for i in rest]
     names = [merged_name([in_names[k] for k in sorted(g)]) or in_names[g[0]] for g in groups]
     sizes = np.array([max(in_sizes[k] for k in g) for g in groups], dtype=float)
     return _Merged(surfaces, groups, maps, in_names, in_domains, names, sizes, meshes)
 
 
-def _mesh_layout(surfaces, fnt, text, camera, depth_map, o):
-    """Layout on UV islands (:func:`.mesh_layout.plan_mesh_layout`) with the orientation
-    options of :func:`text_style`."""
-    from .mesh_layout import plan_mesh_layout, orient_islands
+def _any_layout(surfaces, fnt, text, camera, depth_map, o):
+    """The layout stage on NURBS surfaces (:func:`_layout_stage`), mesh UV islands
+    (:func:`_mesh_layout`) or both: a scene mixing the two kinds is laid out per kind with one
+    line height (the tallest surface or island of either kind gets ``lines`` lines) and the two
+    layouts are joined (:func:`.mesh_layout.concat_layouts`)."""
+    is_mesh = np.array([getattr(s, "kind", "nurbs") == "mesh" for s in surfaces], bool)
+    if is_mesh.all():
+        return _mesh_layout(surfaces, fnt, text, camera, depth_map, o)
+    if not is_mesh.any():
+        return _layout_stage(surfaces, fnt, text, camera, depth_map, o)
+    from .layout import _surface_heights
+    from .mesh_layout import concat_layouts, island_heights
+    ia, ib = np.flatnonzero(~is_mesh), np.flatnonzero(is_mesh)
+    SA, SB = [surfaces[i] for i in ia], [surfaces[i] for i in ib]
+    lh = o.line_height
+    if lh is None:
+        lines = 30 if o.lines is None else int(o.lines)
+        hA = _surface_heights(SA, _nurbs_orientation(SA, camera, depth_map, o)[0], 16)[1]
+        hB = island_heights(SB, _mesh_orientation(SB, camera, depth_map, o)[0])[0]
+        lh = max(float(hA.max()), float(hB.max())) / max(lines, 1)
+    la = _layout_stage(SA, fnt, text, camera, depth_map, o, line_height=lh)
+    lb = _mesh_layout(SB, fnt, text, camera, depth_map, o, line_height=lh)
+    return concat_layouts([(la, ia), (lb, ib)], len(surfaces))
+
+
+def _mesh_orientation(surfaces, camera, depth_map, o):
+    """Per island ``(dirs, flips, mirrors)`` from the orientation options."""
+    from .mesh_layout import orient_islands
     auto = o.orient == "auto"
     if auto or o.direction == "auto":
         ori = orient_islands(surfaces, camera, depth_map, o.direction)
@@ -401,7 +428,17 @@ def _mesh_layout(surfaces, fnt, text, camera, depth_map, o):
         flips, mirrors = [False] * len(surfaces), [False] * len(surfaces)
     flips = [f ^ bool(o.flip) for f in flips]
     mirrors = [m ^ bool(o.mirror) for m in mirrors]
-    return plan_mesh_layout(surfaces, fnt, text, lines=o.lines, line_height=o.line_height,
+    return dirs, flips, mirrors
+
+
+def _mesh_layout(surfaces, fnt, text, camera, depth_map, o, line_height=None):
+    """Layout on UV islands (:func:`.mesh_layout.plan_mesh_layout`) with the orientation
+    options of :func:`text_style` (``line_height``: overrides the options' lines)."""
+    from .mesh_layout import plan_mesh_layout
+    auto = o.orient == "auto"
+    dirs, flips, mirrors = _mesh_orientation(surfaces, camera, depth_map, o)
+    return plan_mesh_layout(surfaces, fnt, text, lines=o.lines,
+                            line_height=o.line_height if line_height is None else line_height,
                             direction=dirs, flip=flips, mirror=mirrors, margin=float(o.margin),
                             letter_spacing=float(o.letter_spacing),
                             word_spacing=float(o.word_spacing), repeat=bool(o.repeat),
@@ -410,8 +447,21 @@ def _mesh_layout(surfaces, fnt, text, camera, depth_map, o):
                             depth_map=depth_map, orient_runs=auto)
 
 
-def _layout_stage(surfaces, fnt, text, camera, depth_map, o):
-    """Orientation (per surface, then per line with ``orient='auto'``) and the layout."""
+def _layout_stage(surfaces, fnt, text, camera, depth_map, o, line_height=None):
+    """Orientation (per surface, then per line with ``orient='auto'``) and the layout
+    (``line_height``: overrides the options' lines)."""
+    dirs, flips, mirrors, orient_cb = _nurbs_orientation(surfaces, camera, depth_map, o)
+    return plan_layout(surfaces, fnt, text, orient_lines=orient_cb, lines=o.lines,
+                       line_height=o.line_height if line_height is None else line_height,
+                       direction=dirs, flip=flips, mirror=mirrors,
+                       margin=float(o.margin), letter_spacing=float(o.letter_spacing),
+                       word_spacing=float(o.word_spacing), repeat=bool(o.repeat),
+                       max_word_gap=float(o.max_word_gap), align=str(o.align),
+                       max_glyphs=int(o.max_glyphs))
+
+
+def _nurbs_orientation(surfaces, camera, depth_map, o):
+    """Per surface ``(dirs, flips, mirrors, orient_lines callback | None)``."""
     dirs, flips, mirrors = [], [], []
     if o.orient == "auto" or o.direction == "auto":
         for d, f, m, _ in _auto_orient(surfaces, camera, depth_map, o.direction):
@@ -429,12 +479,7 @@ def _layout_stage(surfaces, fnt, text, camera, depth_map, o):
         def orient_cb(i, along, mids, f0, m0):
             return _orient_lines(surfaces[i], along, mids, camera, depth_map, f0, m0,
                                  bool(o.flip), bool(o.mirror))
-    return plan_layout(surfaces, fnt, text, orient_lines=orient_cb, lines=o.lines,
-                       line_height=o.line_height, direction=dirs, flip=flips, mirror=mirrors,
-                       margin=float(o.margin), letter_spacing=float(o.letter_spacing),
-                       word_spacing=float(o.word_spacing), repeat=bool(o.repeat),
-                       max_word_gap=float(o.max_word_gap), align=str(o.align),
-                       max_glyphs=int(o.max_glyphs))
+    return dirs, flips, mirrors, orient_cb
 
 
 @dataclass
