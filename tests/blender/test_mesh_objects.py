@@ -122,6 +122,14 @@ def test_batch_cli_draws_a_mesh_scene_with_the_cycles_depth_pass(blank, bpy_mod,
     assert r.returncode == 0, r.stderr
     st = json.loads(stats.read_text())
     assert st["visibility"] == "cycles" and st["glyphs"] > 100
+    # --uv-map reaches the .blend's meshes: a missing map is one clear line, exit 2
+    r = subprocess.run([sys.executable, os.path.join(root, "scripts", "textart_batch.py"),
+                        "--blend", str(blend), "--uv-map", "Missing", "--visibility", "zbuffer",
+                        "--svg", str(tmp_path / "m.svg")],
+                       capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=root))
+    err = [l for l in r.stderr.splitlines() if l.startswith("textart: error:")]
+    assert r.returncode == 2 and len(err) == 1 and "no UV map named 'Missing'" in err[0], r.stderr
+    assert not (tmp_path / "m.svg").exists()
 
 
 @pytest.fixture
@@ -213,3 +221,44 @@ def test_nurbs_surfaces_and_meshes_are_drawn_together(addon):
         coll = bpy.data.collections["TextArt"]
         got = {o["textart_source"] for o in coll.objects if o.get("textart_style", style.lower()) == style.lower()}
         assert {nurbs.name, mesh.name} <= got, (style, got)
+
+
+@pytest.mark.parametrize("ext", [".fbx", ".usdc"])
+def test_fbx_and_usd_files_are_read_through_blenders_importers(blank, bpy_mod, tmp_path, ext):
+    """FBX and USD made with Blender's own exporters come back through ``--mesh`` with the
+    same triangles, UV islands and surface (Suzanne with a subdivision modifier applied)."""
+    import os
+    import subprocess
+    import sys
+    bpy = bpy_mod
+    from textart_addon.blender.mesh import load_mesh_file, trimesh_from_object
+    bpy.ops.mesh.primitive_monkey_add(size=2.0)
+    o = bpy.context.active_object
+    m = o.modifiers.new("sub", "SUBSURF")
+    m.levels = m.render_levels = 1
+    ref = trimesh_from_object(o)
+    ref_s = ref.surfaces()
+    path = str(tmp_path / f"suzanne{ext}")
+    if ext == ".fbx":
+        assert bpy.ops.export_scene.fbx(filepath=path, use_mesh_modifiers=True) == {'FINISHED'}
+    else:
+        assert bpy.ops.wm.usd_export(filepath=path, export_subdivision='TESSELLATE') == {'FINISHED'}
+    got = load_mesh_file(path)
+    assert sum(s.n_triangles for s in got) == ref.n_triangles
+    assert len(got) == len(ref_s)
+    # the same surface: every imported vertex on the reference mesh's vertex set (FBX / USD
+    # may re-order and re-axis internally, but the world positions agree)
+    A = np.unique(np.round(np.concatenate([s.corners.reshape(-1, 3) for s in got]), 5), axis=0)
+    B = np.unique(np.round(np.concatenate([s.corners.reshape(-1, 3) for s in ref_s]), 5), axis=0)
+    assert A.shape == B.shape and np.abs(A - B).max() < 1e-4
+    ua = np.sort(np.concatenate([s.uv.reshape(-1, 2) for s in got]), axis=0)
+    ub = np.sort(np.concatenate([s.uv.reshape(-1, 2) for s in ref_s]), axis=0)
+    assert np.abs(ua - ub).max() < 1e-5
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    r = subprocess.run([sys.executable, os.path.join(root, "scripts", "textart_batch.py"),
+                        "--model", "sphere", "--mesh", path, "--style", "text", "--lines", "12",
+                        "--svg", str(tmp_path / "o.svg")],
+                       capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=root))
+    assert r.returncode == 0, r.stderr
+    svg = (tmp_path / "o.svg").read_text()
+    assert svg.count("<path") > 100

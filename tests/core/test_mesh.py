@@ -415,3 +415,38 @@ def test_text_and_hatching_draw_nurbs_and_meshes_together():
     ink = lambda strokes: sum(float(np.linalg.norm(np.diff(st.page, axis=0), axis=1).sum()) for st in strokes)
     assert ink([st for st in h.strokes if st.source not in names]) == pytest.approx(ink(hb.strokes), rel=0.05)
     assert ink([st for st in h.strokes if st.source in names]) < 0.9 * ink(ha.strokes)
+
+
+def test_mesh_hatching_has_the_nurbs_refinements():
+    """Mesh hatching honours reverse, object density, taper, wobble and min_run_mm, carries the
+    exact 3D points of its strokes, and refuses the NURBS-only grazing refinements in one line."""
+    from textart_addon.core.styles.hatch.render import render_hatch
+    from textart_addon.core.errors import InputError
+    S = uv_sphere_mesh(64, 32, name="Ball").surfaces()
+    sc = _scene(S, view=(0.3, -1.0, 0.3))
+    base, st = render_hatch(sc, density=0.004, seed=3)
+    ink = lambda d: sum(float(np.linalg.norm(np.diff(s.page, axis=0), axis=1).sum()) for s in d.strokes)
+    ext = lambda d: np.array([np.ptp(s.page, axis=0) for s in d.strokes])
+    e0 = ext(base)
+    assert (e0[:, 1] > e0[:, 0]).mean() > 0.7                  # iso-u lines: meridians, upright
+    rev, _ = render_hatch(sc, density=0.004, seed=3, reverse=("Ball",))
+    assert (ext(rev)[:, 0] > ext(rev)[:, 1]).mean() > 0.7       # swapped: parallels, level
+    sparse, _ = render_hatch(sc, density=0.004, seed=3, object_density={"Ball": 2.0})
+    assert 0.35 < ink(sparse) / ink(base) < 0.75
+    # exact 3D points on the sphere, one per page vertex
+    for s in base.strokes[:50]:
+        assert s.points3d.shape == (len(s.page), 3)
+        assert np.abs(np.linalg.norm(s.points3d, axis=1) - 1.0).max() < 0.01
+    tap, _ = render_hatch(sc, density=0.004, seed=3, taper_mm=2.0)
+    w = [s.node_widths() for s in tap.strokes]
+    lo_end = sum(1 for x in w if min(x[0], x[-1]) < 0.05 * 0.25)
+    assert lo_end > 10 and max(float(np.max(x)) for x in w) <= 0.25 + 1e-12
+    wob, _ = render_hatch(sc, density=0.004, seed=3, wobble=0.3)
+    assert len(wob.strokes) == len(base.strokes)
+    d = max(float(np.abs(a.page - b.page).max()) for a, b in zip(wob.strokes, base.strokes))
+    assert 0.05 < d <= 0.3 + 1e-9
+    specks, _ = render_hatch(sc, density=0.004, seed=3, min_run_mm=3.0)
+    assert all(float(np.linalg.norm(np.diff(s.page, axis=0), axis=1).sum()) >= 3.0 - 1e-9
+               for s in specks.strokes)
+    with pytest.raises(InputError, match="grazing_cos refines the visibility of NURBS hatching only"):
+        render_hatch(sc, density=0.004, grazing_cos=0.2)

@@ -41,15 +41,16 @@ class BlendSession:
         from . import convert
         convert.check_drawable(self.scene, view, getattr(self.context, "view_layer", None))
 
-    def scene_at(self, frame=None, view=None, light=None, ortho=False, page=None):
+    def scene_at(self, frame=None, view=None, light=None, ortho=False, page=None, mesh=None):
         """``(core Scene, source_of)`` at ``frame`` (None: the current frame). ``source_of`` maps
-        each core surface name to its Blender object name."""
+        each core surface name to its Blender object name; ``mesh``: MeshOptions (UV map,
+        projection) of the MESH objects."""
         from . import convert
         if frame is not None:
             self.scene.frame_set(int(frame))
         self.check(view)
         scene, sources = convert.scene_from_context(self.context, view=view, light=light,
-                                                    ortho=ortho, page=page)
+                                                    ortho=ortho, page=page, mesh=mesh)
         return scene, dict(zip(scene.names, sources))
 
     def depth_map(self, scene, source_of, method="cycles", resolution=1000):

@@ -165,14 +165,19 @@ def _shared_depth_resolution(args, page, style):
     return int(given or page.resolution or 1200)
 
 
+def _mesh_options(args):
+    """MeshOptions of ``--uv-map`` / ``--uv-projection`` (and ``--opt max_triangles``)."""
+    from ..core.options import MeshOptions
+    return MeshOptions.from_kwargs(**flag_values(args, MeshOptions))
+
+
 def _run_model(args, style, options, page, out, outline, shadow_opts, t_start, plotter=None):
     """A built-in model: scene, style, outline overlay, files (all or none), stats."""
     secs = {}
     t = time.perf_counter()
     surfaces = None
     if getattr(args, "mesh", None):             # Blender's importers (bpy), then the core
-        from ..core.options import MeshOptions
-        mo = MeshOptions.from_kwargs(**flag_values(args, MeshOptions))
+        mo = _mesh_options(args)
         try:
             import bpy  # noqa: F401
         except ImportError:
@@ -273,7 +278,7 @@ def _run_blend(args, style, options, page_opts, out, outline, frames, t_start):
         for f in (frames or [None]):
             t = time.perf_counter()
             scene, source_of = session.scene_at(f, view=po.view, light=po.light, ortho=po.ortho,
-                                                page=page)
+                                                page=page, mesh=_mesh_options(args))
             fr = int(session.scene.frame_current if f is None else f)
             for w in scene.meta.get("warnings", []):
                 if w not in warned:

@@ -122,7 +122,9 @@ def _cover_island(surf, si, fixed_axis, cam, delta_fn, gap, o, rng):
 
 
 def _exact_strokes(surf, fixed_axis, curves, r):
-    """Exact clipped iso-line pieces of the drawn curves: (points3d list, curve value list)."""
+    """Exact clipped iso-line pieces of the drawn curves: list of ``(points (n, 3), triangles
+    (n,), (start_tapers, end_tapers))`` -- an end tapers where Algorithm 1's zero set ends the
+    curve while the island goes on (not at the island's outline)."""
     if not curves:
         return []
     cs = np.array(sorted(curves))
@@ -149,22 +151,25 @@ def _exact_strokes(surf, fixed_axis, curves, r):
                 continue
             idx = sel[g]
             a, b = t0[g], t1[g]
+            a_in, b_in = it["t0"][sel][g] < a, it["t1"][sel][g] > b      # cut by the zero set
             # consecutive intervals that touch form one polyline
             brk = np.flatnonzero(a[1:] > b[:-1] + 1e-15) + 1
             for grp in np.split(np.arange(a.size), brk):
                 tt = np.concatenate([a[grp[:1]], b[grp]])
                 tri = np.concatenate([it["tri"][idx[grp[:1]]], it["tri"][idx[grp]]])
                 uv = np.stack([np.full(tt.size, c), tt], 1) if fixed_axis == 0 else np.stack([tt, np.full(tt.size, c)], 1)
-                out.append((surf._map(tri, uv), tri))
+                out.append((surf._map(tri, uv), tri, (bool(a_in[grp[0]]), bool(b_in[grp[-1]]))))
     return out
 
 
-def render_mesh_hatch(scene, options, *, depth_map=None, progress=None):
+def render_mesh_hatch(scene, options, *, depth_map=None, progress=None, nurbs_too=False):
     """Hatch the mesh islands of ``scene`` -> StyleResult (``options``: :class:`HatchOptions`;
     used by :func:`~.render.hatch_style` for mesh surfaces). Honoured: density, direction
-    (u / v / uv cross-hatching), every shader and tone map, floor, noise, min/max level, max_gap,
-    mode (density / width, width_noise), line width / colour, layer, visibility and its z-buffer
-    resolution, vis_step, max_curves, seed."""
+    (u / v / uv cross-hatching), reverse and object_density (per island or object), every
+    shader and tone map, floor, noise, min/max level, max_gap, mode (density / width,
+    width_noise), taper_mm, wobble, line width / colour, layer, visibility and its z-buffer
+    resolution, vis_step, min_run_mm, max_curves, seed. The strokes are exact polylines (also
+    with output 'cubic'); the grazing-angle refinements of the NURBS path are refused."""
     import time
     from .render import delta_function
     from .. import StyleResult
@@ -180,15 +185,19 @@ def render_mesh_hatch(scene, options, *, depth_map=None, progress=None):
     rng = np.random.default_rng(int(o.seed))
     sec = {}
     t0 = time.perf_counter()
+    if not nurbs_too:                     # in a mixed scene they refine its NURBS part
+        _refuse_nurbs_only(o)
     dirs = [0, 1] if o.direction == "uv" else [0 if o.direction == "u" else 1]
     strokes, n_curves = [], 0
     for si, s in enumerate(scene.surfaces):
+        swap, factor = _object_settings(s, si, scene.names[si], o)
         for fa in dirs:
+            fa = 1 - fa if swap else fa
             if progress is not None:
                 progress(0.6 * si / max(len(scene.surfaces), 1), f"hatching island {si + 1}")
-            curves, r = _cover_island(s, si, fa, cam, delta_fn, 2.0 * xi * Lp, prm, rng)
+            curves, r = _cover_island(s, si, fa, cam, delta_fn, 2.0 * xi * factor * Lp, prm, rng)
             n_curves += len(curves)
-            strokes += [(si, X, tri) for X, tri in _exact_strokes(s, fa, curves, r)]
+            strokes += [(si, X, tri, te) for X, tri, te in _exact_strokes(s, fa, curves, r)]
     sec["coverage"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     if o.visibility and depth_map is None:
@@ -197,11 +206,20 @@ def render_mesh_hatch(scene, options, *, depth_map=None, progress=None):
     sec["zbuffer"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     drawing = Drawing(page_size=cam.page_size)
-    pts, counts, widths, srcs = _visible_polylines(scene, strokes, cam, depth_map if o.visibility else None,
-                                                   o, tone_fn, xi, Lp, rng)
+    pts, counts, widths, srcs, p3 = _visible_polylines(scene, strokes, cam,
+                                                       depth_map if o.visibility else None,
+                                                       o, tone_fn, xi, Lp, rng)
+    if counts.size and float(o.wobble) > 0:
+        from .render import _wobble
+        st = np.concatenate([[0], np.cumsum(counts)])
+        pts = pts.copy()
+        for i in range(counts.size):
+            pts[st[i]:st[i + 1]] = _wobble(pts[st[i]:st[i + 1]], float(o.wobble),
+                                           float(o.wobble_length), rng)
     if counts.size:
         drawing.add_many(pts, counts, kind="polyline", width=float(o.line_width), widths=widths,
-                         color=o.line_color, layer=o.layer, source=srcs, style="hatch")
+                         color=o.line_color, layer=o.layer, source=srcs, style="hatch",
+                         points3d=p3)
     sec["visibility+output"] = time.perf_counter() - t0
     sec["total"] = time.perf_counter() - t_all
     stats = {"strokes": int(counts.size), "curves": int(n_curves), "pieces": len(strokes),
@@ -217,13 +235,20 @@ def _visible_polylines(scene, strokes, cam, depth_map, o, tone_fn, xi, Lp, rng):
     width_mode = o.mode == "width"
     max_w = float(o.max_width) if o.max_width is not None else 1.1 * xi * Lp * 0.5
     allX, allN, own, src = [], [], [], []
-    for k, (si, X, tri) in enumerate(strokes):
+    taper = float(o.taper_mm)
+    tapf = []
+    for k, (si, X, tri, (ts, te)) in enumerate(strokes):
         q = cam.project(X)
         seg = np.linalg.norm(np.diff(q, axis=0), axis=1)
-        n = np.maximum(np.ceil(seg / step), 1).astype(np.int64)
+        n = np.maximum(np.ceil(seg / (min(step, 0.25 * taper) if taper > 0 and (ts or te) else step)),
+                       1).astype(np.int64)
         i = np.repeat(np.arange(seg.size), n)
         t = (np.arange(i.size) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(n, n)
         Y = np.concatenate([X[i] + (X[i + 1] - X[i]) * t[:, None], X[-1:]])
+        if taper > 0:                     # Section V: ramps at Algorithm 1's zero-set ends
+            from .render import _taper_factor
+            sl = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(cam.project(Y), axis=0), axis=1))])
+            tapf.append(_taper_factor(sl, sl[-1], ts, te, taper))
         allX.append(Y)
         own.append(np.full(len(Y), k))
         src.append(si)
@@ -231,18 +256,21 @@ def _visible_polylines(scene, strokes, cam, depth_map, o, tone_fn, xi, Lp, rng):
             s = scene.surfaces[si]
             allN.append(np.concatenate([s.corner_normals[tri[1:]][i].mean(1), s.corner_normals[tri[-1:]].mean(1)]))
     if not allX:
-        return np.zeros((0, 2)), np.zeros(0, np.int64), None, []
+        return np.zeros((0, 2)), np.zeros(0, np.int64), None, [], None
     X = np.concatenate(allX)
     own = np.concatenate(own)
     vis = depth_map.visible(X) if depth_map is not None else np.ones(len(X), bool)
     q = cam.project(X)
-    # runs of visible vertices within one stroke, at least two vertices
+    # runs of visible vertices within one stroke, at least two vertices and min_run_mm long
     brk = np.ones(len(X), bool)
     brk[1:] = (own[1:] != own[:-1]) | (vis[1:] != vis[:-1])
     rid = np.cumsum(brk) - 1
     cnt = np.bincount(rid)
     rv = vis[brk]
-    good = rv & (cnt >= 2)
+    step_len = np.zeros(len(X))
+    step_len[1:] = np.where(brk[1:], 0.0, np.linalg.norm(np.diff(q, axis=0), axis=1))
+    run_len = np.bincount(rid, weights=step_len)
+    good = rv & (cnt >= 2) & (run_len >= float(o.min_run_mm))
     keep = good[rid]
     names = scene.names
     run_owner = own[brk][good]
@@ -254,7 +282,39 @@ def _visible_polylines(scene, strokes, cam, depth_map, o, tone_fn, xi, Lp, rng):
         tone = tone_fn(X[keep], N[keep], None)
         noise = 1.0 + float(o.width_noise) * rng.uniform(-1, 1, len(strokes))
         widths = max_w * np.clip(tone, 0, 1) * np.repeat(noise[run_owner], counts)
-    return q[keep], counts, widths, [names[src[k]] for k in run_owner.tolist()]
+    if taper > 0:
+        f = np.concatenate(tapf)[keep]
+        widths = (widths if widths is not None else np.full(f.size, float(o.line_width))) * f
+    return q[keep], counts, widths, [names[src[k]] for k in run_owner.tolist()], X[keep]
+
+
+def _object_settings(surf, index, name, o):
+    """``(swap direction, density factor)`` of an island from ``reverse`` and
+    ``object_density`` (patterns match the island's name or its object's name)."""
+    from .render import _matches
+    names = {str(name), str(getattr(surf, "object_name", name))}
+    swap = any(_matches(n, index, list(o.reverse or ())) for n in names)
+    factor = 1.0
+    for pat, f in dict(o.object_density or {}).items():
+        if any(_matches(n, index, [pat]) for n in names):
+            factor = float(f)
+    if not (np.isfinite(factor) and factor > 0):
+        raise InputError(f"object density factor for {name!r} must be positive, got {factor}.")
+    return swap, factor
+
+
+#: options of the NURBS path's visibility refinements: no meaning for mesh islands
+_NURBS_ONLY = ("grazing_bias", "grazing_max_tan", "grazing_cos", "seg_len")
+
+
+def _refuse_nurbs_only(o):
+    """One clear line when a NURBS-only refinement is set for meshes (defaults pass)."""
+    changed = [f for f in _NURBS_ONLY if getattr(o, f) != type(o).spec(f).default]
+    if changed:
+        raise InputError(f"{', '.join(changed)} {'refines' if len(changed) == 1 else 'refine'} "
+                         f"the visibility of NURBS hatching only; "
+                         f"mesh islands are depth-tested per vertex (vis_step): leave "
+                         f"{'it' if len(changed) == 1 else 'them'} at the default")
 
 
 def hatch_mixed(scene, options, nurbs_style, *, depth_map=None, progress=None):
@@ -275,7 +335,7 @@ def hatch_mixed(scene, options, nurbs_style, *, depth_map=None, progress=None):
         return dataclasses.replace(scene, surfaces=[scene.surfaces[i] for i in idx],
                                    names=[scene.names[i] for i in idx])
     ra = nurbs_style(part(False), o, depth_map=depth_map, progress=progress)
-    rb = render_mesh_hatch(part(True), o, depth_map=depth_map, progress=progress)
+    rb = render_mesh_hatch(part(True), o, depth_map=depth_map, progress=progress, nurbs_too=True)
     d = ra.drawing
     d.extend(rb.drawing.strokes)
     sa, sb = ra.stats, rb.stats
