@@ -80,3 +80,36 @@ def test_plotter_settings_are_the_model(addon):
     assert len(mine) >= 14
     assert "VIEW3D_PT_textart_plotter" in {c.bl_idname for c in panels.classes}
     assert hasattr(bpy.types, "VIEW3D_PT_textart_plotter")
+
+
+class _Layout:
+    """Records what a panel draws (headless Blender has no UI to draw into)."""
+    def __init__(self, log):
+        self.log, self.use_property_split, self.active = log, False, True
+
+    def column(self, **kw):
+        return _Layout(self.log)
+
+    row = column
+
+    def prop(self, data, name, **kw):
+        assert name in data.bl_rna.properties, name           # a typo would only print in Blender
+        self.log.append(("prop", name))
+
+    def operator(self, idname, **kw):
+        self.log.append(("operator", idname))
+
+
+def test_plotter_panel_and_dialog_draw_every_setting(addon):
+    from textart_addon.ui import panels, plotter
+    bpy = addon
+    _scene(bpy)
+    log = []
+    panel = type("P", (), {"layout": _Layout(log)})()
+    panels.VIEW3D_PT_textart_plotter.draw(panel, bpy.context)
+    drawn = [n for k, n in log if k == "prop"]
+    assert drawn == [p for p in plotter.PLOTTER_PROPS if p] + ["plotter_format"]
+    assert ("operator", "textart.export_plotter") in log
+    log.clear()
+    plotter.TEXTART_OT_export_plotter.draw(type("O", (), {"layout": _Layout(log)})(), bpy.context)
+    assert [n for k, n in log if k == "prop"] == [p for p in plotter.PLOTTER_PROPS if p]
