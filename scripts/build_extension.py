@@ -72,7 +72,9 @@ class WheelFetchError(SystemExit):
 
 
 def ensure_wheels(wheels: list[str]) -> None:
-    """Download every wheel the manifest lists but ``./wheels/`` lacks (``pip download``)."""
+    """Download every wheel the manifest lists but ``./wheels/`` lacks (``pip download``, one
+    call per set of platform tags: the pure wheels together)."""
+    groups: dict[tuple, list] = {}
     for rel in wheels:
         path = ROOT / rel
         if path.is_file():
@@ -80,20 +82,24 @@ def ensure_wheels(wheels: list[str]) -> None:
         m = _WHEEL_RE.match(path.name)
         if not m:
             raise SystemExit(f"build_extension: cannot parse wheel name {path.name}")
-        path.parent.mkdir(parents=True, exist_ok=True)
+        key = ("any",) if m["plat"] == "any" else (m["abi"], m["plat"])
+        groups.setdefault(key, []).append((path, f"{m['name']}=={m['ver']}"))
+    for key, items in groups.items():
+        dest = items[0][0].parent
+        dest.mkdir(parents=True, exist_ok=True)
         cmd = [sys.executable, "-m", "pip", "download", "-q", "--disable-pip-version-check",
-               "--no-deps", "--only-binary=:all:", "-d", str(path.parent),
-               f"{m['name']}=={m['ver']}"]
-        if m["plat"] == "any":
-            cmd += ["--python-version", "3.11", "--platform", "any"]
+               "--no-deps", "--only-binary=:all:", "-d", str(dest), "--python-version", "3.11"]
+        if key == ("any",):
+            cmd += ["--platform", "any"]
         else:
-            cmd += ["--python-version", "3.11", "--implementation", "cp", "--abi", m["abi"]]
-            for plat in m["plat"].split("."):
+            cmd += ["--implementation", "cp", "--abi", key[0]]
+            for plat in key[1].split("."):
                 cmd += ["--platform", plat]
-        print("build_extension: fetching", path.name, flush=True)
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode != 0 or not path.is_file():
-            raise WheelFetchError(f"build_extension: pip could not download {path.name}: "
+        print("build_extension: fetching", ", ".join(p.name for p, _ in items), flush=True)
+        proc = subprocess.run(cmd + [req for _, req in items], capture_output=True, text=True)
+        missing = [p.name for p, _ in items if not p.is_file()]
+        if proc.returncode != 0 or missing:
+            raise WheelFetchError(f"build_extension: pip could not download {', '.join(missing) or 'the wheels'}: "
                                   + (proc.stderr.strip().splitlines() or ["no file"])[-1])
 
 

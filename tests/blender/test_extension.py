@@ -50,7 +50,10 @@ def built(tmp_path_factory):
     build_extension = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(build_extension)
     out = tmp_path_factory.mktemp("dist")
-    return build_extension.build(out), build_extension
+    try:
+        return build_extension.build(out), build_extension
+    except build_extension.WheelFetchError as e:     # only when PyPI cannot be reached
+        pytest.skip(f"wheels not cached and PyPI unreachable: {e}")
 
 
 @pytest.mark.latest_only
