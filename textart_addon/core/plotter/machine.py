@@ -56,7 +56,7 @@ def optimize(doc, options):
     """Optimise every layer (in place): vpype ``linemerge`` and ``reloop``, then per layer a
     nearest-vertex greedy tour, vpype's 2-opt over blocks (runs between long jumps), exact
     seams (dynamic programming) and rounds of neighbour-list 2-opt and seam-aware relocation
-    until a round gains less than 0.2 % or ``options.optimize_seconds`` pass (see :mod:`.tour`).
+    until a round gains less than 0.5 % or ``options.optimize_seconds`` pass (see :mod:`.tour`).
     Pen-down paths are unchanged: lines are reordered, reversed or (closed ones) re-seamed.
     ``reloop``'s random seams are seeded (deterministic)."""
     import time
@@ -89,7 +89,7 @@ def optimize(doc, options):
             tour.relocate(lines, tol, deadline=deadline)
             new = tour.dp_seams(lines, tol)
             li["rounds"] += 1
-            gained = new < cost * (1 - 0.002)
+            gained = new < cost * (1 - 0.005)
             cost = min(cost, new)
             if not gained or time.perf_counter() > deadline:
                 break
