@@ -53,7 +53,7 @@ class PlotterOptions(Options):
     optimize: bool = opt(True, "optimise the travel with vpype (linemerge, reloop, linesort)",
                          flag="--no-optimize", cli={"action": "store_false"})
     merge_tolerance: float = opt(0.05, "vpype linemerge / reloop tolerance", unit="mm", lo=0.0, hi=10.0)
-    optimize_seconds: float = opt(30.0, "time budget of the tour improvement rounds (2-opt, relocation) "
+    optimize_seconds: float = opt(120.0, "time budget of the tour improvement rounds (2-opt, relocation) "
                                   "per drawing; they also stop when a round gains < 0.5 %",
                                   unit="s", lo=0.0, hi=1e5)
     two_opt_max_blocks: int = opt(6000, "vpype 2-opt over blocks (runs between long jumps) on layers "
