@@ -107,3 +107,48 @@ def test_plotter_runs_on_the_bundled_wheels_alone(zip_path, tmp_path):
         assert f.startswith(str(root)), (name, f)
     assert res["files"]["p.svg"] > 500 and res["files"]["p.hpgl"] > 100 and res["files"]["p.gcode"] > 100
     assert res["lines"] >= 4                 # 0.9 mm strokes, 0.3 mm pen: 3 passes each
+
+
+INSTALL = r'''
+import json, os, sys
+import numpy as np
+import bpy
+zip_path, user = sys.argv[1], sys.argv[2]
+bpy.ops.wm.read_factory_settings(use_empty=True)
+res = bpy.ops.extensions.package_install_files(filepath=zip_path, repo='user_default',
+                                                enable_on_install=True)
+site = [d for d, _, _ in os.walk(user) if os.path.basename(d) == "site-packages"]   # under .local
+found = {m: [s for s in site if os.path.isdir(os.path.join(s, m))] for m in ("vpype", "vpype_gcode", "scipy", "shapely", "svgelements", "numpy")}
+bpy.ops.surface.primitive_nurbs_surface_sphere_add()
+bpy.ops.object.camera_add(location=(0, -6, 0), rotation=(np.pi / 2, 0, 0))
+bpy.context.scene.camera = bpy.context.active_object
+bpy.ops.object.light_add(type='SUN', rotation=(1.0, 0, 0))
+s = bpy.context.scene.textart
+s.style, s.visibility, s.resolution = 'HATCH', 'ZBUFFER', 300
+s.plotter_pens = "0.2,0.5"
+out = os.path.join(os.getcwd(), "sphere.hpgl")
+r = bpy.ops.textart.export_plotter(filepath=out)
+print("RESULT" + json.dumps({"install": sorted(res), "found": found, "export": sorted(r),
+                             "hpgl": open(out).read()[:8], "module": type(s).__module__}))
+'''
+
+
+def test_blender_installs_the_bundled_wheels_and_exports(zip_path, tmp_path):
+    """Blender's own installer unpacks the zip's wheels into the user's extension site-packages
+    (vpype, scipy, shapely there; numpy not: Blender's); Export for Plotter runs from the
+    installed copy."""
+    path, _ = zip_path
+    user = tmp_path / "user"
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(user))
+    env.pop("PYTHONPATH", None)
+    proc = subprocess.run([sys.executable, "-c", INSTALL, str(path), str(user)], capture_output=True,
+                          text=True, env=env, cwd=str(tmp_path), timeout=300)
+    line = [l for l in proc.stdout.splitlines() if l.startswith("RESULT")]
+    assert line, proc.stdout[-3000:] + proc.stderr[-3000:]
+    res = json.loads(line[0][6:])
+    assert res["install"] == ["FINISHED"] and res["export"] == ["FINISHED"]
+    assert res["module"].startswith("bl_ext.user_default.textart")
+    for m in ("vpype", "vpype_gcode", "scipy", "shapely", "svgelements"):
+        assert res["found"][m] and res["found"][m][0].startswith(str(user)), (m, res["found"])
+    assert res["found"]["numpy"] == []
+    assert res["hpgl"].startswith("IN;DF;")
