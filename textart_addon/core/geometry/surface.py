@@ -117,14 +117,22 @@ class NurbsSurface:
         (arrays broadcasting to ``shape``): a broadcast view of one block when every point is
         in the same span pair (a Bézier patch, most grids), else gathered."""
         p, q = self.degree_u, self.degree_v
-        Hw = self.homogeneous
+        block = self._block(su, sv)
+        if block is not None:
+            return np.broadcast_to(block, shape + (p + 1, q + 1, 4))
+        iu = su[..., None] - p + np.arange(p + 1)                           # (..., p+1)
+        iv = sv[..., None] - q + np.arange(q + 1)
+        return self.homogeneous[iu[..., :, None], iv[..., None, :]]
+
+    def _block(self, su, sv):
+        """The homogeneous control points ``(p+1, q+1, 4)`` of the one span pair of every point,
+        or None when the points lie in several spans."""
         if su.size and sv.size:
             a, b = su.flat[0], sv.flat[0]
             if np.all(su == a) and np.all(sv == b):
-                return np.broadcast_to(Hw[a - p:a + 1, b - q:b + 1], shape + (p + 1, q + 1, 4))
-        iu = su[..., None] - p + np.arange(p + 1)                           # (..., p+1)
-        iv = sv[..., None] - q + np.arange(q + 1)
-        return Hw[iu[..., :, None], iv[..., None, :]]
+                p, q = self.degree_u, self.degree_v
+                return self.homogeneous[a - p:a + 1, b - q:b + 1]
+        return None
 
     def evaluate(self, u, v):
         """Points ``S(u, v)``: broadcast shape of u and v plus ``(3,)``."""
@@ -132,9 +140,17 @@ class NurbsSurface:
         p, q = self.degree_u, self.degree_v
         su = bspline.find_span(self.knots_u, p, u)
         sv = bspline.find_span(self.knots_v, q, v)
-        Nu = np.broadcast_to(bspline.basis_funs(self.knots_u, p, su, u), shape + (p + 1,))
-        Nv = np.broadcast_to(bspline.basis_funs(self.knots_v, q, sv, v), shape + (q + 1,))
-        H = np.einsum("...i,...j,...ijc->...c", Nu, Nv, self._net_at(su, sv, shape))
+        Nu = bspline.basis_funs(self.knots_u, p, su, u)
+        Nv = bspline.basis_funs(self.knots_v, q, sv, v)
+        block = self._block(su, sv) if np.prod(shape) >= 256 else None
+        if block is not None:        # one span pair: einsum's sum, term by term (i outer, j inner)
+            H = np.zeros(shape + (4,))
+            for i in range(p + 1):
+                for j in range(q + 1):
+                    H += (Nu[..., i] * Nv[..., j])[..., None] * block[i, j]
+        else:
+            H = np.einsum("...i,...j,...ijc->...c", np.broadcast_to(Nu, shape + (p + 1,)),
+                          np.broadcast_to(Nv, shape + (q + 1,)), self._net_at(su, sv, shape))
         return H[..., :3] / H[..., 3:4]
 
     __call__ = evaluate
