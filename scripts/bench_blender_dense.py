@@ -67,15 +67,16 @@ def run(args):
             s.frame_layout = 'FIRST'
             bpy.ops.textart.generate()
         s.output = "AUTO" if pinned else typ
-        times, stages = [], None
+        times, stages, cpu = [], None, []
         for _ in range(max(1, args.repeat)):
             bpy.ops.textart.clear() if bpy.ops.textart.clear.poll() else None
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             r = bpy.ops.textart.generate()
             t1 = time.perf_counter()
             bpy.context.view_layer.update()
             bpy.context.evaluated_depsgraph_get()
-            t2 = time.perf_counter()
+            t2, c2 = time.perf_counter(), time.process_time()
+            cpu.append(c2 - c0)             # user + sys of this process, every thread
             if r != {'FINISHED'}:
                 res["types"][typ] = {"error": f"generate returned {sorted(r)}"}
                 break
@@ -86,6 +87,7 @@ def run(args):
             res["types"][typ] = {
                 "seconds_median": round(statistics.median(t for t, _ in times), 3),
                 "operator_seconds_median": round(statistics.median(o for _, o in times), 3),
+                "cpu_seconds_median": round(statistics.median(cpu), 3),
                 "seconds_all": [round(t, 3) for t, _ in times],
                 "object_types": sorted({o.type for o in coll.objects}),
                 "points": _evaluated_points(bpy, coll),

@@ -42,6 +42,7 @@ def cli_arguments(settings, out_path):
             argv += ["--text", s.text]
         elif s.text_source == 'DATABLOCK' and s.text_block is not None:
             argv += ["--text", s.text_block.as_string()]
+        argv += ["--frame-layout", getattr(s, "frame_layout", 'FIRST').lower()]  # pinned / per-frame
     else:
         argv += ["--density", repr(float(s.density))]
     if s.negative:
