@@ -422,3 +422,23 @@ def test_text_frames_pin_the_first_frames_layout(tmp_path):
         P = P @ Minv[:3, :3].T + Minv[:3, 3]
         assert len(P) > 1000 and np.abs(np.linalg.norm(P, axis=1) - 1.0).max() < 1e-3, f
     bpy.ops.wm.read_factory_settings(use_empty=True)
+
+
+def test_hatch_frames_keep_their_seed(tmp_path):
+    """Issue 11 (stable animation): hatching keeps its seed on every frame -- with noise, a scene
+    that does not move gives the very same lines on frames 1 and 2 (no flicker); another seed
+    gives other lines."""
+    import bpy
+    sc = _base(bpy)
+    sc.frame_start, sc.frame_end = 1, 2
+    _save(bpy, tmp_path / "still.blend")
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    base = ["--blend", "still.blend", "--style", "hatch", "--visibility", "zbuffer",
+            "--hatch-noise", "0.4"]
+    r = _cli(base + ["--frames", "1-2", "--seed", "7", "--svg", "a_####.svg"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    r = _cli(base + ["--frames", "1", "--seed", "8", "--svg", "b.svg"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    a1, a2 = (tmp_path / "a_0001.svg").read_bytes(), (tmp_path / "a_0002.svg").read_bytes()
+    assert a1 == a2 and _strokes(tmp_path / "a_0001.svg") > 50
+    assert (tmp_path / "b.svg").read_bytes() != a1
