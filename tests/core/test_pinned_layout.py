@@ -113,7 +113,7 @@ def test_pinned_layout_round_trips_bytes_and_pickle(tmp_path):
     p = tmp_path / "layout.npz"
     pin.save(str(p))
     assert PinnedLayout.load(str(p)).n_glyphs == pin.n_glyphs
-    assert len(pin.to_bytes()) < 64 * pin.n_glyphs          # small enough to send per frame
+    assert len(pin.to_bytes()) < 128 * pin.n_glyphs         # small enough to send per frame
     # bytes are accepted as the option's value (what a farm task receives)
     d2, st = text_style(f1, OPTS.replace(pinned_layout=pin.to_bytes()))
     assert st["layout"] == "pinned" and len(d2) == len(d1)
