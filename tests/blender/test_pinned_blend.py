@@ -93,3 +93,41 @@ def test_generate_pins_the_first_frames_layout(addon, tmp_path):
     _, _, ln, _ = generate(bpy.context)
     assert ln["layout"] == "computed" and ln["glyphs_laid_out"] < re["glyphs_laid_out"]
     bpy.ops.wm.read_factory_settings(use_empty=True)
+
+
+class _Layout:
+    """Records what a panel draws (headless Blender has no UI to draw into)."""
+    def __init__(self, log):
+        self.log, self.use_property_split, self.active = log, False, True
+
+    def column(self, **kw):
+        return _Layout(self.log)
+
+    row = column
+
+    def prop(self, data, name, **kw):
+        assert name in data.bl_rna.properties, name
+        self.log.append(("prop", name))
+
+    def operator(self, idname, **kw):
+        assert kw.get("icon", "NONE") in ('NONE', 'FILE_REFRESH')
+        self.log.append(("operator", idname))
+
+    def label(self, text="", icon='NONE', **kw):
+        self.log.append(("label", text))
+
+
+def test_text_panel_shows_the_pin(addon):
+    bpy = addon
+    from textart_addon.ui import panels
+    sc, sphere = _scene(bpy)
+    log = []
+    panels.VIEW3D_PT_textart_text.draw(type("P", (), {"layout": _Layout(log)})(), bpy.context)
+    assert ("prop", "frame_layout") in log and ("operator", "textart.relayout") in log
+    assert not [x for x in log if x[0] == "label"]                  # nothing pinned yet
+    assert bpy.ops.textart.generate() == {'FINISHED'}
+    log.clear()
+    panels.VIEW3D_PT_textart_text.draw(type("P", (), {"layout": _Layout(log)})(), bpy.context)
+    (label,) = [t for k, t in log if k == "label"]
+    assert label.startswith("Pinned at frame 1: ") and int(label.split(": ")[1].split()[0]) > 300
+    bpy.ops.wm.read_factory_settings(use_empty=True)
