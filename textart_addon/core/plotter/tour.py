@@ -1,12 +1,14 @@
-"""Pen-up travel of one layer as a travelling-salesman tour of lines: 2-opt with neighbour lists
-(a k-d tree of the line ends: each sweep is O(n k), not O(n^2)) and seam choice for closed lines.
+"""Pen-up travel of one layer as a travelling-salesman tour of lines (complex px arrays).
 
 A tour is the layer's lines in drawing order; line ``t`` at position ``p`` is drawn from its
-start ``A[p]`` to its end ``B[p]`` (complex px).  Reversing the positions ``i+1 .. j`` draws each
-of those lines backwards: the edges ``(B[i], A[i+1])`` and ``(B[j], A[j+1])`` become
-``(B[i], B[j])`` and ``(A[i+1], A[j+1])``, everything else keeps its length.  A closed line
-(ends within ``tol``) may also start at any of its vertices (``best_seams``).  Pen-down paths
-are never changed: lines are only reordered, reversed or (closed ones) rotated."""
+start ``A[p]`` to its end ``B[p]``.  Reversing the positions ``i+1 .. j`` draws each of those
+lines backwards: the edges ``(B[i], A[i+1])`` and ``(B[j], A[j+1])`` become ``(B[i], B[j])`` and
+``(A[i+1], A[j+1])``, everything else keeps its length.  A closed line (ends within ``tol``) may
+also start at any of its vertices (its seam).  The steps: :func:`greedy` (nearest vertex first),
+:func:`dp_seams` (the exact best seams for an order, dynamic programming), :func:`two_opt`
+(neighbour lists from a k-d tree of the line ends: O(n k) per sweep, not O(n^2)) and
+:func:`relocate` (seam-aware Or-opt, every line's places scored at once).  Pen-down paths are
+never changed: lines are only reordered, reversed or (closed ones) rotated."""
 from __future__ import annotations
 
 import time
