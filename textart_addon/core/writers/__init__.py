@@ -14,6 +14,7 @@ import tempfile
 
 import numpy as np
 
+from ..drawing import index_ranges as _ranges
 from ..errors import OutputError
 from ..files import is_special  # noqa: F401  (re-exported)
 
@@ -43,7 +44,22 @@ _DIG4 = (48 + (_I4[:, None] // np.array([1000, 100, 10, 1])) % 10).astype(np.uin
 _TZ4 = np.zeros(10000, np.int8)                      # trailing zeros of i (0 for i = 0)
 for _p in (10, 100, 1000):
     _TZ4[1:] += (_I4[1:] % _p == 0)
+# the same digits with the leading zeros as NUL bytes ("0" keeps its one digit): integer parts
+_DIG4Z = np.where(np.arange(4) >= (3 - (_I4 >= 10).astype(int) - (_I4 >= 100) - (_I4 >= 1000))[:, None],
+                  _DIG4, 0).astype(np.uint8)
 del _I4, _p
+_FRAC = {}
+
+
+def _frac_table(nd):
+    """``(10**nd, nd)`` uint8: the ``nd`` decimals of each fraction with the trailing zeros as
+    NUL bytes (all NUL for 0)."""
+    t = _FRAC.get(nd)
+    if t is None:
+        f = np.arange(10 ** nd)
+        nf = np.where(f == 0, 0, nd - _TZ4[f])
+        t = _FRAC[nd] = np.where(np.arange(nd) < nf[:, None], _DIG4[f][:, 4 - nd:], 0).astype(np.uint8)
+    return t
 
 
 def _byte_table(strings):
@@ -111,46 +127,90 @@ def _format_numbers(values, nd=4, pre=None, post=None, pre_table=("",), post_tab
         return b"".join(pieces), ends
     if n == 0:
         return b"", np.zeros(0, np.int64)
-    neg = (R < 0).astype(np.intp)
+    ptab, plen = _byte_table(pre_table)
+    qtab, qlen = _byte_table(post_table)
+    if any("\0" in x for x in list(pre_table) + list(post_table) if isinstance(x, str)):
+        raise ValueError("number separators must not contain NUL characters")
+    neg = R < 0
     ip, fp = np.divmod(np.abs(R), 10 ** nd)
     D = len(str(int(ip.max())))
     ndig = np.ones(n, np.intp)
     for k in range(1, D):
         ndig += ip >= 10 ** k
-    nf = np.where(fp == 0, 0, nd - _TZ4[fp]).astype(np.intp)
-    ptab, plen = _byte_table(pre_table)
-    qtab, qlen = _byte_table(post_table)
-    P, Q, np_, nq = ptab.shape[1], qtab.shape[1], len(plen), len(qlen)
-    cols = P + 1 + D + 1 + nd + Q
-    # keep-mask and length tables over every (pre, sign, ndig, nf, post) combination
-    g = np.meshgrid(np.arange(np_), np.arange(2), np.arange(D + 1), np.arange(nd + 1), np.arange(nq),
-                    indexing="ij")
-    gp, gs, gd, gf, gq = (x.reshape(-1) for x in g)
-    KT = np.concatenate([np.arange(P) < plen[gp][:, None], gs[:, None] == 1,
-                         np.arange(D) >= (D - gd)[:, None], gf[:, None] > 0,
-                         np.arange(nd) < gf[:, None], np.arange(Q) < qlen[gq][:, None]], axis=1)
-    LT = KT.sum(1)
-    key = (((pre * 2 + neg) * (D + 1) + ndig) * (nd + 1) + nf) * nq + post
-    M = np.empty((n, cols), np.uint8)
-    M[:, :P] = ptab[pre]
-    M[:, P] = 45                                    # '-'
-    C = (D + 3) // 4
-    if C == 1:
-        M[:, P + 1:P + 1 + D] = _DIG4[ip][:, 4 - D:]
+    nf = np.where(fp == 0, 0, nd - _TZ4[fp])
+    P, Q = ptab.shape[1], qtab.shape[1]
+    if nd == 4 and D <= 4 and P <= 3 and Q <= 3:
+        out = _words4(ptab, qtab, pre, neg, ip, fp, post)
     else:
+        out = _rows(ptab, qtab, pre, neg, ip, fp, post, nd, D, ndig)
+    lengths = plen[pre] + neg + ndig + (nf > 0) + nf + qlen[post]
+    ends = np.cumsum(lengths, dtype=np.int64)
+    return out, ends
+
+
+def _as_words(rows):
+    """``(k, 8)`` uint8 -> ``(k,)`` uint64 with those bytes in memory order."""
+    return np.ascontiguousarray(rows, dtype=np.uint8).view(np.uint64).reshape(-1)
+
+
+_W4 = {}
+
+
+def _word_tables():
+    """uint64 tables of the 4-decimal fast path: integer part ``i < 10000`` in bytes 4..7
+    (leading zeros NUL), ``'.'`` + the decimals of ``f < 10000`` in bytes 0..4 (trailing zeros
+    NUL, all NUL for 0), the minus sign in byte 3."""
+    if not _W4:
+        t = np.zeros((10000, 8), np.uint8)
+        t[:, 4:] = _DIG4Z
+        _W4["int"] = _as_words(t)
+        t = np.zeros((10000, 8), np.uint8)
+        t[1:, 0] = 46
+        t[:, 1:5] = _frac_table(4)
+        _W4["frac"] = _as_words(t)
+        _W4["minus"] = _as_words(np.array([[0, 0, 0, 45, 0, 0, 0, 0]]))[0]
+    return _W4
+
+
+def _words4(ptab, qtab, pre, neg, ip, fp, post):
+    """The text of numbers with 4 decimals, ``|x| < 10000`` and separators of at most 3 bytes:
+    two 8-byte words per number, ``[pre, -][integer]`` and ``[. decimals][post]``, gathered
+    whole from tables; the NULs deleted."""
+    w = _word_tables()
+    pt = np.zeros((len(ptab), 8), np.uint8)
+    pt[:, :ptab.shape[1]] = ptab
+    qt = np.zeros((len(qtab), 8), np.uint8)
+    qt[:, 5:5 + qtab.shape[1]] = qtab
+    rows = np.empty((len(ip), 2), np.uint64)
+    rows[:, 0] = _as_words(pt).take(pre) | w["int"].take(ip) | neg.astype(np.uint64) * w["minus"]
+    rows[:, 1] = w["frac"].take(fp) | _as_words(qt).take(post)
+    return rows.tobytes().translate(None, b"\0")
+
+
+def _rows(ptab, qtab, pre, neg, ip, fp, post, nd, D, ndig):
+    """The general layout: one row per number, every byte fmt() leaves out a NUL."""
+    n, P, Q = len(ip), ptab.shape[1], qtab.shape[1]
+    # one row per number: [pre][-][integer digits, right-aligned][.][decimals][post], every byte
+    # that fmt() leaves out a NUL; the rows' bytes with the NULs deleted are the text
+    M = np.empty((n, P + 1 + D + 1 + nd + Q), np.uint8)
+    M[:, :P] = ptab[pre]
+    M[:, P] = 45 * neg                              # '-'
+    if D <= 4:
+        M[:, P + 1:P + 1 + D] = _DIG4Z[ip][:, 4 - D:]
+    else:
+        C = (D + 3) // 4
         chunks, q = [], ip
         for c in range(C - 1):
             q, rch = np.divmod(q, 10000)
             chunks.append(_DIG4[rch])
         chunks.append(_DIG4[q])
-        M[:, P + 1:P + 1 + D] = np.concatenate(chunks[::-1], axis=1)[:, 4 * C - D:]
+        dig = np.concatenate(chunks[::-1], axis=1)[:, 4 * C - D:]
+        M[:, P + 1:P + 1 + D] = dig * (np.arange(D) >= (D - ndig)[:, None])
     o = P + 1 + D
-    M[:, o] = 46                                    # '.'
-    M[:, o + 1:o + 1 + nd] = _DIG4[fp][:, 4 - nd:]
+    M[:, o] = 46 * (fp != 0)                        # '.'
+    M[:, o + 1:o + 1 + nd] = _frac_table(nd)[fp]
     M[:, o + 1 + nd:] = qtab[post]
-    out = M[KT[key]].tobytes()
-    ends = np.cumsum(LT[key], dtype=np.int64)
-    return out, ends
+    return M.tobytes().translate(None, b"\0")
 
 
 def fmt_many(values, nd=4):
@@ -361,11 +421,6 @@ def write_chunks_atomic(path, chunks):
             pass
         raise
     return p
-
-
-def _ranges(starts, counts):
-    from ..drawing import _ranges as r
-    return r(starts, counts)
 
 
 def outline_items(P, order_rank, var_idx, items, head_fill, tail_fill, head_ol, tail_ol, extra):
