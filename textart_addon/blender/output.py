@@ -500,32 +500,30 @@ def _batch_polylines(strokes, camera, min_width, tol):
     flattened like :func:`flatten_cubics` (same chord counts, parameters and width
     interpolation). Returns ``(positions (N, 3), half_widths (N,), sizes (S,))`` in world
     units, or None when some stroke does not qualify (then use :func:`_polylines`)."""
-    pages, p3s, ws, cubic = [], [], [], []
-    for st in strokes:
-        page = np.asarray(st.page, dtype=float)
-        P3 = st.points3d
-        if P3 is None or len(P3) != len(page):
-            return None
-        is_cubic = st.kind == "cubic" and len(page) >= 4
-        n_nodes = (len(page) - 1) // 3 + 1 if is_cubic else len(page)
-        w = np.asarray(st.node_widths(), dtype=float).reshape(-1)
-        if len(w) != n_nodes:
-            w = np.full(n_nodes, st.max_width)
-        pages.append(page)
-        p3s.append(np.asarray(P3, dtype=float))
-        ws.append(w)
-        cubic.append(is_cubic)
-    if not pages:
+    if not strokes:
         return np.zeros((0, 3)), np.zeros(0), np.zeros(0, int)
-    Q = np.concatenate(p3s)
+    S = len(strokes)
+    pages = [st.page for st in strokes]
+    p3s = [st.points3d for st in strokes]
+    if any(q is None for q in p3s):
+        return None
+    L = np.fromiter(map(len, pages), np.int64, S)
+    if np.any(np.fromiter(map(len, p3s), np.int64, S) != L):
+        return None
+    Q = np.concatenate(p3s).astype(float, copy=False)
     if not np.all(np.isfinite(Q)):
         return None
-    W = np.maximum(np.concatenate(ws), min_width)
-    L = np.array([len(p) for p in pages])
-    NN = np.array([len(w) for w in ws])
-    cubic = np.array(cubic)
-    off = np.concatenate([[0], np.cumsum(L)[:-1]])
+    cubic = np.fromiter((st.kind == "cubic" for st in strokes), bool, S) & (L >= 4)
+    NN = np.where(cubic, (L - 1) // 3 + 1, L)
+    # node widths: one width per stroke repeated (no per-vertex widths: text), else the stroke's
+    W = np.repeat(np.fromiter((st.width for st in strokes), float, S), NN)
     woff = np.concatenate([[0], np.cumsum(NN)[:-1]])
+    for i in (i for i, st in enumerate(strokes) if st.widths is not None):
+        st = strokes[i]
+        w = np.asarray(st.node_widths(), dtype=float).reshape(-1)
+        W[woff[i]:woff[i] + NN[i]] = w if len(w) == NN[i] else st.max_width
+    W = np.maximum(W, min_width)
+    off = np.concatenate([[0], np.cumsum(L)[:-1]])
     # per output piece: a cubic segment (n chords) or a polyline point (1 "chord" of t = 0)
     k = np.where(cubic, (L - 1) // 3, L - 1)                    # pieces before the end point
     piece_stroke = np.repeat(np.arange(len(pages)), k)
