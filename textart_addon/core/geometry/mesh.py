@@ -429,7 +429,9 @@ class MeshSurface:
     def _segment_grid(self):
         if self._sgrid is None:
             from .mesh_index import SegmentGrid
-            self._sgrid = SegmentGrid(self.edges(), self._lo, self._hi)
+            e1, e2 = self.uv[:, 1] - self.uv[:, 0], self.uv[:, 2] - self.uv[:, 0]
+            area = 0.5 * float(np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]).sum())
+            self._sgrid = SegmentGrid(self.edges(), self._lo, self._hi, area=area)
         return self._sgrid
 
     # ------------------------------------------------------------------ iso-lines

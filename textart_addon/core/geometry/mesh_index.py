@@ -134,18 +134,20 @@ def merge_collinear(E, rel=1e-12):
 class SegmentGrid:
     """Split segments ``(E, 2, 2)`` of an island binned in a uniform UV grid.
 
-    The cell is ``3 A / L`` (A the UV box area, L the total segment length: ~3 segment
-    crossings per cell), clamped to [ext/2048, ext]; segments longer than a cell are binned by
+    The cell is ``density A / L`` (A the island's UV area -- default its box --, L the total
+    segment length; for a triangulation of edge length h, A / L ~ h / 3), clamped to
+    [ext/2048, ext]; segments longer than a cell are binned by
     sub-segments of at most one cell (collinear, endpoints interpolated), so binning stays
-    linear. Per cell the entries are stored contiguously: ``a (K, 2)``, ``d (K, 2)`` (b - a),
-    ``lo, hi (K, 2)`` their boxes."""
+    linear. Per cell the entries are stored contiguously: ends ``a, b (K, 2)`` (their boxes
+    and directions are recomputed from them, bit-identically)."""
 
-    def __init__(self, E, lo, hi, density=0.6):
+    def __init__(self, E, lo, hi, area=None, density=2.0):
         self.lo = np.asarray(lo, float)
         ext = np.maximum(np.asarray(hi, float) - self.lo, 1e-300)
         A0, B0 = E[:, 0], E[:, 1]
         L = float(np.linalg.norm(B0 - A0, axis=1).sum())
-        cell = density * ext[0] * ext[1] / max(L, 1e-300)
+        area = ext[0] * ext[1] if area is None else float(area)
+        cell = density * area / max(L, 1e-300)
         cell = min(max(cell, float(ext.max()) / 2048), float(ext.max()))
         self.cell = cell
         self.G = G = np.maximum(1, np.ceil(ext / cell).astype(np.int64))
@@ -168,8 +170,7 @@ class SegmentGrid:
         order = np.argsort(cid, kind="stable")
         self.start = np.searchsorted(cid[order], np.arange(G[0] * G[1] + 1))
         r = rep[order]
-        self.a, self.d = a[r], (b - a)[r]
-        self.slo, self.shi = slo[r], shi[r]
+        self.a, self.b = a[r], b[r]             # boxes and directions are recomputed exactly
         self.n_segments = E.shape[0]
 
     def _cell(self, p):
@@ -212,15 +213,15 @@ class SegmentGrid:
         cnt = self.start[cid + 1] - s0
         own2 = np.repeat(own, cnt)
         ent = np.repeat(s0 - np.cumsum(cnt) + cnt, cnt) + np.arange(own2.size)
-        slo, shi = self.slo[ent], self.shi[ent]
+        ea, eb = self.a[ent], self.b[ent]
+        slo, shi = np.minimum(ea, eb), np.maximum(ea, eb)       # exactly the binned boxes
         ov = np.all((slo <= hi[own2]) & (shi >= lo[own2]), 1)
         # a pair met in several cells is kept once: in the cell of its boxes' common low corner
         rc = self._cell(np.maximum(slo, lo[own2]))
         ov &= (rc[:, 1] * self.G[0] + rc[:, 0]) == np.repeat(cid, cnt)
-        own2, ent = own2[ov], ent[ov]
+        own2, a, d = own2[ov], ea[ov], eb[ov] - ea[ov]
         if own2.size == 0:
             return np.zeros(0, np.int64), np.zeros(0)
-        a, d = self.a[ent], self.d[ent]
         P = S[own2]
         f = (P[..., 1] - a[:, None, 1]) * d[:, None, 0] - (P[..., 0] - a[:, None, 0]) * d[:, None, 1]
         st = (f.min(1) <= 0) & (f.max(1) >= 0)                 # the control polygon straddles
