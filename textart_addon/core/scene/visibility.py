@@ -352,21 +352,24 @@ def _raster_setup(vertices, triangles, camera, shape, boundary, dilate):
     idx = np.flatnonzero(ok)
     if len(idx) == 0:
         return None
-    sgn = np.sign(area[idx])
-    inv = 1.0 / np.abs(area[idx])
+    area = area.take(idx)
+    # the drawable triangles' corners, gathered once (the same values as the arrays' rows)
+    xa, xb, xc, ya, yb, yc = (v.take(idx) for v in (xa, xb, xc, ya, yb, yc))
+    sgn = np.sign(area)
+    inv = 1.0 / np.abs(area)
     E = []     # edge function e_k(x, y) = a x + b y + c of the edge opposite corner k: barycentric
     for (px, py, qx, qy) in ((xb, yb, xc, yc), (xc, yc, xa, ya), (xa, ya, xb, yb)):
-        a = -(qy[idx] - py[idx])
-        b = qx[idx] - px[idx]
-        c = -(a * px[idx] + b * py[idx])
+        a = -(qy - py)
+        b = qx - px
+        c = -(a * px + b * py)
         E.append((a * sgn * inv, b * sgn * inv, c * sgn * inv))
     Zi = Z[idx]
     A = sum(E[k][0] * Zi[:, k] for k in range(3))
     B = sum(E[k][1] * Zi[:, k] for k in range(3))
     C = sum(E[k][2] * Zi[:, k] for k in range(3))
     elen = np.stack([np.hypot(xc - xb, yc - yb), np.hypot(xa - xc, ya - yc),
-                     np.hypot(xb - xa, yb - ya)], 1)[idx]
-    dscale = np.abs(area[idx])[:, None] / np.maximum(elen, 1e-300)
+                     np.hypot(xb - xa, yb - ya)], 1)
+    dscale = np.abs(area)[:, None] / np.maximum(elen, 1e-300)
     if boundary is None:
         grow = np.zeros((len(idx), 3))
     else:
