@@ -82,6 +82,7 @@ def run(args):
         if args.visibility:
             base += ["--visibility", args.visibility]
         rows = []
+        load0 = os.getloadavg()[0]
         for rep in range(max(1, args.repeat)):
             got = {}
             for mode in (("serial", "farm") if rep % 2 == 0 else ("farm", "serial")):
@@ -98,7 +99,9 @@ def run(args):
                 got[mode]["stats"] = json.load(open(os.path.join(out, "stats.json")))
             same = _identical(os.path.join(work, "serial"), os.path.join(work, "farm"), args.frames)
             rows.append(_row(got, args, same))
-        return _summary(rows, args)
+        out = _summary(rows, args, (load0, os.getloadavg()[0]))
+        print(out["headline"], file=sys.stderr)
+        return out
     finally:
         if not args.keep:
             shutil.rmtree(work, ignore_errors=True)
@@ -122,12 +125,27 @@ def _row(got, args, same):
             "retries": sum(f["stats"]["retries"].values())}
 
 
-def _summary(rows, args):
+def _headline(med, rows, args, load):
+    """The acceptance line: same-run speed-up (median of the repeats) and the Dask path's cost."""
+    ratios = ", ".join(f"{r['speedup']:.2f}" for r in rows)
+    return (f"frames: {args.frames} teapot frames, serial {med['serial_s']:.2f} s vs "
+            f"{args.workers} local workers {med['farm_s']:.2f} s (whole commands, medians of "
+            f"{len(rows)}): speed-up {med['speedup']:.2f}x (same-run ratios "
+            f"{ratios}; goal >= 1.6x); Dask path "
+            f"{med['dask_cpu_s_per_frame']:+.3f} CPU-s per frame (serial {med['serial_cpu_s']:.1f}, "
+            f"farm {med['farm_cpu_s']:.1f} CPU-s), {med['extra_core_s_per_frame']:+.3f} core-s per "
+            f"frame; identical: {all(r['identical'] for r in rows)}; load {load[0]:.1f} -> "
+            f"{load[1]:.1f}")
+
+
+def _summary(rows, args, load=(0.0, 0.0)):
     med = {k: statistics.median(r[k] for r in rows) for k in rows[0]
            if isinstance(rows[0][k], (int, float)) and not isinstance(rows[0][k], bool)
            and all(r[k] is not None for r in rows)}
-    return {"frames": args.frames, "workers": args.workers, "repeat": len(rows),
+    return {"headline": _headline(med, rows, args, load),
+            "frames": args.frames, "workers": args.workers, "repeat": len(rows),
             "line_height": args.line_height, "visibility": args.visibility or "cycles (default)",
             "cpus": os.cpu_count(),
             "all_identical": all(r["identical"] for r in rows), "median": med, "runs": rows,
+            "load_average": {"start": load[0], "end": load[1]},
             "when": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())}

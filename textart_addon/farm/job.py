@@ -80,7 +80,8 @@ def _local_config(retries):
     worker as Dask does, but without its ``MALLOC_TRIM_THRESHOLD_=65536`` (trimming the heap on
     every free costs ~0.35 s of system time per teapot frame).  The worker's statistical
     profiler (a thread taking the GIL every 10 ms) and the 20 ms event-loop health tick are off /
-    slowed: a frame task holds the GIL most of the time."""
+    slowed: a frame task holds the GIL most of the time.  Blender's render threads are left as the
+    file sets them (a Cycles depth pass on one thread costs 0.6 CPU-s, on two 0.42: measured)."""
     fork = sys.platform.startswith("linux") and "bpy" not in sys.modules
     return {"distributed.scheduler.allowed-failures": int(retries),
             "distributed.worker.multiprocessing-method": "fork" if fork else "spawn",
@@ -110,7 +111,6 @@ class FrameJob:
         self.layout = None            # {"line_height": ...} once known, {} when not needed
         self.layout_frame = None
         self.client = self.cluster = None
-        self.threads = None           # render threads per local worker (None: the file's)
         self.cancelled = False
         self.seconds = {}
         self._warm = []
@@ -161,7 +161,6 @@ class FrameJob:
             return
         n = int(o.workers or default_workers())
         dask.config.set(_local_config(o.retries))
-        self.threads = max(1, default_workers() // n)
         self.cluster = distributed.LocalCluster(
             n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
             dashboard_address=None, memory_limit=0, silence_logs=logging.ERROR,
@@ -177,7 +176,7 @@ class FrameJob:
         workers = list(self.client.scheduler_info(n_workers=-1).get("workers", {}))
         for w in workers:
             self._warm.append(self.client.submit(
-                warm_up, self.blend, self.args, self.threads, workers=[w],
+                warm_up, self.blend, self.args, workers=[w],
                 allow_other_workers=False, pure=False, priority=10,
                 key=f"textart-warm-{self._tag}-{w}"))
         return workers
@@ -192,7 +191,7 @@ class FrameJob:
         from .task import prefetch_depth
         rest = [f for f in self._todo if f != self.layout_frame]
         for w, f in zip(workers, rest):
-            fut = self.client.submit(prefetch_depth, self.args, self.blend, f, self.threads,
+            fut = self.client.submit(prefetch_depth, self.args, self.blend, f,
                                      workers=[w], allow_other_workers=True, pure=False,
                                      priority=4, key=self._key(f, "prefetch"))
             self.pending[fut] = (f, "prefetch")
@@ -208,7 +207,7 @@ class FrameJob:
         self.layout_frame = frame
         outputs = frame in self._todo
         fut = self.client.submit(render_frame, self.args, self.blend, frame, None, outputs,
-                                 self.threads, workers=workers or None,
+                                 workers=workers or None,
                                  allow_other_workers=bool(workers),
                                  key=self._key(frame, "layout"), pure=False, priority=5)
         self.pending[fut] = (frame, "frame" if outputs else "layout-only")
@@ -218,7 +217,7 @@ class FrameJob:
         for f in frames:
             w = self._hint.get(f)
             fut = self.client.submit(render_frame, self.args, self.blend, f, self.layout, True,
-                                     self.threads, workers=[w] if w else None,
+                                     workers=[w] if w else None,
                                      allow_other_workers=bool(w),
                                      key=self._key(f, "frame"), pure=False, priority=-f)
             self.pending[fut] = (f, "frame")

@@ -22,10 +22,9 @@ def _file_key(path):
     return (os.path.abspath(path), st.st_mtime_ns, st.st_size)
 
 
-def open_session(path, threads=None):
+def open_session(path):
     """Open ``path`` in this process's Blender unless it is open already (same file, unchanged);
-    ``threads``: Blender's render threads in this worker (None: the file's setting); returns the
-    seconds spent (0 when reused)."""
+    returns the seconds spent (0 when reused)."""
     t = time.perf_counter()
     from ..core.errors import InputError
     try:
@@ -33,7 +32,6 @@ def open_session(path, threads=None):
     except OSError as e:
         raise InputError(f"the worker cannot read blend file {path}: {e.strerror or e}") from None
     if _open["key"] == key:
-        _render_threads(threads)
         return 0.0
     _open["key"] = None
     _prefetched().clear()
@@ -46,23 +44,7 @@ def open_session(path, threads=None):
     from ..blender.convert import open_blend
     open_blend(path)
     _open["key"] = key
-    _render_threads(threads)
     return time.perf_counter() - t
-
-
-def _render_threads(threads):
-    """Fix the render threads of every scene of the open file (``threads`` None: leave them).
-    Local workers share the cores: each Cycles depth pass on its share, not on all cores (the
-    depth values do not depend on the thread count: one sample per pixel, no adaptive
-    sampling)."""
-    if not threads:
-        return
-    import bpy
-    for sc in bpy.data.scenes:
-        r = sc.render
-        if r.threads_mode != 'FIXED' or r.threads != int(threads):
-            r.threads_mode = 'FIXED'
-            r.threads = int(threads)
 
 
 def _drop_blender_script_paths():
@@ -112,7 +94,7 @@ def _worker_name():
         return None
 
 
-def render_frame(args, blend, frame, layout=None, outputs=True, threads=None):
+def render_frame(args, blend, frame, layout=None, outputs=True):
     """Render ``frame`` of ``blend`` as the serial CLI would (with ``layout`` fixed); returns
     ``{"frame", "ok", "error", "stats", "seconds": {"open", "run", "task"}, "pid", "worker"}``.
     Errors are returned (``ok`` False, one-line ``error``), not raised: a frame that fails is not
@@ -122,7 +104,7 @@ def render_frame(args, blend, frame, layout=None, outputs=True, threads=None):
            "worker": _worker_name(), "seconds": {}}
     try:
         with quiet_stdout():
-            rec["seconds"]["open"] = open_session(blend, threads)
+            rec["seconds"]["open"] = open_session(blend)
             t = time.perf_counter()
             from ..cli.command import run
             n_pre = len(_prefetched())
@@ -150,7 +132,7 @@ def _prefetched():
     return PREFETCHED
 
 
-def prefetch_depth(args, blend, frame, threads=None):
+def prefetch_depth(args, blend, frame):
     """Render ``frame``'s depth pass ahead of the frame (while the layout frame renders on
     another worker) and keep it in this process for the frame's task: the serial CLI's own path
     up to its depth pass (:meth:`~textart_addon.blender.batch.BlendSession.depth_map`), then
@@ -160,7 +142,7 @@ def prefetch_depth(args, blend, frame, threads=None):
     rec = {"frame": int(frame), "ok": False, "pid": os.getpid(), "worker": _worker_name()}
     try:
         with quiet_stdout():
-            open_session(blend, threads)
+            open_session(blend)
             from ..blender import batch
             from ..cli.command import run
 
@@ -180,13 +162,13 @@ def prefetch_depth(args, blend, frame, threads=None):
     return rec
 
 
-def warm_up(blend, args=None, threads=None):
+def warm_up(blend, args=None):
     """Import bpy, open ``blend``, import the pipeline and load the font ahead of this worker's
     first frame; returns seconds or the error text (the frames report errors themselves)."""
     t = time.perf_counter()
     try:
         with quiet_stdout():
-            open_session(blend, threads)
+            open_session(blend)
             from ..cli import command  # noqa: F401
             from ..core.styles.text.font import load_font
             from ..blender import depth  # noqa: F401
