@@ -102,9 +102,9 @@ def test_two_workers_byte_identical_to_serial_then_resume(blends, serial, tmp_pa
     pids = {p["pid"] for p in s["per_frame"]}
     assert 1 <= len(pids) <= 2
     assert all(p["seconds"]["task"] > 0 for p in s["per_frame"])
-    # while frame 1 fixed the layout, the other worker rendered frame 2's depth pass ahead
+    # while frame 1 fixed the layout, the other worker rendered the depth passes of 2 and 3 ahead
     # (same file bytes as serial, checked above)
-    assert [p["frame"] for p in s["per_frame"] if p["depth_prefetched"]] == [2]
+    assert [p["frame"] for p in s["per_frame"] if p["depth_prefetched"]] == [2, 3]
     # --resume: a deleted and a truncated frame are rendered again, the rest skipped
     (tmp_path / "d_0003.svg").unlink()
     p5 = tmp_path / "d_0005.svg"

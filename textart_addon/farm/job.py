@@ -23,6 +23,10 @@ from .outputs import frame_complete, remove_stale_temporaries
 
 __all__ = ["FrameJob", "default_workers"]
 
+# depth passes each idle worker renders ahead while the layout frame renders (a teapot frame:
+# depth pass ~0.4 s of ~0.8 s, so two fill the wait)
+PREFETCH_FRAMES = 2
+
 
 def default_workers():
     """The number of cores this process may use."""
@@ -163,7 +167,10 @@ class FrameJob:
         dask.config.set(_local_config(o.retries))
         self.cluster = distributed.LocalCluster(
             n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-            dashboard_address=None, memory_limit=0, silence_logs=logging.ERROR,
+            dashboard_address=None, memory_limit=0,
+            # Dask's own log lines (a heartbeat racing the shutdown, a worker that died) are not
+            # the user's: the summary records retries and every frame's error
+            silence_logs=logging.CRITICAL,
             # the scheduler's HTTP routes on a free port, not 8787 (taken by any other cluster:
             # a warning line on stderr)
             scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})
@@ -182,15 +189,17 @@ class FrameJob:
         return workers
 
     def _prefetch(self, workers):
-        """While the layout frame renders, each other worker renders the depth pass of the frame
-        it will take first (kept in that worker; the frame is sent there, loosely)."""
+        """While the layout frame renders, each other worker renders the depth passes of the
+        :data:`PREFETCH_FRAMES` frames it will take first (kept in that worker; those frames are
+        sent there, loosely)."""
         a = self.args
         vis = getattr(a, "visibility", None) or ("zbuffer" if getattr(a, "view", None) else "cycles")
         if str(vis).lower() == "zbuffer":
             return
         from .task import prefetch_depth
         rest = [f for f in self._todo if f != self.layout_frame]
-        for w, f in zip(workers, rest):
+        ahead = [w for _ in range(PREFETCH_FRAMES) for w in workers]
+        for w, f in zip(ahead, rest):
             fut = self.client.submit(prefetch_depth, self.args, self.blend, f,
                                      workers=[w], allow_other_workers=True, pure=False,
                                      priority=4, key=self._key(f, "prefetch"))
