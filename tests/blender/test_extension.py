@@ -50,13 +50,17 @@ def built(tmp_path_factory):
     build_extension = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(build_extension)
     out = tmp_path_factory.mktemp("dist")
-    return build_extension.build(out), build_extension
+    try:
+        return build_extension.build(out), build_extension
+    except build_extension.WheelFetchError as e:     # only when PyPI cannot be reached
+        pytest.skip(f"wheels not cached and PyPI unreachable: {e}")
 
 
 @pytest.mark.latest_only
 def test_zip_layout(built):
     zip_path, be = built
-    assert zip_path.name == f"textart-{be.manifest_version()}.zip"
+    # one zip per platform (build_extension builds this machine's here; the plotter's wheels)
+    assert zip_path.name == f"textart-{be.manifest_version()}-{be.current_platform().replace('-', '_')}.zip"
     names = zipfile.ZipFile(zip_path).namelist()
     assert "blender_manifest.toml" in names and "__init__.py" in names   # manifest beside __init__
     assert "core/geometry/surface.py" in names and "ui/convert.py" in names and "blender/convert.py" in names

@@ -84,7 +84,8 @@ def _default_style():
 def _check_frame_paths(args, out, frames):
     """With several frames every output path needs '####' for the frame number."""
     if frames is not None and len(frames) > 1:
-        for flag, p in (("svg", out.svg), ("ps", out.ps), ("png", out.png)):
+        for flag, p in (("svg", out.svg), ("ps", out.ps), ("png", out.png),
+                        ("hpgl", getattr(args, "hpgl", None)), ("gcode", getattr(args, "gcode", None))):
             if p and "#" not in p:
                 ext = os.path.splitext(p)[1] or "." + flag
                 raise InputError(f"--frames {args.frames} renders {len(frames)} frames: put #### in the "
@@ -99,6 +100,9 @@ def style_options(args, style, page, text=None):
     if text is not None and "text" in cls.specs():
         kw["text"] = text
     kw.update(opt_values(args.opt, cls))
+    pinned = getattr(args, "pinned_layout", None)       # a farm's frame task: the first frame's
+    if pinned is not None and "pinned_layout" in cls.specs():
+        kw["pinned_layout"] = pinned                    # layout (PinnedLayout or its bytes)
     if page.resolution is not None and "zbuffer_resolution" in cls.specs():
         kw.setdefault("zbuffer_resolution", page.resolution)
     return cls.from_kwargs(**kw)
@@ -107,8 +111,8 @@ def style_options(args, style, page, text=None):
 def run(args, in_blender=False):
     """Execute parsed CLI args; returns the stats dict.  Raises TextArtError on bad input."""
     t_start = time.perf_counter()
-    if sum(bool(x) for x in (args.model, args.blend, getattr(args, "mesh", None))) > 1:
-        raise InputError("give only one of --model, --blend and --mesh.")
+    if args.blend and (args.model or getattr(args, "mesh", None)):
+        raise InputError("give --blend alone (not with --model or --mesh).")
     blend_mode = bool(args.blend) or (in_blender and not args.model)
     if (args.frames or args.save) and not blend_mode:
         flag = "--frames" if args.frames else "--save"
@@ -116,8 +120,6 @@ def run(args, in_blender=False):
     out = OutputOptions.from_kwargs(**flag_values(args, OutputOptions))
     from . import plotter as _plotter
     popts = _plotter.options(args)
-    if popts.enabled and blend_mode:
-        raise InputError("--plotter works with built-in models here; in Blender use 'Export for Plotter'.")
     if not (out.svg or out.ps or out.png or out.stats or popts.enabled or (blend_mode and args.save)):
         raise InputError("no output requested: give --svg, --ps, --png or --stats"
                          + (" or --save." if blend_mode else "."))
@@ -145,6 +147,9 @@ def run(args, in_blender=False):
     from ..farm.options import farm_requested, FarmOptions
     if farm_requested(args):
         FarmOptions.from_args(args)             # bounds first
+        if popts.enabled:
+            raise InputError("--plotter renders in this process: drop --workers / --scheduler / "
+                             "--resume / --retries (or render the frames first, then plot them).")
         if not (blend_mode and frames):
             raise InputError("--workers / --scheduler / --resume / --retries render animation "
                              "frames: give --frames RANGE with a Blender scene (--blend FILE).")
@@ -152,7 +157,8 @@ def run(args, in_blender=False):
         return run_frames(args, style.name, frames, t_start)
     if blend_mode:
         with quiet_stdout():               # Blender's C code logs to fd 1
-            return _run_blend(args, style.name, options, page, out, outline, frames, t_start)
+            return _run_blend(args, style.name, options, page, out, outline, frames, t_start,
+                              popts if popts.enabled else None)
     return _run_model(args, style.name, options, page, out, outline, shadow_opts, t_start,
                       popts if popts.enabled else None)
 
@@ -165,14 +171,19 @@ def _shared_depth_resolution(args, page, style):
     return int(given or page.resolution or 1200)
 
 
+def _mesh_options(args):
+    """MeshOptions of ``--uv-map`` / ``--uv-projection`` (and ``--opt max_triangles``)."""
+    from ..core.options import MeshOptions
+    return MeshOptions.from_kwargs(**flag_values(args, MeshOptions))
+
+
 def _run_model(args, style, options, page, out, outline, shadow_opts, t_start, plotter=None):
     """A built-in model: scene, style, outline overlay, files (all or none), stats."""
     secs = {}
     t = time.perf_counter()
     surfaces = None
     if getattr(args, "mesh", None):             # Blender's importers (bpy), then the core
-        from ..core.options import MeshOptions
-        mo = MeshOptions.from_kwargs(**flag_values(args, MeshOptions))
+        mo = _mesh_options(args)
         try:
             import bpy  # noqa: F401
         except ImportError:
@@ -181,6 +192,9 @@ def _run_model(args, style, options, page, out, outline, shadow_opts, t_start, p
         with quiet_stdout():               # Blender's importers log to fd 1
             surfaces = load_mesh_file(args.mesh, projection=mo.uv_projection, uv_map=mo.uv_map,
                                       max_triangles=mo.max_triangles)
+        if args.model:                          # a built-in model and a mesh file: one drawing
+            from ..core import models
+            surfaces = list(models.load(args.model)) + list(surfaces)
     scene = build_scene(model=args.model, surfaces=surfaces, view=page.view, light=page.light,
                         ortho=page.ortho, page=page.page, width=page.width, height=page.height,
                         margin_mm=page.margin)
@@ -212,7 +226,7 @@ def _run_model(args, style, options, page, out, outline, shadow_opts, t_start, p
         stats["shadows"] = options["shadows"].stats()
         secs["render.shadow_maps"] = stats["shadows"]["seconds"]
     stats.setdefault("strokes", len(drawing))
-    stats.update(style=style, model=args.model or getattr(args, "mesh", None) or args.blend or "<blender scene>", visibility="zbuffer",
+    stats.update(style=style, model=" + ".join(x for x in (args.model, getattr(args, "mesh", None)) if x) or args.blend or "<blender scene>", visibility="zbuffer",
                  page_mm=list(drawing.page_size), outputs=[p for p in (out.svg, out.ps, out.png) if p])
     temps = []                  # every output, the stats included, committed all or none
     try:
@@ -242,7 +256,7 @@ def _blend_session(path):
     return BlendSession(path)
 
 
-def _run_blend(args, style, options, page_opts, out, outline, frames, t_start):
+def _run_blend(args, style, options, page_opts, out, outline, frames, t_start, plotter=None):
     """The Blender-scene branch of :func:`run`: every visible SURFACE object, the scene camera
     (or ``--view``) and first light (or ``--light``), at each of ``frames`` (None: the current
     frame); outputs per frame (``####`` -> frame number), optional ``--save`` copy of the file.
@@ -266,11 +280,14 @@ def _run_blend(args, style, options, page_opts, out, outline, frames, t_start):
     warned = []
     frame_stats = []
     temps = []
+    pin = None                  # the first frame's text layout
+    if args.save and "points3d" in options.specs() and not options.get("points3d"):
+        options = options.replace(points3d=True)    # saved curves: exact points on the surfaces
     try:
         for f in (frames or [None]):
             t = time.perf_counter()
             scene, source_of = session.scene_at(f, view=po.view, light=po.light, ortho=po.ortho,
-                                                page=page)
+                                                page=page, mesh=_mesh_options(args))
             fr = int(session.scene.frame_current if f is None else f)
             for w in scene.meta.get("warnings", []):
                 if w not in warned:
@@ -293,9 +310,7 @@ def _run_blend(args, style, options, page_opts, out, outline, frames, t_start):
             fopts, caster = blend_options(args, session, scene, style, options)
             drawing, st = render(scene, style, fopts, depth_map=dm)
             fsecs["render"] = time.perf_counter() - t
-            if (style == "text" and multi and options.get("line_height") is None
-                    and st.get("line_height")):     # one line height for the whole frame range
-                options = options.replace(line_height=float(st["line_height"]))
+            options = _frame_layout(options, style, multi, st, drawing)
             if outline.enabled:
                 t = time.perf_counter()
                 st["outline"] = add_outline(drawing, scene, outline, depth_map=dm,
@@ -312,17 +327,19 @@ def _run_blend(args, style, options, page_opts, out, outline, frames, t_start):
                        page_mm=list(drawing.page_size), outputs=[p for p in outs if p],
                        camera=scene.meta.get("camera_object"), light=scene.meta.get("light_object"))
             t = time.perf_counter()
-            write_temporaries(drawing, temps, svg=outs[0], ps=outs[1], png=outs[2], dpi=out.dpi)
-            fsecs["write"] = time.perf_counter() - t
+            if plotter is not None:            # pen paths of this frame (cli/plotter.py)
+                from . import plotter as _plotter
+                fsecs["plotter"] = _plotter.run(args, drawing, fst, plotter, out, temps, frame=fr)
+            else:
+                write_temporaries(drawing, temps, svg=outs[0], ps=outs[1], png=outs[2], dpi=out.dpi)
+                fsecs["write"] = time.perf_counter() - t
             if args.save:
                 t = time.perf_counter()
                 session.add_results(drawing, scene.camera, style, source_of, depth_map=dm,
                                     frame=fr if multi else None)
                 fsecs["objects"] = time.perf_counter() - t
             fst["seconds"] = fsecs
-            if multi and style == "text" and options.get("line_height") is None and st.get("line_height"):
-                # one layout for all frames: the first frame's line height (as the Dask farm)
-                options = options.replace(line_height=float(st["line_height"]))
+            pin = drawing.meta.get("text_layout") if pin is None else pin
             if per_frame_stats:
                 write_temporaries(None, temps, stats=frame_path(out.stats, fr), stats_data=fst)
             frame_stats.append(fst)
@@ -349,7 +366,24 @@ def _run_blend(args, style, options, page_opts, out, outline, frames, t_start):
         commit_temporaries(temps)
     finally:
         discard_temporaries(temps)       # no-op after a successful commit
+    if (getattr(args, "want_layout", False) and pin is not None
+            and options.get("frame_layout") == "first"):
+        stats["pinned_layout"] = pin.to_bytes()     # a farm's layout frame (never in a file)
     return stats
+
+
+def _frame_layout(options, style, multi, st, drawing):
+    """One layout for a frame range: after the first frame of several, the text's line height
+    (unless given) and, with ``frame_layout='first'``, its placement (the first frame's glyphs,
+    re-composed onto every later frame's surfaces) are fixed -- as the Dask farm does."""
+    if style != "text" or not multi:
+        return options
+    if options.get("line_height") is None and st.get("line_height"):
+        options = options.replace(line_height=float(st["line_height"]))
+    pin = drawing.meta.get("text_layout")
+    if options.get("frame_layout") == "first" and options.get("pinned_layout") is None and pin:
+        options = options.replace(pinned_layout=pin)
+    return options
 
 
 def in_blender():
