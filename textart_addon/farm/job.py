@@ -114,6 +114,7 @@ class FrameJob:
         self.pending = {}             # future -> (frame, role)
         self.layout = None            # {"line_height": ...} once known, {} when not needed
         self.layout_frame = None
+        self._layout_arg = None       # the layout scattered to the workers (a Dask future)
         self.client = self.cluster = None
         self.cancelled = False
         self.seconds = {}
@@ -226,7 +227,8 @@ class FrameJob:
         from .task import render_frame
         for f in frames:
             w = self._hint.get(f)
-            fut = self.client.submit(render_frame, self.args, self.blend, f, self.layout, True,
+            layout = self.layout if self._layout_arg is None else self._layout_arg
+            fut = self.client.submit(render_frame, self.args, self.blend, f, layout, True,
                                      workers=[w] if w else None,
                                      allow_other_workers=bool(w),
                                      key=self._key(f, "frame"), pure=False, priority=-f)
@@ -314,6 +316,8 @@ class FrameJob:
             if pinned is not None:          # the first frame's glyphs for every other frame
                 self.layout["pinned_layout"] = pinned
             self.seconds["layout"] = time.perf_counter() - self._t_submit
+            # computed once, sent once to every worker (not with each of the frames' tasks)
+            self._layout_arg = self.client.scatter([self.layout], broadcast=True, hash=False)[0]
             self._submit([f for f in self._todo if f != frame])
             return
         rest = [f for f in self.frames if f > frame]
@@ -347,6 +351,7 @@ class FrameJob:
 
     def close(self):
         """Release the client and stop the local cluster (its worker processes)."""
+        self._layout_arg = None
         for obj in (self.client, self.cluster):
             if obj is not None:
                 try:
