@@ -248,3 +248,56 @@ def test_cancel_stops_workers_keeps_finished_frames(blends, tmp_path):
         if p.exists():
             assert output_complete("svg", str(p))
     assert not [p for p in os.listdir(tmp_path) if p.startswith(".textart-")]
+
+
+def test_own_worker_processes_as_in_the_blender_application(blends, serial, tmp_path):
+    """Inside the Blender program the farm starts its workers itself (``blender -b
+    --python-expr``, joining a scheduler-only local cluster); here the same worker entry runs in
+    ``python -c`` (the bpy module): frames byte-identical to serial, a killed worker restarted,
+    and a worker that cannot start is one clear error."""
+    import psutil
+    from textart_addon.cli.command import build_parser
+    from textart_addon.core.errors import InputError
+    from textart_addon.farm import worker
+    from textart_addon.farm.job import FrameJob
+    from textart_addon.farm.options import FarmOptions
+    args = build_parser().parse_args(["--blend", blends["anim"], "--frames", "1-6",
+                                      "--svg", str(tmp_path / "w_####.svg")] + FAST)
+    job = FrameJob(args, list(range(1, 7)), "text", FarmOptions(workers=2),
+                   worker_command=worker.python_command).start()
+    first = [p.pid for p, _ in job._procs]
+    assert len(first) == 2 and job.cluster is not None
+    while not job.records:
+        job.poll(0.1)
+    psutil.Process(first[0]).kill()                     # a worker dies: restarted, frames done
+    job.wait(interval=0.1)
+    job.close()
+    s = job.summary()
+    assert s["rendered"] == [1, 2, 3, 4, 5, 6] and s["failed"] == {}
+    for f in range(1, 7):
+        assert (tmp_path / f"w_{f:04d}.svg").read_bytes() == (serial / f"s_{f:04d}.svg").read_bytes()
+    assert job._restarts >= 1 and not job._procs
+    assert not any(psutil.pid_exists(p) and psutil.Process(p).status() != "zombie" for p in first)
+    # a worker command that fails at once: one sentence with the worker's last stderr line
+    bad = FrameJob(args, [1, 2], "text", FarmOptions(workers=1, connect_timeout=60),
+                   worker_command=lambda a, n: [sys.executable, "-c", "raise SystemExit('no bpy here')"])
+    with pytest.raises(InputError, match="a local worker process could not start: no bpy here"):
+        bad.start()
+    assert bad.cluster is None and bad.client is None
+
+
+def test_blender_application_worker_command(monkeypatch):
+    import types
+    from textart_addon.farm import worker
+    fake = types.SimpleNamespace(app=types.SimpleNamespace(module=False,
+                                                           binary_path="/opt/blender/blender"))
+    monkeypatch.setitem(sys.modules, "bpy", fake)
+    assert worker.in_blender_application()
+    cmd = worker.blender_command("tcp://127.0.0.1:5555", "textart-0")
+    assert cmd[:5] == ["/opt/blender/blender", "-b", "--factory-startup", "--python-exit-code", "1"]
+    assert cmd[5] == "--python-expr"
+    assert "from textart_addon.farm.worker import main; main('tcp://127.0.0.1:5555', 'textart-0')" in cmd[6]
+    compile(cmd[6], "<expr>", "exec")
+    monkeypatch.setitem(sys.modules, "bpy", types.SimpleNamespace(
+        app=types.SimpleNamespace(module=True, binary_path="")))
+    assert not worker.in_blender_application()

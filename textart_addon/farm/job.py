@@ -41,8 +41,11 @@ def _import_distributed():
         import distributed
         return distributed
     except ImportError as e:
-        raise InputError(f"--workers / --scheduler need Dask ({e}); install the pinned "
-                         f"'dask[distributed]' of requirements.txt.") from None
+        from .worker import in_blender_application
+        where = ("into Blender's own Python (" + sys.executable + " -m pip install ...)"
+                 if in_blender_application() else "(the pinned version of requirements.txt)")
+        raise InputError(f"rendering frames on workers needs Dask ({e}); install "
+                         f"'dask[distributed]' {where}.") from None
 
 
 def _suspicious(keys, dask_scheduler=None):
@@ -65,6 +68,16 @@ def _blend_path(args):
     if not os.access(p, os.R_OK):
         raise InputError(f"cannot read blend file {p}.")
     return p
+
+
+def _tail(log, n=300):
+    """The last line of a worker's stderr file (one line, at most ``n`` characters)."""
+    try:
+        log.seek(0)
+        lines = [ln for ln in log.read().decode(errors="replace").splitlines() if ln.strip()]
+    except OSError:
+        lines = []
+    return (lines[-1].strip()[-n:] if lines else "it exited at once").rstrip(".")
 
 
 def _absolute(args):
@@ -101,8 +114,13 @@ class FrameJob:
     a :class:`FarmOptions`.  Use :meth:`start`, then :meth:`poll` until :attr:`done`, then
     :meth:`summary` and :meth:`close` (or :meth:`cancel`)."""
 
-    def __init__(self, args, frames, style, options=None):
+    def __init__(self, args, frames, style, options=None, worker_command=None):
         self.options = options or FarmOptions()
+        # local workers: None = Dask's worker processes; else ``worker_command(scheduler_address,
+        # name) -> argv`` of processes this job starts (the Blender application: .worker)
+        self.worker_command = worker_command
+        self._procs = []              # (Popen, stderr file) of the worker processes started here
+        self._restarts = 0
         self.args = _absolute(args)
         self.frames = [int(f) for f in frames]
         self.style = style
@@ -167,8 +185,13 @@ class FrameJob:
             return
         n = int(o.workers or default_workers())
         dask.config.set(_local_config(o.retries))
+        if self.worker_command is None:
+            from .worker import in_blender_application, blender_command
+            if in_blender_application():
+                self.worker_command = blender_command
+        own = self.worker_command is not None       # worker processes started here, not by Dask
         self.cluster = distributed.LocalCluster(
-            n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+            n_workers=0 if own else n, threads_per_worker=1, processes=True, host="127.0.0.1",
             dashboard_address=None, memory_limit=0,
             # Dask's own log lines (a heartbeat racing the shutdown, a worker that died) are not
             # the user's: the summary records retries and every frame's error
@@ -177,6 +200,56 @@ class FrameJob:
             # a warning line on stderr)
             scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})
         self.client = distributed.Client(self.cluster, set_as_default=False)
+        if own:
+            try:
+                self._start_workers(n)
+            except BaseException:
+                self.close()
+                raise
+
+    def _start_workers(self, n):
+        """``n`` worker processes of :attr:`worker_command` joining the local scheduler; one
+        clear error when they do not come up within ``--connect-timeout``."""
+        import subprocess
+        import tempfile
+        addr = self.cluster.scheduler_address
+        for i in range(n):
+            log = tempfile.TemporaryFile()
+            cmd = self.worker_command(addr, f"textart-{i}")
+            self._procs.append((subprocess.Popen(cmd, stdin=subprocess.DEVNULL,
+                                                 stdout=subprocess.DEVNULL, stderr=log), log))
+        end = time.perf_counter() + float(self.options.connect_timeout)
+        while time.perf_counter() < end:
+            if len(self.client.scheduler_info(n_workers=-1).get("workers", {})) >= n:
+                return
+            dead = [(p, log) for p, log in self._procs if p.poll() is not None]
+            if dead:
+                raise InputError("a local worker process could not start: " + _tail(dead[0][1])
+                                 + f" (command: {self.worker_command(addr, 'W')[0]} ...).")
+            time.sleep(0.05)
+        raise InputError(f"the local worker processes did not join within "
+                         f"{self.options.connect_timeout:g} s (--connect-timeout).")
+
+    def _restart_dead_workers(self):
+        """Own worker processes that died are started again (the scheduler already gave their
+        frames to the other workers), at most ``--retries`` times per worker; when every one is
+        dead for good, the frames left fail with one line."""
+        import subprocess
+        addr = self.cluster.scheduler_address if self.cluster is not None else None
+        limit = int(self.options.retries) * len(self._procs)
+        for i, (p, log) in enumerate(self._procs):
+            if p.poll() is None or addr is None or self._restarts >= limit:
+                continue
+            self._restarts += 1
+            cmd = self.worker_command(addr, f"textart-{i}-{self._restarts}")
+            self._procs[i] = (subprocess.Popen(cmd, stdin=subprocess.DEVNULL,
+                                               stdout=subprocess.DEVNULL, stderr=log), log)
+        if all(p.poll() is not None for p, _ in self._procs):
+            why = "the local worker processes died (" + _tail(self._procs[0][1]) + ")"
+            for fut, (frame, role) in list(self.pending.items()):
+                if role != "prefetch":
+                    self.failed.setdefault(frame, why)
+            self.pending.clear()
 
     def _warm_up(self):
         """Every worker imports bpy and opens the file while the layout frame renders; returns
@@ -253,6 +326,10 @@ class FrameJob:
         the frames completed (rendered or failed) in this call."""
         if not self.pending:
             return []
+        if self._procs:
+            self._restart_dead_workers()
+            if not self.pending:
+                return []
         futs = list(self.pending)
         end = time.perf_counter() + max(0.0, timeout)
         ready = [f for f in futs if f.done()]
@@ -359,10 +436,24 @@ class FrameJob:
                 except Exception:           # noqa: BLE001
                     pass
         self.client = self.cluster = None
+        self._stop_workers()
         self._warm.clear()
         self.seconds.setdefault("total", time.perf_counter() - self._t0)
         if not (self.cancelled and self.options.scheduler):   # no task of ours still writes
             self.stale_removed = remove_stale_temporaries(self.args, self.frames, self._epoch0)
+
+    def _stop_workers(self):
+        for p, log in self._procs:
+            if p.poll() is None:
+                p.terminate()
+        for p, log in self._procs:
+            try:
+                p.wait(5)
+            except Exception:               # noqa: BLE001 - it did not stop: killed
+                p.kill()
+                p.wait()
+            log.close()
+        self._procs = []
 
     def summary(self):
         """One JSON-able dict: frames rendered / skipped / failed, retries, layout, per-frame
