@@ -301,3 +301,20 @@ def test_blender_application_worker_command(monkeypatch):
     monkeypatch.setitem(sys.modules, "bpy", types.SimpleNamespace(
         app=types.SimpleNamespace(module=True, binary_path="")))
     assert not worker.in_blender_application()
+
+
+def test_prefetch_of_a_failing_frame_leaves_the_worker_usable(blends, serial, tmp_path):
+    """A depth pass rendered ahead for a frame that fails (nothing visible on frame 4) must not
+    leave the worker's open scene on that frame: its next frame renders as serially."""
+    from textart_addon.cli.command import build_parser
+    from textart_addon.farm import task
+    args = build_parser().parse_args(["--blend", blends["hole"], "--frames", "3-5",
+                                      "--svg", str(tmp_path / "p_####.svg")] + FAST)
+    bad = task.prefetch_depth(args, blends["hole"], 4)
+    assert not bad["ok"] and "no visible NURBS surface" in bad["error"]
+    rec = task.render_frame(args, blends["hole"], 5, None, True)
+    assert rec["ok"], rec["error"]
+    good = task.prefetch_depth(args, blends["hole"], 3)
+    assert good["ok"]
+    rec = task.render_frame(args, blends["hole"], 3, None, True)
+    assert rec["ok"] and rec["depth_prefetched"]

@@ -158,6 +158,7 @@ def prefetch_depth(args, blend, frame):
             finally:
                 batch.ON_DEPTH.remove(stop)
     except Exception as e:                 # noqa: BLE001 - the frame's task will report it
+        _open["key"] = None                # reopen: the scene is left at a frame that failed
         rec["error"] = _one_line(e)
     rec["seconds"] = time.perf_counter() - t0
     return rec
