@@ -266,7 +266,7 @@ class FrameJob:
     def _prefetch(self, workers):
         """While the layout frame renders, each other worker renders the depth passes of the
         :data:`PREFETCH_FRAMES` frames it will take first (kept in that worker; those frames are
-        sent there, loosely)."""
+        sent there, loosely).  Not waited for: the job is done when its frames are."""
         a = self.args
         vis = getattr(a, "visibility", None) or ("zbuffer" if getattr(a, "view", None) else "cycles")
         if str(vis).lower() == "zbuffer":
@@ -276,7 +276,7 @@ class FrameJob:
         ahead = [w for _ in range(PREFETCH_FRAMES) for w in workers]
         for w, f in zip(ahead, rest):
             fut = self.client.submit(prefetch_depth, self.args, self.blend, f,
-                                     workers=[w], allow_other_workers=True, pure=False,
+                                     workers=[w], allow_other_workers=False, pure=False,
                                      priority=4, key=self._key(f, "prefetch"))
             self.pending[fut] = (f, "prefetch")
             self._hint[f] = w
@@ -310,7 +310,11 @@ class FrameJob:
     # ------------------------------------------------------------------ running
     @property
     def done(self):
-        return not self.pending
+        """No frame left (a depth pass rendered ahead may still be pending: not waited for)."""
+        return all(role == "prefetch" for role in self._roles())
+
+    def _roles(self):
+        return [role for _, role in self.pending.values()]
 
     @property
     def total(self):
