@@ -178,25 +178,33 @@ class DepthMap:
         fx = np.clip(c - j0, 0.0, 1.0)
         fy = np.clip(r - i0, 0.0, 1.0)
         f = i0 * (W + 1) + j0
-        flat = zo.reshape(-1, 2)
+        flat = zo.reshape(-1, 2).view(np.complex128).reshape(-1)   # a (depth, covered) pair per item
         gx, gy = 1 - fx, 1 - fy
         num = np.zeros(len(c))
         den = np.zeros(len(c))
         for off, wgt in ((0, gx * gy), (1, fx * gy), (W + 1, gx * fy), (W + 2, fx * fy)):
-            g = flat[f + off]
-            num += g[:, 0] * wgt
-            den += g[:, 1] * wgt
+            g = flat.take(f + off)                      # one 16-byte gather per corner
+            num += g.real * wgt
+            den += g.imag * wgt
         res = np.where(den >= 0.5 - 1e-12, num / np.maximum(den, 1e-300), np.inf)
         if inside.all():
             return res
         out[inside] = res
         return out
 
-    def visible_depth(self, points, push=None):
+    def visible_depth(self, points, push=None, chunk=1 << 15):
         """:meth:`visible` of ``points (N, 3)`` (``push (N,)`` or the default offset) and what it
         looked at: ``(vis (N,), z (N,), view_dirs (N, 3))`` with ``z`` the map's depth at the
-        pushed points' page positions (``inf`` background, ``nan`` outside the page)."""
+        pushed points' page positions (``inf`` background, ``nan`` outside the page).  In
+        chunks of ``chunk`` points (row by row the same arithmetic; the temporaries stay in
+        cache)."""
         p = np.asarray(points, dtype=float).reshape(-1, 3)
+        if push is not None:
+            push = np.broadcast_to(np.asarray(push, dtype=float).reshape(-1), (p.shape[0],))
+        if p.shape[0] > chunk:
+            parts = [self.visible_depth(p[a:a + chunk], None if push is None else push[a:a + chunk],
+                                        chunk) for a in range(0, p.shape[0], chunk)]
+            return tuple(np.concatenate(x) for x in zip(*parts))
         vd = self.camera.view_dirs(p)
         if push is None:
             pp = p + (self.offset * self.scale) * vd
@@ -392,18 +400,19 @@ def _raster_rows(s, eps=1e-7):
     nrow = np.maximum(y1 - y0 + 1, 0).astype(np.int64)
     tri = np.repeat(np.arange(nrow.size), nrow)
     fy = np.arange(tri.size) - np.repeat(np.cumsum(nrow) - nrow - y0, nrow)
-    lo = s["x0"][tri].astype(float)
-    hi = s["x1"][tri].astype(float)
+    lo = s["x0"].take(tri).astype(float)
+    hi = s["x1"].take(tri).astype(float)
+    pl, ql, ph, qh = (np.ascontiguousarray(x.T) for x in (pl, ql, ph, qh))   # (3, T): rows take
     for k in range(3):
-        lo = np.maximum(lo, pl[:, k][tri] + ql[:, k][tri] * fy)
-        hi = np.minimum(hi, ph[:, k][tri] + qh[:, k][tri] * fy)
+        lo = np.maximum(lo, pl[k].take(tri) + ql[k].take(tri) * fy)
+        hi = np.minimum(hi, ph[k].take(tri) + qh[k].take(tri) * fy)
     lo = np.ceil(lo - eps)
     count = np.floor(hi + eps) - lo + 1.0
     keep = np.flatnonzero(count > 0)
-    tri, fy = tri[keep], fy[keep]
-    return {"y": fy.astype(np.int64), "lo": lo[keep].astype(np.int64),
-            "count": count[keep].astype(np.int64),
-            "a": s["A"][tri], "by": s["B"][tri] * fy, "c": s["C"][tri]}
+    tri, fy = tri.take(keep), fy.take(keep)
+    return {"y": fy.astype(np.int64), "lo": lo.take(keep).astype(np.int64),
+            "count": count.take(keep).astype(np.int64),
+            "a": s["A"].take(tri), "by": s["B"].take(tri) * fy, "c": s["C"].take(tri)}
 
 
 def _chunks(count, chunk):
@@ -423,9 +432,9 @@ def _raster_fragments(rows, sl, W):
     y, lo, cnt = rows["y"][sl], rows["lo"][sl], rows["count"][sl]
     rid = np.repeat(np.arange(cnt.size), cnt)
     start = np.cumsum(cnt) - cnt
-    px = np.arange(rid.size) - (start - lo)[rid]
-    z = rows["a"][sl][rid] * px + rows["by"][sl][rid] + rows["c"][sl][rid]
-    return (y * W)[rid] + px, z
+    px = np.arange(rid.size) - (start - lo).take(rid)
+    z = rows["a"][sl].take(rid) * px + rows["by"][sl].take(rid) + rows["c"][sl].take(rid)
+    return (y * W).take(rid) + px, z
 
 
 def zbuffer(surfaces, camera, resolution=1000, offset=DEFAULT_OFFSET, tol_px=0.25, mesh=None,
