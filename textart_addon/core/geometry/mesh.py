@@ -168,7 +168,7 @@ class TriMesh:
 
 def _island_labels(T, UV, sign):
     """Connected UV charts: triangles sharing an edge whose two end corners have equal UVs on
-    both sides and the same UV orientation. Vectorised union–find (hooking + pointer jumping)."""
+    both sides and the same UV orientation (:func:`.mesh_index.components`)."""
     n = len(T)
     k0 = np.repeat(np.arange(n), 3)
     c0 = np.tile(np.arange(3), n)
@@ -189,20 +189,8 @@ def _island_labels(T, UV, sign):
     tol = 1e-5 * float(np.linalg.norm(ext.max(0) - ext.min(0)))
     same = ((lo_s[1:] == lo_s[:-1]) & (hi_s[1:] == hi_s[:-1]) & (du <= tol) & (dv <= tol)
             & (sign[k0][order][1:] == sign[k0][order][:-1]))
-    i, j = k0[order[:-1][same]], k0[order[1:][same]]
-    parent = np.arange(n)
-    while i.size:
-        pi, pj = parent[i], parent[j]
-        diff = pi != pj
-        if not diff.any():
-            break
-        i, j, pi, pj = i[diff], j[diff], pi[diff], pj[diff]
-        np.minimum.at(parent, np.maximum(pi, pj), np.minimum(pi, pj))
-        while True:                                     # pointer jumping to the roots
-            nxt = parent[parent]
-            if np.array_equal(nxt, parent):
-                break
-            parent = nxt
+    from .mesh_index import components
+    parent = components(n, k0[order[:-1][same]], k0[order[1:][same]])
     _, lab = np.unique(parent, return_inverse=True)
     # renumber by first triangle
     first = np.full(lab.max() + 1, n)
