@@ -23,6 +23,10 @@ from .outputs import frame_complete, remove_stale_temporaries
 
 __all__ = ["FrameJob", "default_workers"]
 
+# depth passes each idle worker renders ahead while the layout frame renders (a teapot frame:
+# depth pass ~0.4 s of ~0.8 s, so two fill the wait)
+PREFETCH_FRAMES = 2
+
 
 def default_workers():
     """The number of cores this process may use."""
@@ -37,8 +41,11 @@ def _import_distributed():
         import distributed
         return distributed
     except ImportError as e:
-        raise InputError(f"--workers / --scheduler need Dask ({e}); install the pinned "
-                         f"'dask[distributed]' of requirements.txt.") from None
+        from .worker import in_blender_application
+        where = ("into Blender's own Python (" + sys.executable + " -m pip install ...)"
+                 if in_blender_application() else "(the pinned version of requirements.txt)")
+        raise InputError(f"rendering frames on workers needs Dask ({e}); install "
+                         f"'dask[distributed]' {where}.") from None
 
 
 def _suspicious(keys, dask_scheduler=None):
@@ -63,6 +70,16 @@ def _blend_path(args):
     return p
 
 
+def _tail(log, n=300):
+    """The last line of a worker's stderr file (one line, at most ``n`` characters)."""
+    try:
+        log.seek(0)
+        lines = [ln for ln in log.read().decode(errors="replace").splitlines() if ln.strip()]
+    except OSError:
+        lines = []
+    return (lines[-1].strip()[-n:] if lines else "it exited at once").rstrip(".")
+
+
 def _absolute(args):
     """A copy of ``args`` whose file paths are absolute (the workers may run elsewhere)."""
     import copy
@@ -80,7 +97,8 @@ def _local_config(retries):
     worker as Dask does, but without its ``MALLOC_TRIM_THRESHOLD_=65536`` (trimming the heap on
     every free costs ~0.35 s of system time per teapot frame).  The worker's statistical
     profiler (a thread taking the GIL every 10 ms) and the 20 ms event-loop health tick are off /
-    slowed: a frame task holds the GIL most of the time."""
+    slowed: a frame task holds the GIL most of the time.  Blender's render threads are left as the
+    file sets them (a Cycles depth pass on one thread costs 0.6 CPU-s, on two 0.42: measured)."""
     fork = sys.platform.startswith("linux") and "bpy" not in sys.modules
     return {"distributed.scheduler.allowed-failures": int(retries),
             "distributed.worker.multiprocessing-method": "fork" if fork else "spawn",
@@ -96,8 +114,13 @@ class FrameJob:
     a :class:`FarmOptions`.  Use :meth:`start`, then :meth:`poll` until :attr:`done`, then
     :meth:`summary` and :meth:`close` (or :meth:`cancel`)."""
 
-    def __init__(self, args, frames, style, options=None):
+    def __init__(self, args, frames, style, options=None, worker_command=None):
         self.options = options or FarmOptions()
+        # local workers: None = Dask's worker processes; else ``worker_command(scheduler_address,
+        # name) -> argv`` of processes this job starts (the Blender application: .worker)
+        self.worker_command = worker_command
+        self._procs = []              # (Popen, stderr file) of the worker processes started here
+        self._restarts = 0
         self.args = _absolute(args)
         self.frames = [int(f) for f in frames]
         self.style = style
@@ -109,8 +132,8 @@ class FrameJob:
         self.pending = {}             # future -> (frame, role)
         self.layout = None            # {"line_height": ...} once known, {} when not needed
         self.layout_frame = None
+        self._layout_arg = None       # the layout scattered to the workers (a Dask future)
         self.client = self.cluster = None
-        self.threads = None           # render threads per local worker (None: the file's)
         self.cancelled = False
         self.seconds = {}
         self._warm = []
@@ -162,14 +185,71 @@ class FrameJob:
             return
         n = int(o.workers or default_workers())
         dask.config.set(_local_config(o.retries))
-        self.threads = max(1, default_workers() // n)
+        if self.worker_command is None:
+            from .worker import in_blender_application, blender_command
+            if in_blender_application():
+                self.worker_command = blender_command
+        own = self.worker_command is not None       # worker processes started here, not by Dask
         self.cluster = distributed.LocalCluster(
-            n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-            dashboard_address=None, memory_limit=0, silence_logs=logging.ERROR,
+            n_workers=0 if own else n, threads_per_worker=1, processes=True, host="127.0.0.1",
+            dashboard_address=None, memory_limit=0,
+            # Dask's own log lines (a heartbeat racing the shutdown, a worker that died) are not
+            # the user's: the summary records retries and every frame's error
+            silence_logs=logging.CRITICAL,
             # the scheduler's HTTP routes on a free port, not 8787 (taken by any other cluster:
             # a warning line on stderr)
             scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})
         self.client = distributed.Client(self.cluster, set_as_default=False)
+        if own:
+            try:
+                self._start_workers(n)
+            except BaseException:
+                self.close()
+                raise
+
+    def _start_workers(self, n):
+        """``n`` worker processes of :attr:`worker_command` joining the local scheduler; one
+        clear error when they do not come up within ``--connect-timeout``."""
+        import subprocess
+        import tempfile
+        addr = self.cluster.scheduler_address
+        for i in range(n):
+            log = tempfile.TemporaryFile()
+            cmd = self.worker_command(addr, f"textart-{i}")
+            self._procs.append((subprocess.Popen(cmd, stdin=subprocess.DEVNULL,
+                                                 stdout=subprocess.DEVNULL, stderr=log), log))
+        end = time.perf_counter() + float(self.options.connect_timeout)
+        while time.perf_counter() < end:
+            if len(self.client.scheduler_info(n_workers=-1).get("workers", {})) >= n:
+                return
+            dead = [(p, log) for p, log in self._procs if p.poll() is not None]
+            if dead:
+                raise InputError("a local worker process could not start: " + _tail(dead[0][1])
+                                 + f" (command: {self.worker_command(addr, 'W')[0]} ...).")
+            time.sleep(0.05)
+        raise InputError(f"the local worker processes did not join within "
+                         f"{self.options.connect_timeout:g} s (--connect-timeout).")
+
+    def _restart_dead_workers(self):
+        """Own worker processes that died are started again (the scheduler already gave their
+        frames to the other workers), at most ``--retries`` times per worker; when every one is
+        dead for good, the frames left fail with one line."""
+        import subprocess
+        addr = self.cluster.scheduler_address if self.cluster is not None else None
+        limit = int(self.options.retries) * len(self._procs)
+        for i, (p, log) in enumerate(self._procs):
+            if p.poll() is None or addr is None or self._restarts >= limit:
+                continue
+            self._restarts += 1
+            cmd = self.worker_command(addr, f"textart-{i}-{self._restarts}")
+            self._procs[i] = (subprocess.Popen(cmd, stdin=subprocess.DEVNULL,
+                                               stdout=subprocess.DEVNULL, stderr=log), log)
+        if all(p.poll() is not None for p, _ in self._procs):
+            why = "the local worker processes died (" + _tail(self._procs[0][1]) + ")"
+            for fut, (frame, role) in list(self.pending.items()):
+                if role != "prefetch":
+                    self.failed.setdefault(frame, why)
+            self.pending.clear()
 
     def _warm_up(self):
         """Every worker imports bpy and opens the file while the layout frame renders; returns
@@ -178,23 +258,25 @@ class FrameJob:
         workers = list(self.client.scheduler_info(n_workers=-1).get("workers", {}))
         for w in workers:
             self._warm.append(self.client.submit(
-                warm_up, self.blend, self.args, self.threads, workers=[w],
+                warm_up, self.blend, self.args, workers=[w],
                 allow_other_workers=False, pure=False, priority=10,
                 key=f"textart-warm-{self._tag}-{w}"))
         return workers
 
     def _prefetch(self, workers):
-        """While the layout frame renders, each other worker renders the depth pass of the frame
-        it will take first (kept in that worker; the frame is sent there, loosely)."""
+        """While the layout frame renders, each other worker renders the depth passes of the
+        :data:`PREFETCH_FRAMES` frames it will take first (kept in that worker; those frames are
+        sent there, loosely).  Not waited for: the job is done when its frames are."""
         a = self.args
         vis = getattr(a, "visibility", None) or ("zbuffer" if getattr(a, "view", None) else "cycles")
         if str(vis).lower() == "zbuffer":
             return
         from .task import prefetch_depth
         rest = [f for f in self._todo if f != self.layout_frame]
-        for w, f in zip(workers, rest):
-            fut = self.client.submit(prefetch_depth, self.args, self.blend, f, self.threads,
-                                     workers=[w], allow_other_workers=True, pure=False,
+        ahead = [w for _ in range(PREFETCH_FRAMES) for w in workers]
+        for w, f in zip(ahead, rest):
+            fut = self.client.submit(prefetch_depth, self.args, self.blend, f,
+                                     workers=[w], allow_other_workers=False, pure=False,
                                      priority=4, key=self._key(f, "prefetch"))
             self.pending[fut] = (f, "prefetch")
             self._hint[f] = w
@@ -209,7 +291,7 @@ class FrameJob:
         self.layout_frame = frame
         outputs = frame in self._todo
         fut = self.client.submit(render_frame, self.args, self.blend, frame, None, outputs,
-                                 self.threads, workers=workers or None,
+                                 workers=workers or None,
                                  allow_other_workers=bool(workers),
                                  key=self._key(frame, "layout"), pure=False, priority=5)
         self.pending[fut] = (frame, "frame" if outputs else "layout-only")
@@ -218,8 +300,9 @@ class FrameJob:
         from .task import render_frame
         for f in frames:
             w = self._hint.get(f)
-            fut = self.client.submit(render_frame, self.args, self.blend, f, self.layout, True,
-                                     self.threads, workers=[w] if w else None,
+            layout = self.layout if self._layout_arg is None else self._layout_arg
+            fut = self.client.submit(render_frame, self.args, self.blend, f, layout, True,
+                                     workers=[w] if w else None,
                                      allow_other_workers=bool(w),
                                      key=self._key(f, "frame"), pure=False, priority=-f)
             self.pending[fut] = (f, "frame")
@@ -227,7 +310,11 @@ class FrameJob:
     # ------------------------------------------------------------------ running
     @property
     def done(self):
-        return not self.pending
+        """No frame left (a depth pass rendered ahead may still be pending: not waited for)."""
+        return all(role == "prefetch" for role in self._roles())
+
+    def _roles(self):
+        return [role for _, role in self.pending.values()]
 
     @property
     def total(self):
@@ -243,6 +330,10 @@ class FrameJob:
         the frames completed (rendered or failed) in this call."""
         if not self.pending:
             return []
+        if self._procs:
+            self._restart_dead_workers()
+            if not self.pending:
+                return []
         futs = list(self.pending)
         end = time.perf_counter() + max(0.0, timeout)
         ready = [f for f in futs if f.done()]
@@ -306,6 +397,8 @@ class FrameJob:
             if pinned is not None:          # the first frame's glyphs for every other frame
                 self.layout["pinned_layout"] = pinned
             self.seconds["layout"] = time.perf_counter() - self._t_submit
+            # computed once, sent once to every worker (not with each of the frames' tasks)
+            self._layout_arg = self.client.scatter([self.layout], broadcast=True, hash=False)[0]
             self._submit([f for f in self._todo if f != frame])
             return
         rest = [f for f in self.frames if f > frame]
@@ -339,6 +432,7 @@ class FrameJob:
 
     def close(self):
         """Release the client and stop the local cluster (its worker processes)."""
+        self._layout_arg = None
         for obj in (self.client, self.cluster):
             if obj is not None:
                 try:
@@ -346,10 +440,24 @@ class FrameJob:
                 except Exception:           # noqa: BLE001
                     pass
         self.client = self.cluster = None
+        self._stop_workers()
         self._warm.clear()
         self.seconds.setdefault("total", time.perf_counter() - self._t0)
         if not (self.cancelled and self.options.scheduler):   # no task of ours still writes
             self.stale_removed = remove_stale_temporaries(self.args, self.frames, self._epoch0)
+
+    def _stop_workers(self):
+        for p, log in self._procs:
+            if p.poll() is None:
+                p.terminate()
+        for p, log in self._procs:
+            try:
+                p.wait(5)
+            except Exception:               # noqa: BLE001 - it did not stop: killed
+                p.kill()
+                p.wait()
+            log.close()
+        self._procs = []
 
     def summary(self):
         """One JSON-able dict: frames rendered / skipped / failed, retries, layout, per-frame
