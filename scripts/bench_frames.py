@@ -15,6 +15,10 @@ same-run speed-up, OS peak RSS and the Dask path's overheads per frame:
 * ``extra_core_s_per_frame``: (workers x farm wall - serial wall) / frames: the core-seconds each
   frame costs more on the Dask path than serially (cluster start, imports per worker, idle while
   frame 1 fixes the layout, scheduling).
+
+The acceptance line (issue 15: speed-up >= 1.6x) is printed on stderr and kept as ``"headline"``
+in the JSON; ``load_average`` says how busy the machine was (the ratio only means something on
+an otherwise idle machine: the farm needs both cores).
 """
 import json
 import os
