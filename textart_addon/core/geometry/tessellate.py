@@ -128,13 +128,9 @@ def tessellate_surface(surface, camera=None, resolution=1000, tol_px=0.25, tol=N
 def boundary_edges(tri, uv, domain):
     """``(T, 3)`` bool: edge opposite corner k has both ends on one side of the domain."""
     (u0, u1), (v0, v1) = domain
-    out = np.zeros(tri.shape, bool)
     UV = uv[tri]                                      # (T, 3, 2)
-    for k in range(3):
-        a, b = UV[:, (k + 1) % 3], UV[:, (k + 2) % 3]
-        for ax, val in ((0, u0), (0, u1), (1, v0), (1, v1)):
-            out[:, k] |= (a[:, ax] == val) & (b[:, ax] == val)
-    return out
+    on = np.stack([UV[..., 0] == u0, UV[..., 0] == u1, UV[..., 1] == v0, UV[..., 1] == v1], -1)
+    return np.any(on[:, [1, 2, 0]] & on[:, [2, 0, 1]], axis=-1)   # both ends of edge k on a side
 
 
 def tessellate(surfaces, camera=None, resolution=1000, tol_px=0.25, tol=None, max_edge_px=12.0):
