@@ -148,6 +148,30 @@ def test_iso_intervals_exact_length():
     assert np.isclose(it["length"].sum(), 1.5, atol=1e-12)
 
 
+def test_iso_lines_through_the_segment_grid_equal_the_scan_of_all_segments(suzanne):
+    """A few iso-lines take their candidate segments from the grid's rows / columns (sub-linear
+    in the mesh); the result is the same as scanning every split segment, bit for bit."""
+    rng = np.random.default_rng(5)
+    islands = [s for s in suzanne if s.n_triangles > 500][:3] + uv_sphere_mesh(96, 48).surfaces()
+    used = 0
+    for s in islands:
+        for axis in (0, 1):
+            (d0, d1) = s.domain[1 - axis]
+            vals = np.concatenate([rng.uniform(d0, d1, 5), [d0, d1, 0.5 * (d0 + d1)]])
+            grid = s._segment_grid()
+            used += grid.line_candidates(1 - axis, vals, limit=len(s.edges())) is not None
+            fast = s.iso_intervals(axis, vals)
+            grid.line_candidates = lambda *a, **k: None          # force the scan of all segments
+            try:
+                slow = s.iso_intervals(axis, vals)
+            finally:
+                del grid.line_candidates
+            assert fast["line"].size > 10 * vals.size
+            for k in ("line", "t0", "t1", "tri", "length"):
+                assert np.array_equal(fast[k], slow[k]), (s.name, axis, k)
+    assert used >= 6                                   # the grid path was taken (sphere: both axes)
+
+
 def _nurbs_plane():
     P = np.array([[[-1.0, -0.75, 0], [-1.0, 0.75, 0]], [[1.0, -0.75, 0], [1.0, 0.75, 0]]])
     return NurbsSurface(P, [0, 0, 1, 1], [0, 0, 1, 1], 1, 1, name="Plane")

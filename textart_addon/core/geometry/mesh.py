@@ -433,17 +433,10 @@ class MeshSurface:
         values = np.atleast_1d(np.asarray(values, dtype=float))
         E = self.edges()
         a = 1 - axis                                  # the fixed coordinate
-        fa, fb = E[:, 0, a], E[:, 1, a]
-        lo_e, hi_e = np.minimum(fa, fb), np.maximum(fa, fb)
-        order = np.argsort(values, kind="stable")
-        sv = values[order]
-        i0 = np.searchsorted(sv, lo_e, side="left")
-        i1 = np.searchsorted(sv, hi_e, side="right")
-        cnt = np.where(hi_e > lo_e, i1 - i0, 0)
-        eid = np.repeat(np.arange(len(E)), cnt)
-        li = order[np.repeat(i0, cnt) + (np.arange(eid.size) - np.repeat(np.cumsum(cnt) - cnt, cnt))]
+        li, eid = self._iso_pairs(E, a, values)
+        fa, fb = E[eid, 0, a], E[eid, 1, a]
         c = values[li]
-        w = (c - fa[eid]) / (fb[eid] - fa[eid])
+        w = (c - fa) / (fb - fa)
         t = E[eid, 0, axis] + w * (E[eid, 1, axis] - E[eid, 0, axis])
         o = np.lexsort((t, li))
         li, t = li[o], t[o]
@@ -465,6 +458,29 @@ class MeshSurface:
         if ok.any():
             length[ok] = (t1[ok] - t0[ok]) * np.linalg.norm(self.jac[tri[ok], axis], axis=1)
         return {"line": line, "t0": t0, "t1": t1, "tri": tri, "length": length}
+
+    def _iso_pairs(self, E, a, values):
+        """``(line (K,), segment (K,))``: every pair where segment ``E[segment]`` (not parallel
+        to the lines) spans the value ``values[line]`` in coordinate ``a`` (ends included). A
+        few lines: candidates from their rows / columns of the segment grid (a pair may come
+        twice: its equal crossings are merged by the caller); many lines: one scan of all."""
+        got = self._segment_grid().line_candidates(a, values, limit=len(E))
+        if got is not None:
+            li, eid = got
+            fa, fb = E[eid, 0, a], E[eid, 1, a]
+            c = values[li]
+            ok = (np.maximum(fa, fb) > np.minimum(fa, fb)) & (np.minimum(fa, fb) <= c) & (c <= np.maximum(fa, fb))
+            return li[ok], eid[ok]
+        fa, fb = E[:, 0, a], E[:, 1, a]
+        lo_e, hi_e = np.minimum(fa, fb), np.maximum(fa, fb)
+        order = np.argsort(values, kind="stable")
+        sv = values[order]
+        i0 = np.searchsorted(sv, lo_e, side="left")
+        i1 = np.searchsorted(sv, hi_e, side="right")
+        cnt = np.where(hi_e > lo_e, i1 - i0, 0)
+        eid = np.repeat(np.arange(len(E)), cnt)
+        li = order[np.repeat(i0, cnt) + (np.arange(eid.size) - np.repeat(np.cumsum(cnt) - cnt, cnt))]
+        return li, eid
 
     # ------------------------------------------------------------------ composition
     def split_curves(self, ctrl, eps=1e-12):

@@ -171,7 +171,37 @@ class SegmentGrid:
         self.start = np.searchsorted(cid[order], np.arange(G[0] * G[1] + 1))
         r = rep[order]
         self.a, self.b = a[r], b[r]             # boxes and directions are recomputed exactly
+        self.seg = own[r]                       # the entry's segment (index into E)
         self.n_segments = E.shape[0]
+        self._band = None
+
+    def line_candidates(self, a, values, limit=None):
+        """Segments that may meet the lines ``coordinate a == values (L,)``: ``(line (K,),
+        segment (K,))`` -- every segment whose ``a`` range holds the value is among them
+        (possibly several times), found in the line's row (``a`` = 1) or column (``a`` = 0)
+        of cells; ``None`` when that is more than ``limit`` entries (scan all segments)."""
+        values = np.asarray(values, dtype=float)
+        G0, G1 = int(self.G[0]), int(self.G[1])
+        with np.errstate(invalid="ignore"):
+            r = np.clip(np.floor((np.nan_to_num(values) - self.lo[a]) / self.cell),
+                        0, self.G[a] - 1).astype(np.int64)
+        if self._band is None:                        # entries per column, per row
+            per = np.diff(self.start).reshape(G1, G0)
+            self._band = (per.sum(0), per.sum(1))
+        if limit is not None and int(self._band[a][r].sum()) > limit:
+            return None
+        if a == 1:                                    # a row: one contiguous range of cells
+            s0, s1 = self.start[r * G0], self.start[(r + 1) * G0]
+            cnt = s1 - s0
+            line = np.repeat(np.arange(values.size), cnt)
+            ent = np.repeat(s0 - np.cumsum(cnt) + cnt, cnt) + np.arange(line.size)
+            return line, self.seg[ent]
+        cid = (np.arange(G1)[None, :] * G0 + r[:, None]).ravel()      # a column: (L * G1,)
+        s0 = self.start[cid]
+        cnt = self.start[cid + 1] - s0
+        line = np.repeat(np.repeat(np.arange(values.size), G1), cnt)
+        ent = np.repeat(s0 - np.cumsum(cnt) + cnt, cnt) + np.arange(line.size)
+        return line, self.seg[ent]
 
     def _cell(self, p):
         return np.clip(np.floor((p - self.lo) / self.cell).astype(np.int64), 0, self.G - 1)
