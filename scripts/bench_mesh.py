@@ -117,9 +117,20 @@ def run(args):
         from textart_addon.core.geometry.mesh import uv_sphere_mesh
         sa = _per_glyph(uv_sphere_mesh(128, 64).surfaces(), args.lines, args.runs)
         sb = _per_glyph(uv_sphere_mesh(512, 256).surfaces(), args.lines, args.runs)
-        out["smooth_sphere"] = {"small": sa, "big": sb,
-                                "per_glyph_ratio": sb["us_per_glyph_cpu"] / sa["us_per_glyph_cpu"],
-                                "per_piece_ratio": sb["us_per_piece_cpu"] / sa["us_per_piece_cpu"]}
+        sm = {"small": sa, "big": sb,
+              "per_piece_ratio": sb["us_per_piece_cpu"] / sa["us_per_piece_cpu"],     # the goal
+              "per_glyph_ratio": sb["us_per_glyph_cpu"] / sa["us_per_glyph_cpu"],
+              "per_piece_ratio_wall": sb["seconds_render_wall"] / max(sb["pieces"], 1)
+                                      / (sa["seconds_render_wall"] / max(sa["pieces"], 1)),
+              "pieces_per_glyph": [sa["pieces"] / max(sa["glyphs"], 1), sb["pieces"] / max(sb["glyphs"], 1)],
+              "per_piece_goal_ratio": 1.2}
+        out["smooth_sphere"] = sm
+        print(f"smooth UV sphere {sa['triangles']:,} -> {sb['triangles']:,} triangles (CPU of the render, "
+              f"median of {args.runs}): per exact piece {sm['per_piece_ratio']:.2f}x (goal <= 1.2x; "
+              f"{sa['us_per_piece_cpu']:.2f} -> {sb['us_per_piece_cpu']:.2f} us), per glyph "
+              f"{sm['per_glyph_ratio']:.2f}x ({sa['us_per_glyph_cpu']:.0f} -> {sb['us_per_glyph_cpu']:.0f} us; "
+              f"pieces per glyph {sm['pieces_per_glyph'][0]:.1f} -> {sm['pieces_per_glyph'][1]:.1f})",
+              file=sys.stderr)
     for f in os.listdir(tmp):
         os.unlink(os.path.join(tmp, f))
     os.rmdir(tmp)
