@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import reprlib
 from dataclasses import dataclass
 from typing import Any
 
@@ -303,7 +304,7 @@ def parse_text(spec, text):
 
 
 # ---------------------------------------------------------------------------- the base class
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)
 class Options:
     """Base of every options class: validates and coerces its fields once, in ``__post_init__``.
 
@@ -324,6 +325,24 @@ class Options:
 
     def check(self):
         """Checks across fields (override; raise InputError)."""
+
+    # -- what dataclass(repr=True, eq=True, frozen=True) would generate, written once here: the
+    #    option classes pass ``repr=False, eq=False`` (not compiling three methods per class at
+    #    import); the same results, field by field in declaration order.
+    @reprlib.recursive_repr()
+    def __repr__(self):
+        return (f"{self.__class__.__qualname__}("
+                f"{', '.join(f'{n}={getattr(self, n)!r}' for n in self.names())})")
+
+    def __eq__(self, other):
+        if other.__class__ is self.__class__:
+            names = self.names()
+            return (tuple(getattr(self, n) for n in names) ==
+                    tuple(getattr(other, n) for n in names))
+        return NotImplemented
+
+    def __hash__(self):
+        return hash(tuple(getattr(self, n) for n in self.names()))
 
     # -- introspection
     @classmethod
@@ -346,7 +365,11 @@ class Options:
 
     @classmethod
     def names(cls):
-        return tuple(cls.specs())
+        got = cls.__dict__.get("_names_cache")
+        if got is None:
+            got = tuple(cls.specs())
+            setattr(cls, "_names_cache", got)
+        return got
 
     def __getitem__(self, name):
         if name not in self.specs():

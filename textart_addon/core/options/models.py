@@ -54,7 +54,7 @@ def _seed():
 
 
 # ---------------------------------------------------------------------------- shading
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)     # Options: __repr__/__eq__/__hash__
 class ShadingOptions(Options):
     """The shader and its coefficients (``core/scene/shading.ShadingParams``), both styles."""
     _label = "shading"
@@ -95,7 +95,7 @@ class ShadingOptions(Options):
 
 
 # ---------------------------------------------------------------------------- text
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)     # Options: __repr__/__eq__/__hash__
 class TextOptions(ShadingOptions):
     """Half-toned text (paper 000): :func:`textart_addon.core.styles.text.render.text_style`."""
     _label = "text"
@@ -211,7 +211,7 @@ class TextOptions(ShadingOptions):
 
 
 # ---------------------------------------------------------------------------- hatching
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)     # Options: __repr__/__eq__/__hash__
 class HatchOptions(ShadingOptions):
     """Adaptive isoparametric hatching (paper 001):
     :func:`textart_addon.core.styles.hatch.render.hatch_style`."""
@@ -305,7 +305,7 @@ class HatchOptions(ShadingOptions):
 
 
 # ---------------------------------------------------------------------------- boundary, outline
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)     # Options: __repr__/__eq__/__hash__
 class BoundaryOptions(Options):
     """Visible boundary (and iso) curves: :func:`textart_addon.core.styles.boundary.boundary_style`."""
     _label = "boundary"
@@ -318,7 +318,7 @@ class BoundaryOptions(Options):
     line_color: tuple = opt((0.0, 0.0, 0.0), "line colour (RGB 0-1)", kind="rgb", lo=0.0, hi=1.0)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)     # Options: __repr__/__eq__/__hash__
 class OutlineOptions(Options):
     """Silhouettes and boundaries overlay (``--outline``):
     :func:`textart_addon.core.styles.outline.outline_style`."""
@@ -358,7 +358,7 @@ class OutlineOptions(Options):
 
 
 # ---------------------------------------------------------------------------- shadows
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)     # Options: __repr__/__eq__/__hash__
 class ShadowOptions(Options):
     """Cast shadows (issue 16): :func:`textart_addon.core.scene.shadow.cast_shadows` (shadow maps
     from each light) or, in Blender, ``blender/shadow.py`` (BVH ray casts). The caster built
@@ -380,7 +380,7 @@ class ShadowOptions(Options):
                        flag="--shadow-samples", cli={"metavar": "N"})
 
 # ---------------------------------------------------------------------------- page, output
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)     # Options: __repr__/__eq__/__hash__
 class PageOptions(Options):
     """Page, camera and visibility of the scene the styles draw
     (:func:`textart_addon.core.pipeline.build_scene`)."""
@@ -419,7 +419,7 @@ class PageOptions(Options):
             raise InputError("--width and --height must be given together (page size in mm).")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)     # Options: __repr__/__eq__/__hash__
 class OutputOptions(Options):
     """The files of a batch run (written all or none)."""
     _label = "output"
@@ -433,7 +433,7 @@ class OutputOptions(Options):
                      flag="--stats", cli={"metavar": "OUT.json"})
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False, eq=False)     # Options: __repr__/__eq__/__hash__
 class MeshOptions(Options):
     """Triangle meshes drawn on their UV islands (``--mesh FILE``, MESH objects of a Blender
     scene; :mod:`textart_addon.blender.mesh`, :mod:`textart_addon.core.geometry.mesh`)."""
