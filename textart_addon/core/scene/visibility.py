@@ -339,11 +339,11 @@ def _raster_setup(vertices, triangles, camera, shape, boundary, dilate):
     dep = camera.depth(V)
     val = dep if camera.is_ortho else 1.0 / np.where(dep > 0, dep, np.nan)
     X, Y, Z = x[T], y[T], val[T]                         # (T, 3)
-    ok = np.all(np.isfinite(X) & np.isfinite(Y) & np.isfinite(Z), axis=1) & np.all(dep[T] > 0, axis=1)
-    x0 = np.ceil(X.min(1) - dilate).clip(0, W)          # first pixel centre inside the bbox
-    x1 = np.floor(X.max(1) + dilate).clip(-1, W - 1)
-    y0 = np.ceil(Y.min(1) - dilate).clip(0, H)
-    y1 = np.floor(Y.max(1) + dilate).clip(-1, H - 1)
+    ok = _all3(np.isfinite(X) & np.isfinite(Y) & np.isfinite(Z)) & _all3(dep[T] > 0)
+    x0 = np.ceil(_min3(X) - dilate).clip(0, W)          # first pixel centre inside the bbox
+    x1 = np.floor(_max3(X) + dilate).clip(-1, W - 1)
+    y0 = np.ceil(_min3(Y) - dilate).clip(0, H)
+    y1 = np.floor(_max3(Y) + dilate).clip(-1, H - 1)
     ok &= (x1 >= x0) & (y1 >= y0)
     xa, xb, xc = X[:, 0], X[:, 1], X[:, 2]
     ya, yb, yc = Y[:, 0], Y[:, 1], Y[:, 2]
@@ -394,9 +394,9 @@ def _raster_rows(s, eps=1e-7):
         p, q = thr / ea, -eb / ea
         flat = ea == 0                       # eb y >= thr: rows above / below a level
         yb = thr / eb
-    y0 = np.max(np.where(flat & (eb > 0), np.ceil(yb - eps), y0[:, None]), axis=1)
-    y1 = np.min(np.where(flat & (eb < 0), np.floor(yb + eps), y1[:, None]), axis=1)
-    y1 = np.where(np.any(flat & (eb == 0) & (thr > 0), axis=1), y0 - 1, y1)
+    y0 = _max3(np.where(flat & (eb > 0), np.ceil(yb - eps), y0[:, None]))
+    y1 = _min3(np.where(flat & (eb < 0), np.floor(yb + eps), y1[:, None]))
+    y1 = np.where(_any3(flat & (eb == 0) & (thr > 0)), y0 - 1, y1)
     inf = np.inf
     pl, ql = np.where(ea > 0, p, -inf), np.where(ea > 0, q, 0.0)       # lower bounds on x
     ph, qh = np.where(ea < 0, p, inf), np.where(ea < 0, q, 0.0)        # upper bounds on x
@@ -416,6 +416,24 @@ def _raster_rows(s, eps=1e-7):
     return {"y": fy.astype(np.int64), "lo": lo.take(keep).astype(np.int64),
             "count": count.take(keep).astype(np.int64),
             "a": s["A"].take(tri), "by": s["B"].take(tri) * fy, "c": s["C"].take(tri)}
+
+
+# Reductions over the 3 corners / edges of ``(T, 3)`` arrays, column by column: numpy's
+# ``axis=1`` reduce over 3 elements is several times slower (the same values, the same order).
+def _min3(a):
+    return np.minimum(np.minimum(a[:, 0], a[:, 1]), a[:, 2])
+
+
+def _max3(a):
+    return np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2])
+
+
+def _all3(a):
+    return a[:, 0] & a[:, 1] & a[:, 2]
+
+
+def _any3(a):
+    return a[:, 0] | a[:, 1] | a[:, 2]
 
 
 def _chunks(count, chunk):
