@@ -42,32 +42,57 @@ def _cli(args_list, runs):
     return float(np.median(walls)), float(max(rss)), walls, float(np.median(cpu))
 
 
-def _per_glyph(surfaces, lines, runs):
-    """Text on ``surfaces`` in one process: the render (``render_text``: layout, cull, shading,
-    composition, drawing) timed in wall and CPU seconds, and its composition stage alone, per
-    drawn glyph (the depth map and the surfaces' indices are built before; warm-up run first)."""
+def _prepared(surfaces, lines):
+    """A scene of ``surfaces`` with its depth map, indices built and one warm-up render."""
     from textart_addon.core.pipeline import build_scene
     from textart_addon.core.styles.text.render import render_text
     from textart_addon.core.scene.visibility import zbuffer
     sc = build_scene(surfaces=surfaces)
     dm = zbuffer(sc.surfaces, sc.camera, resolution=500)
     render_text(sc, lines=lines, depth_map=dm)                 # warm-up
-    wall, cpu, comp, st = [], [], [], None
-    for _ in range(max(1, runs)):
-        t, c = time.perf_counter(), time.process_time()
-        _, st = render_text(sc, lines=lines, depth_map=dm)
-        wall.append(time.perf_counter() - t)
-        cpu.append(time.process_time() - c)
-        comp.append(st["seconds"]["compose+approximate"])
+    return sc, dm
+
+
+def _timed(prep, lines):
+    """One render of a prepared scene: ``(wall s, CPU s, composition-stage wall s, stats)``."""
+    from textart_addon.core.styles.text.render import render_text
+    sc, dm = prep
+    t, c = time.perf_counter(), time.process_time()
+    _, st = render_text(sc, lines=lines, depth_map=dm)
+    return time.perf_counter() - t, time.process_time() - c, st["seconds"]["compose+approximate"], st
+
+
+def _summary(sc, runs):
+    """Medians of ``runs`` (list of ``_timed`` results) per render, per glyph, per piece."""
+    wall, cpu, comp = (float(np.median([r[i] for r in runs])) for i in range(3))
+    st = runs[-1][3]
     g = max(st["glyphs"], 1)
     return {"triangles": int(sum(s.n_triangles for s in sc.surfaces)), "glyphs": st["glyphs"],
             "segments": st["segments"], "pieces": st["pieces"], "cubics": st["cubics"],
-            "seconds_render_wall": float(np.median(wall)), "seconds_render_cpu": float(np.median(cpu)),
-            "us_per_glyph_wall": 1e6 * float(np.median(wall)) / g,
-            "us_per_glyph_cpu": 1e6 * float(np.median(cpu)) / g,
-            "us_per_glyph_compose": 1e6 * float(np.median(comp)) / g,
-            "us_per_piece_cpu": 1e6 * float(np.median(cpu)) / max(st["pieces"], 1),
+            "seconds_render_wall": wall, "seconds_render_cpu": cpu,
+            "us_per_glyph_wall": 1e6 * wall / g, "us_per_glyph_cpu": 1e6 * cpu / g,
+            "us_per_glyph_compose": 1e6 * comp / g,
+            "us_per_piece_cpu": 1e6 * cpu / max(st["pieces"], 1),
             "seconds_stages": st["seconds"]}
+
+
+def _per_glyph(surfaces, lines, runs):
+    """Text on ``surfaces`` in one process: the render (``render_text``: layout, cull, shading,
+    composition, drawing) timed in wall and CPU seconds, and its composition stage alone, per
+    drawn glyph (the depth map and the surfaces' indices are built before; warm-up run first)."""
+    prep = _prepared(surfaces, lines)
+    return _summary(prep[0], [_timed(prep, lines) for _ in range(max(1, runs))])
+
+
+def _per_glyph_pair(small, big, lines, runs):
+    """``_per_glyph`` of two meshes with their renders alternated (small, big, small, ...), so
+    that both medians see the same machine load (a shared, noisy machine)."""
+    pa, pb = _prepared(small, lines), _prepared(big, lines)
+    ra, rb = [], []
+    for _ in range(max(1, runs)):
+        ra.append(_timed(pa, lines))
+        rb.append(_timed(pb, lines))
+    return _summary(pa[0], ra), _summary(pb[0], rb)
 
 
 def _setup(mesh):
@@ -102,8 +127,7 @@ def run(args):
     # the same piecewise-linear surface with 16x the triangles (flat subdivision x2): planar
     # affine regions of 16 triangles, composed as one piece each (exact)
     big = small[0].mesh.subdivided(2).surfaces()
-    a = _per_glyph(small, args.lines, args.runs)
-    b = _per_glyph(big, args.lines, args.runs)
+    a, b = _per_glyph_pair(small, big, args.lines, args.runs)
     out["per_glyph_small"], out["per_glyph_250k"] = a, b
     out["per_glyph_ratio"] = b["us_per_glyph_cpu"] / a["us_per_glyph_cpu"]          # headline
     out["per_glyph_ratio_wall"] = b["us_per_glyph_wall"] / a["us_per_glyph_wall"]
@@ -115,8 +139,8 @@ def run(args):
         # a mesh whose every triangle has its own map (a UV sphere): pieces per glyph grow with
         # the triangle density under exact splitting; the time per piece is the linear measure
         from textart_addon.core.geometry.mesh import uv_sphere_mesh
-        sa = _per_glyph(uv_sphere_mesh(128, 64).surfaces(), args.lines, args.runs)
-        sb = _per_glyph(uv_sphere_mesh(512, 256).surfaces(), args.lines, args.runs)
+        sa, sb = _per_glyph_pair(uv_sphere_mesh(128, 64).surfaces(), uv_sphere_mesh(512, 256).surfaces(),
+                                 args.lines, max(args.runs, 5))
         sm = {"small": sa, "big": sb,
               "per_piece_ratio": sb["us_per_piece_cpu"] / sa["us_per_piece_cpu"],     # the goal
               "per_glyph_ratio": sb["us_per_glyph_cpu"] / sa["us_per_glyph_cpu"],
@@ -126,7 +150,7 @@ def run(args):
               "per_piece_goal_ratio": 1.2}
         out["smooth_sphere"] = sm
         print(f"smooth UV sphere {sa['triangles']:,} -> {sb['triangles']:,} triangles (CPU of the render, "
-              f"median of {args.runs}): per exact piece {sm['per_piece_ratio']:.2f}x (goal <= 1.2x; "
+              f"medians of {max(args.runs, 5)} alternated renders): per exact piece {sm['per_piece_ratio']:.2f}x (goal <= 1.2x; "
               f"{sa['us_per_piece_cpu']:.2f} -> {sb['us_per_piece_cpu']:.2f} us), per glyph "
               f"{sm['per_glyph_ratio']:.2f}x ({sa['us_per_glyph_cpu']:.0f} -> {sb['us_per_glyph_cpu']:.0f} us; "
               f"pieces per glyph {sm['pieces_per_glyph'][0]:.1f} -> {sm['pieces_per_glyph'][1]:.1f})",

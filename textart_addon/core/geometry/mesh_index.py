@@ -245,16 +245,24 @@ class SegmentGrid:
         ent = np.repeat(s0 - np.cumsum(cnt) + cnt, cnt) + np.arange(own2.size)
         ea, eb = self.a[ent], self.b[ent]
         slo, shi = np.minimum(ea, eb), np.maximum(ea, eb)       # exactly the binned boxes
-        ov = np.all((slo <= hi[own2]) & (shi >= lo[own2]), 1)
+        hlo, hhi = lo[own2], hi[own2]
+        ov = np.flatnonzero((slo[:, 0] <= hhi[:, 0]) & (slo[:, 1] <= hhi[:, 1])
+                            & (shi[:, 0] >= hlo[:, 0]) & (shi[:, 1] >= hlo[:, 1]))
         # a pair met in several cells is kept once: in the cell of its boxes' common low corner
-        rc = self._cell(np.maximum(slo, lo[own2]))
-        ov &= (rc[:, 1] * self.G[0] + rc[:, 0]) == np.repeat(cid, cnt)
+        rc = self._cell(np.maximum(slo[ov], hlo[ov]))
+        ov = ov[(rc[:, 1] * self.G[0] + rc[:, 0]) == np.repeat(cid, cnt)[ov]]
         own2, a, d = own2[ov], ea[ov], eb[ov] - ea[ov]
         if own2.size == 0:
             return np.zeros(0, np.int64), np.zeros(0)
         P = S[own2]
         f = (P[..., 1] - a[:, None, 1]) * d[:, None, 0] - (P[..., 0] - a[:, None, 0]) * d[:, None, 1]
         st = (f.min(1) <= 0) & (f.max(1) >= 0)                 # the control polygon straddles
+        # ... and its projection on the segment meets it: the curve lies in the control hull, so
+        # a crossing beyond an end of the segment (its line only) needs no root (kept with a
+        # margin far wider than the on-segment tolerance below: the same crossings, bit for bit)
+        dd = np.maximum(np.einsum("kj,kj->k", d, d), 1e-300)
+        sc = ((P[..., 0] - a[:, None, 0]) * d[:, None, 0] + (P[..., 1] - a[:, None, 1]) * d[:, None, 1]) / dd[:, None]
+        st &= (sc.max(1) >= -1e-6) & (sc.min(1) <= 1 + 1e-6)
         f, own2, a, d = f[st], own2[st], a[st], d[st]
         roots, rk = _bernstein_roots(f)
         o = own2[rk]
