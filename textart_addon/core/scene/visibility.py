@@ -338,8 +338,9 @@ def _raster_setup(vertices, triangles, camera, shape, boundary, dilate):
     y = q[:, 1] * (H / h) - 0.5
     dep = camera.depth(V)
     val = dep if camera.is_ortho else 1.0 / np.where(dep > 0, dep, np.nan)
-    X, Y, Z = x[T], y[T], val[T]                         # (T, 3)
-    ok = _all3(np.isfinite(X) & np.isfinite(Y) & np.isfinite(Z)) & _all3(dep[T] > 0)
+    X, Y, Z = x.take(T), y.take(T), val.take(T)          # (T, 3)
+    fin = np.isfinite(x) & np.isfinite(y) & np.isfinite(val) & (dep > 0)     # per vertex (V,)
+    ok = _all3(fin.take(T))
     x0 = np.ceil(_min3(X) - dilate).clip(0, W)          # first pixel centre inside the bbox
     x1 = np.floor(_max3(X) + dilate).clip(-1, W - 1)
     y0 = np.ceil(_min3(Y) - dilate).clip(0, H)
@@ -403,8 +404,8 @@ def _raster_rows(s, eps=1e-7):
     nrow = np.maximum(y1 - y0 + 1, 0).astype(np.int64)
     tri = np.repeat(np.arange(nrow.size), nrow)
     fy = np.arange(tri.size) - np.repeat(np.cumsum(nrow) - nrow - y0, nrow)
-    lo = s["x0"].take(tri).astype(float)
-    hi = s["x1"].take(tri).astype(float)
+    lo = s["x0"].astype(float).take(tri)
+    hi = s["x1"].astype(float).take(tri)
     pl, ql, ph, qh = (np.ascontiguousarray(x.T) for x in (pl, ql, ph, qh))   # (3, T): rows take
     for k in range(3):
         lo = np.maximum(lo, pl[k].take(tri) + ql[k].take(tri) * fy)
