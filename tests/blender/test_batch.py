@@ -95,6 +95,16 @@ def blends(tmp_path_factory):
     _base(bpy, light=None)
     files["nolight"] = d / "nolight.blend"
     _save(bpy, files["nolight"])
+    _base(bpy)                                     # the surfaces render from frame 3 on only
+    for o in bpy.data.objects:
+        if o.type == 'SURFACE':
+            o.hide_render = True
+            o.keyframe_insert("hide_render", frame=1)
+            o.hide_render = False
+            o.keyframe_insert("hide_render", frame=3)
+    bpy.context.scene.frame_set(1)
+    files["late"] = d / "late.blend"
+    _save(bpy, files["late"])
     files["sha"] = _sha(files["scene"])
     bpy.ops.wm.read_factory_settings(use_empty=True)
     return files
@@ -140,6 +150,21 @@ def test_blend_text_svg(blends, tmp_path):
     assert _rsvg_ink(tmp_path / "t.svg", tmp_path / "t.png") > 0.01
     assert "warning" not in r.stderr
     assert _sha(blends["scene"]) == blends["sha"]
+
+
+def test_frames_are_checked_at_their_frame_not_the_files(blends, tmp_path):
+    """A file saved at a frame where nothing renders yet: ``--frames 3`` draws frame 3 (the
+    drawability check runs at the requested frame, not at the file's current one); the current
+    frame alone is refused in one line."""
+    r = _cli(["--blend", blends["late"], "--frames", "3", "--style", "hatch", "--visibility", "zbuffer",
+              "--svg", "l.svg", "--stats", "l.json"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert json.loads((tmp_path / "l.json").read_text())["strokes"] > 50
+    assert _strokes(tmp_path / "l.svg") > 50
+    r = _cli(["--blend", blends["late"], "--style", "hatch", "--visibility", "zbuffer", "--svg", "n.svg"],
+             tmp_path)
+    assert r.returncode == 2 and r.stderr.startswith("textart: error:") and len(r.stderr.splitlines()) == 1, r.stderr
+    assert not (tmp_path / "n.svg").exists()
 
 
 @pytest.mark.latest_only

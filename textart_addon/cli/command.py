@@ -268,6 +268,8 @@ def _run_blend(args, style, options, page_opts, out, outline, frames, t_start, p
     if args.save:
         session.check_save_path(args.save)
     po = page_opts
+    if frames:                  # checked at the first frame asked for, not the file's current one
+        session.scene.frame_set(int(frames[0]))
     session.check(po.view)
     secs["open"] = time.perf_counter() - t
     page = None if (po.width is None and po.page in (None, "A4-auto")) else resolve_page(
