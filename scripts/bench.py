@@ -9,6 +9,7 @@ medians of several runs on this machine; ratios are measured in the same run.
 ``--out FILE`` also writes the JSON to FILE. ``all`` runs every bpy-free benchmark.
 """
 import argparse
+import contextlib
 import importlib
 import json
 import os
@@ -58,13 +59,29 @@ def main(argv=None):
             sub_args = sp.parse_args([])
         else:
             sub_args = args
-        result[name] = mod.run(sub_args)
+        with _stdout_to_stderr():         # Blender's C-level log lines would corrupt the JSON
+            result[name] = mod.run(sub_args)
     text = json.dumps(result, indent=2, sort_keys=True)
     print(text)
     if args.out:
         with open(args.out, "w") as f:
             f.write(text + "\n")
     return 0
+
+
+@contextlib.contextmanager
+def _stdout_to_stderr():
+    """File descriptor 1 (where Blender's C code logs "Saved: ..." and render progress) and
+    ``sys.stdout`` point to standard error for the block, so standard output carries only JSON."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    os.dup2(2, 1)
+    try:
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 if __name__ == "__main__":
