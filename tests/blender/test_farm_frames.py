@@ -104,9 +104,11 @@ def test_two_workers_byte_identical_to_serial_then_resume(blends, serial, tmp_pa
     assert all(p["seconds"]["task"] > 0 for p in s["per_frame"])
     # while frame 1 fixed the layout, the other worker rendered the depth passes of 2 and 3 ahead
     # (same file bytes as serial, checked above)
-    # (frame 3 may be taken by the other worker on a busy machine: then it renders its own)
+    # (on a busy machine frame 1 may end first and the frames run on either worker: then they
+    # render their own; the prefetch itself is asserted deterministically in
+    # test_prefetch_of_a_failing_frame_leaves_the_worker_usable)
     ahead = [p["frame"] for p in s["per_frame"] if p["depth_prefetched"]]
-    assert ahead in ([2, 3], [2], [3]), ahead
+    assert set(ahead) <= {2, 3}, ahead
     # --resume: a deleted and a truncated frame are rendered again, the rest skipped
     (tmp_path / "d_0003.svg").unlink()
     p5 = tmp_path / "d_0005.svg"
