@@ -31,6 +31,15 @@ def bpy_mod():
 
 
 @pytest.fixture
+def addon(bpy_mod):
+    """The bpy module with TextArt registered (once per process; registration stays)."""
+    import textart_addon
+    if not hasattr(bpy_mod.types.Scene, "textart"):
+        textart_addon.register()
+    yield bpy_mod
+
+
+@pytest.fixture
 def blank(bpy_mod):
     """An empty factory-settings scene (no objects)."""
     bpy_mod.ops.wm.read_factory_settings(use_empty=True)

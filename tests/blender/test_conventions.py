@@ -7,14 +7,6 @@ import numpy as np
 import pytest
 
 
-@pytest.fixture
-def addon(bpy_mod):
-    import textart_addon
-    if not hasattr(bpy_mod.types.Scene, "textart"):
-        textart_addon.register()
-    yield bpy_mod
-
-
 def _scene(bpy, light=True):
     bpy.ops.wm.read_factory_settings(use_empty=True)
     sc = bpy.context.scene

@@ -2,15 +2,6 @@
 later frame re-composes the same glyphs onto the moved / deformed surfaces; Per Frame and
 Re-layout lay it out anew; the pin is stored in the scene (saved with the file)."""
 import numpy as np
-import pytest
-
-
-@pytest.fixture
-def addon(bpy_mod):
-    import textart_addon
-    if not hasattr(bpy_mod.types.Scene, "textart"):
-        textart_addon.register()
-    yield bpy_mod
 
 
 def _scene(bpy):

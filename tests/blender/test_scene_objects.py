@@ -5,14 +5,6 @@ import numpy as np
 import pytest
 
 
-@pytest.fixture
-def addon(bpy_mod):
-    import textart_addon
-    if not hasattr(bpy_mod.types.Scene, "textart"):
-        textart_addon.register()
-    yield bpy_mod
-
-
 def _camera(bpy, sc, res=(400, 400)):
     bpy.ops.object.camera_add(location=(0, -7, 0), rotation=(np.pi / 2, 0, 0))
     sc.camera = bpy.context.active_object
