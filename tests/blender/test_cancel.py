@@ -7,7 +7,7 @@ import types
 import numpy as np
 import pytest
 
-from test_operators import _scene, addon  # noqa: F401  (fixture)
+from test_operators import _scene
 
 
 def _snapshot(bpy):
