@@ -148,26 +148,48 @@ def _compose_cm(prep, C, d):
     out = np.empty((D, d + 1, nn))
     Dv = var.size
     if Dv:
-        Ct = C.transpose(2, 1, 0)                           # (2, k+1, nn)
-        u = (Bk @ Ct[0]).ravel()                            # (d+1) nn node values, node-major
-        v = (Bk @ Ct[1]).ravel()
-        U = np.empty((m + 1, u.size))                       # powers of u
+        U = np.empty((max(m, 1) + 1, (d + 1) * nn))         # powers of u (row 1: u itself)
+        if nn > 1:
+            Ct = np.ascontiguousarray(C.transpose(2, 1, 0))     # (2, k+1, nn)
+            tmp = np.empty((d + 1, nn))
+            _node_values(Bk, Ct[0], U[1].reshape(d + 1, nn), tmp)   # node values, node-major
+            v = _node_values(Bk, Ct[1], np.empty((d + 1, nn)), tmp).reshape(-1)
+        else:                                               # one curve: numpy's matrix-vector
+            Ct = C.transpose(2, 1, 0)
+            U[1] = (Bk @ Ct[0]).ravel()
+            v = (Bk @ Ct[1]).ravel()
+        u = U[1]
         U[0] = 1.0
-        if m:
-            U[1] = u
         for a in range(2, m + 1):
             np.multiply(U[a - 1], u, out=U[a])
-        T = (At @ U).reshape(n + 1, Dv, -1)                 # (n+1, Dv, M): coefficients of v^b
-        S = T[n].copy()
-        for b in range(n - 1, -1, -1):                      # Horner in v
-            S *= v
-            S += T[b]                                       # (Dv, M) = S(C(t_j)) homogeneous
+        T = (At @ (U if m else U[:1])).reshape(n + 1, Dv, -1)   # (n+1, Dv, M): coefficients of v^b
+        if n:
+            S = np.multiply(T[n], v)                        # Horner in v
+            S += T[n - 1]
+            for b in range(n - 2, -1, -1):
+                S *= v
+                S += T[b]                                   # (Dv, M) = S(C(t_j)) homogeneous
+        else:
+            S = T[0].copy()
         R = np.matmul(Minv, S.reshape(Dv, d + 1, nn))       # (Dv, d+1, nn)
         if Dv == D:
             return R
         out[var] = R
     for c, val in cst.items():
         out[c] = val
+    return out
+
+
+def _node_values(Bk, c, out, tmp):
+    """``Bk (d+1, k+1) @ c (k+1, nn)`` (nn > 1) into ``out``, summed exactly as numpy's matmul
+    sums operands that BLAS cannot take (a curve coordinate is a strided view of the
+    ``(nn, k+1, 2)`` control points): ``0 + Bk[:, 0] c[0] + Bk[:, 1] c[1] + ...`` term by term,
+    no fused multiply-add -- the same bits, as whole-row array operations instead of its scalar
+    loop (one column, nn = 1, numpy gives to BLAS's matrix-vector product: not this)."""
+    np.multiply(Bk[:, :1], c[:1], out=out)
+    out += 0.0                                       # its accumulator starts at +0 (-0 -> +0)
+    for i in range(1, c.shape[0]):
+        out += np.multiply(Bk[:, i:i + 1], c[i:i + 1], out=tmp)
     return out
 
 
@@ -206,7 +228,7 @@ def _knot_roots(grid, C):
     N = C.shape[0]
     spans = np.zeros((2, N), dtype=np.intp)
     hull_cross = np.zeros(N, dtype=bool)
-    roots_c, roots_t = [], []
+    cand_c, cand_b, cand_k = [], [], []
     for axis, br in ((0, grid.breaks_u), (1, grid.breaks_v)):
         lines = br[1:-1]
         if lines.size == 0:
@@ -226,12 +248,16 @@ def _knot_roots(grid, C):
         ci = np.repeat(np.arange(N), cnt)
         start = np.cumsum(cnt) - cnt
         li = lo[ci] + (np.arange(ci.size) - start[ci])
-        r = bz.roots(C[ci, :, axis], lines[li])               # (T, k)
+        cand_c.append(ci)
+        cand_b.append(C[ci, :, axis])
+        cand_k.append(lines[li])
+    if cand_c:
+        # both axes in one call (roots() treats every row on its own: the same roots)
+        ci = np.concatenate(cand_c) if len(cand_c) > 1 else cand_c[0]
+        r = bz.roots(np.concatenate(cand_b) if len(cand_b) > 1 else cand_b[0],
+                     np.concatenate(cand_k) if len(cand_k) > 1 else cand_k[0])     # (T, k)
         ok = np.isfinite(r) & (r > _SPLIT_EPS) & (r < 1 - _SPLIT_EPS)
-        roots_c.append(np.broadcast_to(ci[:, None], r.shape)[ok])
-        roots_t.append(r[ok])
-    if roots_c:
-        return np.concatenate(roots_c), np.concatenate(roots_t), spans, hull_cross
+        return np.broadcast_to(ci[:, None], r.shape)[ok], r[ok], spans, hull_cross
     return np.zeros(0, int), np.zeros(0), spans, hull_cross
 
 
@@ -560,8 +586,11 @@ def _hermite_error_cm(H, cub):
     d = H.shape[1] - 1
     E = np.matmul(bz.elevation_matrix(d, 3), H[:-1])              # (D, d+4, K)
     W = H[-1]
+    wg = np.empty_like(W)
+    prod = np.empty(E.shape[:1] + W.shape)
     for a, g in enumerate(_hermite_weights(d)):
-        E[:, a:a + d + 1] -= cub[:, a, None, :] * (W * g)
+        np.multiply(W, g, out=wg)
+        E[:, a:a + d + 1] -= np.multiply(cub[:, a, None, :], wg, out=prod)
     return E
 
 

@@ -83,7 +83,7 @@ def compose_glyph_segments(surface, ctrl_uv, degree, tol, page_matrix, mode="cub
     return cubs, seg, t0, t1, r["pieces"]
 
 
-_COMPOSE_CHUNK = 1 << 15      # glyph segments composed at a time (bounded memory)
+_COMPOSE_CHUNK = 1 << 17      # glyph segments composed at a time (bounded memory)
 
 
 def _compose_surface(surface, ctrl_uv, degree, tol, page_matrix, mode="cubic", world=False):
@@ -658,12 +658,17 @@ def _glyph_segments(lay, keep, lib):
     seg_glyph = np.repeat(np.arange(keep.size), nseg)             # index into keep
     first = np.concatenate([[0], np.cumsum(nseg)[:-1]])
     seg_src = lib["start"][gk][seg_glyph] + (np.arange(S_total) - first[seg_glyph])
-    A = lay.affine[keep].reshape(-1, 6)[seg_glyph].T               # 6 x (S,)
-    ctrl_f = lib["ctrl"][seg_src]                                  # (S, 4, 2)
-    fx, fy = ctrl_f[..., 0], ctrl_f[..., 1]
-    ctrl_uv = np.empty_like(ctrl_f)
-    ctrl_uv[..., 0] = A[0, :, None] * fx + A[1, :, None] * fy + A[2, :, None]
-    ctrl_uv[..., 1] = A[3, :, None] * fx + A[4, :, None] * fy + A[5, :, None]
+    # contiguous operands: the 6 affine rows gathered per segment (6, S), the font's x and y
+    # control coordinates (S, 4) each; u = (a x + b y) + c as before, in place
+    A = np.ascontiguousarray(lay.affine[keep].reshape(-1, 6).T)[:, seg_glyph]   # (6, S)
+    fx, fy = lib["ctrl_x"][seg_src], lib["ctrl_y"][seg_src]       # (S, 4) each
+    ctrl_uv = np.empty((S_total, 4, 2))
+    tmp = np.empty_like(fx)
+    for c in (0, 1):
+        acc = np.multiply(A[3 * c, :, None], fx)
+        acc += np.multiply(A[3 * c + 1, :, None], fy, out=tmp)
+        acc += A[3 * c + 2, :, None]
+        ctrl_uv[..., c] = acc
     return (seg_glyph, ctrl_uv, lib["degree"][seg_src], lib["contour"][seg_src],
             lay.surface[keep][seg_glyph])
 
@@ -826,9 +831,11 @@ def _glyph_library(fnt, names):
                 cr[cub] = _cubic_area2(o.ctrl[cub])
             np.add.at(a, o.contour, cr)
         area.append(0.5 * a)
+    ctrl = np.concatenate([o.ctrl for o in outs]) if outs else np.zeros((0, 4, 2))
     return {
         "count": cnt, "start": start,
-        "ctrl": np.concatenate([o.ctrl for o in outs]) if outs else np.zeros((0, 4, 2)),
+        "ctrl": ctrl,
+        "ctrl_x": np.ascontiguousarray(ctrl[..., 0]), "ctrl_y": np.ascontiguousarray(ctrl[..., 1]),
         "degree": np.concatenate([o.degree for o in outs]) if outs else np.zeros(0, np.int64),
         "contour": np.concatenate([o.contour for o in outs]) if outs else np.zeros(0, np.int64),
         "area": area,
