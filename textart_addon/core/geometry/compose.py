@@ -148,17 +148,11 @@ def _compose_cm(prep, C, d):
     out = np.empty((D, d + 1, nn))
     Dv = var.size
     if Dv:
+        Ct = C.transpose(2, 1, 0)                           # (2, k+1, nn)
         U = np.empty((max(m, 1) + 1, (d + 1) * nn))         # powers of u (row 1: u itself)
-        if nn > 1:
-            Ct = np.ascontiguousarray(C.transpose(2, 1, 0))     # (2, k+1, nn)
-            tmp = np.empty((d + 1, nn))
-            _node_values(Bk, Ct[0], U[1].reshape(d + 1, nn), tmp)   # node values, node-major
-            v = _node_values(Bk, Ct[1], np.empty((d + 1, nn)), tmp).reshape(-1)
-        else:                                               # one curve: numpy's matrix-vector
-            Ct = C.transpose(2, 1, 0)
-            U[1] = (Bk @ Ct[0]).ravel()
-            v = (Bk @ Ct[1]).ravel()
+        np.matmul(Bk, Ct[0], out=U[1].reshape(d + 1, nn))   # (d+1) nn node values, node-major
         u = U[1]
+        v = (Bk @ Ct[1]).ravel()
         U[0] = 1.0
         for a in range(2, m + 1):
             np.multiply(U[a - 1], u, out=U[a])
@@ -177,19 +171,6 @@ def _compose_cm(prep, C, d):
         out[var] = R
     for c, val in cst.items():
         out[c] = val
-    return out
-
-
-def _node_values(Bk, c, out, tmp):
-    """``Bk (d+1, k+1) @ c (k+1, nn)`` (nn > 1) into ``out``, summed exactly as numpy's matmul
-    sums operands that BLAS cannot take (a curve coordinate is a strided view of the
-    ``(nn, k+1, 2)`` control points): ``0 + Bk[:, 0] c[0] + Bk[:, 1] c[1] + ...`` term by term,
-    no fused multiply-add -- the same bits, as whole-row array operations instead of its scalar
-    loop (one column, nn = 1, numpy gives to BLAS's matrix-vector product: not this)."""
-    np.multiply(Bk[:, :1], c[:1], out=out)
-    out += 0.0                                       # its accumulator starts at +0 (-0 -> +0)
-    for i in range(1, c.shape[0]):
-        out += np.multiply(Bk[:, i:i + 1], c[i:i + 1], out=tmp)
     return out
 
 
@@ -308,7 +289,7 @@ def split_curves(grid, curves):
     else:
         ci, t0, t1, cut = _piece_ranges(N, rc, rt)
         tr = np.stack([t0, t1], axis=1)
-        pieces = C[ci]
+        pieces = C.take(ci, axis=0)
         if cut.any():
             pieces[cut] = bz.segment(pieces[cut], t0[cut], t1[cut])
     su, sv = grid.shape
@@ -320,7 +301,7 @@ def split_curves(grid, curves):
         if mid.size:
             m = bz.de_casteljau(pieces[mid], 0.5)                 # (K, 2)
             patch[mid] = grid.locate(m[:, 0], m[:, 1])
-    box = grid.boxes[patch]                                   # (M, 2, 2)
+    box = grid.boxes.take(patch, axis=0)                      # (M, 2, 2)
     lo = box[:, None, :, 0]
     local = (pieces - lo) / (box[:, None, :, 1] - lo)
     return ci, tr, patch, local
@@ -795,7 +776,7 @@ def compose_to_cubics(surface, curves, tol, projection=None, world=False, max_de
         prep = _prepare_patch(Pc)
         for s0 in range(0, grp.size, chunk):
             g = grp[s0:s0 + chunk]
-            Hc = _compose_cm(prep, local[g] if grp.size != M else local[s0:s0 + chunk], d)
+            Hc = _compose_cm(prep, local.take(g, axis=0) if grp.size != M else local[s0:s0 + chunk], d)
             Hp = Hc[:Dp]
             cub, bound, ok = _level_test(Hp, tol)
             Hw = (Hc[Dp:] if PM is not None else Hc) if world else None
@@ -840,12 +821,13 @@ def compose_to_cubics(surface, curves, tol, projection=None, world=False, max_de
     if resort:
         order = np.empty(pi.size, dtype=np.intp)
         order[grouped_positions(pi, M)] = np.arange(pi.size)
-        cubics, pi, eb, sr = cubics[order], pi[order], eb[order], sr[order]
+        cubics, pi, eb, sr = (cubics.take(order, axis=0), pi.take(order), eb.take(order),
+                              sr.take(order, axis=0))
         if world:
-            wc = wc[order]
-    trp = tr[pi]
+            wc = wc.take(order, axis=0)
+    trp = tr.take(pi, axis=0)
     t_range = trp[:, :1] + sr * (trp[:, 1:] - trp[:, :1])
-    return CubicFit(np.ascontiguousarray(cubics), pi, sr, eb, M, ci[pi], N, t_range,
+    return CubicFit(np.ascontiguousarray(cubics), pi, sr, eb, M, ci.take(pi), N, t_range,
                     np.ascontiguousarray(wc) if world else None)
 
 

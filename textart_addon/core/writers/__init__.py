@@ -229,7 +229,12 @@ def interleave(seps, buf, ends):
     e = np.asarray(ends, np.int64).tolist()
     s = [0] + e[:-1]
     parts = [None] * (2 * len(e) + 1)
-    enc = [x.encode("utf-8") if isinstance(x, str) else x for x in seps]
+    try:                          # all str (the writers' case): one encode, split at NULs
+        enc = "\0".join(seps).encode("utf-8").split(b"\0")
+    except TypeError:
+        enc = None
+    if enc is None or len(enc) != len(seps):     # bytes among them, or NULs inside
+        enc = [x.encode("utf-8") if isinstance(x, str) else x for x in seps]
     parts[0::2] = enc
     parts[1::2] = [mv[a:b] for a, b in zip(s, e)]
     return b"".join(parts)

@@ -63,8 +63,9 @@ def svg_chunks(drawing, packed=None):
     # Inkscape layers per style (the drawing's layers) with a sub-layer per source object
     src = P.source if isinstance(P.source, list) else [P.source] * S
     src_names = list(dict.fromkeys(src))
-    src_idx = np.array([src_names.index(x) for x in src] if len(src_names) > 1 else [0] * S,
-                       dtype=np.int64) if S else np.zeros(0, np.int64)
+    src_pos = {x: i for i, x in enumerate(src_names)}
+    src_idx = (np.fromiter(map(src_pos.__getitem__, src), np.int64, S) if len(src_names) > 1
+               else np.zeros(S, np.int64))
     order = np.lexsort((src_idx, P.layer)) if S else np.zeros(0, np.int64)   # stable per key
     rank = np.empty(S, np.int64)
     rank[order] = np.arange(S)

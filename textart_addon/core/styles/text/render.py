@@ -104,10 +104,12 @@ def _compose_surface(surface, ctrl_uv, degree, tol, page_matrix, mode="cubic", w
         if sel.size == 0:
             continue
         if mode == "cubic":
-            fit = compose_to_cubics(surface, C[sel, : k + 1], tol, page_matrix, world=world,
+            Ck = C.take(sel, axis=0)
+            fit = compose_to_cubics(surface, Ck if k + 1 == Ck.shape[1] else np.ascontiguousarray(Ck[:, :k + 1]),
+                                    tol, page_matrix, world=world,
                                     validate=False)             # clipped to the domain above
             n_pieces += fit.n_pieces
-            parts.append((sel[fit.curve_index], fit.cubics, fit.t_range, fit.world))
+            parts.append((sel.take(fit.curve_index), fit.cubics, fit.t_range, fit.world))
             continue
         batch = compose_curves(surface, C[sel, : k + 1])
         n_pieces += len(batch)
@@ -146,21 +148,16 @@ def _merge_by_segment(results, n_segments):
     allseg = np.concatenate([p[0] for p in parts])
     pos_all = grouped_positions(allseg, n_segments)             # a segment lies in one part
     K = allseg.size
-    cubs = np.empty((K, 4, 2))
-    segk = np.empty(K, dtype=np.int64)
-    tt = np.empty((K, 2))
+    src = np.empty(K, dtype=np.intp)                            # final slot -> item
+    src[pos_all] = np.arange(K)
     has_w = all(p[3] is not None for p in parts)
-    w3 = np.empty((K, 4, 3)) if has_w else None
-    a = 0
-    for seg, cb, t, w in parts:
-        pos = pos_all[a:a + seg.size]
-        a += seg.size
-        cubs[pos] = cb
-        segk[pos] = seg
-        tt[pos] = t
-        if has_w:
-            w3[pos] = w
-    return cubs, segk, tt[:, 0], tt[:, 1], w3
+
+    def gather(k):
+        a = parts[0][k] if len(parts) == 1 else np.concatenate([p[k] for p in parts])
+        return a.take(src, axis=0)
+    tt = gather(2)
+    segk = allseg.take(src).astype(np.int64, copy=False)
+    return gather(1), segk, tt[:, 0], tt[:, 1], gather(3) if has_w else None
 
 
 def _segment_points(ctrl_uv, degree, seg, t):
@@ -657,11 +654,12 @@ def _glyph_segments(lay, keep, lib):
     S_total = int(nseg.sum())
     seg_glyph = np.repeat(np.arange(keep.size), nseg)             # index into keep
     first = np.concatenate([[0], np.cumsum(nseg)[:-1]])
-    seg_src = lib["start"][gk][seg_glyph] + (np.arange(S_total) - first[seg_glyph])
+    # gathers by take (rows copied whole: several times faster than fancy indexing)
+    seg_src = lib["start"][gk].take(seg_glyph) + (np.arange(S_total) - first.take(seg_glyph))
     # contiguous operands: the 6 affine rows gathered per segment (6, S), the font's x and y
     # control coordinates (S, 4) each; u = (a x + b y) + c as before, in place
-    A = np.ascontiguousarray(lay.affine[keep].reshape(-1, 6).T)[:, seg_glyph]   # (6, S)
-    fx, fy = lib["ctrl_x"][seg_src], lib["ctrl_y"][seg_src]       # (S, 4) each
+    A = np.ascontiguousarray(lay.affine[keep].reshape(-1, 6).T).take(seg_glyph, axis=1)  # (6, S)
+    fx, fy = lib["ctrl_x"].take(seg_src, axis=0), lib["ctrl_y"].take(seg_src, axis=0)   # (S, 4)
     ctrl_uv = np.empty((S_total, 4, 2))
     tmp = np.empty_like(fx)
     for c in (0, 1):
@@ -669,8 +667,8 @@ def _glyph_segments(lay, keep, lib):
         acc += np.multiply(A[3 * c + 1, :, None], fy, out=tmp)
         acc += A[3 * c + 2, :, None]
         ctrl_uv[..., c] = acc
-    return (seg_glyph, ctrl_uv, lib["degree"][seg_src], lib["contour"][seg_src],
-            lay.surface[keep][seg_glyph])
+    return (seg_glyph, ctrl_uv, lib["degree"].take(seg_src), lib["contour"].take(seg_src),
+            lay.surface[keep].take(seg_glyph))
 
 
 def _compose_stage(lay, keep, lib, surfaces, camera, depth_map, o, clock):
@@ -685,13 +683,14 @@ def _compose_stage(lay, keep, lib, surfaces, camera, depth_map, o, clock):
         if sel.size == 0:
             continue
         clock.report(0.4 + 0.45 * i / nsurf, f"composition: surface {i + 1} of {nsurf}")
-        args = (ctrl_uv[sel], deg[sel], float(o.tolerance), camera.page_matrix, o.output_curves,
+        args = (ctrl_uv.take(sel, axis=0), deg.take(sel), float(o.tolerance), camera.page_matrix,
+                o.output_curves,
                 bool(o.points3d))
         if hasattr(s, "compose_glyph_segments"):           # a surface kind's own exact composition
             r = s.compose_glyph_segments(*args)
         else:
             r = _compose_surface(s, *args)
-        r["parts"] = [(sel[sg],) + tuple(rest) for sg, *rest in r["parts"]]
+        r["parts"] = [(sel.take(sg),) + tuple(rest) for sg, *rest in r["parts"]]
         n_pieces += r["pieces"]
         results.append(r)
     cubs, segk, tt0, tt1, w3 = _merge_by_segment(results, S_total)
