@@ -330,3 +330,20 @@ def test_svg_sublayers_per_source_object_inside_style_layers():
     cup = hatch.getElementsByTagName("g")[0]
     assert len(cup.getElementsByTagName("path")) == 2          # both cup strokes, in order
     assert len(doc.getElementsByTagName("path")) == 4
+
+
+def test_interleave_separators_str_bytes_and_nul():
+    """interleave's one-join fast path (all str) and its fallbacks (bytes among the separators,
+    a NUL inside one) give the same bytes as the plain concatenation."""
+    from textart_addon.core.writers import interleave
+    buf = b"1 2 3.5 -4"
+    ends = [1, 3, 7, 10]
+    for seps in (["<a>", "é", "", "\n", "</z>"], ["<a>", b"\xc3\xa9", "", "\n", "</z>"],
+                 ["<a>", "x\0y", "", "\n", "</z>"], ["\0", "\0\0", "", "", "\0"]):
+        want = b""
+        starts = [0] + ends[:-1]
+        for k, s in enumerate(seps):
+            want += s.encode("utf-8") if isinstance(s, str) else s
+            if k < len(ends):
+                want += buf[starts[k]:ends[k]]
+        assert interleave(seps, buf, ends) == want
