@@ -86,11 +86,13 @@ def compose_glyph_segments(surface, ctrl_uv, degree, tol, page_matrix, mode="cub
 _COMPOSE_CHUNK = 1 << 17      # glyph segments composed at a time (bounded memory)
 
 
-def _compose_surface(surface, ctrl_uv, degree, tol, page_matrix, mode="cubic", world=False):
+def _compose_surface(surface, ctrl_uv, degree, tol, page_matrix, mode="cubic", world=False,
+                     owned=False):
     """Output cubics of glyph segments on one surface, per degree group (not merged):
-    dict(parts=[(seg (K,), cubics (K,4,2), t (K,2), world (K,4,3)|None), ...], pieces=int)."""
+    dict(parts=[(seg (K,), cubics (K,4,2), t (K,2), world (K,4,3)|None), ...], pieces=int).
+    ``owned``: ``ctrl_uv`` is the caller's scratch copy (clipped in place, not copied)."""
     (u0, u1), (v0, v1) = surface.domain
-    C = ctrl_uv.copy()
+    C = ctrl_uv if owned else ctrl_uv.copy()
     np.clip(C[..., 0], u0, u1, out=C[..., 0])
     np.clip(C[..., 1], v0, v1, out=C[..., 1])
     parts, n_pieces = [], 0
@@ -689,7 +691,7 @@ def _compose_stage(lay, keep, lib, surfaces, camera, depth_map, o, clock):
         if hasattr(s, "compose_glyph_segments"):           # a surface kind's own exact composition
             r = s.compose_glyph_segments(*args)
         else:
-            r = _compose_surface(s, *args)
+            r = _compose_surface(s, *args, owned=True)      # args[0]: a fresh gather
         r["parts"] = [(sel.take(sg),) + tuple(rest) for sg, *rest in r["parts"]]
         n_pieces += r["pieces"]
         results.append(r)
