@@ -273,10 +273,12 @@ def test_own_worker_processes_as_in_the_blender_application(blends, serial, tmp_
                    worker_command=worker.python_command).start()
     first = [p.pid for p, _ in job._procs]
     assert len(first) == 2 and job.cluster is not None
-    while not job.records:
+    t_end = time.time() + 240
+    while not job.records and time.time() < t_end:
         job.poll(0.1)
+    assert job.records, "no frame within 240 s"
     psutil.Process(first[0]).kill()                     # a worker dies: restarted, frames done
-    job.wait(interval=0.1)
+    job.wait(interval=0.1, timeout=240)                 # RenderError (cancelled) if not done
     job.close()
     s = job.summary()
     assert s["rendered"] == [1, 2, 3, 4, 5, 6] and s["failed"] == {}
@@ -290,6 +292,42 @@ def test_own_worker_processes_as_in_the_blender_application(blends, serial, tmp_
     with pytest.raises(InputError, match="a local worker process could not start: no bpy here"):
         bad.start()
     assert bad.cluster is None and bad.client is None
+
+
+def test_worker_dying_after_finishing_a_task_does_not_hang_the_job(blends, serial, tmp_path):
+    """A depth pass rendered ahead is pinned to its worker; when that worker dies after finishing
+    it, its result is lost for good (a plain ``Future.result()`` waited forever: the hang of the
+    test above in CI).  The poll returns, the frames are all rendered, as serially."""
+    import threading
+    import psutil
+    from textart_addon.cli.command import build_parser
+    from textart_addon.farm import worker
+    from textart_addon.farm.job import FrameJob
+    from textart_addon.farm.options import FarmOptions
+    args = build_parser().parse_args(["--blend", blends["anim"], "--frames", "1-6",
+                                      "--svg", str(tmp_path / "l_####.svg")] + FAST)
+    job = FrameJob(args, list(range(1, 7)), "text", FarmOptions(workers=2),
+                   worker_command=worker.python_command).start()
+    try:
+        ahead = [f for f, (_, role) in job.pending.items() if role == "prefetch"]
+        assert ahead
+        t_end = time.time() + 240
+        while not any(f.status == "finished" for f in ahead) and time.time() < t_end:
+            time.sleep(0.005)
+        fut = next(f for f in ahead if f.status == "finished")      # not polled yet
+        addr = job._hint[job.pending[fut][0]]
+        psutil.Process(job.client.run(os.getpid, workers=[addr])[addr]).kill()
+        polled = threading.Event()
+        th = threading.Thread(target=lambda: (job.poll(0.0), polled.set()), daemon=True)
+        th.start()
+        assert polled.wait(60), "poll() hung on a result lost with its worker"
+        job.wait(interval=0.1, timeout=240)
+    finally:
+        job.close()
+    s = job.summary()
+    assert s["rendered"] == [1, 2, 3, 4, 5, 6] and s["failed"] == {}
+    for f in range(1, 7):
+        assert (tmp_path / f"l_{f:04d}.svg").read_bytes() == (serial / f"s_{f:04d}.svg").read_bytes()
 
 
 def test_blender_application_worker_command(monkeypatch):

@@ -17,7 +17,7 @@ import sys
 import time
 import uuid
 
-from ..core.errors import InputError
+from ..core.errors import InputError, RenderError
 from .options import FarmOptions
 from .outputs import frame_complete, remove_stale_temporaries
 
@@ -26,6 +26,12 @@ __all__ = ["FrameJob", "default_workers"]
 # depth passes each idle worker renders ahead while the layout frame renders (a teapot frame:
 # depth pass ~0.4 s of ~0.8 s, so two fill the wait)
 PREFETCH_FRAMES = 2
+
+# Every call that waits on the cluster has a limit (a worker that dies holding a finished task's
+# result makes a plain ``Future.result()`` wait forever: the result is lost with it, and a task
+# pinned to that worker is never run again).
+RESULT_TIMEOUT = 10.0      # s: fetching a finished task's record from its worker
+CALL_TIMEOUT = 30.0        # s: a call to the scheduler (worker list, retry counts, scatter, close)
 
 
 def default_workers():
@@ -46,6 +52,11 @@ def _import_distributed():
                  if in_blender_application() else "(the pinned version of requirements.txt)")
         raise InputError(f"rendering frames on workers needs Dask ({e}); install "
                          f"'dask[distributed]' {where}.") from None
+
+
+def _worker_addresses(dask_scheduler=None):
+    """On the scheduler: the addresses of its workers, in the order they joined."""
+    return list(dask_scheduler.workers)
 
 
 def _suspicious(keys, dask_scheduler=None):
@@ -109,6 +120,11 @@ def _local_config(retries):
                 "OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1}}
 
 
+def frame_ranges_of(frames):
+    from .cli import frame_ranges
+    return frame_ranges(sorted(set(frames))) or "none"
+
+
 class FrameJob:
     """``frames`` of ``args.blend`` on Dask.  ``style``: the resolved style name; ``options``:
     a :class:`FarmOptions`.  Use :meth:`start`, then :meth:`poll` until :attr:`done`, then
@@ -144,6 +160,8 @@ class FrameJob:
         self._t0 = time.perf_counter()
         self._epoch0 = time.time()
         self._tag = uuid.uuid4().hex[:8]
+        self._progress_t = self._stall_check_t = time.perf_counter()
+        self._no_workers_since = None
 
     # ------------------------------------------------------------------ set-up
     def start(self):
@@ -220,8 +238,11 @@ class FrameJob:
                                                  stdout=subprocess.DEVNULL, stderr=log), log))
         end = time.perf_counter() + float(self.options.connect_timeout)
         while time.perf_counter() < end:
-            if len(self.client.scheduler_info(n_workers=-1).get("workers", {})) >= n:
-                return
+            try:
+                if len(self._workers()) >= n:
+                    return
+            except (OSError, TimeoutError):     # the scheduler did not answer in time: again
+                pass
             dead = [(p, log) for p, log in self._procs if p.poll() is not None]
             if dead:
                 raise InputError("a local worker process could not start: " + _tail(dead[0][1])
@@ -255,7 +276,7 @@ class FrameJob:
         """Every worker imports bpy and opens the file while the layout frame renders; returns
         the workers' addresses."""
         from .task import warm_up
-        workers = list(self.client.scheduler_info(n_workers=-1).get("workers", {}))
+        workers = self._workers()
         for w in workers:
             self._warm.append(self.client.submit(
                 warm_up, self.blend, self.args, workers=[w],
@@ -280,6 +301,10 @@ class FrameJob:
                                      priority=4, key=self._key(f, "prefetch"))
             self.pending[fut] = (f, "prefetch")
             self._hint[f] = w
+
+    def _workers(self):
+        """The scheduler's worker addresses (one call, at most :data:`CALL_TIMEOUT`)."""
+        return self.client.run_on_scheduler(_worker_addresses, callback_timeout=CALL_TIMEOUT)
 
     def _key(self, frame, role):
         return f"textart-{role}-{int(frame)}-{self._tag}"
@@ -327,7 +352,10 @@ class FrameJob:
 
     def poll(self, timeout=0.0):
         """Handle the tasks finished so far (waiting up to ``timeout`` seconds for one); returns
-        the frames completed (rendered or failed) in this call."""
+        the frames completed (rendered or failed) in this call.  Never waits longer than
+        ``timeout`` plus the limits :data:`RESULT_TIMEOUT` / :data:`CALL_TIMEOUT`: a result that
+        cannot be fetched (its worker died after finishing it) stays pending and is computed
+        again by the scheduler."""
         if not self.pending:
             return []
         if self._procs:
@@ -341,24 +369,38 @@ class FrameJob:
             time.sleep(min(0.02, max(0.0, end - time.perf_counter())))
             ready = [f for f in futs if f.done()]
         if not ready:
+            self._check_stalled()
             return []
+        got = []
+        for fut in ready:
+            frame, role = self.pending[fut]
+            try:
+                rec = self._outcome(fut, frame)
+            except Exception:               # noqa: BLE001 - lost with its worker, or too slow
+                if role == "prefetch":      # pinned to that worker: never run again
+                    self.pending.pop(fut)
+                    self.prefetched[frame] = {"ok": False, "error": "its result was lost"}
+                    fut.release()
+                continue                    # a frame: computed again, handled when it is done
+            got.append((fut, frame, role, rec))
+        if got:
+            self._progress_t = time.perf_counter()
         try:
-            susp = self.client.run_on_scheduler(_suspicious, [f.key for f in ready])
+            susp = self.client.run_on_scheduler(_suspicious, [f.key for f, *_ in got],
+                                                callback_timeout=CALL_TIMEOUT) if got else {}
         except Exception:                   # noqa: BLE001 - the counts are informative only
             susp = {}
         out = []
-        for fut in ready:
-            frame, role = self.pending.pop(fut)
+        for fut, frame, role, rec in got:
+            self.pending.pop(fut, None)
             if susp.get(fut.key):
                 self.retries[frame] = self.retries.get(frame, 0) + susp[fut.key]
             if role == "prefetch":
-                rec = fut.result() if fut.status == "finished" else {"ok": False}
                 self.prefetched[frame] = rec
                 if rec.get("ok") and rec.get("worker"):
                     self._hint[frame] = rec["worker"]
                 fut.release()
                 continue
-            rec = self._outcome(fut, frame)
             if role == "layout-only":
                 self._layout_done(frame, rec)
                 continue
@@ -372,13 +414,41 @@ class FrameJob:
             fut.release()
         return out
 
+    def _check_stalled(self):
+        """Frames pending, nothing finished for ``--connect-timeout`` seconds and the scheduler
+        without a worker all that time: the frames left fail with one line (instead of a job
+        that waits forever for workers that are gone)."""
+        now = time.perf_counter()
+        limit = float(self.options.connect_timeout)
+        if now - self._progress_t < limit or now - self._stall_check_t < 1.0:
+            return
+        self._stall_check_t = now
+        try:
+            n = len(self._workers())
+        except Exception:                   # noqa: BLE001 - the scheduler does not answer
+            n = 0
+        if n:
+            self._no_workers_since = None
+            return
+        if self._no_workers_since is None:
+            self._no_workers_since = now
+            return
+        if now - self._no_workers_since >= limit:
+            why = (f"no Dask worker left for {limit:g} s (--connect-timeout): the workers died "
+                   f"or left the cluster")
+            for fut, (frame, role) in list(self.pending.items()):
+                if role != "prefetch":
+                    self.failed.setdefault(frame, why)
+            self.pending.clear()
+
     def _outcome(self, fut, frame):
-        """The task record of a finished future (errors of the Dask layer included)."""
+        """The task record of a finished future (errors of the Dask layer included); raises
+        (``TimeoutError``...) when the record cannot be fetched within :data:`RESULT_TIMEOUT`."""
         if fut.status == "finished":
-            return fut.result()
+            return fut.result(timeout=RESULT_TIMEOUT)
         if fut.status == "cancelled":
             return {"frame": frame, "ok": False, "error": "cancelled"}
-        exc = fut.exception()
+        exc = fut.exception(timeout=RESULT_TIMEOUT)
         name = type(exc).__name__
         if name == "KilledWorker":
             n = self.retries.get(frame, 0)
@@ -398,7 +468,8 @@ class FrameJob:
                 self.layout["pinned_layout"] = pinned
             self.seconds["layout"] = time.perf_counter() - self._t_submit
             # computed once, sent once to every worker (not with each of the frames' tasks)
-            self._layout_arg = self.client.scatter([self.layout], broadcast=True, hash=False)[0]
+            self._layout_arg = self.client.scatter([self.layout], broadcast=True, hash=False,
+                                                  timeout=CALL_TIMEOUT)[0]
             self._submit([f for f in self._todo if f != frame])
             return
         rest = [f for f in self.frames if f > frame]
@@ -407,9 +478,17 @@ class FrameJob:
             return
         self._submit_layout(rest[0])    # (a resumed frame is laid out without writing)
 
-    def wait(self, progress=None, interval=0.5):
-        """Poll until done; ``progress(job, frames_just_completed)`` after each change."""
+    def wait(self, progress=None, interval=0.5, timeout=None):
+        """Poll until done; ``progress(job, frames_just_completed)`` after each change.
+        ``timeout`` (seconds, None: no limit): the job is cancelled and :class:`RenderError`
+        raised when the frames are not done by then."""
+        end = None if timeout is None else time.perf_counter() + float(timeout)
         while not self.done:
+            if end is not None and time.perf_counter() > end:
+                left = frame_ranges_of(f for f, role in self.pending.values() if role != "prefetch")
+                self.cancel()
+                raise RenderError(f"the frames were not done within {float(timeout):g} s "
+                                  f"(frames {left} still pending); the job was cancelled.")
             got = self.poll(interval)
             if got and progress is not None:
                 progress(self, got)
@@ -436,7 +515,7 @@ class FrameJob:
         for obj in (self.client, self.cluster):
             if obj is not None:
                 try:
-                    obj.close()
+                    obj.close(timeout=CALL_TIMEOUT)
                 except Exception:           # noqa: BLE001
                     pass
         self.client = self.cluster = None
@@ -455,7 +534,10 @@ class FrameJob:
                 p.wait(5)
             except Exception:               # noqa: BLE001 - it did not stop: killed
                 p.kill()
-                p.wait()
+                try:
+                    p.wait(5)
+                except Exception:           # noqa: BLE001 - unkillable (D state): left
+                    pass
             log.close()
         self._procs = []
 
