@@ -294,10 +294,15 @@ def test_own_worker_processes_as_in_the_blender_application(blends, serial, tmp_
     assert bad.cluster is None and bad.client is None
 
 
-def test_worker_dying_after_finishing_a_task_does_not_hang_the_job(blends, serial, tmp_path):
-    """A depth pass rendered ahead is pinned to its worker; when that worker dies after finishing
-    it, its result is lost for good (a plain ``Future.result()`` waited forever: the hang of the
-    test above in CI).  The poll returns, the frames are all rendered, as serially."""
+@pytest.mark.parametrize("role", ["prefetch", "layout"])
+def test_worker_dying_after_finishing_a_task_does_not_hang_the_job(blends, serial, tmp_path, role):
+    """A worker dies right after finishing a task, before the client fetched its result: a depth
+    pass rendered ahead (pinned to that worker: its result is lost for good; a plain
+    ``Future.result()`` waited forever -- the hang of the test above in CI; this test hung so
+    before the fix), or the layout frame (the other frames depend on its record: it is computed
+    again elsewhere; the layout used to be scattered to every worker, and a scatter racing a
+    worker's death hung for good in the killed-worker CLI test).  The poll returns and every
+    frame is rendered, as serially."""
     import threading
     import psutil
     from textart_addon.cli.command import build_parser
@@ -309,13 +314,16 @@ def test_worker_dying_after_finishing_a_task_does_not_hang_the_job(blends, seria
     job = FrameJob(args, list(range(1, 7)), "text", FarmOptions(workers=2),
                    worker_command=worker.python_command).start()
     try:
-        ahead = [f for f, (_, role) in job.pending.items() if role == "prefetch"]
-        assert ahead
+        ahead = [f for f, (_, r) in job.pending.items() if r == "prefetch"]
+        watch = ahead if role == "prefetch" else [job._layout_fut]
+        assert watch
         t_end = time.time() + 240
-        while not any(f.status == "finished" for f in ahead) and time.time() < t_end:
-            time.sleep(0.005)
-        fut = next(f for f in ahead if f.status == "finished")      # not polled yet
-        addr = job._hint[job.pending[fut][0]]
+        while not any(f.status == "finished" for f in watch) and time.time() < t_end:
+            time.sleep(0.002)
+        fut = next(f for f in watch if f.status == "finished")      # not polled yet
+        who = job.client.who_has([fut])[fut.key]
+        assert who
+        addr = who[0]
         psutil.Process(job.client.run(os.getpid, workers=[addr])[addr]).kill()
         polled = threading.Event()
         th = threading.Thread(target=lambda: (job.poll(0.0), polled.set()), daemon=True)
@@ -326,6 +334,7 @@ def test_worker_dying_after_finishing_a_task_does_not_hang_the_job(blends, seria
         job.close()
     s = job.summary()
     assert s["rendered"] == [1, 2, 3, 4, 5, 6] and s["failed"] == {}
+    assert s["layout"]["frame"] == 1 and s["layout"]["pinned"]
     for f in range(1, 7):
         assert (tmp_path / f"l_{f:04d}.svg").read_bytes() == (serial / f"s_{f:04d}.svg").read_bytes()
 

@@ -148,7 +148,8 @@ class FrameJob:
         self.pending = {}             # future -> (frame, role)
         self.layout = None            # {"line_height": ...} once known, {} when not needed
         self.layout_frame = None
-        self._layout_arg = None       # the layout scattered to the workers (a Dask future)
+        self._layout_fut = None       # the layout frame's task (its record: the frames' input)
+        self._round = 0               # layout rounds (a layout frame that fails: the next one)
         self.client = self.cluster = None
         self.cancelled = False
         self.seconds = {}
@@ -179,8 +180,9 @@ class FrameJob:
                                                   is None) and len(self.frames) > 1 and self._todo)
         if needs_layout:
             workers = self._warm_up()
-            self._submit_layout(self.frames[0], workers[:1])
-            self._prefetch(workers[1:])
+            self.layout_frame = self.frames[0]
+            self._prefetch(workers[1:])         # (before: the frames are sent where it is)
+            self._layout_round(self.frames[0], workers[:1])
         else:
             self.layout = {}
             self._submit(self._todo)
@@ -307,12 +309,16 @@ class FrameJob:
         return self.client.run_on_scheduler(_worker_addresses, callback_timeout=CALL_TIMEOUT)
 
     def _key(self, frame, role):
-        return f"textart-{role}-{int(frame)}-{self._tag}"
+        return f"textart-{role}-{int(frame)}-{self._tag}-{self._round}"
 
-    def _submit_layout(self, frame, workers=None):
-        """The layout frame: rendered (with outputs unless resumed) before the others (on
-        ``workers``, loosely)."""
+    def _layout_round(self, frame, workers=None):
+        """``frame`` lays the text out (rendered with its outputs unless resumed; on ``workers``,
+        loosely) and every other frame left is submitted at once as a task that depends on its
+        result (the line height and pinned glyphs in its record): the scheduler starts them when
+        the layout is done, moves the record from worker to worker, and computes it again should
+        the worker holding it die.  No client round trip, no scatter."""
         from .task import render_frame
+        self._round += 1
         self.layout_frame = frame
         outputs = frame in self._todo
         fut = self.client.submit(render_frame, self.args, self.blend, frame, None, outputs,
@@ -320,16 +326,21 @@ class FrameJob:
                                  allow_other_workers=bool(workers),
                                  key=self._key(frame, "layout"), pure=False, priority=5)
         self.pending[fut] = (frame, "frame" if outputs else "layout-only")
+        self._layout_fut = fut
+        self._submit([f for f in self._todo if f != frame and f not in self.records
+                      and f not in self.failed], fut)
 
-    def _submit(self, frames):
-        from .task import render_frame
+    def _submit(self, frames, layout=None):
+        """Tasks of ``frames``; ``layout``: the layout frame's future (None: no shared layout)."""
+        from .task import render_frame, render_after_layout
         for f in frames:
             w = self._hint.get(f)
-            layout = self.layout if self._layout_arg is None else self._layout_arg
-            fut = self.client.submit(render_frame, self.args, self.blend, f, layout, True,
-                                     workers=[w] if w else None,
-                                     allow_other_workers=bool(w),
-                                     key=self._key(f, "frame"), pure=False, priority=-f)
+            kw = dict(workers=[w] if w else None, allow_other_workers=bool(w),
+                      key=self._key(f, "frame"), pure=False, priority=-f)
+            if layout is None:
+                fut = self.client.submit(render_frame, self.args, self.blend, f, {}, True, **kw)
+            else:
+                fut = self.client.submit(render_after_layout, self.args, self.blend, f, layout, **kw)
             self.pending[fut] = (f, "frame")
 
     # ------------------------------------------------------------------ running
@@ -392,7 +403,8 @@ class FrameJob:
             susp = {}
         out = []
         for fut, frame, role, rec in got:
-            self.pending.pop(fut, None)
+            if self.pending.pop(fut, None) is None or rec.get("no_layout"):
+                continue                    # a task of a layout round given up (resubmitted)
             if susp.get(fut.key):
                 self.retries[frame] = self.retries.get(frame, 0) + susp[fut.key]
             if role == "prefetch":
@@ -459,24 +471,29 @@ class FrameJob:
         return {"frame": frame, "ok": False, "error": msg, "error_type": name}
 
     def _layout_done(self, frame, rec):
-        """Fix the layout from the first frame that rendered; with none yet, try the next."""
-        lh = (rec.get("stats") or {}).get("line_height") if rec.get("ok") else None
-        if lh is not None:
-            self.layout = {"line_height": float(lh)}
-            pinned = rec["stats"].pop("pinned_layout", None)      # bytes (cli.command)
-            if pinned is not None:          # the first frame's glyphs for every other frame
-                self.layout["pinned_layout"] = pinned
+        """The layout from the first frame that rendered; with none yet, the frames waiting for
+        it are withdrawn and the next frame lays out (a new round)."""
+        from .task import layout_of
+        lay = layout_of(rec)
+        if rec.get("stats"):
+            rec["stats"].pop("pinned_layout", None)     # bytes: not in the summary
+        if lay is not None:
+            self.layout = lay
             self.seconds["layout"] = time.perf_counter() - self._t_submit
-            # computed once, sent once to every worker (not with each of the frames' tasks)
-            self._layout_arg = self.client.scatter([self.layout], broadcast=True, hash=False,
-                                                  timeout=CALL_TIMEOUT)[0]
-            self._submit([f for f in self._todo if f != frame])
             return
+        waiting = [f for f, (_, role) in self.pending.items() if role == "frame"]
+        if waiting:
+            try:
+                self.client.cancel(waiting)
+            except Exception:               # noqa: BLE001 - they end at once anyway (no_layout)
+                pass
+            for f in waiting:
+                self.pending.pop(f, None)
         rest = [f for f in self.frames if f > frame]
         if not rest:
             self.layout = {}
             return
-        self._submit_layout(rest[0])    # (a resumed frame is laid out without writing)
+        self._layout_round(rest[0])     # (a resumed frame is laid out without writing)
 
     def wait(self, progress=None, interval=0.5, timeout=None):
         """Poll until done; ``progress(job, frames_just_completed)`` after each change.
@@ -511,7 +528,7 @@ class FrameJob:
 
     def close(self):
         """Release the client and stop the local cluster (its worker processes)."""
-        self._layout_arg = None
+        self._layout_fut = None
         for obj in (self.client, self.cluster):
             if obj is not None:
                 try:

@@ -9,7 +9,8 @@ import os
 import sys
 import time
 
-__all__ = ["render_frame", "prefetch_depth", "warm_up", "open_session"]
+__all__ = ["render_frame", "render_after_layout", "layout_of", "prefetch_depth", "warm_up",
+           "open_session"]
 
 # the farm's own flags are cleared in the per-frame arguments (a task never starts a farm)
 FARM_FLAGS = ("workers", "scheduler", "resume", "retries", "connect_timeout")
@@ -120,6 +121,30 @@ def render_frame(args, blend, frame, layout=None, outputs=True):
     rec["seconds"]["task"] = time.perf_counter() - t0
     rec["cpu"] = {"process": time.process_time() - c0, "thread": time.thread_time() - th0}
     return rec
+
+
+def layout_of(rec):
+    """The layout a layout frame's record (:func:`render_frame`) fixes for the other frames:
+    ``{"line_height": ..., "pinned_layout": bytes}`` (the pinned glyphs with ``--frame-layout
+    first``), or None when that frame failed."""
+    st = (rec.get("stats") or {}) if rec and rec.get("ok") else {}
+    if st.get("line_height") is None:
+        return None
+    lay = {"line_height": float(st["line_height"])}
+    if st.get("pinned_layout") is not None:
+        lay["pinned_layout"] = st["pinned_layout"]
+    return lay
+
+
+def render_after_layout(args, blend, frame, layout_rec):
+    """:func:`render_frame` with the layout of the layout frame's record ``layout_rec`` (a Dask
+    dependency: this task starts when that frame is done).  When that frame failed: nothing
+    rendered, ``{"no_layout": True}`` (the client lays out from the next frame)."""
+    lay = layout_of(layout_rec)
+    if lay is None:
+        return {"frame": int(frame), "ok": False, "no_layout": True, "error": None,
+                "pid": os.getpid(), "worker": _worker_name(), "seconds": {}}
+    return render_frame(args, blend, frame, lay, True)
 
 
 class _DepthReady(Exception):
