@@ -49,7 +49,7 @@ IRIT_CONSTANTS_SOURCE = ("constants measured on an earlier machine, ~40 % faster
 # units: the picture's larger side spans 2) is calibrated per case; these are the start values.
 IRIT_FLAGS = ["-r", "1", "-d", "0", "-M", "1", "-R", "1", "-s", "1", "-t", "0.01",
               "-F", "0", "20", "-f", "0", "64", "-Z", "1000"]
-IRIT_D0 = {0.0013: 0.0043, 0.00013: 0.00041, 0.00004: 0.00014}
+IRIT_D0 = {0.0013: 0.00456, 0.00013: 0.000472, 0.00004: 0.00014}
 # The settings file aisoshad insists on reading (it exits when none is found): ours, with the
 # same values (the flags above override it anyway); written next to the scene, IRIT_PATH -> it.
 IRIT_CFG = {"RenderModel": "1", "AdapDir": "0", "AdapIsoColor": "15", "MinSubdiv": "1",
