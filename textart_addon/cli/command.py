@@ -409,10 +409,36 @@ def cli_argv(argv=None):
     return a[1:], inside
 
 
+# glibc malloc: M_TRIM_THRESHOLD, M_MMAP_THRESHOLD (mallopt(3))
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+
+
+def tune_malloc(mmap_mb=32, trim_mb=128):
+    """Keep freed multi-MB numpy temporaries in the process heap for reuse (glibc only; a no-op
+    elsewhere).  By default glibc maps every block above 128 KiB (its threshold only creeps up
+    as such blocks are freed) and returns it to the system when freed, so each new fragment /
+    sample array of a run starts on fresh pages -- a page fault per 4 KiB (a third of a 1.6k
+    hatch run's system time).  Blocks up to ``mmap_mb`` MiB now come from the heap, which keeps
+    up to ``trim_mb`` MiB of free memory at its top.  The peak RSS stays what the work needs
+    (the freed memory is reused, not added to).  Returns True when applied."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        import ctypes
+        libc = ctypes.CDLL(None)
+        mallopt = libc.mallopt
+    except (OSError, AttributeError, ImportError):      # not glibc (musl has no mallopt)
+        return False
+    ok = mallopt(_M_MMAP_THRESHOLD, int(mmap_mb) << 20) == 1
+    return bool(mallopt(_M_TRIM_THRESHOLD, int(trim_mb) << 20) == 1 and ok)
+
+
 def main(argv=None):
     """CLI entry: returns the exit status (0 ok, 2 bad input, 1 internal error); prints one line
     ``textart: error: ...`` on stderr on failure."""
     args_list, in_blender = cli_argv(argv)
+    if not in_blender:                  # the host application's allocator is not ours to tune
+        tune_malloc()
     try:
         ap = build_parser()
         try:

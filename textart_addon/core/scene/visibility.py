@@ -64,11 +64,16 @@ class DepthMap:
     outside the page (default False = hidden)."""
 
     def __init__(self, depth, camera, offset=DEFAULT_OFFSET, scale=None, interpolation="bilinear",
-                 outside=False, slope=0.0):
-        d = np.array(depth, dtype=float)
+                 outside=False, slope=0.0, copy=True):
+        # copy=False: ``depth`` (a float array the caller gives away, e.g. the z-buffer's own
+        # buffer) is used in place -- one 8 MB copy and its page faults less at 1000²
+        d = np.array(depth, dtype=float, copy=bool(copy))
         if d.ndim != 2 or d.shape[0] < 1 or d.shape[1] < 1:
             raise RenderError(f"depth map must be a 2-D array, got shape {d.shape}.")
-        d[~np.isfinite(d) | (d >= BACKGROUND)] = np.inf
+        ok = np.isfinite(d)
+        ok &= d < BACKGROUND                  # NaN / inf / background -> inf
+        if not ok.all():
+            np.copyto(d, np.inf, where=~ok)
         self.depth = d
         self.camera = camera
         self.offset = float(offset)
@@ -78,7 +83,7 @@ class DepthMap:
         self.outside = bool(outside)
         self.slope = float(slope)
         if scale is None:
-            fin = d[np.isfinite(d)]
+            fin = d[ok]
             scale = float(fin.max() - fin.min()) if fin.size else 1.0
             if scale <= 0:
                 scale = float(abs(fin.max())) * 0.1 if fin.size else 1.0
@@ -160,9 +165,7 @@ class DepthMap:
         zo = getattr(self, "_zo", None)
         H, W = self.depth.shape
         if zo is None or zo.shape[:2] != (H + 1, W + 1):
-            d = np.pad(self.depth, ((0, 1), (0, 1)), mode="edge")
-            ok = np.isfinite(d)
-            zo = self._zo = np.ascontiguousarray(np.stack([np.where(ok, d, 0.0), ok.astype(float)], -1))
+            zo = self._zo = self._pairs()
         if len(q) > chunk:
             return np.concatenate([self._bilinear(q[a:a + chunk], chunk)
                                    for a in range(0, len(q), chunk)])
@@ -191,6 +194,21 @@ class DepthMap:
             return res
         out[inside] = res
         return out
+
+    def _pairs(self):
+        """``(H+1, W+1, 2)``: the map padded by its last row and column (edge mode), as
+        ``(depth or 0, covered)`` pairs; written in place (no padded / masked temporaries)."""
+        d = self.depth
+        H, W = d.shape
+        zo = np.empty((H + 1, W + 1, 2))
+        z, c = zo[..., 0], zo[..., 1]
+        z[:H, :W] = d
+        z[H, :W] = d[H - 1]
+        z[:, W] = z[:, W - 1]
+        ok = np.isfinite(z)
+        c[...] = ok
+        np.copyto(z, 0.0, where=~ok)
+        return zo
 
     def visible_depth(self, points, push=None, chunk=1 << 15):
         """:meth:`visible` of ``points (N, 3)`` (``push (N,)`` or the default offset) and what it
@@ -315,7 +333,8 @@ def rasterize(vertices, triangles, camera, shape, boundary=None, dilate=0.35, ch
     for sl in _chunks(rows["count"], chunk):
         pix, z = _raster_fragments(rows, sl, W)
         if not camera.is_ortho:
-            z = 1.0 / np.maximum(z, 1e-300)
+            np.maximum(z, 1e-300, out=z)
+            np.divide(1.0, z, out=z)
         np.minimum.at(buf, pix, z)
     return buf.reshape(H, W)
 
@@ -454,9 +473,17 @@ def _raster_fragments(rows, sl, W):
     y, lo, cnt = rows["y"][sl], rows["lo"][sl], rows["count"][sl]
     rid = np.repeat(np.arange(cnt.size), cnt)
     start = np.cumsum(cnt) - cnt
-    px = np.arange(rid.size) - (start - lo).take(rid)
-    z = rows["a"][sl].take(rid) * px + rows["by"][sl].take(rid) + rows["c"][sl].take(rid)
-    return (y * W).take(rid) + px, z
+    # in place (the same operations in the same order): the fragment-sized temporaries are
+    # what this costs, in memory traffic and first-touch page faults
+    px = np.arange(rid.size)
+    px -= (start - lo).take(rid)
+    z = rows["a"][sl].take(rid)
+    z *= px
+    z += rows["by"][sl].take(rid)
+    z += rows["c"][sl].take(rid)
+    pix = (y * W).take(rid)
+    pix += px
+    return pix, z
 
 
 def zbuffer(surfaces, camera, resolution=1000, offset=DEFAULT_OFFSET, tol_px=0.25, mesh=None,
@@ -469,7 +496,7 @@ def zbuffer(surfaces, camera, resolution=1000, offset=DEFAULT_OFFSET, tol_px=0.2
     depth = rasterize(mesh.vertices, mesh.triangles, camera, shape, boundary=mesh.boundary)
     scale = _model_size(mesh.vertices)
     dm = DepthMap(depth, camera, offset=offset, scale=scale, interpolation=interpolation,
-                  outside=outside)
+                  outside=outside, copy=False)
     dm.mesh = mesh
     return dm
 
