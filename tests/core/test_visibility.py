@@ -141,3 +141,23 @@ def test_per_surface_push_sees_thin_parts_right():
     per_surface = np.mean(dm.visible(P, push=push) == truth)
     assert per_surface >= 0.95, per_surface
     assert per_surface > plain + 0.05, (plain, per_surface)
+
+
+def test_depthmap_in_place_and_bilinear_pairs_match_the_padded_construction():
+    """``copy=False`` uses the caller's buffer (background and NaN become inf in it); the
+    bilinear lookup's (depth or 0, covered) pairs equal np.pad(edge) + where + stack."""
+    rng = np.random.default_rng(3)
+    d = rng.uniform(1, 2, (7, 9))
+    d[2, 3], d[6, 8], d[0, 0], d[4, 1] = np.inf, np.nan, 1e10, -np.inf
+    cam = Camera.from_view(models.load("sphere"), (0, -1, 0), page=(90, 70))
+    a = DepthMap(d.copy(), cam)
+    buf = d.copy()
+    b = DepthMap(buf, cam, copy=False)
+    assert b.depth is buf and np.isinf(buf[[2, 6, 0, 4], [3, 8, 0, 1]]).all()
+    assert np.array_equal(a.depth, b.depth) and a.scale == b.scale
+    p = np.pad(a.depth, ((0, 1), (0, 1)), mode="edge")
+    ok = np.isfinite(p)
+    want = np.stack([np.where(ok, p, 0.0), ok.astype(float)], -1)
+    assert np.array_equal(b._pairs(), want)
+    q = rng.uniform(-5, 95, (200, 2))
+    assert np.array_equal(a.lookup(q), b.lookup(q), equal_nan=True)
