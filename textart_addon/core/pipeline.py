@@ -128,7 +128,7 @@ def write_temporaries(drawing, temps, svg=None, ps=None, png=None, dpi=150, stat
     ``(tmp, path)`` to ``temps`` (commit with :func:`commit_temporaries`, or
     :func:`discard_temporaries` on failure).  ``drawing`` may be None when only stats are
     written."""
-    from .writers import write_svg, write_ps, write_png, check_path, temp_dir_for
+    from .writers import write_svg, write_ps, check_path, temp_dir_for
     import tempfile
     jobs = []
     for path, kind in ((svg, "svg"), (ps, "ps"), (png, "png"), (stats, "stats")):
@@ -150,6 +150,7 @@ def write_temporaries(drawing, temps, svg=None, ps=None, png=None, dpi=150, stat
                 write_ps(drawing, tmp, eps=path.lower().endswith((".eps", ".epsf", ".epsi")),
                          packed=packed)
             elif kind == "png":
+                from .writers import write_png
                 write_png(drawing, tmp, dpi=dpi, packed=packed)
             else:
                 data = dict(stats_data or {})

@@ -451,7 +451,16 @@ def outline_items(P, order_rank, var_idx, items, head_fill, tail_fill, head_ol, 
 
 from .svg import write_svg, svg_string          # noqa: E402
 from .ps import write_ps, ps_string            # noqa: E402
-from .png import write_png, rsvg_available, write_gray_png   # noqa: E402
+_PNG = ("write_png", "rsvg_available", "write_gray_png")
+
+
+def __getattr__(name):
+    """The PNG writer (``subprocess`` for rsvg-convert) is imported on first use: an SVG or PS
+    run does not pay for it."""
+    if name in _PNG:
+        from . import png
+        return getattr(png, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = ["write_svg", "write_ps", "write_png", "svg_string", "ps_string", "stroke_outline",
            "rsvg_available", "write_gray_png", "write_text_atomic", "check_path", "fmt",
