@@ -161,3 +161,24 @@ def test_depthmap_in_place_and_bilinear_pairs_match_the_padded_construction():
     assert np.array_equal(b._pairs(), want)
     q = rng.uniform(-5, 95, (200, 2))
     assert np.array_equal(a.lookup(q), b.lookup(q), equal_nan=True)
+
+
+@pytest.mark.parametrize("name", ["teapot", "table", "cones", "torus"])
+def test_batched_tessellation_is_the_per_surface_one(name):
+    """tessellate() evaluates and triangulates the grids in batches: the same mesh, number for
+    number, as tessellate_surface + boundary_edges surface by surface."""
+    from textart_addon.core.geometry.tessellate import tessellate_surface, boundary_edges
+    S = models.load(name)
+    cam = Camera.from_view(S, (1, -2, 1), page=(200, 150))
+    for kw in (dict(camera=cam, resolution=1000), dict(camera=None, tol=0.02)):
+        m = tessellate(S, **kw)
+        P, T, B, UV, off = [], [], [], [], 0
+        for s in S:
+            p, t, uv = tessellate_surface(s, kw["camera"], kw.get("resolution", 1000), 0.25,
+                                          kw.get("tol"), 12.0)
+            P.append(p), T.append(t + off), B.append(boundary_edges(t, uv, s.domain)), UV.append(uv)
+            off += len(p)
+        assert m.vertices.tobytes() == np.concatenate(P).tobytes()
+        assert np.array_equal(m.triangles, np.concatenate(T)) and m.triangles.dtype == np.int64
+        assert np.array_equal(m.boundary, np.concatenate(B))
+        assert np.array_equal(m.uv, np.concatenate(UV))

@@ -133,8 +133,132 @@ def boundary_edges(tri, uv, domain):
     return np.any(on[:, [1, 2, 0]] & on[:, [2, 0, 1]], axis=-1)   # both ends of edge k on a side
 
 
+def _grid_points(surfaces, grids):
+    """``S(U x V)`` flattened ``(nu*nv, 3)`` for every surface, the same numbers as
+    ``surface.evaluate(U[:, None], V[None, :])``: the grids of plain NURBS surfaces whose grid
+    lies in one span pair and has ≥ 256 points (``evaluate``'s block path: a teapot patch)
+    are evaluated in one batch per degree pair — the same products summed in the same order
+    (``H += (N_i(u) N_j(v)) P_ij`` over ``i`` outer, ``j`` inner), only without the per-surface
+    Python and numpy call overhead; every other surface by its own ``evaluate``."""
+    from . import bspline
+    from .surface import NurbsSurface
+    out = [None] * len(surfaces)
+    groups = {}
+    for k, (s, (U, V)) in enumerate(zip(surfaces, grids)):
+        if type(s).evaluate is NurbsSurface.evaluate and U.size * V.size >= 256:
+            u, v = U[:, None], V[None, :]
+            p, q = s.degree_u, s.degree_v
+            su = bspline.find_span(s.knots_u, p, u)
+            sv = bspline.find_span(s.knots_v, q, v)
+            block = s._block(su, sv)
+            if block is not None:
+                Nu = bspline.basis_funs(s.knots_u, p, su, u)[:, 0]      # (nu, p+1)
+                Nv = bspline.basis_funs(s.knots_v, q, sv, v)[0]         # (nv, q+1)
+                groups.setdefault((p, q), []).append((k, Nu, Nv, block))
+                continue
+        out[k] = s.evaluate(U[:, None], V[None, :]).reshape(-1, 3)
+    for (p, q), items in groups.items():
+        nu = np.array([it[1].shape[0] for it in items])
+        nv = np.array([it[2].shape[0] for it in items])
+        npts = nu * nv
+        start = np.cumsum(npts) - npts
+        # per point: its row of Nu, its row of Nv and its surface (block)
+        sid = np.repeat(np.arange(len(items)), npts)
+        local = np.arange(int(npts.sum())) - start[sid]
+        nv_p = nv[sid]
+        iu = local // nv_p + (np.cumsum(nu) - nu)[sid]
+        iv = local % nv_p + (np.cumsum(nv) - nv)[sid]
+        NU = np.concatenate([it[1] for it in items])[iu]            # (n, p+1)
+        NV = np.concatenate([it[2] for it in items])[iv]            # (n, q+1)
+        B = np.stack([it[3] for it in items])                       # (S, p+1, q+1, 4)
+        H = np.zeros((sid.size, 4))
+        for i in range(p + 1):
+            for j in range(q + 1):
+                H += (NU[:, i] * NV[:, j])[:, None] * B[:, i, j].take(sid, axis=0)
+        X = H[:, :3] / H[:, 3:4]
+        for (k, *_), a, n in zip(items, start, npts):
+            out[k] = X[a:a + n]
+    return out
+
+
+def _grid_meshes(surfaces, grids, P_list):
+    """Triangles, boundary flags and vertex parameters of the grids of several surfaces at once:
+    per surface ``(tri (T, 3), boundary (T, 3), uv (V, 2))``, the same as
+    :func:`tessellate_surface` (quads split along the shorter diagonal, all first halves then
+    all second halves, degenerate triangles dropped) and :func:`boundary_edges` give one by one."""
+    nu = np.array([U.size for U, _ in grids])
+    nv = np.array([V.size for _, V in grids])
+    nS = len(grids)
+    nq = (nu - 1) * (nv - 1)
+    nvert = nu * nv
+    voff = np.cumsum(nvert) - nvert
+    qoff = np.cumsum(nq) - nq
+    P = np.concatenate(P_list)
+    # the quads of every surface (row-major over the grid's cells): corners a, b, c, d
+    qs = np.repeat(np.arange(nS), nq)
+    ql = np.arange(int(nq.sum())) - qoff[qs]
+    w = (nv - 1)[qs]
+    a = voff[qs] + (ql // w) * nv[qs] + ql % w
+    b = a + nv[qs]
+    c = b + 1
+    d = a + 1
+    ac = np.linalg.norm(P[a] - P[c], axis=1)
+    bd = np.linalg.norm(P[b] - P[d], axis=1)
+    use_ac = ac <= bd
+    Q = a.size
+    TT = np.empty((2 * Q, 3), dtype=a.dtype)        # rows [0, Q): first halves, [Q, 2Q): second
+    TT[:Q, 0], TT[:Q, 1], TT[:Q, 2] = a, b, np.where(use_ac, c, d)
+    TT[Q:, 0], TT[Q:, 1], TT[Q:, 2] = np.where(use_ac, a, b), c, d
+    # each surface's triangles in order: its first halves, then its second halves
+    ts = np.repeat(np.arange(nS), 2 * nq)
+    tl = np.arange(2 * Q) - (2 * qoff)[ts]
+    nqt = nq[ts]
+    tri = TT[np.where(tl < nqt, qoff[ts] + tl, Q + qoff[ts] + tl - nqt)]
+    e1 = P[tri[:, 1]] - P[tri[:, 0]]
+    e2 = P[tri[:, 2]] - P[tri[:, 0]]
+    area = np.linalg.norm(np.cross(e1, e2), axis=1)
+    thr = np.empty(nS)
+    for k, X in enumerate(P_list):
+        ext = float(np.ptp(X, axis=0).max()) if len(X) else 0.0
+        thr[k] = (1e-12 * max(ext, 1e-300)) ** 2 * 1e6
+    keep = np.flatnonzero(area > thr[ts])
+    tri, ts = tri[keep], ts[keep]
+    # vertex parameters, and the sides of its domain each vertex lies on (bits: u0 u1 v0 v1)
+    vsid = np.repeat(np.arange(nS), nvert)
+    loc = np.arange(int(nvert.sum())) - voff[vsid]
+    nvv = nv[vsid]
+    Ug = np.concatenate([U for U, _ in grids])[loc // nvv + (np.cumsum(nu) - nu)[vsid]]
+    Vg = np.concatenate([V for _, V in grids])[loc % nvv + (np.cumsum(nv) - nv)[vsid]]
+    dom = np.array([s.domain for s in surfaces], dtype=float).reshape(-1, 4)[vsid]
+    side = ((Ug == dom[:, 0]) * np.uint8(1) | (Ug == dom[:, 1]) * np.uint8(2)
+            | (Vg == dom[:, 2]) * np.uint8(4) | (Vg == dom[:, 3]) * np.uint8(8))
+    F = side[tri]                                                    # (T, 3)
+    bnd = np.stack([(F[:, 1] & F[:, 2]) != 0, (F[:, 2] & F[:, 0]) != 0,
+                    (F[:, 0] & F[:, 1]) != 0], axis=1)               # edge k: corners k+1, k+2
+    tri -= voff[ts][:, None]
+    uv = np.stack([Ug, Vg], axis=-1)
+    cut = np.searchsorted(ts, np.arange(1, nS))
+    return list(zip(np.split(tri, cut), np.split(bnd, cut), np.split(uv, np.cumsum(nvert)[:-1])))
+
+
 def tessellate(surfaces, camera=None, resolution=1000, tol_px=0.25, tol=None, max_edge_px=12.0):
-    """:class:`Mesh` of every surface (see :func:`choose_resolution` for the parameters)."""
+    """:class:`Mesh` of every surface (see :func:`choose_resolution` for the parameters).
+
+    The surfaces' own grids (:func:`tessellate_surface`) are evaluated and triangulated in
+    batches (:func:`_grid_points`, :func:`_grid_meshes`): the same mesh, number for number."""
+    plain = [k for k, s in enumerate(surfaces) if getattr(s, "tessellation", None) is None]
+    grids = []
+    for k in plain:
+        s = surfaces[k]
+        nseg = choose_resolution(s, camera, resolution, tol_px, tol, max_edge_px)
+        grids.append((_param_grid(s.knots_u, s.degree_u, nseg[0]),
+                      _param_grid(s.knots_v, s.degree_v, nseg[1])))
+    done = {}
+    if plain:
+        ps = [surfaces[k] for k in plain]
+        pts = _grid_points(ps, grids)
+        for k, P, (T, b, uv) in zip(plain, pts, _grid_meshes(ps, grids, pts)):
+            done[k] = (P, T, uv, b)
     verts, tris, uvs, vs, ts, bd = [], [], [], [], [], []
     off = 0
     for k, s in enumerate(surfaces):
@@ -143,8 +267,8 @@ def tessellate(surfaces, camera=None, resolution=1000, tol_px=0.25, tol=None, ma
             P, T, uv = own()
             bd.append(np.zeros(T.shape, dtype=bool))
         else:
-            P, T, uv = tessellate_surface(s, camera, resolution, tol_px, tol, max_edge_px)
-            bd.append(boundary_edges(T, uv, s.domain))
+            P, T, uv, b = done[k]
+            bd.append(b)
         verts.append(P)
         tris.append(T + off)
         uvs.append(uv)
