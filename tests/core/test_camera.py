@@ -127,3 +127,24 @@ def test_bad_camera_input():
         Camera.look_at((0, 0, 5), (0, 0, 0), up=(0, 0, 1))
     with pytest.raises(RenderError):
         Camera.from_matrix(np.full((4, 4), np.nan))
+
+
+def test_batched_sampling_and_overflow_match_surface_by_surface():
+    """sample_surfaces / overflow_points batch the surfaces: the same points, in the same order,
+    as one surface at a time (and as each surface's own evaluate)."""
+    from textart_addon.core import models
+    from textart_addon.core.scene.camera import Camera, sample_surfaces, overflow_points
+    for name in ("teapot", "table"):
+        S = models.load(name)
+        cam = Camera.from_view(S, (1, -2, 1), page=(200, 150))
+        got = sample_surfaces(S, 24)
+        one = []
+        for s in S:
+            (u0, u1), (v0, v1) = s.domain
+            P = s.evaluate(np.linspace(u0, u1, 24)[:, None], np.linspace(v0, v1, 24)[None, :])
+            one.append(P.reshape(-1, 3))
+        assert got.tobytes() == np.concatenate(one).tobytes()
+        box = ((60.0, 40.0), (140.0, 110.0))            # cuts through the picture
+        got = overflow_points(S, cam.page_matrix, *box)
+        one = np.concatenate([overflow_points([s], cam.page_matrix, *box) for s in S])
+        assert len(got) > 100 and got.tobytes() == one.tobytes()

@@ -156,7 +156,7 @@ def _grid_points(surfaces, grids):
                 Nv = bspline.basis_funs(s.knots_v, q, sv, v)[0]         # (nv, q+1)
                 groups.setdefault((p, q), []).append((k, Nu, Nv, block))
                 continue
-        out[k] = s.evaluate(U[:, None], V[None, :]).reshape(-1, 3)
+        out[k] = np.asarray(s.evaluate(U[:, None], V[None, :]), dtype=float).reshape(-1, 3)
     for (p, q), items in groups.items():
         nu = np.array([it[1].shape[0] for it in items])
         nv = np.array([it[2].shape[0] for it in items])

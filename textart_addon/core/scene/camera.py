@@ -329,27 +329,44 @@ def overflow_points(surfaces, page_matrix, lo, hi, depth=5, slack=1e-3):
     from ..geometry import bezier as bz
     from ..geometry.knots import bezier_patches
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    out = []
-    for s in surfaces:
+    M = np.asarray(page_matrix, float)
+    # the patches of every surface, one batch per net shape (a patch's test and split depend on
+    # it alone; per surface the surviving patches keep their order, see below)
+    groups = {}
+    for k, s in enumerate(surfaces):
         if getattr(s, "knots_u", None) is None:
             continue          # not a NURBS surface: other kinds bound their own image (mesh: its vertices)
         H, boxes = bezier_patches(s)                      # (P, p+1, q+1, 4), (P, 2, 2)
-        Q = H @ np.asarray(page_matrix, float).T          # homogeneous page nets (P, p+1, q+1, 3)
+        Q = H @ M.T                                       # homogeneous page nets (P, p+1, q+1, 3)
+        groups.setdefault(Q.shape[1:], []).append((k, Q, boxes))
+    left = {}
+    for items in groups.values():
+        Q = np.concatenate([it[1] for it in items])
+        boxes = np.concatenate([it[2] for it in items])
+        sid = np.concatenate([np.full(len(it[1]), it[0]) for it in items])
         for level in range(depth + 1):
             W = Q[..., 2]
             with np.errstate(divide="ignore", invalid="ignore"):
                 xy = Q[..., :2] / W[..., None]
             inside = ((W > 0).all(axis=(1, 2)) & (xy >= lo).all(axis=(1, 2, 3))
                       & (xy <= hi).all(axis=(1, 2, 3)))
-            Q, boxes = Q[~inside], boxes[~inside]
+            Q, boxes, sid = Q[~inside], boxes[~inside], sid[~inside]
             if not len(Q) or level == depth:
                 break
             Q, boxes = _split_patches(bz, Q, boxes)
-        if len(boxes):
-            u = boxes[:, 0, :].reshape(-1, 2)
-            v = boxes[:, 1, :].reshape(-1, 2)
-            P = s.evaluate(np.repeat(u, 2, axis=1).reshape(-1), np.tile(v, (1, 2)).reshape(-1))
-            out.append(np.asarray(P, float).reshape(-1, 3))
+            sid = np.concatenate([sid, sid, sid, sid])    # the order of _split_patches' quarters
+        # a stable sort by surface: each surface's patches in the order of splitting it alone
+        order = np.argsort(sid, kind="stable")
+        boxes, sid = boxes[order], sid[order]
+        for k in np.unique(sid):
+            left[int(k)] = boxes[sid == k]
+    out = []
+    for k in sorted(left):
+        s, boxes = surfaces[k], left[k]
+        u = boxes[:, 0, :].reshape(-1, 2)
+        v = boxes[:, 1, :].reshape(-1, 2)
+        P = s.evaluate(np.repeat(u, 2, axis=1).reshape(-1), np.tile(v, (1, 2)).reshape(-1))
+        out.append(np.asarray(P, float).reshape(-1, 3))
     if not out:
         return np.zeros((0, 3))
     P = np.concatenate(out)
@@ -381,12 +398,14 @@ def _split_patches(bz, Q, boxes):
 
 def sample_surfaces(surfaces, samples=24):
     """``(N, 3)`` points on a uniform ``samples × samples`` parameter grid of every surface."""
-    pts = []
+    from ..geometry.tessellate import _grid_points    # the grids in batches (same numbers)
+    grids = []
     for s in surfaces:
         (u0, u1), (v0, v1) = s.domain
-        u = np.linspace(u0, u1, samples)
-        v = np.linspace(v0, v1, samples)
-        P = np.asarray(s.evaluate(u[:, None], v[None, :]), dtype=float).reshape(-1, 3)
+        grids.append((np.linspace(u0, u1, samples), np.linspace(v0, v1, samples)))
+    pts = []
+    for P in _grid_points(list(surfaces), grids):
+        P = np.asarray(P, dtype=float).reshape(-1, 3)
         pts.append(P[np.all(np.isfinite(P), axis=1)])
     if not pts or sum(len(p) for p in pts) == 0:
         raise RenderError("no surfaces to look at.")
