@@ -254,8 +254,6 @@ def test_cancel_stops_workers_keeps_finished_frames(blends, tmp_path):
     assert not [p for p in os.listdir(tmp_path) if p.startswith(".textart-")]
 
 
-@pytest.mark.skip(reason="hung once in a clean-clone CI run (worker processes started by the job "
-                         "itself, 18 min without progress); skipped until the hang is found")
 def test_own_worker_processes_as_in_the_blender_application(blends, serial, tmp_path):
     """Inside the Blender program the farm starts its workers itself (``blender -b
     --python-expr``, joining a scheduler-only local cluster); here the same worker entry runs in

@@ -1,8 +1,10 @@
 """Client side of the frame farm: a :class:`FrameJob` spreads ``--frames`` over Dask workers.
 
 One task per frame (:func:`.task.render_frame`).  Text frames share one layout: the first frame
-is rendered first and its line height is given to every other frame (as ``--line-height``), so
-the text size does not jump when the surfaces move.  A worker that dies has its frames re-run
+is rendered first and every other frame's task depends on its task (:func:`.task.
+render_after_layout`), whose record carries the line height and the pinned glyphs, so the text
+does not jump when the surfaces move.  No call waits without a limit (:data:`RESULT_TIMEOUT`,
+:data:`CALL_TIMEOUT`).  A worker that dies has its frames re-run
 elsewhere by the scheduler (``distributed.scheduler.allowed-failures`` = ``retries`` on a local
 cluster); a frame that fails is recorded with its one-line error and the others go on.
 
@@ -31,7 +33,7 @@ PREFETCH_FRAMES = 2
 # result makes a plain ``Future.result()`` wait forever: the result is lost with it, and a task
 # pinned to that worker is never run again).
 RESULT_TIMEOUT = 10.0      # s: fetching a finished task's record from its worker
-CALL_TIMEOUT = 30.0        # s: a call to the scheduler (worker list, retry counts, scatter, close)
+CALL_TIMEOUT = 30.0        # s: a call to the scheduler (worker list, retry counts, close)
 
 
 def default_workers():
