@@ -167,3 +167,34 @@ def test_iso_curves_report_partial_intervals():
         assert d == "u" and 0.0 <= val <= 1.0
         for a, b in ivs:
             assert 0.0 <= a < b <= 1.0 + 1e-12
+
+
+@pytest.mark.parametrize("d,dim", [(0, 2), (1, 3), (3, 4), (3, 7), (6, 2)])
+def test_batched_segment_is_bezier_segment_number_for_number(d, dim):
+    """coverage.segment (coefficient-major de Casteljau, shared a-levels) gives the very numbers
+    of bezier.segment, for a < b, a > b, a = b and the whole interval."""
+    from textart_addon.core.geometry import bezier as bz
+    from textart_addon.core.styles.hatch.coverage import segment
+    rng = np.random.default_rng(d * 10 + dim)
+    c = rng.normal(size=(3000, d + 1, dim)) * rng.uniform(0.1, 100, (3000, 1, 1))
+    a, b = rng.uniform(0, 1, 3000), rng.uniform(0, 1, 3000)
+    a[:50], b[50:100], b[100:150] = 0.0, 1.0, a[100:150]
+    a[150:200], b[150:200] = 0.0, 1.0
+    assert segment(c, a, b).tobytes() == bz.segment(c, a, b).tobytes()
+
+
+def test_eval_uniform_matches_curve_by_curve_products():
+    """_eval_uniform (one matrix product per sample count) writes, row for row, what the
+    Bernstein matrix times each curve's control points gives, first steps left out where asked."""
+    from textart_addon.core.styles.hatch.render import _eval_uniform, _bernstein_matrix
+    rng = np.random.default_rng(5)
+    K = 400
+    ctrl = rng.normal(size=(K, 4, 7))
+    n = rng.integers(1, 30, K)
+    skip = rng.random(K) < 0.6
+    cnt = n + 1 - skip
+    start = np.cumsum(cnt) - cnt
+    got = _eval_uniform(ctrl, n, skip, start, int(cnt.sum()))
+    want = np.concatenate([np.matmul(_bernstein_matrix(3, int(n[k])), ctrl[k])[int(skip[k]):]
+                           for k in range(K)])
+    assert got.tobytes() == want.tobytes()

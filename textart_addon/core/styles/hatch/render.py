@@ -64,7 +64,7 @@ import numpy as np
 from ...geometry import bezier as bz
 from ...scene import shading
 from ...geometry.compose import cubic_approximation
-from .coverage import (Coverage, bern_restrict, bernstein, bernstein_deriv, cover,
+from .coverage import (Coverage, bern_restrict, bernstein, bernstein_deriv, cover, segment,
                        orient_surface, patch_points_normals)
 from ...drawing import Drawing
 from ...errors import InputError, RenderError
@@ -273,11 +273,15 @@ def _sample_pieces(cov, M, tol, vis_step):
     tot = int(cnt.sum())
     pidx = np.repeat(np.arange(K), cnt)
     start = np.cumsum(cnt) - cnt
-    local = np.arange(tot) - start[pidx] + cont[pidx]              # 0..n within the piece
-    frac = local / n[pidx]
-    t = a[pidx] + (b[pidx] - a[pidx]) * frac
-    fprev = np.maximum(local - 1, 0) / n[pidx]
-    t_prev = a[pidx] + (b[pidx] - a[pidx]) * fprev
+    # per sample, each piece's values gathered once ((b - a)[p] is b[p] - a[p], the same numbers)
+    local = np.arange(tot)
+    local -= (start - cont).take(pidx)                             # 0..n within the piece
+    n_p, a_p, ab_p = n.take(pidx), a.take(pidx), (b - a).take(pidx)
+    t = a_p + ab_p * (local / n_p)
+    local -= 1
+    np.maximum(local, 0, out=local)
+    t_prev = a_p + ab_p * (local / n_p)
+    del n_p, ab_p, a_p, local
     Hp = _eval_uniform(np.concatenate([Rw, C], axis=2), n, cont, start, tot)   # (P, 7)
     H, page_h = Hp[:, :4], Hp[:, 4:]
     # chain ends where Algorithm 1's zero set (not the surface's v boundary) ended the curve
@@ -308,15 +312,25 @@ def _eval_uniform(ctrl, n, skip_first, start, total):
     order = np.argsort(n, kind="stable")
     ns = n[order]
     cut = np.flatnonzero(np.diff(ns)) + 1
+    base = start - skip_first                  # row of step 0 (dropped where skip_first)
+    # the control points coefficient-major, (r+1, K*D) per group: one matrix product per group
+    # (each entry the same r+1-term dot product as matmul(B, ctrl[k]) curve by curve, which
+    # made one BLAS call per curve)
     for grp in np.split(order, cut):
         m = int(n[grp[0]])
         B = _bernstein_matrix(r1 - 1, m)                          # (m+1, r+1)
-        V = np.matmul(B, ctrl[grp])                                 # (k, m+1, D)
+        k = grp.size
+        V = (B @ ctrl[grp].transpose(1, 0, 2).reshape(r1, k * D)).reshape(m + 1, k, D)
+        V = V.transpose(1, 0, 2)                                    # (k, m+1, D) view
+        b0 = base[grp]
+        out[b0[:, None] + np.arange(1, m + 1)] = V[:, 1:]           # steps 1..m: always written
         sk = skip_first[grp]
-        rows = start[grp, None] + np.arange(m + 1)[None, :] - sk[:, None]
-        keep = np.ones((grp.size, m + 1), dtype=bool)
-        keep[:, 0] = ~sk
-        out[rows[keep]] = V[keep]
+        if sk.all():
+            continue
+        if not sk.any():
+            out[b0] = V[:, 0]
+        else:
+            out[b0[~sk]] = V[~sk, 0]
     return out
 
 
@@ -639,7 +653,7 @@ def _fit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol):
     runs (poles) dropped.  Returns a namespace: ``cub``, ``pi`` (interval of each cubic),
     ``sr (K, 2)`` (its share of the interval), ``eb (K,)`` error bounds, ``crun (K,)`` run,
     ``len_c (K,)`` lengths, ``ts, te (R,)`` taper flags and the intervals; or None."""
-    H = bz.segment(cov.cs_cp[g_cs], g_lo, g_hi)                     # (G, r+1, 4) exact
+    H = segment(cov.cs_cp[g_cs], g_lo, g_hi)                        # (G, r+1, 4) exact
     fit = cubic_approximation(H, tol, projection=M)
     cub, pi, sr = fit.cubics, fit.piece_index, fit.s_range
     eb = fit.error_bound
@@ -728,7 +742,7 @@ def _node_geometry(f):
     f.nsub = np.bincount(sub_run, minlength=R)
     f.sub_run = sub_run
     if f.cubic:
-        f.sub = bz.segment(cub[cid], u0, u1) if cid.size != cub.shape[0] else cub
+        f.sub = segment(cub[cid], u0, u1) if cid.size != cub.shape[0] else cub
         seg_len = _poly_len(f.sub)
     else:
         nxt = np.arange(cid.size) + np.repeat(np.arange(R), f.nsub) + 1   # node after each sub
