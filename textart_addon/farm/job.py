@@ -17,7 +17,7 @@ import sys
 import time
 import uuid
 
-from ..core.errors import InputError
+from ..core.errors import InputError, RenderError
 from .options import FarmOptions
 from .outputs import frame_complete, remove_stale_temporaries
 
@@ -26,6 +26,12 @@ __all__ = ["FrameJob", "default_workers"]
 # depth passes each idle worker renders ahead while the layout frame renders (a teapot frame:
 # depth pass ~0.4 s of ~0.8 s, so two fill the wait)
 PREFETCH_FRAMES = 2
+
+# Every call that waits on the cluster has a limit (a worker that dies holding a finished task's
+# result makes a plain ``Future.result()`` wait forever: the result is lost with it, and a task
+# pinned to that worker is never run again).
+RESULT_TIMEOUT = 10.0      # s: fetching a finished task's record from its worker
+CALL_TIMEOUT = 30.0        # s: a call to the scheduler (worker list, retry counts, scatter, close)
 
 
 def default_workers():
@@ -46,6 +52,11 @@ def _import_distributed():
                  if in_blender_application() else "(the pinned version of requirements.txt)")
         raise InputError(f"rendering frames on workers needs Dask ({e}); install "
                          f"'dask[distributed]' {where}.") from None
+
+
+def _worker_addresses(dask_scheduler=None):
+    """On the scheduler: the addresses of its workers, in the order they joined."""
+    return list(dask_scheduler.workers)
 
 
 def _suspicious(keys, dask_scheduler=None):
@@ -109,6 +120,11 @@ def _local_config(retries):
                 "OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1}}
 
 
+def frame_ranges_of(frames):
+    from .cli import frame_ranges
+    return frame_ranges(sorted(set(frames))) or "none"
+
+
 class FrameJob:
     """``frames`` of ``args.blend`` on Dask.  ``style``: the resolved style name; ``options``:
     a :class:`FarmOptions`.  Use :meth:`start`, then :meth:`poll` until :attr:`done`, then
@@ -132,7 +148,8 @@ class FrameJob:
         self.pending = {}             # future -> (frame, role)
         self.layout = None            # {"line_height": ...} once known, {} when not needed
         self.layout_frame = None
-        self._layout_arg = None       # the layout scattered to the workers (a Dask future)
+        self._layout_fut = None       # the layout frame's task (its record: the frames' input)
+        self._round = 0               # layout rounds (a layout frame that fails: the next one)
         self.client = self.cluster = None
         self.cancelled = False
         self.seconds = {}
@@ -144,6 +161,8 @@ class FrameJob:
         self._t0 = time.perf_counter()
         self._epoch0 = time.time()
         self._tag = uuid.uuid4().hex[:8]
+        self._progress_t = self._stall_check_t = time.perf_counter()
+        self._no_workers_since = None
 
     # ------------------------------------------------------------------ set-up
     def start(self):
@@ -161,8 +180,9 @@ class FrameJob:
                                                   is None) and len(self.frames) > 1 and self._todo)
         if needs_layout:
             workers = self._warm_up()
-            self._submit_layout(self.frames[0], workers[:1])
-            self._prefetch(workers[1:])
+            self.layout_frame = self.frames[0]
+            self._prefetch(workers[1:])         # (before: the frames are sent where it is)
+            self._layout_round(self.frames[0], workers[:1])
         else:
             self.layout = {}
             self._submit(self._todo)
@@ -220,8 +240,11 @@ class FrameJob:
                                                  stdout=subprocess.DEVNULL, stderr=log), log))
         end = time.perf_counter() + float(self.options.connect_timeout)
         while time.perf_counter() < end:
-            if len(self.client.scheduler_info(n_workers=-1).get("workers", {})) >= n:
-                return
+            try:
+                if len(self._workers()) >= n:
+                    return
+            except (OSError, TimeoutError):     # the scheduler did not answer in time: again
+                pass
             dead = [(p, log) for p, log in self._procs if p.poll() is not None]
             if dead:
                 raise InputError("a local worker process could not start: " + _tail(dead[0][1])
@@ -255,7 +278,7 @@ class FrameJob:
         """Every worker imports bpy and opens the file while the layout frame renders; returns
         the workers' addresses."""
         from .task import warm_up
-        workers = list(self.client.scheduler_info(n_workers=-1).get("workers", {}))
+        workers = self._workers()
         for w in workers:
             self._warm.append(self.client.submit(
                 warm_up, self.blend, self.args, workers=[w],
@@ -281,13 +304,21 @@ class FrameJob:
             self.pending[fut] = (f, "prefetch")
             self._hint[f] = w
 
-    def _key(self, frame, role):
-        return f"textart-{role}-{int(frame)}-{self._tag}"
+    def _workers(self):
+        """The scheduler's worker addresses (one call, at most :data:`CALL_TIMEOUT`)."""
+        return self.client.run_on_scheduler(_worker_addresses, callback_timeout=CALL_TIMEOUT)
 
-    def _submit_layout(self, frame, workers=None):
-        """The layout frame: rendered (with outputs unless resumed) before the others (on
-        ``workers``, loosely)."""
+    def _key(self, frame, role):
+        return f"textart-{role}-{int(frame)}-{self._tag}-{self._round}"
+
+    def _layout_round(self, frame, workers=None):
+        """``frame`` lays the text out (rendered with its outputs unless resumed; on ``workers``,
+        loosely) and every other frame left is submitted at once as a task that depends on its
+        result (the line height and pinned glyphs in its record): the scheduler starts them when
+        the layout is done, moves the record from worker to worker, and computes it again should
+        the worker holding it die.  No client round trip, no scatter."""
         from .task import render_frame
+        self._round += 1
         self.layout_frame = frame
         outputs = frame in self._todo
         fut = self.client.submit(render_frame, self.args, self.blend, frame, None, outputs,
@@ -295,16 +326,21 @@ class FrameJob:
                                  allow_other_workers=bool(workers),
                                  key=self._key(frame, "layout"), pure=False, priority=5)
         self.pending[fut] = (frame, "frame" if outputs else "layout-only")
+        self._layout_fut = fut
+        self._submit([f for f in self._todo if f != frame and f not in self.records
+                      and f not in self.failed], fut)
 
-    def _submit(self, frames):
-        from .task import render_frame
+    def _submit(self, frames, layout=None):
+        """Tasks of ``frames``; ``layout``: the layout frame's future (None: no shared layout)."""
+        from .task import render_frame, render_after_layout
         for f in frames:
             w = self._hint.get(f)
-            layout = self.layout if self._layout_arg is None else self._layout_arg
-            fut = self.client.submit(render_frame, self.args, self.blend, f, layout, True,
-                                     workers=[w] if w else None,
-                                     allow_other_workers=bool(w),
-                                     key=self._key(f, "frame"), pure=False, priority=-f)
+            kw = dict(workers=[w] if w else None, allow_other_workers=bool(w),
+                      key=self._key(f, "frame"), pure=False, priority=-f)
+            if layout is None:
+                fut = self.client.submit(render_frame, self.args, self.blend, f, {}, True, **kw)
+            else:
+                fut = self.client.submit(render_after_layout, self.args, self.blend, f, layout, **kw)
             self.pending[fut] = (f, "frame")
 
     # ------------------------------------------------------------------ running
@@ -327,7 +363,10 @@ class FrameJob:
 
     def poll(self, timeout=0.0):
         """Handle the tasks finished so far (waiting up to ``timeout`` seconds for one); returns
-        the frames completed (rendered or failed) in this call."""
+        the frames completed (rendered or failed) in this call.  Never waits longer than
+        ``timeout`` plus the limits :data:`RESULT_TIMEOUT` / :data:`CALL_TIMEOUT`: a result that
+        cannot be fetched (its worker died after finishing it) stays pending and is computed
+        again by the scheduler."""
         if not self.pending:
             return []
         if self._procs:
@@ -341,24 +380,39 @@ class FrameJob:
             time.sleep(min(0.02, max(0.0, end - time.perf_counter())))
             ready = [f for f in futs if f.done()]
         if not ready:
+            self._check_stalled()
             return []
+        got = []
+        for fut in ready:
+            frame, role = self.pending[fut]
+            try:
+                rec = self._outcome(fut, frame)
+            except Exception:               # noqa: BLE001 - lost with its worker, or too slow
+                if role == "prefetch":      # pinned to that worker: never run again
+                    self.pending.pop(fut)
+                    self.prefetched[frame] = {"ok": False, "error": "its result was lost"}
+                    fut.release()
+                continue                    # a frame: computed again, handled when it is done
+            got.append((fut, frame, role, rec))
+        if got:
+            self._progress_t = time.perf_counter()
         try:
-            susp = self.client.run_on_scheduler(_suspicious, [f.key for f in ready])
+            susp = self.client.run_on_scheduler(_suspicious, [f.key for f, *_ in got],
+                                                callback_timeout=CALL_TIMEOUT) if got else {}
         except Exception:                   # noqa: BLE001 - the counts are informative only
             susp = {}
         out = []
-        for fut in ready:
-            frame, role = self.pending.pop(fut)
+        for fut, frame, role, rec in got:
+            if self.pending.pop(fut, None) is None or rec.get("no_layout"):
+                continue                    # a task of a layout round given up (resubmitted)
             if susp.get(fut.key):
                 self.retries[frame] = self.retries.get(frame, 0) + susp[fut.key]
             if role == "prefetch":
-                rec = fut.result() if fut.status == "finished" else {"ok": False}
                 self.prefetched[frame] = rec
                 if rec.get("ok") and rec.get("worker"):
                     self._hint[frame] = rec["worker"]
                 fut.release()
                 continue
-            rec = self._outcome(fut, frame)
             if role == "layout-only":
                 self._layout_done(frame, rec)
                 continue
@@ -372,13 +426,41 @@ class FrameJob:
             fut.release()
         return out
 
+    def _check_stalled(self):
+        """Frames pending, nothing finished for ``--connect-timeout`` seconds and the scheduler
+        without a worker all that time: the frames left fail with one line (instead of a job
+        that waits forever for workers that are gone)."""
+        now = time.perf_counter()
+        limit = float(self.options.connect_timeout)
+        if now - self._progress_t < limit or now - self._stall_check_t < 1.0:
+            return
+        self._stall_check_t = now
+        try:
+            n = len(self._workers())
+        except Exception:                   # noqa: BLE001 - the scheduler does not answer
+            n = 0
+        if n:
+            self._no_workers_since = None
+            return
+        if self._no_workers_since is None:
+            self._no_workers_since = now
+            return
+        if now - self._no_workers_since >= limit:
+            why = (f"no Dask worker left for {limit:g} s (--connect-timeout): the workers died "
+                   f"or left the cluster")
+            for fut, (frame, role) in list(self.pending.items()):
+                if role != "prefetch":
+                    self.failed.setdefault(frame, why)
+            self.pending.clear()
+
     def _outcome(self, fut, frame):
-        """The task record of a finished future (errors of the Dask layer included)."""
+        """The task record of a finished future (errors of the Dask layer included); raises
+        (``TimeoutError``...) when the record cannot be fetched within :data:`RESULT_TIMEOUT`."""
         if fut.status == "finished":
-            return fut.result()
+            return fut.result(timeout=RESULT_TIMEOUT)
         if fut.status == "cancelled":
             return {"frame": frame, "ok": False, "error": "cancelled"}
-        exc = fut.exception()
+        exc = fut.exception(timeout=RESULT_TIMEOUT)
         name = type(exc).__name__
         if name == "KilledWorker":
             n = self.retries.get(frame, 0)
@@ -389,27 +471,41 @@ class FrameJob:
         return {"frame": frame, "ok": False, "error": msg, "error_type": name}
 
     def _layout_done(self, frame, rec):
-        """Fix the layout from the first frame that rendered; with none yet, try the next."""
-        lh = (rec.get("stats") or {}).get("line_height") if rec.get("ok") else None
-        if lh is not None:
-            self.layout = {"line_height": float(lh)}
-            pinned = rec["stats"].pop("pinned_layout", None)      # bytes (cli.command)
-            if pinned is not None:          # the first frame's glyphs for every other frame
-                self.layout["pinned_layout"] = pinned
+        """The layout from the first frame that rendered; with none yet, the frames waiting for
+        it are withdrawn and the next frame lays out (a new round)."""
+        from .task import layout_of
+        lay = layout_of(rec)
+        if rec.get("stats"):
+            rec["stats"].pop("pinned_layout", None)     # bytes: not in the summary
+        if lay is not None:
+            self.layout = lay
             self.seconds["layout"] = time.perf_counter() - self._t_submit
-            # computed once, sent once to every worker (not with each of the frames' tasks)
-            self._layout_arg = self.client.scatter([self.layout], broadcast=True, hash=False)[0]
-            self._submit([f for f in self._todo if f != frame])
             return
+        waiting = [f for f, (_, role) in self.pending.items() if role == "frame"]
+        if waiting:
+            try:
+                self.client.cancel(waiting)
+            except Exception:               # noqa: BLE001 - they end at once anyway (no_layout)
+                pass
+            for f in waiting:
+                self.pending.pop(f, None)
         rest = [f for f in self.frames if f > frame]
         if not rest:
             self.layout = {}
             return
-        self._submit_layout(rest[0])    # (a resumed frame is laid out without writing)
+        self._layout_round(rest[0])     # (a resumed frame is laid out without writing)
 
-    def wait(self, progress=None, interval=0.5):
-        """Poll until done; ``progress(job, frames_just_completed)`` after each change."""
+    def wait(self, progress=None, interval=0.5, timeout=None):
+        """Poll until done; ``progress(job, frames_just_completed)`` after each change.
+        ``timeout`` (seconds, None: no limit): the job is cancelled and :class:`RenderError`
+        raised when the frames are not done by then."""
+        end = None if timeout is None else time.perf_counter() + float(timeout)
         while not self.done:
+            if end is not None and time.perf_counter() > end:
+                left = frame_ranges_of(f for f, role in self.pending.values() if role != "prefetch")
+                self.cancel()
+                raise RenderError(f"the frames were not done within {float(timeout):g} s "
+                                  f"(frames {left} still pending); the job was cancelled.")
             got = self.poll(interval)
             if got and progress is not None:
                 progress(self, got)
@@ -432,11 +528,11 @@ class FrameJob:
 
     def close(self):
         """Release the client and stop the local cluster (its worker processes)."""
-        self._layout_arg = None
+        self._layout_fut = None
         for obj in (self.client, self.cluster):
             if obj is not None:
                 try:
-                    obj.close()
+                    obj.close(timeout=CALL_TIMEOUT)
                 except Exception:           # noqa: BLE001
                     pass
         self.client = self.cluster = None
@@ -455,7 +551,10 @@ class FrameJob:
                 p.wait(5)
             except Exception:               # noqa: BLE001 - it did not stop: killed
                 p.kill()
-                p.wait()
+                try:
+                    p.wait(5)
+                except Exception:           # noqa: BLE001 - unkillable (D state): left
+                    pass
             log.close()
         self._procs = []
 
