@@ -198,3 +198,34 @@ def test_eval_uniform_matches_curve_by_curve_products():
     want = np.concatenate([np.matmul(_bernstein_matrix(3, int(n[k])), ctrl[k])[int(skip[k]):]
                            for k in range(K)])
     assert got.tobytes() == want.tobytes()
+    page, world = _eval_uniform(ctrl, n, skip, start, int(cnt.sum()), projected=True)
+    assert page.tobytes() == (want[:, 4:6] / want[:, 6:7]).tobytes()
+    assert world.tobytes() == (want[:, :3] / want[:, 3:4]).tobytes()
+
+
+def test_runs_and_per_run_reductions_match_the_ufunc_at_forms():
+    """_runs' first/last samples and _all_per_run equal np.minimum/maximum/logical_and.at over
+    the runs; _drop_specks' run lengths the np.add.at sums (same order, same numbers)."""
+    from textart_addon.core.styles.hatch.render import _runs, _all_per_run, _drop_specks
+    rng = np.random.default_rng(11)
+    for P in (0, 1, 7, 5000):
+        flag = rng.random(P) < 0.7
+        ch = np.cumsum(rng.random(P) < 0.05)
+        idx, r, first, last = _runs(flag, ch)
+        nr = int(r.max()) + 1 if r.size else 0
+        f0, l0 = np.full(nr, P, dtype=np.intp), np.full(nr, -1, dtype=np.intp)
+        np.minimum.at(f0, r, idx)
+        np.maximum.at(l0, r, idx)
+        assert np.array_equal(first, f0) and np.array_equal(last, l0) and first.dtype == np.intp
+        v = rng.random(idx.size) < 0.8
+        a0 = np.ones(nr, dtype=bool)
+        np.logical_and.at(a0, r, v)
+        assert np.array_equal(_all_per_run(r, nr, v), a0)
+        page = np.cumsum(rng.normal(size=(P, 2)) * 0.2, axis=0)
+        seg = np.zeros(P)
+        seg[1:] = np.linalg.norm(np.diff(page, axis=0), axis=1)
+        length = np.zeros(nr)
+        np.add.at(length, r[idx != first[r]], seg[idx[idx != first[r]]])
+        want = flag.copy()
+        want[idx[(length < 0.3)[r]]] = False
+        assert np.array_equal(_drop_specks(flag, ch, page, 0.3), want if P else flag)

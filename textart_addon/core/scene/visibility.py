@@ -237,7 +237,8 @@ class DepthMap:
         res = d <= zt
         res = np.where(np.isnan(zt), self.outside, res)
         res &= d > 0
-        res &= np.all(np.isfinite(p), axis=1)
+        fin = np.isfinite(p)
+        res &= fin[:, 0] & fin[:, 1] & fin[:, 2]      # np.all(axis=1) over 3 columns, faster
         return res, z, vd
 
     def push_distances(self, points, sizes=None, min_px=1.0):

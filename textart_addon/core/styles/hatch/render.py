@@ -282,8 +282,8 @@ def _sample_pieces(cov, M, tol, vis_step):
     np.maximum(local, 0, out=local)
     t_prev = a_p + ab_p * (local / n_p)
     del n_p, ab_p, a_p, local
-    Hp = _eval_uniform(np.concatenate([Rw, C], axis=2), n, cont, start, tot)   # (P, 7)
-    H, page_h = Hp[:, :4], Hp[:, 4:]
+    page, world = _eval_uniform(np.concatenate([Rw, C], axis=2), n, cont, start, tot,
+                                projected=True)                   # (P, 2), (P, 3)
     # chain ends where Algorithm 1's zero set (not the surface's v boundary) ended the curve
     nv = np.array([len(S.v_breaks) - 1 for S in cov.surfaces])[cov.curve_surf[curve]]
     last_piece = np.ones(K, dtype=bool)
@@ -296,19 +296,49 @@ def _sample_pieces(cov, M, tol, vis_step):
     lastf = np.ones(tot, dtype=bool)
     lastf[:-1] = first[1:]
     return {"chain": ch, "cs": cs[pidx], "t": t, "t_prev": t_prev,
-            "page": page_h[:, :2] / page_h[:, 2:3], "world": H[:, :3] / H[:, 3:4],
+            "page": page, "world": world,
             "n_chains": int(chain[-1]) + 1, "zs_start": zs_start, "zs_end": zs_end,
             "chain_first": first, "chain_last": lastf}
 
 
-def _eval_uniform(ctrl, n, skip_first, start, total):
+def _eval_uniform(ctrl, n, skip_first, start, total, projected=False):
     """Bézier curves ``ctrl (K, r+1, D)`` at ``n[k] + 1`` equal parameter steps each (the first
     left out where ``skip_first``), written from row ``start[k]`` of a ``(total, D)`` array.
 
     Curves with equal ``n`` share one Bernstein matrix: one matrix product per distinct ``n``
-    instead of a per-sample basis and gather."""
+    instead of a per-sample basis and gather.  ``projected`` (``D = 7``: homogeneous world
+    ``(x, y, z, w)`` then homogeneous page ``(X, Y, W)``): returns ``(page (total, 2), world
+    (total, 3))``, the same divisions done per group, so the 7-column array is never built."""
     K, r1, D = ctrl.shape
+    if projected:
+        page, world = np.empty((total, 2)), np.empty((total, 3))
+        for b0, rows, V in _uniform_groups(ctrl, n, skip_first, start):
+            _scatter_steps(page, b0, rows, V[..., 4:6] / V[..., 6:7])
+            _scatter_steps(world, b0, rows, V[..., :3] / V[..., 3:4])
+        return page, world
     out = np.empty((total, D))
+    for b0, rows, V in _uniform_groups(ctrl, n, skip_first, start):
+        _scatter_steps(out, b0, rows, V)
+    return out
+
+
+def _scatter_steps(out, b0, sk, V):
+    """Write ``V (k, m+1, ·)`` (steps of ``k`` curves) to rows ``b0[:, None] + step`` of
+    ``out``, step 0 left out where ``sk``."""
+    m = V.shape[1] - 1
+    out[b0[:, None] + np.arange(1, m + 1)] = V[:, 1:]               # steps 1..m: always written
+    if sk.all():
+        return
+    if not sk.any():
+        out[b0] = V[:, 0]
+    else:
+        out[b0[~sk]] = V[~sk, 0]
+
+
+def _uniform_groups(ctrl, n, skip_first, start):
+    """Per distinct step count ``m``: ``(b0 (k,), skip (k,), V (k, m+1, D))`` -- the row of step
+    0 of each curve, its skip flag and its values at the steps."""
+    K, r1, D = ctrl.shape
     order = np.argsort(n, kind="stable")
     ns = n[order]
     cut = np.flatnonzero(np.diff(ns)) + 1
@@ -321,17 +351,7 @@ def _eval_uniform(ctrl, n, skip_first, start, total):
         B = _bernstein_matrix(r1 - 1, m)                          # (m+1, r+1)
         k = grp.size
         V = (B @ ctrl[grp].transpose(1, 0, 2).reshape(r1, k * D)).reshape(m + 1, k, D)
-        V = V.transpose(1, 0, 2)                                    # (k, m+1, D) view
-        b0 = base[grp]
-        out[b0[:, None] + np.arange(1, m + 1)] = V[:, 1:]           # steps 1..m: always written
-        sk = skip_first[grp]
-        if sk.all():
-            continue
-        if not sk.any():
-            out[b0] = V[:, 0]
-        else:
-            out[b0[~sk]] = V[~sk, 0]
-    return out
+        yield base[grp], skip_first[grp], V.transpose(1, 0, 2)     # (k, m+1, D) view
 
 
 _BMAT: dict = {}
@@ -355,12 +375,21 @@ def _runs(flag, ch):
     rid = np.cumsum(flag & brk) - 1
     idx = np.nonzero(flag)[0]
     r = rid[idx]
-    nr = int(r.max()) + 1 if r.size else 0
-    first = np.full(nr, P, dtype=np.intp)
-    last = np.full(nr, -1, dtype=np.intp)
-    np.minimum.at(first, r, idx)
-    np.maximum.at(last, r, idx)
+    # r is 0, 0, .., 1, .. (every run non-empty, in order): each run's first / last sample is
+    # where r steps (what np.minimum.at / np.maximum.at over the runs gave, without them)
+    if r.size:
+        step = np.flatnonzero(r[1:] != r[:-1])
+        first = idx[np.concatenate(([0], step + 1))].astype(np.intp, copy=False)
+        last = idx[np.concatenate((step, [r.size - 1]))].astype(np.intp, copy=False)
+    else:
+        first = last = np.zeros(0, dtype=np.intp)
     return idx, r, first, last
+
+
+def _all_per_run(r, n_runs, values):
+    """``bool (n_runs,)``: every ``values[k]`` of run ``r[k]`` is True (runs ids ``r`` as from
+    :func:`_runs`, each run non-empty); the result of ``np.logical_and.at`` on all-True."""
+    return np.bincount(r[~values], minlength=n_runs) == 0
 
 
 def _cs_push(cov, depth_map, cs, world):
@@ -407,15 +436,13 @@ def _sample_visibility(cov, smp, depth_map, normal_bias=0.5, max_tan=20.0, grazi
         return cov.points_normals(smp["cs"][sel], smp["t"][sel])[1]
     if grazing_cos > 0:
         idx, r, first, last = _runs(vis, ch)
-        all_bg = np.ones(first.size, dtype=bool)
-        np.logical_and.at(all_bg, r, np.isinf(z[idx]))
+        all_bg = _all_per_run(r, first.size, np.isinf(z[idx]))
         cand = idx[all_bg[r]]
         if cand.size:
             cosv = np.abs(np.sum(normals(cand) * vd[cand], axis=1))
             lone = np.ones(P, dtype=bool)
             lone[cand] = cosv < grazing_cos
-            all_lone = all_bg.copy()
-            np.logical_and.at(all_lone, r, lone[idx])
+            all_lone = all_bg & _all_per_run(r, first.size, lone[idx])
             vis = vis.copy()
             vis[idx[all_lone[r]]] = False
     if normal_bias <= 0 or vis.all() or not vis.any():
@@ -434,8 +461,7 @@ def _sample_visibility(cov, smp, depth_map, normal_bias=0.5, max_tan=20.0, grazi
         return vis, vb
     vb[cand] = depth_map.visible(W[cand], normals=normals(cand), normal_bias=normal_bias,
                                  max_tan=max_tan, push=push[cand])
-    all_b = gap.copy()
-    np.logical_and.at(all_b, r, vb[idx])
+    all_b = gap & _all_per_run(r, first.size, vb[idx])
     out = vis.copy()
     out[idx[all_b[r]]] = True
     return out, vb
@@ -500,8 +526,8 @@ def _drop_specks(vis, chain, page, min_mm):
     seg = np.zeros(vis.size)
     seg[1:] = np.linalg.norm(np.diff(page, axis=0), axis=1)
     inner = idx[idx != first[r]]                  # samples after the first of their run
-    length = np.zeros(first.size)
-    np.add.at(length, r[idx != first[r]], seg[inner])
+    # per run the sum of its segment lengths, in sample order from 0.0 (as np.add.at did)
+    length = np.bincount(r[idx != first[r]], weights=seg[inner], minlength=first.size)
     drop = length < min_mm
     if not drop.any():
         return vis
