@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import RenderError
+from ..geometry.vnorm import vnorm
 
 MM_PER_INCH = 25.4
 
@@ -273,7 +274,7 @@ class Camera:
         if self.is_ortho:
             return np.broadcast_to(-self.forward, p.shape).copy()
         d = self.eye - p
-        n = np.linalg.norm(d, axis=-1, keepdims=True)
+        n = vnorm(d, axis=-1, keepdims=True)
         return d / np.where(n > 0, n, 1.0)
 
     def facing(self, points, normals):

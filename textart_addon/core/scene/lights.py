@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import RenderError, InputError
+from ..geometry.vnorm import vnorm
 
 
 def _vec3(v, what, unit=False):
@@ -66,7 +67,7 @@ class Light:
         if self.kind == "ambient":
             return np.zeros_like(p)
         d = self.position - p
-        n = np.linalg.norm(d, axis=-1, keepdims=True)
+        n = vnorm(d, axis=-1, keepdims=True)
         return d / np.where(n > 0, n, 1.0)
 
     def intensity(self, points):

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import InputError, RenderError
+from ..geometry.vnorm import vnorm
 
 __all__ = ["ShadingParams", "SHADERS", "shade", "shade_rgb", "light_vectors", "lit_fraction"]
 
@@ -57,7 +58,7 @@ class ShadingParams:
 
 
 def _unit(a):
-    n = np.linalg.norm(a, axis=-1, keepdims=True)
+    n = vnorm(a, axis=-1, keepdims=True)
     return a / np.where(n > 0, n, 1.0)
 
 
@@ -68,7 +69,7 @@ def light_vectors(light, points):
     if kind == "point":
         pos = np.asarray(light.position, dtype=float)
         d = pos[None, :] - points
-        dist = np.linalg.norm(d, axis=-1)
+        dist = vnorm(d, axis=-1)
         return d / np.maximum(dist, 1e-300)[:, None], dist
     if kind == "directional":
         L = np.asarray(light.direction, dtype=float)

@@ -36,6 +36,7 @@ import numpy as np
 
 from ...geometry import bezier as bz, bspline
 from ...errors import GeometryError, InputError, RenderError
+from ...geometry.vnorm import vnorm
 
 __all__ = ["bernstein", "bernstein_deriv", "bern_mul", "bern_restrict", "positive_intervals",
            "psi_coefficients", "OrientedSurface", "orient_surface", "Coverage", "cover"]
@@ -431,8 +432,8 @@ def _points_normals(H, Hu, Hv, bad_args, _depth):
     xu = Hu[:, :3] * w - H[:, :3] * Hu[:, 3:4]
     xv = Hv[:, :3] * w - H[:, :3] * Hv[:, 3:4]
     n = np.cross(xu, xv)
-    ln = np.linalg.norm(n, axis=1)
-    ref = np.linalg.norm(xu, axis=1) * np.linalg.norm(xv, axis=1)
+    ln = vnorm(n, axis=1)
+    ref = vnorm(xu, axis=1) * vnorm(xv, axis=1)
     bad = ~(ln > 1e-9 * np.maximum(ref, 1e-300)) | ~(ln > 0)
     if np.any(bad) and _depth < 3:
         h = 1e-3 * (10.0 ** _depth)

@@ -68,6 +68,7 @@ from .coverage import (Coverage, bern_restrict, bernstein, bernstein_deriv, cove
                        orient_surface, patch_points_normals)
 from ...drawing import Drawing
 from ...errors import InputError, RenderError
+from ...geometry.vnorm import vnorm
 from ...options import HatchOptions
 from .. import StyleResult
 
@@ -524,7 +525,7 @@ def _drop_specks(vis, chain, page, min_mm):
     if idx.size == 0:
         return vis
     seg = np.zeros(vis.size)
-    seg[1:] = np.linalg.norm(np.diff(page, axis=0), axis=1)
+    seg[1:] = vnorm(np.diff(page, axis=0), axis=1)
     inner = idx[idx != first[r]]                  # samples after the first of their run
     # per run the sum of its segment lengths, in sample order from 0.0 (as np.add.at did)
     length = np.bincount(r[idx != first[r]], weights=seg[inner], minlength=first.size)
