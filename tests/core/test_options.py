@@ -305,3 +305,47 @@ def test_the_shared_depth_map_keeps_its_resolution_rule():
     assert res() == 1200
     assert res("--resolution", "800") == 800
     assert res("--resolution", "800", "--opt", "zbuffer_resolution=300") == 300
+
+
+def test_options_init_and_frozen_guard_behave_as_dataclass_frozen():
+    """The option classes' __init__ / __setattr__ / __delattr__ are Options' own (not compiled
+    per class): the same arguments, errors and values as a dataclass(frozen=True) would give."""
+    import dataclasses
+    import pickle
+    from textart_addon.core.options import HatchOptions, PageOptions
+    from textart_addon.core.options.base import Options, opt
+
+    @dataclasses.dataclass(frozen=True)            # the generated methods, for comparison
+    class Ref(Options):
+        a: float = opt(1.0, "a", lo=0.0)
+        b: int = opt(2, "b", lo=0)
+
+    from textart_addon.core.options.base import options_class
+
+    @options_class
+    class Mine(Options):
+        a: float = opt(1.0, "a", lo=0.0)
+        b: int = opt(2, "b", lo=0)
+
+    for args, kw in [((), {}), ((3.0,), {}), ((3.0, 4), {}), ((), {"b": 5}), ((0.5,), {"b": 7})]:
+        r, m = Ref(*args, **kw), Mine(*args, **kw)
+        assert (r.a, r.b) == (m.a, m.b)
+    for args, kw in [((1.0, 2, 3), {}), ((), {"c": 1}), ((1.0,), {"a": 2.0})]:
+        with pytest.raises(TypeError) as er:
+            Ref(*args, **kw)
+        with pytest.raises(TypeError) as em:
+            Mine(*args, **kw)
+        assert str(em.value).replace("Mine", "Ref").split("(")[0] == str(er.value).split("(")[0]
+        assert str(em.value).split(")", 1)[1] == str(er.value).split(")", 1)[1]
+    with pytest.raises(InputError):
+        Mine(a=-1.0)
+    m = Mine(a=2.0)
+    for f in (lambda: setattr(m, "a", 3.0), lambda: delattr(m, "a"), lambda: setattr(m, "z", 1)):
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            f()
+    assert m.a == 2.0 and dataclasses.replace(m, b=9).b == 9 and m.replace(a=4.0).a == 4.0
+    h = HatchOptions(density=0.002, line_width=0.5)
+    assert pickle.loads(pickle.dumps(h)) == h and hash(h) == hash(HatchOptions(density=0.002, line_width=0.5))
+    assert PageOptions() == PageOptions() and dataclasses.is_dataclass(h)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        h.density = 1.0

@@ -25,7 +25,7 @@ from typing import Any
 
 from ..errors import InputError
 
-__all__ = ["opt", "Options", "OptionSpec", "KINDS"]
+__all__ = ["opt", "Options", "OptionSpec", "KINDS", "options_class"]
 
 #: kinds of option values (how text is parsed, what is checked)
 KINDS = ("float", "int", "bool", "str", "choice", "vec2", "vec3", "rgb", "names", "factors",
@@ -303,19 +303,70 @@ def parse_text(spec, text):
     return t
 
 
+def options_class(cls):
+    """The decorator of the option classes: ``dataclass(init=False, repr=False, eq=False)`` on a
+    subclass of :class:`Options`, which supplies those methods and the frozen assignment guard."""
+    if not issubclass(cls, Options):
+        raise TypeError(f"{cls.__name__} is not a subclass of Options")
+    return dataclass(init=False, repr=False, eq=False)(cls)
+
+
 # ---------------------------------------------------------------------------- the base class
-@dataclass(frozen=True, repr=False, eq=False)
 class Options:
     """Base of every options class: validates and coerces its fields once, in ``__post_init__``.
 
     Read access by name (``opts['tolerance']``) is allowed for code that looked options up in
     dicts; :meth:`replace` returns a validated copy; :meth:`from_kwargs` builds one from keyword
-    arguments, refusing unknown names."""
+    arguments, refusing unknown names.
+
+    The option classes of :mod:`.models` are declared with :func:`options_class`
+    (``dataclass(init=False, repr=False, eq=False)``): their ``__init__``, ``__repr__``,
+    ``__eq__``, ``__hash__`` and the frozen ``__setattr__`` / ``__delattr__`` are the ones written
+    once here, not compiled per class at every import (they were a third of the options' import
+    time).  They behave as ``dataclass(frozen=True)``'s: the same arguments (positional or by
+    keyword, every field has its default), the same TypeErrors, ``FrozenInstanceError`` on
+    assignment.  A plain ``@dataclass(frozen=True)`` subclass (the docstring's example) still
+    works: it generates its own."""
 
     #: name used in messages ("unknown text option(s): ...")
     _label = "style"
     #: old keyword names accepted by :meth:`from_kwargs` -> field names
     _aliases = {}
+
+    def __init__(self, *args, **kwargs):
+        cls = self.__class__
+        table = cls.__dict__.get("_init_cache")
+        if table is None:
+            table = tuple((f.name, f.default) for f in dataclasses.fields(cls))
+            for n, default in table:
+                if default is dataclasses.MISSING:
+                    raise TypeError(f"{cls.__name__}.{n} is not declared with opt()")
+            type.__setattr__(cls, "_init_cache", table)
+        if len(args) > len(table):
+            raise TypeError(f"{cls.__qualname__}.__init__() takes from 1 to {len(table) + 1} "
+                            f"positional arguments but {len(args) + 1} were given")
+        if kwargs:
+            names = {n for n, _ in table}
+            for k in kwargs:
+                if k not in names:
+                    raise TypeError(f"{cls.__qualname__}.__init__() got an unexpected keyword "
+                                    f"argument {k!r}")
+            for n, _ in table[:len(args)]:
+                if n in kwargs:
+                    raise TypeError(f"{cls.__qualname__}.__init__() got multiple values for "
+                                    f"argument {n!r}")
+        setattr_ = object.__setattr__
+        for (n, default), v in zip(table, args):
+            setattr_(self, n, v)
+        for n, default in table[len(args):]:
+            setattr_(self, n, kwargs.get(n, default))
+        self.__post_init__()
+
+    def __setattr__(self, name, value):
+        raise dataclasses.FrozenInstanceError(f"cannot assign to field {name!r}")
+
+    def __delattr__(self, name):
+        raise dataclasses.FrozenInstanceError(f"cannot delete field {name!r}")
 
     def __post_init__(self):
         for f in dataclasses.fields(self):

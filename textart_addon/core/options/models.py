@@ -26,13 +26,11 @@ Resolved inconsistencies of the older option tables (kept behaviour, one meaning
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from ..errors import InputError
 from ..scene.camera import MIN_PAGE_MM, MAX_PAGE_MM
 from ..scene.shading import SHADERS
 from ..scene.visibility import MAX_RESOLUTION
-from .base import Options, opt
+from .base import Options, options_class, opt
 
 __all__ = ["ShadingOptions", "TextOptions", "HatchOptions", "BoundaryOptions", "OutlineOptions",
            "ShadowOptions", "PageOptions", "OutputOptions", "MeshOptions", "HATCH_SHADERS", "MAX_ISO_CURVES",
@@ -54,7 +52,7 @@ def _seed():
 
 
 # ---------------------------------------------------------------------------- shading
-@dataclass(frozen=True, repr=False, eq=False)     # Options: __repr__/__eq__/__hash__
+@options_class        # dataclass(init=False, repr=False, eq=False): Options has those, frozen
 class ShadingOptions(Options):
     """The shader and its coefficients (``core/scene/shading.ShadingParams``), both styles."""
     _label = "shading"
@@ -95,7 +93,7 @@ class ShadingOptions(Options):
 
 
 # ---------------------------------------------------------------------------- text
-@dataclass(frozen=True, repr=False, eq=False)     # Options: __repr__/__eq__/__hash__
+@options_class        # dataclass(init=False, repr=False, eq=False): Options has those, frozen
 class TextOptions(ShadingOptions):
     """Half-toned text (paper 000): :func:`textart_addon.core.styles.text.render.text_style`."""
     _label = "text"
@@ -211,7 +209,7 @@ class TextOptions(ShadingOptions):
 
 
 # ---------------------------------------------------------------------------- hatching
-@dataclass(frozen=True, repr=False, eq=False)     # Options: __repr__/__eq__/__hash__
+@options_class        # dataclass(init=False, repr=False, eq=False): Options has those, frozen
 class HatchOptions(ShadingOptions):
     """Adaptive isoparametric hatching (paper 001):
     :func:`textart_addon.core.styles.hatch.render.hatch_style`."""
@@ -305,7 +303,7 @@ class HatchOptions(ShadingOptions):
 
 
 # ---------------------------------------------------------------------------- boundary, outline
-@dataclass(frozen=True, repr=False, eq=False)     # Options: __repr__/__eq__/__hash__
+@options_class        # dataclass(init=False, repr=False, eq=False): Options has those, frozen
 class BoundaryOptions(Options):
     """Visible boundary (and iso) curves: :func:`textart_addon.core.styles.boundary.boundary_style`."""
     _label = "boundary"
@@ -318,7 +316,7 @@ class BoundaryOptions(Options):
     line_color: tuple = opt((0.0, 0.0, 0.0), "line colour (RGB 0-1)", kind="rgb", lo=0.0, hi=1.0)
 
 
-@dataclass(frozen=True, repr=False, eq=False)     # Options: __repr__/__eq__/__hash__
+@options_class        # dataclass(init=False, repr=False, eq=False): Options has those, frozen
 class OutlineOptions(Options):
     """Silhouettes and boundaries overlay (``--outline``):
     :func:`textart_addon.core.styles.outline.outline_style`."""
@@ -358,7 +356,7 @@ class OutlineOptions(Options):
 
 
 # ---------------------------------------------------------------------------- shadows
-@dataclass(frozen=True, repr=False, eq=False)     # Options: __repr__/__eq__/__hash__
+@options_class        # dataclass(init=False, repr=False, eq=False): Options has those, frozen
 class ShadowOptions(Options):
     """Cast shadows (issue 16): :func:`textart_addon.core.scene.shadow.cast_shadows` (shadow maps
     from each light) or, in Blender, ``blender/shadow.py`` (BVH ray casts). The caster built
@@ -380,7 +378,7 @@ class ShadowOptions(Options):
                        flag="--shadow-samples", cli={"metavar": "N"})
 
 # ---------------------------------------------------------------------------- page, output
-@dataclass(frozen=True, repr=False, eq=False)     # Options: __repr__/__eq__/__hash__
+@options_class        # dataclass(init=False, repr=False, eq=False): Options has those, frozen
 class PageOptions(Options):
     """Page, camera and visibility of the scene the styles draw
     (:func:`textart_addon.core.pipeline.build_scene`)."""
@@ -419,7 +417,7 @@ class PageOptions(Options):
             raise InputError("--width and --height must be given together (page size in mm).")
 
 
-@dataclass(frozen=True, repr=False, eq=False)     # Options: __repr__/__eq__/__hash__
+@options_class        # dataclass(init=False, repr=False, eq=False): Options has those, frozen
 class OutputOptions(Options):
     """The files of a batch run (written all or none)."""
     _label = "output"
@@ -433,7 +431,7 @@ class OutputOptions(Options):
                      flag="--stats", cli={"metavar": "OUT.json"})
 
 
-@dataclass(frozen=True, repr=False, eq=False)     # Options: __repr__/__eq__/__hash__
+@options_class        # dataclass(init=False, repr=False, eq=False): Options has those, frozen
 class MeshOptions(Options):
     """Triangle meshes drawn on their UV islands (``--mesh FILE``, MESH objects of a Blender
     scene; :mod:`textart_addon.blender.mesh`, :mod:`textart_addon.core.geometry.mesh`)."""
