@@ -14,7 +14,12 @@ same-run speed-up, OS peak RSS and the Dask path's overheads per frame:
   (the part of the overhead that does not depend on how busy the machine is);
 * ``extra_core_s_per_frame``: (workers x farm wall - serial wall) / frames: the core-seconds each
   frame costs more on the Dask path than serially (cluster start, imports per worker, idle while
-  frame 1 fixes the layout, scheduling).
+  frame 1 fixes the layout, scheduling);
+* from the tasks' own clocks (``at_s`` in the summary; frames and depth passes rendered ahead):
+  ``first_task_at_s`` (job start -> first task on a worker: cluster start, bpy import, .blend
+  open), ``layout_at_s`` (-> layout frame done), ``worker_idle_s`` (summed over the workers: time
+  between the first task's start and the last task's end in which a worker ran none) and
+  ``tail_s`` (the last worker's finish after the first one's).
 
 The acceptance line (issue 15: speed-up >= 1.6x) is printed on stderr and kept as ``"headline"``
 in the JSON; ``load_average`` says how busy the machine was (the ratio only means something on
@@ -126,7 +131,30 @@ def _row(got, args, same):
             "extra_core_s_per_frame": (args.workers * f["wall"] - s["wall"]) / args.frames,
             "serial_cpu_s": s["cpu"], "farm_cpu_s": f["cpu"],
             "dask_cpu_s_per_frame": (f["cpu"] - s["cpu"]) / args.frames,
-            "retries": sum(f["stats"]["retries"].values())}
+            "retries": sum(f["stats"]["retries"].values()), **_busy(f["stats"])}
+
+
+def _busy(summary):
+    """Idle and tail time of the workers, from the tasks' start / end (see the module doc)."""
+    spans = {}
+    lay = summary.get("layout", {}).get("frame")
+    layout_end = None
+    for p in summary["per_frame"]:
+        if p.get("at_s"):
+            spans.setdefault(p["pid"], []).append(p["at_s"])
+            if p["frame"] == lay:
+                layout_end = p["at_s"][1]
+        if p.get("prefetch_at_s"):
+            spans.setdefault(p.get("prefetch_pid"), []).append(p["prefetch_at_s"])
+    if not spans:
+        return {}
+    t0 = min(a for v in spans.values() for a, _ in v)
+    t1 = max(b for v in spans.values() for _, b in v)
+    busy = {w: sum(b - a for a, b in v) for w, v in spans.items()}
+    ends = sorted(max(b for _, b in v) for v in spans.values())
+    return {"first_task_at_s": t0, "layout_at_s": layout_end,
+            "worker_idle_s": sum((t1 - t0) - b for b in busy.values()),
+            "tail_s": ends[-1] - ends[0]}
 
 
 def _headline(med, rows, args, load):
@@ -138,7 +166,9 @@ def _headline(med, rows, args, load):
             f"{ratios}; goal >= 1.6x); Dask path "
             f"{med['dask_cpu_s_per_frame']:+.3f} CPU-s per frame (serial {med['serial_cpu_s']:.1f}, "
             f"farm {med['farm_cpu_s']:.1f} CPU-s), {med['extra_core_s_per_frame']:+.3f} core-s per "
-            f"frame; identical: {all(r['identical'] for r in rows)}; load {load[0]:.1f} -> "
+            f"frame; first task at {med.get('first_task_at_s', float('nan')):.2f} s, workers idle "
+            f"{med.get('worker_idle_s', float('nan')):.2f} s, tail {med.get('tail_s', float('nan')):.2f} s; "
+            f"identical: {all(r['identical'] for r in rows)}; load {load[0]:.1f} -> "
             f"{load[1]:.1f}")
 
 

@@ -102,6 +102,10 @@ def test_two_workers_byte_identical_to_serial_then_resume(blends, serial, tmp_pa
     pids = {p["pid"] for p in s["per_frame"]}
     assert 1 <= len(pids) <= 2
     assert all(p["seconds"]["task"] > 0 for p in s["per_frame"])
+    # when each task ran (seconds since the job began; scripts/bench_frames.py's idle / tail)
+    assert all(0 <= p["at_s"][0] <= p["at_s"][1] <= s["seconds"]["total"] for p in s["per_frame"])
+    lay_end = s["per_frame"][0]["at_s"][1]
+    assert all(p["at_s"][0] >= lay_end for p in s["per_frame"][1:])     # they need its layout
     # while frame 1 fixed the layout, the other worker rendered the depth passes of 2 and 3 ahead
     # (same file bytes as serial, checked above)
     # (on a busy machine frame 1 may end first and the frames run on either worker: then they

@@ -560,6 +560,11 @@ class FrameJob:
             log.close()
         self._procs = []
 
+    def _since_start(self, at):
+        """``[start, end]`` epoch seconds of a task as seconds since the job began (None: not
+        known); worker clocks are this machine's for a local cluster."""
+        return None if not at else [round(float(t) - self._epoch0, 4) for t in at]
+
     def summary(self):
         """One JSON-able dict: frames rendered / skipped / failed, retries, layout, per-frame
         stats and timings."""
@@ -576,8 +581,11 @@ class FrameJob:
                            seconds=rec.get("seconds"), cpu_s=(rec.get("cpu") or {}).get("process"),
                            depth_prefetched=bool(rec.get("depth_prefetched")),
                            stats=rec.get("stats"))
+                row["at_s"] = self._since_start(rec.get("at"))
                 if f in self.prefetched:
                     row["prefetch_s"] = self.prefetched[f].get("seconds")
+                    row["prefetch_at_s"] = self._since_start(self.prefetched[f].get("at"))
+                    row["prefetch_pid"] = self.prefetched[f].get("pid")
             else:
                 row["error"] = self.failed.get(f, "not rendered")
             per.append(row)

@@ -102,6 +102,7 @@ def render_frame(args, blend, frame, layout=None, outputs=True):
     Errors are returned (``ok`` False, one-line ``error``), not raised: a frame that fails is not
     retried; only a worker that dies is (by the scheduler)."""
     t0, c0, th0 = time.perf_counter(), time.process_time(), time.thread_time()
+    e0 = time.time()
     rec = {"frame": int(frame), "ok": False, "error": None, "stats": None, "pid": os.getpid(),
            "worker": _worker_name(), "seconds": {}}
     try:
@@ -119,6 +120,7 @@ def render_frame(args, blend, frame, layout=None, outputs=True):
         rec["error"] = _one_line(e)
         rec["error_type"] = type(e).__name__
     rec["seconds"]["task"] = time.perf_counter() - t0
+    rec["at"] = [e0, time.time()]          # wall clock (epoch s): when it ran on its worker
     rec["cpu"] = {"process": time.process_time() - c0, "thread": time.thread_time() - th0}
     return rec
 
@@ -164,7 +166,7 @@ def prefetch_depth(args, blend, frame):
     up to its depth pass (:meth:`~textart_addon.blender.batch.BlendSession.depth_map`), then
     stopped.  Returns ``{"frame", "ok", "seconds", "worker", "pid"}``; errors are left to the
     frame's own task (``ok`` False)."""
-    t0 = time.perf_counter()
+    t0, e0 = time.perf_counter(), time.time()
     rec = {"frame": int(frame), "ok": False, "pid": os.getpid(), "worker": _worker_name()}
     try:
         with quiet_stdout():
@@ -186,6 +188,7 @@ def prefetch_depth(args, blend, frame):
         _open["key"] = None                # reopen: the scene is left at a frame that failed
         rec["error"] = _one_line(e)
     rec["seconds"] = time.perf_counter() - t0
+    rec["at"] = [e0, time.time()]
     return rec
 
 
