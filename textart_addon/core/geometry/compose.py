@@ -149,19 +149,22 @@ def _compose_cm(prep, C, d):
     Dv = var.size
     if Dv:
         Ct = C.transpose(2, 1, 0)                           # (2, k+1, nn)
-        u = (Bk @ Ct[0]).ravel()                            # (d+1) nn node values, node-major
+        U = np.empty((max(m, 1) + 1, (d + 1) * nn))         # powers of u (row 1: u itself)
+        np.matmul(Bk, Ct[0], out=U[1].reshape(d + 1, nn))   # (d+1) nn node values, node-major
+        u = U[1]
         v = (Bk @ Ct[1]).ravel()
-        U = np.empty((m + 1, u.size))                       # powers of u
         U[0] = 1.0
-        if m:
-            U[1] = u
         for a in range(2, m + 1):
             np.multiply(U[a - 1], u, out=U[a])
-        T = (At @ U).reshape(n + 1, Dv, -1)                 # (n+1, Dv, M): coefficients of v^b
-        S = T[n].copy()
-        for b in range(n - 1, -1, -1):                      # Horner in v
-            S *= v
-            S += T[b]                                       # (Dv, M) = S(C(t_j)) homogeneous
+        T = (At @ (U if m else U[:1])).reshape(n + 1, Dv, -1)   # (n+1, Dv, M): coefficients of v^b
+        if n:
+            S = np.multiply(T[n], v)                        # Horner in v
+            S += T[n - 1]
+            for b in range(n - 2, -1, -1):
+                S *= v
+                S += T[b]                                   # (Dv, M) = S(C(t_j)) homogeneous
+        else:
+            S = T[0].copy()
         R = np.matmul(Minv, S.reshape(Dv, d + 1, nn))       # (Dv, d+1, nn)
         if Dv == D:
             return R
@@ -206,7 +209,7 @@ def _knot_roots(grid, C):
     N = C.shape[0]
     spans = np.zeros((2, N), dtype=np.intp)
     hull_cross = np.zeros(N, dtype=bool)
-    roots_c, roots_t = [], []
+    cand_c, cand_b, cand_k = [], [], []
     for axis, br in ((0, grid.breaks_u), (1, grid.breaks_v)):
         lines = br[1:-1]
         if lines.size == 0:
@@ -226,12 +229,16 @@ def _knot_roots(grid, C):
         ci = np.repeat(np.arange(N), cnt)
         start = np.cumsum(cnt) - cnt
         li = lo[ci] + (np.arange(ci.size) - start[ci])
-        r = bz.roots(C[ci, :, axis], lines[li])               # (T, k)
+        cand_c.append(ci)
+        cand_b.append(C[ci, :, axis])
+        cand_k.append(lines[li])
+    if cand_c:
+        # both axes in one call (roots() treats every row on its own: the same roots)
+        ci = np.concatenate(cand_c) if len(cand_c) > 1 else cand_c[0]
+        r = bz.roots(np.concatenate(cand_b) if len(cand_b) > 1 else cand_b[0],
+                     np.concatenate(cand_k) if len(cand_k) > 1 else cand_k[0])     # (T, k)
         ok = np.isfinite(r) & (r > _SPLIT_EPS) & (r < 1 - _SPLIT_EPS)
-        roots_c.append(np.broadcast_to(ci[:, None], r.shape)[ok])
-        roots_t.append(r[ok])
-    if roots_c:
-        return np.concatenate(roots_c), np.concatenate(roots_t), spans, hull_cross
+        return np.broadcast_to(ci[:, None], r.shape)[ok], r[ok], spans, hull_cross
     return np.zeros(0, int), np.zeros(0), spans, hull_cross
 
 
@@ -282,7 +289,7 @@ def split_curves(grid, curves):
     else:
         ci, t0, t1, cut = _piece_ranges(N, rc, rt)
         tr = np.stack([t0, t1], axis=1)
-        pieces = C[ci]
+        pieces = C.take(ci, axis=0)
         if cut.any():
             pieces[cut] = bz.segment(pieces[cut], t0[cut], t1[cut])
     su, sv = grid.shape
@@ -294,7 +301,7 @@ def split_curves(grid, curves):
         if mid.size:
             m = bz.de_casteljau(pieces[mid], 0.5)                 # (K, 2)
             patch[mid] = grid.locate(m[:, 0], m[:, 1])
-    box = grid.boxes[patch]                                   # (M, 2, 2)
+    box = grid.boxes.take(patch, axis=0)                      # (M, 2, 2)
     lo = box[:, None, :, 0]
     local = (pieces - lo) / (box[:, None, :, 1] - lo)
     return ci, tr, patch, local
@@ -560,8 +567,11 @@ def _hermite_error_cm(H, cub):
     d = H.shape[1] - 1
     E = np.matmul(bz.elevation_matrix(d, 3), H[:-1])              # (D, d+4, K)
     W = H[-1]
+    wg = np.empty_like(W)
+    prod = np.empty(E.shape[:1] + W.shape)
     for a, g in enumerate(_hermite_weights(d)):
-        E[:, a:a + d + 1] -= cub[:, a, None, :] * (W * g)
+        np.multiply(W, g, out=wg)
+        E[:, a:a + d + 1] -= np.multiply(cub[:, a, None, :], wg, out=prod)
     return E
 
 
@@ -766,7 +776,7 @@ def compose_to_cubics(surface, curves, tol, projection=None, world=False, max_de
         prep = _prepare_patch(Pc)
         for s0 in range(0, grp.size, chunk):
             g = grp[s0:s0 + chunk]
-            Hc = _compose_cm(prep, local[g] if grp.size != M else local[s0:s0 + chunk], d)
+            Hc = _compose_cm(prep, local.take(g, axis=0) if grp.size != M else local[s0:s0 + chunk], d)
             Hp = Hc[:Dp]
             cub, bound, ok = _level_test(Hp, tol)
             Hw = (Hc[Dp:] if PM is not None else Hc) if world else None
@@ -811,12 +821,13 @@ def compose_to_cubics(surface, curves, tol, projection=None, world=False, max_de
     if resort:
         order = np.empty(pi.size, dtype=np.intp)
         order[grouped_positions(pi, M)] = np.arange(pi.size)
-        cubics, pi, eb, sr = cubics[order], pi[order], eb[order], sr[order]
+        cubics, pi, eb, sr = (cubics.take(order, axis=0), pi.take(order), eb.take(order),
+                              sr.take(order, axis=0))
         if world:
-            wc = wc[order]
-    trp = tr[pi]
+            wc = wc.take(order, axis=0)
+    trp = tr.take(pi, axis=0)
     t_range = trp[:, :1] + sr * (trp[:, 1:] - trp[:, :1])
-    return CubicFit(np.ascontiguousarray(cubics), pi, sr, eb, M, ci[pi], N, t_range,
+    return CubicFit(np.ascontiguousarray(cubics), pi, sr, eb, M, ci.take(pi), N, t_range,
                     np.ascontiguousarray(wc) if world else None)
 
 
