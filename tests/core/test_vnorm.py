@@ -13,7 +13,8 @@ def test_vnorm_bitwise_equal_to_linalg_norm(shape, axis, keepdims):
     rng = np.random.default_rng(7)
     x = rng.normal(size=shape) * np.exp(rng.normal(size=shape) * 8)
     x.flat[::11] = 0.0
-    for a in (x, x[::-1], np.asfortranarray(x), x.T.copy().T, x * np.float32(1)):
+    for a in (x, x[::-1], np.asfortranarray(x), x.T.copy().T, x * np.float32(1),
+              np.moveaxis(x, 0, -1).copy() if x.ndim > 1 else x):
         got = vnorm(a, axis=axis, keepdims=keepdims)
         want = np.linalg.norm(a, axis=axis, keepdims=keepdims)
         assert got.shape == want.shape and got.dtype == want.dtype
@@ -30,3 +31,14 @@ def test_vnorm_float32_and_ints_like_linalg_norm():
     # NaN and inf pass through as in np.linalg.norm
     xs = np.array([[np.inf, 1.0, 0.0], [np.nan, 0.0, 1.0]])
     assert np.array_equal(vnorm(xs, axis=1), np.linalg.norm(xs, axis=1), equal_nan=True)
+
+
+def test_vnorm_on_moved_axes_views():
+    """choose_resolution's form: norms of a moveaxis view's second differences."""
+    rng = np.random.default_rng(3)
+    P = rng.normal(size=(13, 17, 3))
+    for axis in (0, 1):
+        Q = np.moveaxis(P, axis, 0)
+        d = Q[:-2] - 2 * Q[1:-1] + Q[2:]
+        assert np.array_equal(vnorm(d, axis=-1).view(np.uint64),
+                              np.linalg.norm(d, axis=-1).view(np.uint64))

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import GeometryError
+from .vnorm import vnorm
 
 
 @dataclass
@@ -82,13 +83,13 @@ def choose_resolution(surface, camera=None, resolution=1000, tol_px=0.25, tol=No
         Q = np.moveaxis(P, axis, 0)                     # (n_along, n_across, 3)
         T = np.moveaxis(tol_w, axis, 0)
         # chord error of spacing h: |P(i-1) - 2P(i) + P(i+1)| / 4 ~ c h^2 / 8 ... use /4 (conservative)
-        d2 = np.linalg.norm(Q[:-2] - 2 * Q[1:-1] + Q[2:], axis=-1) / 4.0
+        d2 = vnorm(Q[:-2] - 2 * Q[1:-1] + Q[2:], axis=-1) / 4.0
         ratio = float(np.max(d2 / T[1:-1])) if len(d2) else 0.0
         n_curv = (npr - 1) * np.sqrt(max(ratio, 0.0))
         n = max(min_segments, n_curv)
         if camera is not None:
             pg = camera.project(Q) * (resolution / max(camera.page_size))
-            L = np.linalg.norm(np.diff(pg, axis=0), axis=-1).sum(axis=0).max()
+            L = vnorm(np.diff(pg, axis=0), axis=-1).sum(axis=0).max()
             n = max(n, L / max_edge_px)
         segs.append(int(min(max_segments, np.ceil(n))))
     return tuple(segs)
@@ -110,8 +111,8 @@ def tessellate_surface(surface, camera=None, resolution=1000, tol_px=0.25, tol=N
     c = idx[1:, 1:].ravel()
     d = idx[:-1, 1:].ravel()
     # split along the shorter diagonal
-    ac = np.linalg.norm(P[a] - P[c], axis=1)
-    bd = np.linalg.norm(P[b] - P[d], axis=1)
+    ac = vnorm(P[a] - P[c], axis=1)
+    bd = vnorm(P[b] - P[d], axis=1)
     use_ac = ac <= bd
     t1 = np.where(use_ac[:, None], np.stack([a, b, c], 1), np.stack([a, b, d], 1))
     t2 = np.where(use_ac[:, None], np.stack([a, c, d], 1), np.stack([b, c, d], 1))
@@ -119,7 +120,7 @@ def tessellate_surface(surface, camera=None, resolution=1000, tol_px=0.25, tol=N
     # drop degenerate triangles
     e1 = P[tri[:, 1]] - P[tri[:, 0]]
     e2 = P[tri[:, 2]] - P[tri[:, 0]]
-    area = np.linalg.norm(np.cross(e1, e2), axis=1)
+    area = vnorm(np.cross(e1, e2), axis=1)
     ext = float(np.ptp(P, axis=0).max()) if len(P) else 0.0
     keep = area > (1e-12 * max(ext, 1e-300)) ** 2 * 1e6
     return P, tri[keep], uv
@@ -202,8 +203,8 @@ def _grid_meshes(surfaces, grids, P_list):
     b = a + nv[qs]
     c = b + 1
     d = a + 1
-    ac = np.linalg.norm(P[a] - P[c], axis=1)
-    bd = np.linalg.norm(P[b] - P[d], axis=1)
+    ac = vnorm(P[a] - P[c], axis=1)
+    bd = vnorm(P[b] - P[d], axis=1)
     use_ac = ac <= bd
     Q = a.size
     TT = np.empty((2 * Q, 3), dtype=a.dtype)        # rows [0, Q): first halves, [Q, 2Q): second
@@ -216,7 +217,7 @@ def _grid_meshes(surfaces, grids, P_list):
     tri = TT[np.where(tl < nqt, qoff[ts] + tl, Q + qoff[ts] + tl - nqt)]
     e1 = P[tri[:, 1]] - P[tri[:, 0]]
     e2 = P[tri[:, 2]] - P[tri[:, 0]]
-    area = np.linalg.norm(np.cross(e1, e2), axis=1)
+    area = vnorm(np.cross(e1, e2), axis=1)
     thr = np.empty(nS)
     for k, X in enumerate(P_list):
         ext = float(np.ptp(X, axis=0).max()) if len(X) else 0.0
