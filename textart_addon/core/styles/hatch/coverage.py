@@ -255,7 +255,7 @@ def orient_surface(surface, index, direction, page_matrix, seg_len, reverse=Fals
         a, b = vb0[i], vb0[i + 1]
         span = int(np.searchsorted(kvv, a + 0.5 * (b - a), side="right") - 1)
         seg = xy[:, span - q: span + 1]
-        length = float(np.linalg.norm(np.diff(seg, axis=1), axis=2).sum(axis=1).max()) if q > 0 else 0.0
+        length = float(vnorm(np.diff(seg, axis=1), axis=2).sum(axis=1).max()) if q > 0 else 0.0
         m = int(np.clip(np.ceil(length / max(seg_len, 1e-9)), 1, max_sub))
         vb.extend(a + (b - a) * np.arange(1, m + 1) / m)
     vb = np.array(vb)

@@ -255,9 +255,9 @@ def _sample_pieces(cov, M, tol, vis_step):
     C = Rw @ M.T                                                   # (K, r+1, 3)
     xy = C[..., :2] / C[..., 2:3]
     d = xy.shape[1] - 1
-    length = np.linalg.norm(np.diff(xy, axis=1), axis=2).sum(axis=1)
+    length = vnorm(np.diff(xy, axis=1), axis=2).sum(axis=1)
     if d >= 2:
-        m2 = np.linalg.norm(xy[:, 2:] - 2 * xy[:, 1:-1] + xy[:, :-2], axis=2).max(axis=1)
+        m2 = vnorm(xy[:, 2:] - 2 * xy[:, 1:-1] + xy[:, :-2], axis=2).max(axis=1)
         n_tol = np.sqrt(d * (d - 1) * m2 / (8.0 * tol))
     else:
         n_tol = np.ones(K)
@@ -500,10 +500,10 @@ def _wobble(pts, amp, length, rng):
     """Low-amplitude smooth displacement normal to the polyline (hand-drawn look)."""
     if len(pts) < 2 or amp <= 0:
         return pts
-    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    seg = vnorm(np.diff(pts, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)])
     tan = np.gradient(pts, axis=0)
-    tn = np.linalg.norm(tan, axis=1, keepdims=True)
+    tn = vnorm(tan, axis=1, keepdims=True)
     tan = tan / np.where(tn > 0, tn, 1.0)
     nrm = np.stack([-tan[:, 1], tan[:, 0]], axis=1)
     ph = rng.uniform(0, 2 * np.pi, 3)
@@ -610,8 +610,8 @@ def _visible_intervals(chain, cs, t, vis, chain_first, chain_last, zs_start, zs_
 
 def _poly_len(c):
     """Arc length estimate of cubics ``(K, 4, 2)``: mean of chord and control polygon."""
-    chord = np.linalg.norm(c[:, 3] - c[:, 0], axis=1)
-    poly = np.linalg.norm(np.diff(c, axis=1), axis=2).sum(axis=1)
+    chord = vnorm(c[:, 3] - c[:, 0], axis=1)
+    poly = vnorm(np.diff(c, axis=1), axis=2).sum(axis=1)
     return 0.5 * (chord + poly)
 
 
@@ -712,7 +712,7 @@ def _subdivide(f, width_step):
         m = np.ones(K, dtype=np.intp)
         f.bound = float(eb.max())
     else:
-        d2 = np.linalg.norm(np.diff(cub, 2, axis=1), axis=2).max(axis=1)
+        d2 = vnorm(np.diff(cub, 2, axis=1), axis=2).max(axis=1)
         m = np.maximum(1, np.ceil(np.sqrt(1.5 * d2 / f.tol))).astype(np.intp)
         f.bound = float((eb + 0.75 * d2 / m ** 2).max())
     if width_step is not None:
@@ -773,7 +773,7 @@ def _node_geometry(f):
         seg_len = _poly_len(f.sub)
     else:
         nxt = np.arange(cid.size) + np.repeat(np.arange(R), f.nsub) + 1   # node after each sub
-        seg_len = np.linalg.norm(f.nodes[nxt] - f.nodes[nxt - 1], axis=1)
+        seg_len = vnorm(f.nodes[nxt] - f.nodes[nxt - 1], axis=1)
     s_start, f.L = _run_cumlen(seg_len, sub_run, R)
     f.node_s = np.insert(s_start, pos_end, f.L[sub_run[lastsub]])
     f.counts = f.nsub * (3 if f.cubic else 1) + 1
