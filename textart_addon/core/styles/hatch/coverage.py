@@ -407,15 +407,17 @@ def segment_points_normals(patches, pid, s, tk, columns=None, chunk=4096):
     H = np.zeros((K, M, 4))
     Hu = np.zeros((K, M, 4))
     Hv = np.zeros((K, M, 4))
+    tmp = np.empty((min(K, chunk), M, 4))
     for a in range(0, K, chunk):                 # in chunks: the gathered rows stay in cache
         sl = slice(a, a + chunk)
         T, Tv = T_all[pid[sl]], Tv_all[pid[sl]]   # (k, M, p+1, 4)
         h, hu, hv = H[sl], Hu[sl], Hv[sl]
+        w = tmp[:h.shape[0]]                     # the products, into one reused buffer
         for i in range(p1):                      # einsum's order: 0 + Σ_i B_i(s) T_i
             b, db = Bs[sl, None, i, None], dBs[sl, None, i, None]
-            h += b * T[:, :, i]
-            hu += db * T[:, :, i]
-            hv += b * Tv[:, :, i]
+            h += np.multiply(b, T[:, :, i], out=w)
+            hu += np.multiply(db, T[:, :, i], out=w)
+            hv += np.multiply(b, Tv[:, :, i], out=w)
 
     def bad_args(bad):
         k = np.flatnonzero(bad)
@@ -739,16 +741,24 @@ def restrict_cm(c, a, b):
     d = c.shape[1] - 1
     left = np.empty_like(c)
     left[:, 0] = c[:, 0]
+    # each level q0 + b (q1 - q0) computed in place in the difference (the same three roundings
+    # in the same order, one temporary per level instead of three)
     q = c
     for r in range(1, d + 1):
-        q = q[:, :-1] + b * (q[:, 1:] - q[:, :-1])
+        lo = q[:, :-1]
+        q = np.subtract(q[:, 1:], lo)
+        q *= b
+        q += lo
         left[:, r] = q[:, 0]
     t = a / b
     out = np.empty_like(c)
     out[:, d] = left[:, d]
     q = left
     for r in range(1, d + 1):
-        q = q[:, :-1] + t * (q[:, 1:] - q[:, :-1])
+        lo = q[:, :-1]
+        q = np.subtract(q[:, 1:], lo)
+        q *= t
+        q += lo
         out[:, d - r] = q[:, -1]
     return out
 
