@@ -171,16 +171,15 @@ def test_iso_curves_report_partial_intervals():
 
 @pytest.mark.parametrize("d,dim", [(0, 2), (1, 3), (3, 4), (3, 7), (6, 2)])
 def test_batched_segment_is_bezier_segment_number_for_number(d, dim):
-    """coverage.segment (coefficient-major de Casteljau, shared a-levels) gives the very numbers
-    of bezier.segment, for a < b, a > b, a = b and the whole interval."""
+    """bezier.segment's batch path (coefficient-major de Casteljau, shared a-levels) gives the
+    very numbers of its general path, for a < b, a > b, a = b and the whole interval."""
     from textart_addon.core.geometry import bezier as bz
-    from textart_addon.core.styles.hatch.coverage import segment
     rng = np.random.default_rng(d * 10 + dim)
     c = rng.normal(size=(3000, d + 1, dim)) * rng.uniform(0.1, 100, (3000, 1, 1))
     a, b = rng.uniform(0, 1, 3000), rng.uniform(0, 1, 3000)
     a[:50], b[50:100], b[100:150] = 0.0, 1.0, a[100:150]
     a[150:200], b[150:200] = 0.0, 1.0
-    assert segment(c, a, b).tobytes() == bz.segment(c, a, b).tobytes()
+    assert bz.segment(c, a, b).tobytes() == bz._segment_blossom(c, a, b).tobytes()
 
 
 def test_eval_uniform_matches_curve_by_curve_products():

@@ -185,15 +185,46 @@ def segment(ctrl, a, b):
     ``0 <= a, b <= 1``, hence stable; ``a > b`` reverses the direction).
     """
     c = _ctrl(ctrl)
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    if c.ndim == 3 and a.shape == c.shape[:1] and b.shape == c.shape[:1]:
+        return _segment_batch(c, a, b)
+    return _segment_blossom(c, a, b)
+
+
+def _segment_blossom(c, a, b):
+    """:func:`segment` for any broadcastable shapes: all ``d + 1`` points in one
+    ``(..., d+1, d+1, dim)`` de Casteljau array."""
     d = c.shape[-2] - 1
-    a = np.asarray(a, dtype=float)[..., None, None, None]
-    b = np.asarray(b, dtype=float)[..., None, None, None]
+    a = a[..., None, None, None]
+    b = b[..., None, None, None]
     i = np.arange(d + 1)[:, None, None]
     q = c[..., None, :, :]                                   # (..., 1, d+1, dim) -> (..., d+1, ., dim)
     for r in range(1, d + 1):
         tr = np.where(r <= d - i, a, b)                      # (..., d+1, 1, 1)
         q = q[..., :-1, :] + tr * (q[..., 1:, :] - q[..., :-1, :])
     return q[..., 0, :]
+
+
+def _segment_batch(c, a, b):
+    """:func:`segment` of a batch ``c (N, d+1, dim)``, ``a, b (N,)``, number for number with
+    :func:`_segment_blossom`: point ``i`` is de Casteljau run ``d - i`` levels with ``a`` and then
+    ``i`` levels with ``b`` -- the same steps ``q[j] + t (q[j+1] - q[j])`` on the same values --
+    but the levels of ``a`` are shared by every point and the work is coefficient-major
+    (``(d+1, dim, N)``: long contiguous rows).  About 3× faster for cubics."""
+    d = c.shape[1] - 1
+    q = np.ascontiguousarray(c.transpose(1, 2, 0))      # (d+1, dim, N)
+    out = np.empty_like(q)
+    levels = [q]                                          # levels[k]: k de Casteljau steps with a
+    for r in range(d):
+        q = q[:-1] + a * (q[1:] - q[:-1])
+        levels.append(q)
+    for i in range(d + 1):
+        q = levels[d - i]                                 # (i+1, dim, N)
+        for r in range(i):
+            q = q[:-1] + b * (q[1:] - q[:-1])
+        out[i] = q[0]
+    return np.ascontiguousarray(out.transpose(2, 0, 1))
 
 
 def split_at(ctrl, ts):

@@ -57,40 +57,14 @@ def bern_mul(a, b):
 
 def bern_restrict(c, a, b):
     """Bernstein coefficients of ``c (N, d+1, dim)`` re-parametrised over ``[a, b] ⊂ [0, 1]``
-    (per row; :func:`segment` on the rows that are not the whole interval)."""
+    (per row; :func:`bezier.segment` on the rows that are not the whole interval)."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     out = np.array(c, dtype=float)
     m = (a > 0) | (b < 1)
     if np.any(m):
-        out[m] = segment(out[m], a[m], b[m])
+        out[m] = bz.segment(out[m], a[m], b[m])
     return out
-
-
-def segment(c, a, b):
-    """:func:`bezier.segment` of a batch ``c (N, d+1, dim)``, ``a, b (N,)``, number for number:
-    point ``i`` of the restriction is de Casteljau run ``d - i`` levels with ``a`` and then ``i``
-    levels with ``b`` -- the same steps ``q[j] + t (q[j+1] - q[j])`` on the same values -- with
-    the levels of ``a`` shared by every point (``bezier.segment`` computes all ``d + 1`` points
-    in one ``(N, d+1, d+1, dim)`` array instead).  Other shapes go to :func:`bezier.segment`."""
-    c = np.asarray(c, dtype=float)
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    if c.ndim != 3 or a.shape != c.shape[:1] or b.shape != c.shape[:1] or c.shape[1] < 1:
-        return bz.segment(c, a, b)
-    d = c.shape[1] - 1
-    q = np.ascontiguousarray(c.transpose(1, 2, 0))      # (d+1, dim, N): long contiguous rows
-    out = np.empty_like(q)
-    levels = [q]                                          # levels[k]: k de Casteljau steps with a
-    for r in range(d):
-        q = q[:-1] + a * (q[1:] - q[:-1])
-        levels.append(q)
-    for i in range(d + 1):
-        q = levels[d - i]                                 # (i+1, dim, N)
-        for r in range(i):
-            q = q[:-1] + b * (q[1:] - q[:-1])
-        out[i] = q[0]
-    return np.ascontiguousarray(out.transpose(2, 0, 1))
 
 
 def positive_intervals(coef, depth=10):

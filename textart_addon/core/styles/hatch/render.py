@@ -64,7 +64,7 @@ import numpy as np
 from ...geometry import bezier as bz
 from ...scene import shading
 from ...geometry.compose import cubic_approximation
-from .coverage import (Coverage, bern_restrict, bernstein, bernstein_deriv, cover, segment,
+from .coverage import (Coverage, bern_restrict, bernstein, bernstein_deriv, cover,
                        orient_surface, patch_points_normals)
 from ...drawing import Drawing
 from ...errors import InputError, RenderError
@@ -680,7 +680,7 @@ def _fit_runs(cov, M, g_run, g_cs, g_lo, g_hi, ts, te, tol):
     runs (poles) dropped.  Returns a namespace: ``cub``, ``pi`` (interval of each cubic),
     ``sr (K, 2)`` (its share of the interval), ``eb (K,)`` error bounds, ``crun (K,)`` run,
     ``len_c (K,)`` lengths, ``ts, te (R,)`` taper flags and the intervals; or None."""
-    H = segment(cov.cs_cp[g_cs], g_lo, g_hi)                        # (G, r+1, 4) exact
+    H = bz.segment(cov.cs_cp[g_cs], g_lo, g_hi)                     # (G, r+1, 4) exact
     fit = cubic_approximation(H, tol, projection=M)
     cub, pi, sr = fit.cubics, fit.piece_index, fit.s_range
     eb = fit.error_bound
@@ -769,7 +769,7 @@ def _node_geometry(f):
     f.nsub = np.bincount(sub_run, minlength=R)
     f.sub_run = sub_run
     if f.cubic:
-        f.sub = segment(cub[cid], u0, u1) if cid.size != cub.shape[0] else cub
+        f.sub = bz.segment(cub[cid], u0, u1) if cid.size != cub.shape[0] else cub
         seg_len = _poly_len(f.sub)
     else:
         nxt = np.arange(cid.size) + np.repeat(np.arange(R), f.nsub) + 1   # node after each sub
