@@ -241,6 +241,60 @@ class DepthMap:
         res &= fin[:, 0] & fin[:, 1] & fin[:, 2]      # np.all(axis=1) over 3 columns, faster
         return res, z, vd
 
+    def visible_on_page(self, points, page, sizes=None, min_px=1.0, chunk=1 << 16):
+        """:meth:`visible_depth` of ``points (N, 3)`` pushed by :meth:`push_distances` ``(points,
+        sizes, min_px)``, for points whose page positions ``page (N, 2)`` the caller already has
+        (e.g. from the projected curve): a point pushed toward the viewer moves along its own
+        view ray, so its page position stays and only its depth changes (``depth(p + s·v) =
+        depth(p) + s·(depth(eye) − depth(p)) / ‖eye − p‖``, orthographic ``depth(p) − s·(d·f)``).
+        No view directions, no re-projection.  Returns ``(vis (N,), z (N,), push (N,))``; ``z``
+        as in :meth:`visible_depth`.  Cameras whose eye is not the null vector of the page
+        matrix (not a central projection) take :meth:`visible_depth`."""
+        p = np.asarray(points, dtype=float).reshape(-1, 3)
+        if not self._ray_invariant():
+            push = self.push_distances(p, sizes, min_px)
+            vis, z, _ = self.visible_depth(p, push=push)
+            return vis, z, push
+        q = np.asarray(page, dtype=float).reshape(-1, 2)
+        sz = None if sizes is None else np.broadcast_to(np.asarray(sizes, dtype=float), (p.shape[0],))
+        out = [np.empty(p.shape[0], dtype=bool), np.empty(p.shape[0]), np.empty(p.shape[0])]
+        for a in range(0, p.shape[0], chunk):            # the temporaries stay in cache
+            sl = slice(a, a + chunk)
+            out[0][sl], out[1][sl], out[2][sl] = self._visible_on_page(
+                p[sl], q[sl], None if sz is None else sz[sl], min_px)
+        return tuple(out)
+
+    def _visible_on_page(self, p, q, sz, min_px):
+        cam, dr = self.camera, self.camera.depth_row
+        push = self.push_distances(p, sz, min_px)
+        d = p @ dr[:3] + dr[3]                                   # Camera.depth
+        if cam.is_ortho:                                         # view direction -forward
+            dp = d - push * float(dr[:3] @ np.asarray(cam.forward, dtype=float))
+        else:                                                    # toward the eye
+            e = cam.eye - p
+            n = np.sqrt(np.einsum("ij,ij->i", e, e))
+            dp = d + push * ((float(dr[:3] @ cam.eye) + dr[3] - d) / np.where(n > 0, n, 1.0))
+        z = self.lookup(q)
+        zt = z
+        if self.slope > 0:
+            zz, zr = self.lookup(q, with_range=True)
+            zt = zz + self.slope * zr
+        res = dp <= zt
+        res = np.where(np.isnan(zt), self.outside, res)
+        res &= dp > 0
+        fin = np.isfinite(p)
+        res &= fin[:, 0] & fin[:, 1] & fin[:, 2]
+        return res, z, push
+
+    def _ray_invariant(self):
+        """The camera's page matrix maps its eye to 0 (perspective) or its view direction to 0
+        (orthographic) to rounding: pushing along a view ray keeps the page position."""
+        cam = self.camera
+        M = np.asarray(cam.page_matrix, dtype=float)
+        v = M[:, :3] @ np.asarray(cam.forward, dtype=float) if cam.is_ortho else M @ np.append(cam.eye, 1.0)
+        scale = np.abs(M).max() * (1.0 if cam.is_ortho else max(1.0, float(np.abs(cam.eye).max())))
+        return bool(np.all(np.abs(v[:2]) <= 1e-9 * scale) and (cam.is_ortho or abs(v[2]) <= 1e-9 * scale))
+
     def push_distances(self, points, sizes=None, min_px=1.0):
         """World distances ``(N,)`` by which :meth:`visible` pushes each point toward the viewer.
 

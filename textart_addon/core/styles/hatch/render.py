@@ -396,17 +396,23 @@ def _all_per_run(r, n_runs, values):
 def _cs_push(cov, depth_map, cs, world):
     """Per-sample world push distances of the depth test: a fraction of the size of the surface
     each sample lies on (see :meth:`DepthMap.push_distances`)."""
-    sizes = getattr(cov, "_surface_sizes", None)
+    return depth_map.push_distances(world, _cs_sizes(cov, cs))
+
+
+def _cs_sizes(cov, cs):
+    """The size of the surface (control-net box diagonal) of every curve segment ``cs``."""
+    sizes = getattr(cov, "_cs_size", None)
     if sizes is None:
         sizes = np.empty(len(cov.surfaces))
         for k, S in enumerate(cov.surfaces):     # control-net box diagonal (contains the surface)
             X = S.patches[..., :3].reshape(-1, 3) / S.patches[..., 3:].reshape(-1, 1)
             sizes[k] = float(np.linalg.norm(X.max(axis=0) - X.min(axis=0)))
+        sizes = sizes[cov.curve_surf[cov.cs_curve]]
         try:
-            cov._surface_sizes = sizes
+            cov._cs_size = sizes
         except AttributeError:
             pass
-    return depth_map.push_distances(world, sizes[cov.curve_surf[cov.cs_curve[cs]]])
+    return sizes.take(cs)
 
 
 def _sample_visibility(cov, smp, depth_map, normal_bias=0.5, max_tan=20.0, grazing_cos=0.1):
@@ -426,8 +432,7 @@ def _sample_visibility(cov, smp, depth_map, normal_bias=0.5, max_tan=20.0, grazi
     Restricting the bias to such gaps keeps it from uncovering back-facing points just behind
     a silhouette or surfaces just behind an occluder, where the plain test is right."""
     W = smp["world"]
-    push = _cs_push(cov, depth_map, smp["cs"], W)
-    vis, z, vd = depth_map.visible_depth(W, push=push)
+    vis, z, push = depth_map.visible_on_page(W, smp["page"], _cs_sizes(cov, smp["cs"]))
     if (normal_bias <= 0 and grazing_cos <= 0) or not vis.any():
         return vis, vis
     ch = smp["chain"]
@@ -440,7 +445,8 @@ def _sample_visibility(cov, smp, depth_map, normal_bias=0.5, max_tan=20.0, grazi
         all_bg = _all_per_run(r, first.size, np.isinf(z[idx]))
         cand = idx[all_bg[r]]
         if cand.size:
-            cosv = np.abs(np.sum(normals(cand) * vd[cand], axis=1))
+            vd = depth_map.camera.view_dirs(W[cand])
+            cosv = np.abs(np.sum(normals(cand) * vd, axis=1))
             lone = np.ones(P, dtype=bool)
             lone[cand] = cosv < grazing_cos
             all_lone = all_bg & _all_per_run(r, first.size, lone[idx])
