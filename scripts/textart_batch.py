@@ -34,10 +34,11 @@ _spec.loader.exec_module(_venv)
 _venv.ensure()
 
 from textart_addon.cli import main  # noqa: E402
+from textart_addon.cli.command import exit_process  # noqa: E402
 
 if __name__ == "__main__":
     status = main()
     if "bpy" in sys.modules and "--" in sys.argv:
         # inside Blender: sys.exit is honoured by `blender -b --python`
         sys.stdout.flush()
-    sys.exit(status)
+    exit_process(status)

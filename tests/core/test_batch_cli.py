@@ -87,3 +87,52 @@ def test_model_visibility_is_zbuffer(tmp_path):
     assert json.loads((tmp_path / "s.json").read_text())["visibility"] == "zbuffer"
     r = _run(["--model", "sphere", "--visibility", "raytrace", "--svg", "o.svg"], cwd=tmp_path)
     assert r.returncode == 2 and "--visibility" in r.stderr and not (tmp_path / "o.svg").exists()
+
+
+@pytest.mark.parametrize("with_thread", [False, True])
+def test_exit_process_runs_atexit_flushes_and_keeps_the_status(tmp_path, with_thread):
+    """The script's fast exit (no interpreter teardown) still runs the atexit handlers, flushes
+    buffered output into a pipe and a file, and exits with the status; with another thread alive
+    it takes the ordinary sys.exit path with the same result."""
+    code = (
+        "import atexit, sys, threading, time\n"
+        "from textart_addon.cli.command import exit_process\n"
+        f"if {with_thread}: threading.Thread(target=time.sleep, args=(0.2,)).start()\n"
+        "atexit.register(lambda: print('atexit ran', end=''))\n"
+        "f = open(sys.argv[1], 'w'); sys.stdout = f\n"
+        "print('x' * 70000, end='')\n"
+        "sys.stdout = sys.__stdout__; f.flush(); f.close()\n"
+        "print('buffered-', end='')\n"
+        "exit_process(3)\n")
+    out = tmp_path / "o.txt"
+    r = subprocess.run([sys.executable, "-c", code, str(out)], cwd=ROOT, capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 3, r.stderr
+    assert r.stdout == "buffered-atexit ran"
+    assert out.read_text() == "x" * 70000
+
+
+def test_successful_run_leaves_no_temporary_and_help_reaches_a_pipe_whole(tmp_path):
+    """Whole runs through the fast exit: the output and stats are complete and nothing else is
+    left in the output folder; ``--help`` into a pipe arrives whole (it is the parser's text)."""
+    r = _run(["--model", "sphere", "--style", "hatch", "--density", "0.01", "--resolution", "200",
+              "--svg", "s.svg", "--stats", "s.json"], cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert sorted(os.listdir(tmp_path)) == ["s.json", "s.svg"]
+    assert (tmp_path / "s.svg").read_text().rstrip().endswith("</svg>")
+    st = json.loads((tmp_path / "s.json").read_text())
+    assert st["style"] == "hatch" and st["curves"] > 0
+    env = dict(os.environ, COLUMNS="80")
+    h = subprocess.run([sys.executable, SCRIPT, "--help"], cwd=tmp_path, capture_output=True,
+                       text=True, timeout=60, env=env)
+    os.environ["COLUMNS"], old = "80", os.environ.get("COLUMNS")
+    try:
+        from textart_addon.cli import build_parser
+        want = build_parser().format_help()
+    finally:
+        if old is None:
+            del os.environ["COLUMNS"]
+        else:
+            os.environ["COLUMNS"] = old
+    assert h.returncode == 0 and len(want) > 4000
+    assert h.stdout == want

@@ -465,6 +465,26 @@ def main(argv=None):
         return 1
 
 
+def exit_process(status):
+    """End the batch process with ``status`` (the script's last call).  Outside Blender, with no
+    other thread running, the interpreter's teardown is skipped: the ``atexit`` handlers run
+    (temporary-file finalizers, logging) and the standard streams are flushed, then
+    ``os._exit``.  The teardown only frees memory the OS takes back anyway (every module, every
+    array: ~10 ms of a 1.6k hatch run).  Elsewhere (bpy loaded, worker threads): ``sys.exit``."""
+    import atexit
+    import threading
+    run_exit = getattr(atexit, "_run_exitfuncs", None)
+    if run_exit is None or "bpy" in sys.modules or threading.active_count() > 1:
+        sys.exit(status)
+    run_exit()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):    # a closed pipe: nothing more can reach it
+            pass
+    os._exit(status)
+
+
 def _one_line(e):
     s = " ".join(str(e).split())
     return s or type(e).__name__
