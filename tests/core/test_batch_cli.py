@@ -136,3 +136,15 @@ def test_successful_run_leaves_no_temporary_and_help_reaches_a_pipe_whole(tmp_pa
             os.environ["COLUMNS"] = old
     assert h.returncode == 0 and len(want) > 4000
     assert h.stdout == want
+
+
+def test_profiling_the_script_still_writes_the_profile(tmp_path):
+    """``python -m cProfile -o F scripts/textart_batch.py ...`` writes F after the script returns:
+    with a profiler active the script exits the ordinary way."""
+    prof = tmp_path / "run.prof"
+    r = subprocess.run([sys.executable, "-m", "cProfile", "-o", str(prof), SCRIPT, "--model", "sphere",
+                        "--style", "boundary", "--resolution", "200", "--svg", "s.svg"],
+                       cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    import pstats
+    assert pstats.Stats(str(prof)).total_calls > 1000

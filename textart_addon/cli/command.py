@@ -470,11 +470,13 @@ def exit_process(status):
     other thread running, the interpreter's teardown is skipped: the ``atexit`` handlers run
     (temporary-file finalizers, logging) and the standard streams are flushed, then
     ``os._exit``.  The teardown only frees memory the OS takes back anyway (every module, every
-    array: ~10 ms of a 1.6k hatch run).  Elsewhere (bpy loaded, worker threads): ``sys.exit``."""
+    array: ~10 ms of a 1.6k hatch run).  Elsewhere -- bpy loaded, other threads, a profiler or
+    tracer active (``python -m cProfile -o F`` writes F after the script returns): ``sys.exit``."""
     import atexit
     import threading
     run_exit = getattr(atexit, "_run_exitfuncs", None)
-    if run_exit is None or "bpy" in sys.modules or threading.active_count() > 1:
+    if (run_exit is None or "bpy" in sys.modules or threading.active_count() > 1
+            or sys.getprofile() is not None or sys.gettrace() is not None):
         sys.exit(status)
     run_exit()
     for stream in (sys.stdout, sys.stderr):
