@@ -277,14 +277,14 @@ def _sample_pieces(cov, M, tol, vis_step):
     # per sample, each piece's values gathered once ((b - a)[p] is b[p] - a[p], the same numbers)
     local = np.arange(tot)
     local -= (start - cont).take(pidx)                             # 0..n within the piece
+    page, world = _eval_uniform(np.concatenate([Rw, C], axis=2), n, cont, start, tot,
+                                projected=True, pidx=pidx, step=local)   # (P, 2), (P, 3)
     n_p, a_p, ab_p = n.take(pidx), a.take(pidx), (b - a).take(pidx)
     t = a_p + ab_p * (local / n_p)
     local -= 1
     np.maximum(local, 0, out=local)
     t_prev = a_p + ab_p * (local / n_p)
     del n_p, ab_p, a_p, local
-    page, world = _eval_uniform(np.concatenate([Rw, C], axis=2), n, cont, start, tot,
-                                projected=True)                   # (P, 2), (P, 3)
     # chain ends where Algorithm 1's zero set (not the surface's v boundary) ended the curve
     nv = np.array([len(S.v_breaks) - 1 for S in cov.surfaces])[cov.curve_surf[curve]]
     last_piece = np.ones(K, dtype=bool)
@@ -302,57 +302,48 @@ def _sample_pieces(cov, M, tol, vis_step):
             "chain_first": first, "chain_last": lastf}
 
 
-def _eval_uniform(ctrl, n, skip_first, start, total, projected=False):
+def _eval_uniform(ctrl, n, skip_first, start, total, projected=False, pidx=None, step=None):
     """Bézier curves ``ctrl (K, r+1, D)`` at ``n[k] + 1`` equal parameter steps each (the first
-    left out where ``skip_first``), written from row ``start[k]`` of a ``(total, D)`` array.
+    left out where ``skip_first``), as rows ``start[k]..`` of a ``(total, D)`` array.
 
     Curves with equal ``n`` share one Bernstein matrix: one matrix product per distinct ``n``
-    instead of a per-sample basis and gather.  ``projected`` (``D = 7``: homogeneous world
-    ``(x, y, z, w)`` then homogeneous page ``(X, Y, W)``): returns ``(page (total, 2), world
-    (total, 3))``, the same divisions done per group, so the 7-column array is never built."""
-    K, r1, D = ctrl.shape
+    (:func:`_uniform_table`), then one row gather puts every sample in place.  ``pidx, step``
+    (optional, ``(total,)``): the curve and step of every row, when the caller has them.
+    ``projected`` (``D = 7``: homogeneous world ``(x, y, z, w)`` then homogeneous page ``(X, Y,
+    W)``): returns ``(page (total, 2), world (total, 3))``."""
+    K = ctrl.shape[0]
+    if pidx is None:
+        pidx = np.repeat(np.arange(K), n + 1 - skip_first)
+        step = np.arange(total) - (start - skip_first).take(pidx)
+    table, row0, stride = _uniform_table(ctrl, n)
+    V = table.take(row0.take(pidx) + step * stride.take(pidx), axis=0)
     if projected:
-        page, world = np.empty((total, 2)), np.empty((total, 3))
-        for b0, rows, V in _uniform_groups(ctrl, n, skip_first, start):
-            _scatter_steps(page, b0, rows, V[..., 4:6] / V[..., 6:7])
-            _scatter_steps(world, b0, rows, V[..., :3] / V[..., 3:4])
-        return page, world
-    out = np.empty((total, D))
-    for b0, rows, V in _uniform_groups(ctrl, n, skip_first, start):
-        _scatter_steps(out, b0, rows, V)
-    return out
+        return V[:, 4:6] / V[:, 6:7], V[:, :3] / V[:, 3:4]
+    return V
 
 
-def _scatter_steps(out, b0, sk, V):
-    """Write ``V (k, m+1, ·)`` (steps of ``k`` curves) to rows ``b0[:, None] + step`` of
-    ``out``, step 0 left out where ``sk``."""
-    m = V.shape[1] - 1
-    out[b0[:, None] + np.arange(1, m + 1)] = V[:, 1:]               # steps 1..m: always written
-    if sk.all():
-        return
-    if not sk.any():
-        out[b0] = V[:, 0]
-    else:
-        out[b0[~sk]] = V[~sk, 0]
-
-
-def _uniform_groups(ctrl, n, skip_first, start):
-    """Per distinct step count ``m``: ``(b0 (k,), skip (k,), V (k, m+1, D))`` -- the row of step
-    0 of each curve, its skip flag and its values at the steps."""
+def _uniform_table(ctrl, n):
+    """Every curve at its ``n[k] + 1`` steps: ``(table (Σ (n+1), D), row0 (K,), stride (K,))``,
+    step ``j`` of curve ``k`` in row ``row0[k] + j · stride[k]``.  Per distinct step count ``m``
+    one matrix product of the Bernstein matrix ``(m+1, r+1)`` with the group's control points
+    coefficient-major ``(r+1, k·D)`` (each entry the same r+1-term dot product as
+    ``matmul(B, ctrl[k])`` curve by curve), written step-major into the table."""
     K, r1, D = ctrl.shape
     order = np.argsort(n, kind="stable")
-    ns = n[order]
-    cut = np.flatnonzero(np.diff(ns)) + 1
-    base = start - skip_first                  # row of step 0 (dropped where skip_first)
-    # the control points coefficient-major, (r+1, K*D) per group: one matrix product per group
-    # (each entry the same r+1-term dot product as matmul(B, ctrl[k]) curve by curve, which
-    # made one BLAS call per curve)
+    cut = np.flatnonzero(np.diff(n[order])) + 1
+    table = np.empty((int((n + 1).sum()), D))
+    row0 = np.empty(K, dtype=np.intp)
+    stride = np.empty(K, dtype=np.intp)
+    off = 0
     for grp in np.split(order, cut):
-        m = int(n[grp[0]])
+        m, k = int(n[grp[0]]), grp.size
         B = _bernstein_matrix(r1 - 1, m)                          # (m+1, r+1)
-        k = grp.size
-        V = (B @ ctrl[grp].transpose(1, 0, 2).reshape(r1, k * D)).reshape(m + 1, k, D)
-        yield base[grp], skip_first[grp], V.transpose(1, 0, 2)     # (k, m+1, D) view
+        np.matmul(B, ctrl[grp].transpose(1, 0, 2).reshape(r1, k * D),
+                  out=table[off:off + (m + 1) * k].reshape(m + 1, k * D))
+        row0[grp] = off + np.arange(k)
+        stride[grp] = k
+        off += (m + 1) * k
+    return table, row0, stride
 
 
 _BMAT: dict = {}
