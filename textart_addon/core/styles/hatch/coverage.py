@@ -523,7 +523,7 @@ def cover(surfaces, page_matrix, delta_fn, gap, *, min_level=1, max_level=18, ma
     M = np.asarray(page_matrix, dtype=float)
     rng = rng if rng is not None else np.random.default_rng(0)
     noise_seed = np.uint64(int(rng.integers(0, 2 ** 63)))
-    st = _CoverStore(surfaces, delta_fn)
+    st = _CoverStore(surfaces, delta_fn, M)
     closed, pieces, pairs, items = _boundary_pairs(st, M)
     level = 0
     gap2 = float(gap) ** 2
@@ -533,6 +533,7 @@ def cover(surfaces, page_matrix, delta_fn, gap, *, min_level=1, max_level=18, ma
         n_items_total += items["pair"].size
         if progress is not None:
             progress(level, items["pair"].size)
+        items = _restricted_first(items)
         psi, force = _item_psi(st, items, M, gap2, maxgap2, noise, noise_seed)
         if level < min_level:
             force[:] = True
@@ -546,18 +547,18 @@ def cover(surfaces, page_matrix, delta_fn, gap, *, min_level=1, max_level=18, ma
             store.append(v)
         pairs, items = _children(pairs, items, pos_item, pa, pb, upairs, pinv, u01, cs_new)
         level += 1
-    st.refresh()
     return st.coverage(pieces, level, n_items_total)
 
 
 class _CoverStore:
     """The patches of one :func:`cover` run and its growing stores: curves (surface, iso
     parameter u, level) and curve segments ("cs": curve, v-segment, patch, local u in the
-    patch, homogeneous world control points ``(r+1, 4)``, δ at the Greville abscissae
-    ``(r+1,)``). ``CP`` / ``DL`` are the concatenated control points / δ (after
-    :meth:`refresh`)."""
+    patch, homogeneous world control points ``CP (n_cs, r+1, 4)``, and ``Q (n_cs, 4, r+1)``:
+    the projected control points ``[X, Y, W]`` by the page matrix ``M`` and δ at the Greville
+    abscissae, coefficient rows, projected once per segment for every item that uses it).
+    ``CP`` / ``Q`` live in buffers grown by doubling (no re-concatenation per level)."""
 
-    def __init__(self, surfaces, delta_fn):
+    def __init__(self, surfaces, delta_fn, M):
         p, q = surfaces[0].degrees
         r = max(q, 2)
         self.surfaces, self.delta_fn, self.p, self.r = list(surfaces), delta_fn, p, r
@@ -577,12 +578,32 @@ class _CoverStore:
         self.index = np.array([S.index for S in surfaces])
         self.tk = np.linspace(0.0, 1.0, r + 1)
         self.columns = None                       # column_values(patches, tk), made on first use
-        self.cs = {"curve": [], "seg": [], "patch": [], "s": [], "cp": [], "delta": []}
+        self.cs = {"curve": [], "seg": [], "patch": [], "s": []}
         self.n_cs = 0
         self.curves = {"surf": [], "u": [], "level": []}
         self.n_curves = 0
-        self.CP = np.zeros((0, r + 1, 4))
-        self.DL = np.zeros((0, r + 1))
+        self.M = np.asarray(M, dtype=float)
+        self._cp = np.empty((0, r + 1, 4))
+        self._q = np.empty((0, 4, r + 1))
+
+    @property
+    def CP(self):
+        return self._cp[:self.n_cs]
+
+    @property
+    def Q(self):
+        return self._q[:self.n_cs]
+
+    def _reserve(self, n):
+        """Room for ``n`` more segments in the ``CP`` / ``Q`` buffers (capacity doubled)."""
+        need = self.n_cs + n
+        if need > self._cp.shape[0]:
+            cap = max(need, 2 * self._cp.shape[0], 256)
+            for name in ("_cp", "_q"):
+                old = getattr(self, name)
+                new = np.empty((cap,) + old.shape[1:])
+                new[:self.n_cs] = old[:self.n_cs]
+                setattr(self, name, new)
 
     def new_curves(self, surf, u, level):
         """Curves u ``(K,)`` on surfaces ``surf (K,)`` at ``level``; returns their indices."""
@@ -612,18 +633,16 @@ class _CoverStore:
         X, Nrm = segment_points_normals(self.patches, pid, s, self.tk, self.columns)
         dl = np.asarray(self.delta_fn(X, Nrm, np.repeat(self.index[surf], r + 1)),
                         dtype=float).reshape(K, r + 1)
-        for key, v in zip(("curve", "seg", "patch", "s", "cp", "delta"),
-                          (curve_ids, seg, pid, s, cp, dl * self.scale[surf][:, None])):
+        for key, v in zip(("curve", "seg", "patch", "s"), (curve_ids, seg, pid, s)):
             self.cs[key].append(v)
+        self._reserve(K)
         i0 = self.n_cs
+        self._cp[i0:i0 + K] = cp
+        q = self._q[i0:i0 + K]
+        q[:, :3] = (cp.reshape(-1, 4) @ self.M.T).reshape(K, r + 1, 3).transpose(0, 2, 1)
+        np.multiply(dl, self.scale[surf][:, None], out=q[:, 3])
         self.n_cs += K
         return np.arange(i0, i0 + K)
-
-    def refresh(self):
-        """Concatenate the segment stores into ``CP`` / ``DL``."""
-        if self.cs["cp"]:
-            self.CP = np.concatenate(self.cs["cp"])
-            self.DL = np.concatenate(self.cs["delta"])
 
     def coverage(self, pieces, level, n_items):
         """The :class:`Coverage` of the run; pieces = (cs lists, a lists, b lists)."""
@@ -656,7 +675,6 @@ def _boundary_pairs(st, M):
     seg_j = np.concatenate([np.arange(n) for n in st.nvs]).astype(np.intp)
     cs0 = st.new_cs(c0[seg_surf], seg_surf, u_lo[seg_surf], seg_j)
     cs1 = st.new_cs(c1[seg_surf], seg_surf, u_hi[seg_surf], seg_j)
-    st.refresh()
     # closed in the hatching parameter: C0 == C1 (projected)
     XY0 = st.CP[cs0] @ M.T
     XY1 = st.CP[cs1] @ M.T
@@ -675,37 +693,54 @@ def _boundary_pairs(st, M):
 
 def _item_psi(st, items, M, gap2, maxgap2, noise, noise_seed, chunk=4096):
     """Ψ̃ coefficients ``(D+1, n)`` (coefficient-major) and forcing flags ``(n,)`` of every item
-    (:func:`psi_cm`): the pair's two segments and δ̂ restricted to the item's interval
-    ``[a, b]``, projected; in chunks of ``chunk`` items (the temporaries stay in cache)."""
+    (:func:`psi_cm`): the pair's two projected segments and δ̂ (``st.Q``) restricted to the
+    item's interval ``[a, b]``; in chunks of ``chunk`` items (the temporaries stay in cache).
+    The items come restricted ones first (:func:`_restricted_first`): a chunk restricts one
+    leading block of its columns in place."""
     r = st.r
     cs0, cs1, a, b = items["cs0"], items["cs1"], items["a"], items["b"]
-    dh = 0.5 * (st.DL[cs0] + st.DL[cs1])                            # δ̂ of the pair (line (1))
+    n = cs0.size
+    fac = None
     if noise > 0:
         # white noise on δ̂'s B-spline coefficients, one value per (pair, coefficient): the
         # coefficients shared by neighbouring segments get the same value (δ̂ stays C0)
         node = items["seg"][:, None].astype(np.uint64) * np.uint64(r) + np.arange(r + 1, dtype=np.uint64)
         u01 = _hash_uniform(noise_seed, items["pair"].astype(np.uint64)[:, None], node)
-        dh = dh * (1.0 + noise * (2.0 * u01 - 1.0))
-    n = dh.shape[0]
+        fac = 1.0 + noise * (2.0 * u01 - 1.0)
     # every W is 1 (polynomial curves seen by an orthographic camera): Ψ̃ of degree 2r
-    pure = bool(np.all(M[2, :3] == 0) and M[2, 3] == 1.0 and np.all(st.CP[cs0, :, 3] == 1.0)
-                and np.all(st.CP[cs1, :, 3] == 1.0))
+    pure = bool(np.all(M[2, :3] == 0) and M[2, 3] == 1.0 and np.all(st.Q[cs0, 2] == 1.0)
+                and np.all(st.Q[cs1, 2] == 1.0))
     psi = np.empty(((2 if pure else 6) * r + 1, n))
     force = np.empty(n, dtype=bool)
+    n_restricted = int(np.count_nonzero((a > 0) | (b < 1)))
+    Q = st.Q
     for k0 in range(0, n, chunk):
         sl = slice(k0, k0 + chunk)
-        k = dh[sl].shape[0]
+        G0, G1 = Q[cs0[sl]], Q[cs1[sl]]                              # (k, 4, r+1)
+        k = G0.shape[0]
         S = np.empty((7, r + 1, k))             # projected [X, Y, W] of both curves, then δ̂
-        for j, cs in ((0, cs0), (3, cs1)):
-            H = np.ascontiguousarray(st.CP[cs[sl]].transpose(2, 1, 0))   # (4, r+1, k)
-            S[j:j + 3] = (M @ H.reshape(4, -1)).reshape(3, r + 1, k)
-        S[6] = dh[sl].T
-        aa, bb = a[sl], b[sl]
-        m = np.flatnonzero((aa > 0) | (bb < 1))
-        if m.size:
-            S[:, :, m] = restrict_cm(S[:, :, m], aa[m], bb[m])
+        S[0:3] = G0[:, :3].transpose(1, 2, 0)
+        S[3:6] = G1[:, :3].transpose(1, 2, 0)
+        dh = 0.5 * (G0[:, 3] + G1[:, 3])                              # δ̂ of the pair (line (1))
+        if fac is not None:
+            dh *= fac[sl]
+        S[6] = dh.T
+        m = min(max(n_restricted - k0, 0), k)
+        if m:
+            S[:, :, :m] = restrict_cm(S[:, :, :m], a[k0:k0 + m], b[k0:k0 + m])
         psi[:, sl], force[sl] = psi_cm(S[0:3], S[3:6], S[6], gap2, maxgap2, pure)
     return psi, force
+
+
+def _restricted_first(items):
+    """The items reordered (stably) with those of a proper sub-interval ``[a, b] ≠ [0, 1]``
+    first.  The order of items changes nothing downstream: curves and segments are made per
+    distinct (pair, segment), pieces are sorted before sampling."""
+    whole = (items["a"] <= 0) & (items["b"] >= 1)
+    if not whole.any() or whole.all():
+        return items
+    order = np.argsort(whole, kind="stable")
+    return {k: v[order] for k, v in items.items()}
 
 
 def restrict_cm(c, a, b):
@@ -769,7 +804,6 @@ def _middle_segments(st, pairs, items, pos_item, level):
     fpair_local = pinv[first]
     csn = st.new_cs(cnew[fpair_local], pairs["surf"][upairs][fpair_local], u01[fpair_local],
                     items["seg"][pos_item][first])
-    st.refresh()
     return csn[kinv], upairs, pinv, u01
 
 
