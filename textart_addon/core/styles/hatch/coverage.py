@@ -356,47 +356,72 @@ def patch_points_normals(patches, pid, s, t, _depth=0):
 
 def column_values(patches, tk):
     """Every patch ``(N, p+1, q+1, 4)`` contracted along v with the Bernstein basis and its
-    derivative at ``tk (M,)``: ``(T, Tv)``, each ``(N, M, p+1, 4)`` (the first half of
-    :func:`patch_points_normals`, in its order: ``0 + Σ_j P_j B_j(t)``)."""
+    derivative at ``tk (M,)``, component-major for :func:`segment_points_normals`: ``(T, Tv)``,
+    each ``(p+1, 4, N, M)``.  (Polynomial patches keep their weight row too: the weight
+    algebra of :func:`_normals_cm` is what makes a collapsed edge's derivative exactly 0.)"""
     N, p1, q1 = patches.shape[:3]
+    C = 4
     Bt, dBt = bernstein(q1 - 1, tk), bernstein_deriv(q1 - 1, tk)   # (M, q+1)
-    T = np.zeros((N, len(tk), p1, 4))
-    Tv = np.zeros((N, len(tk), p1, 4))
-    for j in range(q1):
-        Pj = patches[:, None, :, j, :]
-        T += Pj * Bt[None, :, j, None, None]
-        Tv += Pj * dBt[None, :, j, None, None]
-    return T, Tv
+    P = patches[..., :C].transpose(1, 3, 0, 2)                     # (p+1, C, N, q+1)
+    T = np.zeros((p1, C, N, len(tk)))
+    Tv = np.zeros((p1, C, N, len(tk)))
+    for j in range(q1):       # 0 + Σ_j P_j B_j(t) in order, no fused products: a collapsed
+        Pj = P[..., j, None]  # edge's derivative stays exactly 0 (its normal is re-made)
+        T += Pj * Bt[:, j]
+        Tv += Pj * dBt[:, j]
+    return T, Tv                                                   # (p+1, C, N, M)
 
 
 def segment_points_normals(patches, pid, s, tk, columns=None, chunk=4096):
     """:func:`patch_points_normals` at the points ``(s[k], tk[m])`` of every patch ``pid[k]``:
-    ``(K·M, 3)`` points and normals, k-major (= ``patch_points_normals(patches, repeat(pid, M),
-    repeat(s, M), tile(tk, K))`` bit for bit: the same sums in the same order).  ``columns``:
-    :func:`column_values` ``(patches, tk)`` (computed once per patch instead of per point)."""
+    ``(K·M, 3)`` points and normals, k-major (the same as ``patch_points_normals(patches,
+    repeat(pid, M), repeat(s, M), tile(tk, K))`` up to rounding).  ``columns``:
+    :func:`column_values` ``(patches, tk)`` (computed once per patch instead of per point).
+    Component-major throughout: every coordinate of H, H_u, H_v a contiguous ``(k, M)`` block."""
     T_all, Tv_all = column_values(patches, tk) if columns is None else columns
+    p1 = T_all.shape[0]
     K, M = pid.size, len(tk)
-    p1 = patches.shape[1]
     Bs, dBs = bernstein(p1 - 1, s), bernstein_deriv(p1 - 1, s)     # (K, p+1)
-    H = np.zeros((K, M, 4))
-    Hu = np.zeros((K, M, 4))
-    Hv = np.zeros((K, M, 4))
-    tmp = np.empty((min(K, chunk), M, 4))
+    X = np.empty((K, M, 3))
+    Nrm = np.empty((K, M, 3))
+    bad = np.zeros((K, M), dtype=bool)
     for a in range(0, K, chunk):                 # in chunks: the gathered rows stay in cache
         sl = slice(a, a + chunk)
-        T, Tv = T_all[pid[sl]], Tv_all[pid[sl]]   # (k, M, p+1, 4)
-        h, hu, hv = H[sl], Hu[sl], Hv[sl]
-        w = tmp[:h.shape[0]]                     # the products, into one reused buffer
-        for i in range(p1):                      # einsum's order: 0 + Σ_i B_i(s) T_i
-            b, db = Bs[sl, None, i, None], dBs[sl, None, i, None]
-            h += np.multiply(b, T[:, :, i], out=w)
-            hu += np.multiply(db, T[:, :, i], out=w)
-            hv += np.multiply(b, Tv[:, :, i], out=w)
-
-    def bad_args(bad):
+        T = T_all.take(pid[sl], axis=2)           # (p+1, C, k, M)
+        Tv = Tv_all.take(pid[sl], axis=2)
+        b, db = Bs[sl].T[:, None, :, None], dBs[sl].T[:, None, :, None]   # (p+1, 1, k, 1)
+        H = (b * T).sum(axis=0)                   # (C, k, M)
+        Hu = (db * T).sum(axis=0)
+        Hv = (b * Tv).sum(axis=0)
+        _normals_cm(H, Hu, Hv, X[sl], Nrm[sl], bad[sl])
+    X, Nrm, bad = X.reshape(-1, 3), Nrm.reshape(-1, 3), bad.reshape(-1)
+    if bad.any():                                 # degenerate: the normal of a nearby point
         k = np.flatnonzero(bad)
-        return patches, pid[k // M], s[k // M], tk[k % M]
-    return _points_normals(H.reshape(-1, 4), Hu.reshape(-1, 4), Hv.reshape(-1, 4), bad_args, 0)
+        ss, tt = s[k // M], tk[k % M]
+        h = 1e-3
+        _, n2 = patch_points_normals(patches, pid[k // M], np.where(ss < 0.5, ss + h, ss - h),
+                                     np.where(tt < 0.5, tt + h, tt - h), 1)
+        Nrm[k] = n2
+    return X, Nrm
+
+
+def _normals_cm(H, Hu, Hv, X, Nrm, bad):
+    """:func:`_points_normals` component-major: ``H, Hu, Hv (4, k, M)`` -> points ``X (k, M,
+    3)``, unit normals ``Nrm`` and the degenerate flags ``bad (k, M)``, written in place."""
+    w, wu, wv = H[3], Hu[3], Hv[3]
+    x = H[:3] / w
+    xu = Hu[:3] * w - H[:3] * wu
+    xv = Hv[:3] * w - H[:3] * wv
+    n0 = xu[1] * xv[2] - xu[2] * xv[1]
+    n1 = xu[2] * xv[0] - xu[0] * xv[2]
+    n2 = xu[0] * xv[1] - xu[1] * xv[0]
+    ln = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    ref = np.sqrt(((xu * xu).sum(axis=0)) * ((xv * xv).sum(axis=0)))
+    bad[...] = ~(ln > 1e-9 * np.maximum(ref, 1e-300)) | ~(ln > 0)
+    inv = 1.0 / np.where(ln > 0, ln, 1.0)
+    for c, v in enumerate((n0, n1, n2)):
+        Nrm[..., c] = v * inv
+        X[..., c] = x[c]
 
 
 def _points_normals(H, Hu, Hv, bad_args, _depth):
@@ -479,6 +504,18 @@ def _square(a):
     return out
 
 
+@lru_cache(maxsize=None)
+def _scaled_elevation(m, e):
+    """``(m+e+1, m+1)``: scaled Bernstein coefficients of degree ``m`` times the scaled 1 of
+    degree ``e`` (:func:`_conv` with ``C(e, j)``): ``T[l, i] = C(e, l − i)``."""
+    T = np.zeros((m + e + 1, m + 1))
+    c = bz.binomials(e)
+    for i in range(m + 1):
+        T[i:i + e + 1, i] = c
+    T.setflags(write=False)
+    return T
+
+
 def psi_cm(X0, X1, dh, gap2, maxgap2=None, pure=False):
     """:func:`psi_coefficients` coefficient-major: X0, X1 ``(3, r+1, n)`` (``[X, Y, W]``), dh
     ``(r+1, n)``; ``pure``: every ``W`` is 1 (then ``D = 2r``).  Returns ``(psi (D+1, n),
@@ -495,8 +532,10 @@ def psi_cm(X0, X1, dh, gap2, maxgap2=None, pure=False):
         return psi, force
     num = _square(_conv(x0, w1) - _conv(x1, w0)) + _square(_conv(y0, w1) - _conv(y1, w0))  # 4r
     ww2 = _square(_conv(w0, w1))                                      # degree 4r, scaled
-    ones = bz.binomials(2 * r)[:, None]                               # 1 of degree 2r, scaled
-    psi = (_conv(num, ones) - gap2 * _conv(_square(dh), ww2)) / bz.binomials(6 * r)[:, None]
+    # num times 1 of degree 2r (scaled: the binomials C(2r, j)), one matrix product
+    psi = _scaled_elevation(4 * r, 2 * r) @ num
+    psi -= gap2 * _conv(_square(dh), ww2)
+    psi /= bz.binomials(6 * r)[:, None]
     force = (np.zeros(num.shape[1], dtype=bool) if maxgap2 is None
              else (num - maxgap2 * ww2).max(axis=0) > 0)              # signs as unscaled
     return psi, force
