@@ -3,15 +3,13 @@
 generated from it: :data:`textart_addon.cli.flags.GROUPS`)."""
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from ..core.errors import InputError
-from ..core.options.base import Options, opt
+from ..core.options.base import Options, options_class, opt
 
 __all__ = ["FarmOptions", "farm_requested"]
 
 
-@dataclass(frozen=True)
+@options_class        # dataclass(init=False, repr=False, eq=False): Options has those, frozen
 class FarmOptions(Options):
     """How ``--frames`` is spread over Dask workers (README "Frames on several cores or
     machines")."""

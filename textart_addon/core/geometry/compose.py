@@ -42,6 +42,7 @@ import numpy as np
 
 from . import bezier as bz
 from ..errors import GeometryError, as_float_array
+from ..records import record
 from .knots import patch_grid
 
 __all__ = ["compose_curve", "compose_curves", "compose_batch", "compose_symbolic",
@@ -350,7 +351,7 @@ class ComposedPiece:
         return (h[:, :3] / h[:, 3:]).reshape(s.shape + (3,))
 
 
-@dataclass
+@record
 class ComposedBatch:
     """Many exact composed pieces of one surface (all of one degree).
 
@@ -498,7 +499,7 @@ def project_homogeneous(h, page_matrix):
     return np.asarray(h, dtype=float) @ M.T
 
 
-@dataclass
+@record
 class CubicFit:
     """Cubic Béziers approximating composed pieces.
 
@@ -831,7 +832,7 @@ def compose_to_cubics(surface, curves, tol, projection=None, world=False, max_de
                     np.ascontiguousarray(wc) if world else None)
 
 
-@dataclass
+@record
 class PolylineFit:
     """Polylines approximating composed pieces: ``vertices[starts[i]:starts[i+1]]`` ``(V, D)`` is
     the polyline of piece i (first and last vertices are the piece's exact end points)."""

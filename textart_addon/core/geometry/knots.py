@@ -12,11 +12,11 @@ Conventions
 from __future__ import annotations
 
 import weakref
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import GeometryError
+from ..records import record
 from .bspline import check_degree
 
 __all__ = ["insert_knot", "refine_knots", "insert_knot_surface", "bezier_segments",
@@ -142,7 +142,7 @@ def bezier_segments(ctrl, knots, degree):
     return P[idx], np.stack([breaks[:-1], breaks[1:]], axis=1)
 
 
-@dataclass
+@record
 class PatchGrid:
     """The Bézier patches of a NURBS surface.
 

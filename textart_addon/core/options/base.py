@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..errors import InputError
+from ..records import record
 
 __all__ = ["opt", "Options", "OptionSpec", "KINDS", "options_class"]
 
@@ -32,7 +33,7 @@ KINDS = ("float", "int", "bool", "str", "choice", "vec2", "vec3", "rgb", "names"
          "shader", "file", "object")
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class OptionSpec:
     """Everything declared about one option field (``dataclasses.field(metadata={'spec': ...})``)."""
     name: str

@@ -13,11 +13,12 @@ from __future__ import annotations
 import os
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import field
 
 import numpy as np
 
 from ..errors import InputError, OutputError
+from ..records import record
 from .options import PlotterOptions, parse_pens, AXIDRAW_MAX_MM_S
 
 
@@ -35,7 +36,7 @@ def vpype_available():
         return False
 
 
-@dataclass
+@record
 class PlotResult:
     document: object                 # vpype.Document (px, y down), optimised
     layers: list                     # PenLayer (page mm) before optimisation

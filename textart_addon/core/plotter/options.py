@@ -5,10 +5,9 @@ Blender operator's properties take their defaults and limits from them."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from ..errors import InputError
-from ..options.base import Options, opt
+from ..options.base import Options, options_class, opt
 
 # AxiDraw defaults (AxiDraw software: speed_pendown 25 %, speed_penup 75 % of the 8.6979 in/s
 # high-resolution XY limit = 220.9 mm/s; a pen lift and a pen lower each take ~0.15 s at the
@@ -31,7 +30,7 @@ def parse_pens(text):
     return vals
 
 
-@dataclass(frozen=True)
+@options_class        # dataclass(init=False, repr=False, eq=False): Options has those, frozen
 class PlotterOptions(Options):
     """Pen-plotter output (core/plotter, vpype): pens, fills, travel optimisation, files."""
     _label = "plotter"

@@ -1,11 +1,12 @@
 """Lights and the Scene bundle (surfaces + camera + lights) that every style renders."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import field
 
 import numpy as np
 
 from ..errors import RenderError, InputError
+from ..records import record
 from ..geometry.vnorm import vnorm
 
 
@@ -21,7 +22,7 @@ def _vec3(v, what, unit=False):
     return a
 
 
-@dataclass
+@record
 class Light:
     """A light.  ``kind``: ``'directional'`` (``direction`` = unit vector TOWARD the light),
     ``'point'`` (``position``), or ``'ambient'`` (neither; adds ``energy`` everywhere).
@@ -80,7 +81,7 @@ class Light:
         return e
 
 
-@dataclass
+@record
 class Scene:
     """What a style renders: ``surfaces`` (list of NurbsSurface), ``camera``, ``lights`` (list of
     :class:`Light`; ambient lights allowed), ``names`` (one per surface, default from ``.name``),

@@ -20,11 +20,12 @@ Dot products are clamped at 0. Results are clipped to ``[0, 1]`` unless ``params
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import field, replace
 
 import numpy as np
 
 from ..errors import InputError, RenderError
+from ..records import record
 from ..geometry.vnorm import vnorm
 
 __all__ = ["ShadingParams", "SHADERS", "shade", "shade_rgb", "light_vectors", "lit_fraction"]
@@ -32,7 +33,7 @@ __all__ = ["ShadingParams", "SHADERS", "shade", "shade_rgb", "light_vectors", "l
 SHADERS = ("cosine", "diffuse", "specular", "silhouette", "distance")
 
 
-@dataclass
+@record
 class ShadingParams:
     """Coefficients of the shaders (names follow the papers)."""
     ambient: float = 0.05           # I_a

@@ -11,10 +11,10 @@ docs/ARCHITECTURE.md "Options and styles").
 from __future__ import annotations
 
 import importlib
-from dataclasses import dataclass
 from typing import NamedTuple
 
 from ..errors import InputError
+from ..records import record
 from ..options import TextOptions, HatchOptions, BoundaryOptions, Options
 
 __all__ = ["Style", "StyleResult", "STYLES", "register_style", "get_style", "style_names",
@@ -28,7 +28,7 @@ class StyleResult(NamedTuple):
     stats: dict
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Style:
     """One drawing style: ``options`` (an :class:`~textart_addon.core.options.Options`
     subclass) and the entry point ``module.function`` (imported when the style first runs;
