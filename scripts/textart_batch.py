@@ -17,9 +17,17 @@ frames). ``--save OUT.blend`` saves a copy with the result curves in the "TextAr
 
 Bad input: exit status 2, one line ``textart: error: ...`` on stderr, no output file.
 """
+import gc
 import importlib.util
 import os
 import sys
+
+# no cyclic garbage collection while the modules load (numpy and ours: ~60 collections that find
+# nothing, 10-20 ms of a 1.6k hatch run), then those objects are frozen out of every later
+# collection; the run itself is collected as usual.  Not inside Blender: its objects aren't ours.
+_loading = "bpy" not in sys.modules and gc.isenabled()
+if _loading:
+    gc.disable()
 
 # one BLAS thread: the numpy work here is many small products, where OpenBLAS's threads only
 # spin and wait (64 4x4 inversions: 0.3 ms on one thread, up to 0.6 s with two on a busy
@@ -35,6 +43,10 @@ _venv.ensure()
 
 from textart_addon.cli import main  # noqa: E402
 from textart_addon.cli.command import exit_process  # noqa: E402
+
+if _loading:
+    gc.freeze()
+    gc.enable()
 
 if __name__ == "__main__":
     status = main()

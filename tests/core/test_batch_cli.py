@@ -148,3 +148,15 @@ def test_profiling_the_script_still_writes_the_profile(tmp_path):
     assert r.returncode == 0, r.stderr
     import pstats
     assert pstats.Stats(str(prof)).total_calls > 1000
+
+
+def test_script_loads_without_gc_then_collects_as_usual():
+    """The script switches the cyclic collector off only while its modules load: afterwards it is
+    on again and the loaded objects are frozen (out of every later collection)."""
+    code = ("import gc, runpy, sys\n"
+            f"runpy.run_path({SCRIPT!r}, run_name='loaded')\n"
+            "print(gc.isenabled(), gc.get_freeze_count() > 10000, 'numpy' in sys.modules)\n")
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["True", "True", "True"]
