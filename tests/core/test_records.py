@@ -80,3 +80,11 @@ def test_record_keeps_methods_the_class_writes_and_subclasses_add_fields():
 
     assert repr(P()) == "P!" and Q(2.0, 3.0).y == 3.0 and Q(2.0).x == 2.0
     assert Q(1.0, 2.0) == Q(1.0, 2.0) and Q(1.0, 2.0) != Q(1.0, 3.0) and P(1.0) != Q(1.0)
+
+
+def test_record_without_docstring_gets_one_without_inspect():
+    @record
+    class NoDoc:
+        a: int
+        b: float = 1.0
+    assert NoDoc.__doc__ == "NoDoc(a, b)"

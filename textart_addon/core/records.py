@@ -27,6 +27,8 @@ _MISSING = dataclasses.MISSING
 def record(cls=None, /, *, frozen=False):
     """Class decorator: ``@record`` or ``@record(frozen=True)`` (see the module docstring)."""
     def wrap(c):
+        if not c.__doc__:       # dataclass would make one with inspect.signature (~7 ms cold)
+            c.__doc__ = f"{c.__name__}({', '.join(c.__dict__.get('__annotations__', {}))})"
         c = dataclasses.dataclass(init=False, repr=False, eq=False)(c)
         for name in ("__init__", "__repr__", "__eq__"):
             if name not in c.__dict__:

@@ -38,6 +38,8 @@ def vpype_available():
 
 @record
 class PlotResult:
+    """What :func:`plot` returns: the optimised vpype document, the pen layers it was made from,
+    the page, the options and the stats (counts, travel, time estimate)."""
     document: object                 # vpype.Document (px, y down), optimised
     layers: list                     # PenLayer (page mm) before optimisation
     page_size: tuple
