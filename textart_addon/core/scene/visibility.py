@@ -271,8 +271,12 @@ class DepthMap:
         if cam.is_ortho:                                         # view direction -forward
             dp = d - push * float(dr[:3] @ np.asarray(cam.forward, dtype=float))
         else:                                                    # toward the eye
-            e = cam.eye - p
-            n = np.sqrt(np.einsum("ij,ij->i", e, e))
+            n = np.zeros(p.shape[0])                             # ‖eye − p‖ by columns
+            for c in range(3):
+                e = cam.eye[c] - p[:, c]
+                e *= e
+                n += e
+            np.sqrt(n, out=n)
             dp = d + push * ((float(dr[:3] @ cam.eye) + dr[3] - d) / np.where(n > 0, n, 1.0))
         z = self.lookup(q)
         zt = z

@@ -318,8 +318,18 @@ def _eval_uniform(ctrl, n, skip_first, start, total, projected=False, pidx=None,
     table, row0, stride = _uniform_table(ctrl, n)
     V = table.take(row0.take(pidx) + step * stride.take(pidx), axis=0)
     if projected:
-        return V[:, 4:6] / V[:, 6:7], V[:, :3] / V[:, 3:4]
+        return _dehomogenise(V, (4, 5), 6), _dehomogenise(V, (0, 1, 2), 3)
     return V
+
+
+def _dehomogenise(V, cols, wcol):
+    """``V[:, cols] / V[:, wcol:wcol+1]`` column by column (long strided loops instead of a
+    broadcast over rows of two or three: the same quotients, a third of the time)."""
+    out = np.empty((V.shape[0], len(cols)))
+    w = V[:, wcol]
+    for j, c in enumerate(cols):
+        np.divide(V[:, c], w, out=out[:, j])
+    return out
 
 
 def _uniform_table(ctrl, n):
@@ -522,7 +532,7 @@ def _drop_specks(vis, chain, page, min_mm):
     if idx.size == 0:
         return vis
     seg = np.zeros(vis.size)
-    seg[1:] = vnorm(np.diff(page, axis=0), axis=1)
+    seg[1:] = _chord_lengths(page)
     inner = idx[idx != first[r]]                  # samples after the first of their run
     # per run the sum of its segment lengths, in sample order from 0.0 (as np.add.at did)
     length = np.bincount(r[idx != first[r]], weights=seg[inner], minlength=first.size)
@@ -532,6 +542,18 @@ def _drop_specks(vis, chain, page, min_mm):
     out = vis.copy()
     out[idx[drop[r]]] = False
     return out
+
+
+def _chord_lengths(pts, nxt=None):
+    """``vnorm(pts[nxt] - pts[nxt - 1], axis=1)`` of page points ``(N, 2)`` (``nxt`` default
+    ``1..N-1``) by columns: the same sums of squares, without a reduction over rows of two."""
+    sq = None
+    for c in range(2):
+        x = pts[:, c]
+        d = x[1:] - x[:-1] if nxt is None else x.take(nxt) - x.take(nxt - 1)
+        d *= d
+        sq = d if sq is None else np.add(sq, d, out=sq)
+    return np.sqrt(sq, out=sq)
 
 
 def _visible_runs(cov, M, smp, depth_map, o):
@@ -718,9 +740,12 @@ def _subdivide(f, width_step):
     m = np.minimum(m, 10000)
     cid = np.repeat(np.arange(K), m)
     first = np.cumsum(m) - m
-    u0 = (np.arange(cid.size) - first[cid]) / m[cid]
+    step = np.arange(cid.size) - first[cid]
+    u0 = step / m[cid]
+    f.m, f.step = m, step                        # equal steps: node j of cubic c at j / m[c]
     if f.cubic and f.tapered:
         cid, u0 = _ramp_nodes(f, cid, u0)
+        f.step = None
     f.cid, f.u0 = cid, u0
 
 
@@ -762,7 +787,12 @@ def _node_geometry(f):
     f.node_u = np.insert(u0, pos_end, 1.0)
     f.u1 = u1
     f.node_run = np.insert(sub_run, pos_end, sub_run[lastsub])
-    f.nodes = bz.de_casteljau(cub[f.node_c], f.node_u)                 # (V, 2)
+    if f.step is not None:                      # equal steps: one product per step count
+        table, row0, stride = _uniform_table(cub, f.m)
+        node_step = np.insert(f.step, pos_end, f.m[cid[lastsub]])
+        f.nodes = table.take(row0.take(f.node_c) + node_step * stride.take(f.node_c), axis=0)
+    else:
+        f.nodes = bz.de_casteljau(cub[f.node_c], f.node_u)             # (V, 2)
     f.nsub = np.bincount(sub_run, minlength=R)
     f.sub_run = sub_run
     if f.cubic:
@@ -770,7 +800,7 @@ def _node_geometry(f):
         seg_len = _poly_len(f.sub)
     else:
         nxt = np.arange(cid.size) + np.repeat(np.arange(R), f.nsub) + 1   # node after each sub
-        seg_len = vnorm(f.nodes[nxt] - f.nodes[nxt - 1], axis=1)
+        seg_len = _chord_lengths(f.nodes, nxt)
     s_start, f.L = _run_cumlen(seg_len, sub_run, R)
     f.node_s = np.insert(s_start, pos_end, f.L[sub_run[lastsub]])
     f.counts = f.nsub * (3 if f.cubic else 1) + 1
@@ -834,8 +864,7 @@ def _stroke_points(f, cov):
     their 3D points ``(N, 3)``: the exact surface point at every vertex / node; a cubic's inner
     control points are those of the 3D Hermite cubic over the same parameter span."""
     if not f.cubic:
-        X = cov.eval_cs(f.node_cs, f.node_t)
-        return f.nodes, X[:, :3] / X[:, 3:4]
+        return f.nodes, _dehomogenise(cov.eval_cs(f.node_cs, f.node_t), (0, 1, 2), 3)
     sub, sub_run = f.sub, f.sub_run
     flat = sub[:, 1:].reshape(-1, 2)
     fsub = np.flatnonzero(np.concatenate([[True], sub_run[1:] != sub_run[:-1]]))
