@@ -131,7 +131,9 @@ def test_bad_camera_input():
 
 def test_batched_sampling_and_overflow_match_surface_by_surface():
     """sample_surfaces / overflow_points batch the surfaces: the same points, in the same order,
-    as one surface at a time (and as each surface's own evaluate)."""
+    as one surface at a time (and each surface's own evaluate up to rounding: the basis-matrix
+    products sum in another order)."""
+    from textart_addon.core.geometry.grids import grid_points
     from textart_addon.core import models
     from textart_addon.core.scene.camera import Camera, sample_surfaces, overflow_points
     for name in ("teapot", "table"):
@@ -143,7 +145,10 @@ def test_batched_sampling_and_overflow_match_surface_by_surface():
             (u0, u1), (v0, v1) = s.domain
             P = s.evaluate(np.linspace(u0, u1, 24)[:, None], np.linspace(v0, v1, 24)[None, :])
             one.append(P.reshape(-1, 3))
-        assert got.tobytes() == np.concatenate(one).tobytes()
+            U, V = np.linspace(u0, u1, 24), np.linspace(v0, v1, 24)
+            assert grid_points([s], [(U, V)])[0].tobytes() == got[len(one) * 576 - 576:][:576].tobytes()
+        one = np.concatenate(one)
+        assert got.shape == one.shape and np.abs(got - one).max() < 1e-13 * np.abs(one).max()
         box = ((60.0, 40.0), (140.0, 110.0))            # cuts through the picture
         got = overflow_points(S, cam.page_matrix, *box)
         one = np.concatenate([overflow_points([s], cam.page_matrix, *box) for s in S])

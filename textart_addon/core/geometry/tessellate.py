@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import GeometryError
+from .grids import grid_points
 from .vnorm import vnorm
 
 
@@ -50,6 +51,8 @@ def _param_grid(knots, degree, n_seg):
     t0, t1 = float(knots[degree]), float(knots[len(knots) - degree - 1])
     base = np.linspace(t0, t1, int(n_seg) + 1)
     inner = knots[(knots > t0) & (knots < t1)]
+    if not inner.size:                      # one span (a Bezier patch): the uniform grid itself
+        return base
     return np.unique(np.concatenate([base, inner]))
 
 
@@ -58,41 +61,72 @@ def _n_spans(knots, degree):
     return max(1, len(np.unique(knots[(knots >= t0) & (knots <= t1)])) - 1)
 
 
-def choose_resolution(surface, camera=None, resolution=1000, tol_px=0.25, tol=None,
-                      max_edge_px=12.0, min_segments=2, max_segments=400, probe=None):
-    """Segments ``(n_u, n_v)`` for ``surface`` (see module docstring)."""
+def _probe(surface, probe=None):
+    """The probe grid ``(U, V)`` of :func:`choose_resolutions`: two points per span and degree
+    (at least 9) along each direction."""
     ku, kv = surface.knots_u, surface.knots_v
     pu = probe or max(9, 2 * _n_spans(ku, surface.degree_u) * max(2, surface.degree_u) + 1)
     pv = probe or max(9, 2 * _n_spans(kv, surface.degree_v) * max(2, surface.degree_v) + 1)
     (u0, u1), (v0, v1) = surface.domain
-    U = np.linspace(u0, u1, pu)
-    V = np.linspace(v0, v1, pv)
-    P = surface.evaluate(U[:, None], V[None, :])          # (pu, pv, 3)
-    if not np.all(np.isfinite(P)):
-        raise GeometryError(f"surface {getattr(surface, 'name', '') or ''} evaluates to NaN.".replace("  ", " "))
-    # world tolerance per probe point
-    if camera is not None:
-        px_world = camera.pixel_size_world(P, resolution)   # (pu, pv)
+    return np.linspace(u0, u1, pu), np.linspace(v0, v1, pv)
+
+
+def choose_resolution(surface, camera=None, resolution=1000, tol_px=0.25, tol=None,
+                      max_edge_px=12.0, min_segments=2, max_segments=400, probe=None):
+    """Segments ``(n_u, n_v)`` for ``surface`` (see module docstring)."""
+    return choose_resolutions([surface], camera, resolution, tol_px, tol, max_edge_px,
+                              min_segments, max_segments, probe)[0]
+
+
+def choose_resolutions(surfaces, camera=None, resolution=1000, tol_px=0.25, tol=None,
+                       max_edge_px=12.0, min_segments=2, max_segments=400, probe=None):
+    """:func:`choose_resolution` of every surface: the probes evaluated in batches
+    (:func:`~textart_addon.core.geometry.grids.grid_points`), the surfaces of one probe shape
+    measured together."""
+    grids = [_probe(s, probe) for s in surfaces]
+    pts = grid_points(surfaces, grids)
+    out = [None] * len(surfaces)
+    groups = {}
+    for k, (U, V) in enumerate(grids):
+        groups.setdefault((U.size, V.size), []).append(k)
+    for (pu, pv), ks in groups.items():
+        P = np.stack([pts[k] for k in ks]).reshape(len(ks), pu, pv, 3)
+        bad = ~np.isfinite(P).all(axis=(1, 2, 3))
+        if bad.any():
+            name = getattr(surfaces[ks[int(np.argmax(bad))]], "name", "") or ""
+            raise GeometryError(f"surface {name} evaluates to NaN.".replace("  ", " "))
+        for k, seg in zip(ks, _segments(P, camera, resolution, tol_px, tol, max_edge_px,
+                                        min_segments, max_segments)):
+            out[k] = seg
+    return out
+
+
+def _segments(P, camera, resolution, tol_px, tol, max_edge_px, min_segments, max_segments):
+    """Segments ``[(n_u, n_v)]`` of surfaces probed at ``P (S, pu, pv, 3)``."""
+    S = P.shape[0]
+    if camera is not None:                   # world tolerance per probe point
+        px_world = camera.pixel_size_world(P, resolution)       # (S, pu, pv)
         tol_w = np.maximum(tol_px * px_world, 1e-12)
     else:
-        size = float(np.linalg.norm(P.reshape(-1, 3).max(0) - P.reshape(-1, 3).min(0)))
-        t = tol if tol is not None else 1e-3 * max(size, 1e-12)
-        tol_w = np.full(P.shape[:2], t)
+        F = P.reshape(S, -1, 3)
+        size = vnorm(F.max(1) - F.min(1), axis=-1)
+        t = np.full(S, float(tol)) if tol is not None else 1e-3 * np.maximum(size, 1e-12)
+        tol_w = np.broadcast_to(t[:, None, None], P.shape[:3])
     segs = []
-    for axis, npr in ((0, pu), (1, pv)):
-        Q = np.moveaxis(P, axis, 0)                     # (n_along, n_across, 3)
-        T = np.moveaxis(tol_w, axis, 0)
+    for axis in (1, 2):
+        Q = np.moveaxis(P, axis, 1)                     # (S, n_along, n_across, 3)
+        T = np.moveaxis(tol_w, axis, 1)
+        npr = Q.shape[1]
         # chord error of spacing h: |P(i-1) - 2P(i) + P(i+1)| / 4 ~ c h^2 / 8 ... use /4 (conservative)
-        d2 = vnorm(Q[:-2] - 2 * Q[1:-1] + Q[2:], axis=-1) / 4.0
-        ratio = float(np.max(d2 / T[1:-1])) if len(d2) else 0.0
-        n_curv = (npr - 1) * np.sqrt(max(ratio, 0.0))
-        n = max(min_segments, n_curv)
+        d2 = vnorm(Q[:, :-2] - 2 * Q[:, 1:-1] + Q[:, 2:], axis=-1) / 4.0
+        ratio = (d2 / T[:, 1:-1]).max(axis=(1, 2)) if npr > 2 else np.zeros(S)
+        n = np.maximum(min_segments, (npr - 1) * np.sqrt(np.maximum(ratio, 0.0)))
         if camera is not None:
             pg = camera.project(Q) * (resolution / max(camera.page_size))
-            L = vnorm(np.diff(pg, axis=0), axis=-1).sum(axis=0).max()
-            n = max(n, L / max_edge_px)
-        segs.append(int(min(max_segments, np.ceil(n))))
-    return tuple(segs)
+            L = vnorm(np.diff(pg, axis=1), axis=-1).sum(axis=1).max(axis=1)
+            n = np.maximum(n, L / max_edge_px)
+        segs.append(np.minimum(max_segments, np.ceil(n)).astype(int))
+    return [(int(a), int(b)) for a, b in zip(*segs)]
 
 
 def tessellate_surface(surface, camera=None, resolution=1000, tol_px=0.25, tol=None,
@@ -103,7 +137,7 @@ def tessellate_surface(surface, camera=None, resolution=1000, tol_px=0.25, tol=N
     U = _param_grid(surface.knots_u, surface.degree_u, segments[0])
     V = _param_grid(surface.knots_v, surface.degree_v, segments[1])
     nu, nv = len(U), len(V)
-    P = surface.evaluate(U[:, None], V[None, :]).reshape(-1, 3)
+    P = grid_points([surface], [(U, V)])[0]
     uv = np.stack(np.broadcast_arrays(U[:, None], V[None, :]), axis=-1).reshape(-1, 2)
     idx = np.arange(nu * nv).reshape(nu, nv)
     a = idx[:-1, :-1].ravel()
@@ -111,9 +145,7 @@ def tessellate_surface(surface, camera=None, resolution=1000, tol_px=0.25, tol=N
     c = idx[1:, 1:].ravel()
     d = idx[:-1, 1:].ravel()
     # split along the shorter diagonal
-    ac = vnorm(P[a] - P[c], axis=1)
-    bd = vnorm(P[b] - P[d], axis=1)
-    use_ac = ac <= bd
+    use_ac = ((P[a] - P[c]) ** 2).sum(1) <= ((P[b] - P[d]) ** 2).sum(1)
     t1 = np.where(use_ac[:, None], np.stack([a, b, c], 1), np.stack([a, b, d], 1))
     t2 = np.where(use_ac[:, None], np.stack([a, c, d], 1), np.stack([b, c, d], 1))
     tri = np.concatenate([t1, t2])
@@ -134,59 +166,15 @@ def boundary_edges(tri, uv, domain):
     return np.any(on[:, [1, 2, 0]] & on[:, [2, 0, 1]], axis=-1)   # both ends of edge k on a side
 
 
-def _grid_points(surfaces, grids):
-    """``S(U x V)`` flattened ``(nu*nv, 3)`` for every surface, the same numbers as
-    ``surface.evaluate(U[:, None], V[None, :])``: the grids of plain NURBS surfaces whose grid
-    lies in one span pair and has ≥ 256 points (``evaluate``'s block path: a teapot patch)
-    are evaluated in one batch per degree pair — the same products summed in the same order
-    (``H += (N_i(u) N_j(v)) P_ij`` over ``i`` outer, ``j`` inner), only without the per-surface
-    Python and numpy call overhead; every other surface by its own ``evaluate``."""
-    from . import bspline
-    from .surface import NurbsSurface
-    out = [None] * len(surfaces)
-    groups = {}
-    for k, (s, (U, V)) in enumerate(zip(surfaces, grids)):
-        if type(s).evaluate is NurbsSurface.evaluate and U.size * V.size >= 256:
-            u, v = U[:, None], V[None, :]
-            p, q = s.degree_u, s.degree_v
-            su = bspline.find_span(s.knots_u, p, u)
-            sv = bspline.find_span(s.knots_v, q, v)
-            block = s._block(su, sv)
-            if block is not None:
-                Nu = bspline.basis_funs(s.knots_u, p, su, u)[:, 0]      # (nu, p+1)
-                Nv = bspline.basis_funs(s.knots_v, q, sv, v)[0]         # (nv, q+1)
-                groups.setdefault((p, q), []).append((k, Nu, Nv, block))
-                continue
-        out[k] = np.asarray(s.evaluate(U[:, None], V[None, :]), dtype=float).reshape(-1, 3)
-    for (p, q), items in groups.items():
-        nu = np.array([it[1].shape[0] for it in items])
-        nv = np.array([it[2].shape[0] for it in items])
-        npts = nu * nv
-        start = np.cumsum(npts) - npts
-        # per point: its row of Nu, its row of Nv and its surface (block)
-        sid = np.repeat(np.arange(len(items)), npts)
-        local = np.arange(int(npts.sum())) - start[sid]
-        nv_p = nv[sid]
-        iu = local // nv_p + (np.cumsum(nu) - nu)[sid]
-        iv = local % nv_p + (np.cumsum(nv) - nv)[sid]
-        NU = np.concatenate([it[1] for it in items])[iu]            # (n, p+1)
-        NV = np.concatenate([it[2] for it in items])[iv]            # (n, q+1)
-        B = np.stack([it[3] for it in items])                       # (S, p+1, q+1, 4)
-        H = np.zeros((sid.size, 4))
-        for i in range(p + 1):
-            for j in range(q + 1):
-                H += (NU[:, i] * NV[:, j])[:, None] * B[:, i, j].take(sid, axis=0)
-        X = H[:, :3] / H[:, 3:4]
-        for (k, *_), a, n in zip(items, start, npts):
-            out[k] = X[a:a + n]
-    return out
-
-
-def _grid_meshes(surfaces, grids, P_list):
-    """Triangles, boundary flags and vertex parameters of the grids of several surfaces at once:
-    per surface ``(tri (T, 3), boundary (T, 3), uv (V, 2))``, the same as
-    :func:`tessellate_surface` (quads split along the shorter diagonal, all first halves then
-    all second halves, degenerate triangles dropped) and :func:`boundary_edges` give one by one."""
+def _grid_meshes(surfaces, grids, P):
+    """The triangles of the grids of several surfaces at once, ``P (V, 3)`` their points
+    concatenated (:func:`grid_points`): ``(tri (T, 3), boundary (T, 3), tri_surface (T,),
+    uv (V, 2))``, ``tri`` indexing ``P``.  Per surface the same as :func:`tessellate_surface` and
+    :func:`boundary_edges` give one by one: quads split along the shorter diagonal, all first
+    halves then all second halves, degenerate triangles dropped.  An edge lies on a side of
+    the domain exactly when it runs along the grid's first or last row or column (grids start
+    and end on the domain's bounds and are strictly increasing), so the flags come from the
+    quad's grid position and its diagonal."""
     nu = np.array([U.size for U, _ in grids])
     nv = np.array([V.size for _, V in grids])
     nS = len(grids)
@@ -194,72 +182,84 @@ def _grid_meshes(surfaces, grids, P_list):
     nvert = nu * nv
     voff = np.cumsum(nvert) - nvert
     qoff = np.cumsum(nq) - nq
-    P = np.concatenate(P_list)
+    Q = int(nq.sum())
     # the quads of every surface (row-major over the grid's cells): corners a, b, c, d
     qs = np.repeat(np.arange(nS), nq)
-    ql = np.arange(int(nq.sum())) - qoff[qs]
+    ql = np.arange(Q) - qoff[qs]
     w = (nv - 1)[qs]
-    a = voff[qs] + (ql // w) * nv[qs] + ql % w
+    i, j = np.divmod(ql, w)
+    a = voff[qs] + ql + i                    # i * nv + j
     b = a + nv[qs]
-    c = b + 1
-    d = a + 1
-    ac = vnorm(P[a] - P[c], axis=1)
-    bd = vnorm(P[b] - P[d], axis=1)
-    use_ac = ac <= bd
-    Q = a.size
-    TT = np.empty((2 * Q, 3), dtype=a.dtype)        # rows [0, Q): first halves, [Q, 2Q): second
-    TT[:Q, 0], TT[:Q, 1], TT[:Q, 2] = a, b, np.where(use_ac, c, d)
-    TT[Q:, 0], TT[Q:, 1], TT[Q:, 2] = np.where(use_ac, a, b), c, d
-    # each surface's triangles in order: its first halves, then its second halves
-    ts = np.repeat(np.arange(nS), 2 * nq)
-    tl = np.arange(2 * Q) - (2 * qoff)[ts]
-    nqt = nq[ts]
-    tri = TT[np.where(tl < nqt, qoff[ts] + tl, Q + qoff[ts] + tl - nqt)]
-    e1 = P[tri[:, 1]] - P[tri[:, 0]]
-    e2 = P[tri[:, 2]] - P[tri[:, 0]]
-    area = vnorm(np.cross(e1, e2), axis=1)
-    thr = np.empty(nS)
-    for k, X in enumerate(P_list):
-        ext = float(np.ptp(X, axis=0).max()) if len(X) else 0.0
-        thr[k] = (1e-12 * max(ext, 1e-300)) ** 2 * 1e6
-    keep = np.flatnonzero(area > thr[ts])
-    tri, ts = tri[keep], ts[keep]
-    # vertex parameters, and the sides of its domain each vertex lies on (bits: u0 u1 v0 v1)
+    X = [np.ascontiguousarray(P[:, k]) for k in range(3)]       # coordinates, each contiguous
+    c, d = b + 1, a + 1
+    Pa, Pb, Pc, Pd = ([x.take(v) for x in X] for v in (a, b, c, d))
+    use_ac = _norm2(_sub(Pa, Pc)) <= _norm2(_sub(Pb, Pd))
+    P1 = [np.where(use_ac, u, v) for u, v in zip(Pc, Pd)]      # third corner of the first half
+    P0 = [np.where(use_ac, u, v) for u, v in zip(Pa, Pb)]      # first corner of the second half
+    ab, bc, cd, da = j == 0, i == (nu - 2)[qs], j == (nv - 2)[qs], i == 0
+    # per quad: its first half (a, b, c | d) and second half (a | b, c, d), their areas and the
+    # sides of the domain their edges lie on: a-b (j = 0), b-c (i last), c-d (j last), d-a (i = 0)
+    halves = (((a, b, np.where(use_ac, c, d)), _area(_sub(Pb, Pa), _sub(P1, Pa)),
+               (bc & use_ac, da & ~use_ac, ab)),
+              ((np.where(use_ac, a, b), c, d), _area(_sub(Pc, P0), _sub(Pd, P0)),
+               (cd, da & use_ac, bc & ~use_ac)))
+    ext = (np.maximum.reduceat(P, voff) - np.minimum.reduceat(P, voff)).max(axis=1)
+    thr = ((1e-12 * np.maximum(ext, 1e-300)) ** 2 * 1e6)[qs]
+    # every surface's kept first halves, then its kept second halves
+    keep = [np.flatnonzero(area > thr) for _, area, _ in halves]
+    order = np.argsort(np.concatenate([qs.take(k) * 2 + h for h, k in enumerate(keep)]), kind="stable")
+    tri = np.stack([np.concatenate([t[m].take(k) for (t, _, _), k in zip(halves, keep)]).take(order)
+                    for m in range(3)], 1)
+    bnd = np.stack([np.concatenate([e[m].take(k) for (_, _, e), k in zip(halves, keep)]).take(order)
+                    for m in range(3)], 1)
+    ts = np.concatenate([qs.take(k) for k in keep]).take(order)
+    # vertex parameters
+    Ucat = np.concatenate([U for U, _ in grids])
+    Vcat = np.concatenate([V for _, V in grids])
     vsid = np.repeat(np.arange(nS), nvert)
-    loc = np.arange(int(nvert.sum())) - voff[vsid]
-    nvv = nv[vsid]
-    Ug = np.concatenate([U for U, _ in grids])[loc // nvv + (np.cumsum(nu) - nu)[vsid]]
-    Vg = np.concatenate([V for _, V in grids])[loc % nvv + (np.cumsum(nv) - nv)[vsid]]
-    dom = np.array([s.domain for s in surfaces], dtype=float).reshape(-1, 4)[vsid]
-    side = ((Ug == dom[:, 0]) * np.uint8(1) | (Ug == dom[:, 1]) * np.uint8(2)
-            | (Vg == dom[:, 2]) * np.uint8(4) | (Vg == dom[:, 3]) * np.uint8(8))
-    F = side[tri]                                                    # (T, 3)
-    bnd = np.stack([(F[:, 1] & F[:, 2]) != 0, (F[:, 2] & F[:, 0]) != 0,
-                    (F[:, 0] & F[:, 1]) != 0], axis=1)               # edge k: corners k+1, k+2
-    tri -= voff[ts][:, None]
-    uv = np.stack([Ug, Vg], axis=-1)
-    cut = np.searchsorted(ts, np.arange(1, nS))
-    return list(zip(np.split(tri, cut), np.split(bnd, cut), np.split(uv, np.cumsum(nvert)[:-1])))
+    iu, iv = np.divmod(np.arange(int(nvert.sum())) - voff[vsid], nv[vsid])
+    uv = np.stack([Ucat[iu + (np.cumsum(nu) - nu)[vsid]], Vcat[iv + (np.cumsum(nv) - nv)[vsid]]], -1)
+    return tri, bnd, ts, uv
+
+
+# vectors as lists of 3 coordinate arrays (contiguous: fast gathers and arithmetic)
+def _sub(p, q):
+    return [x - y for x, y in zip(p, q)]
+
+
+def _norm2(e):
+    return e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
+
+
+def _area(e1, e2):
+    """``|e1 x e2|`` (``np.cross``'s products, ``vnorm``'s sum)."""
+    x = e1[1] * e2[2] - e1[2] * e2[1]
+    y = e1[2] * e2[0] - e1[0] * e2[2]
+    z = e1[0] * e2[1] - e1[1] * e2[0]
+    return np.sqrt(x * x + y * y + z * z)
 
 
 def tessellate(surfaces, camera=None, resolution=1000, tol_px=0.25, tol=None, max_edge_px=12.0):
     """:class:`Mesh` of every surface (see :func:`choose_resolution` for the parameters).
 
-    The surfaces' own grids (:func:`tessellate_surface`) are evaluated and triangulated in
-    batches (:func:`_grid_points`, :func:`_grid_meshes`): the same mesh, number for number."""
+    The surfaces' resolutions (:func:`choose_resolutions`) and grids (:func:`tessellate_surface`)
+    are probed, evaluated and triangulated in batches (:func:`grid_points`, :func:`_grid_meshes`):
+    the same mesh, number for number."""
+    if not len(surfaces):
+        raise GeometryError("no surfaces to tessellate.")
     plain = [k for k, s in enumerate(surfaces) if getattr(s, "tessellation", None) is None]
-    grids = []
-    for k in plain:
-        s = surfaces[k]
-        nseg = choose_resolution(s, camera, resolution, tol_px, tol, max_edge_px)
-        grids.append((_param_grid(s.knots_u, s.degree_u, nseg[0]),
-                      _param_grid(s.knots_v, s.degree_v, nseg[1])))
-    done = {}
+    ps = [surfaces[k] for k in plain]
+    grids = [(_param_grid(s.knots_u, s.degree_u, nu), _param_grid(s.knots_v, s.degree_v, nv))
+             for s, (nu, nv) in zip(ps, choose_resolutions(ps, camera, resolution, tol_px, tol,
+                                                           max_edge_px))]
     if plain:
-        ps = [surfaces[k] for k in plain]
-        pts = _grid_points(ps, grids)
-        for k, P, (T, b, uv) in zip(plain, pts, _grid_meshes(ps, grids, pts)):
-            done[k] = (P, T, uv, b)
+        pts = grid_points(ps, grids)
+        P = np.concatenate(pts)
+        tri, bnd, ts, uv = _grid_meshes(ps, grids, P)
+        if len(plain) == len(surfaces):              # NURBS surfaces only: the mesh as it is
+            vs = np.repeat(np.arange(len(ps)), [len(x) for x in pts])
+            return Mesh(P, tri, uv, vs, ts, bnd)
+        done = _per_surface(plain, pts, tri, bnd, ts, uv)
     verts, tris, uvs, vs, ts, bd = [], [], [], [], [], []
     off = 0
     for k, s in enumerate(surfaces):
@@ -276,10 +276,20 @@ def tessellate(surfaces, camera=None, resolution=1000, tol_px=0.25, tol=None, ma
         vs.append(np.full(len(P), k))
         ts.append(np.full(len(T), k))
         off += len(P)
-    if not verts:
-        raise GeometryError("no surfaces to tessellate.")
     return Mesh(np.concatenate(verts), np.concatenate(tris).astype(np.int64), np.concatenate(uvs),
                 np.concatenate(vs), np.concatenate(ts), np.concatenate(bd))
 
 
-__all__ = ["Mesh", "tessellate", "tessellate_surface", "choose_resolution"]
+def _per_surface(plain, pts, tri, bnd, ts, uv):
+    """``{surface index: (P, tri, uv, boundary)}`` of :func:`_grid_meshes`' joint arrays (each
+    surface's triangles indexing its own points)."""
+    nvert = np.array([len(x) for x in pts])
+    voff = np.cumsum(nvert) - nvert
+    cut = np.searchsorted(ts, np.arange(1, len(plain)))
+    T = np.split(tri - voff[ts][:, None], cut)
+    B = np.split(bnd, cut)
+    UV = np.split(uv, np.cumsum(nvert)[:-1])
+    return {k: (pts[n], T[n], UV[n], B[n]) for n, k in enumerate(plain)}
+
+
+__all__ = ["Mesh", "tessellate", "tessellate_surface", "choose_resolution", "choose_resolutions"]

@@ -399,13 +399,13 @@ def _split_patches(bz, Q, boxes):
 
 def sample_surfaces(surfaces, samples=24):
     """``(N, 3)`` points on a uniform ``samples × samples`` parameter grid of every surface."""
-    from ..geometry.tessellate import _grid_points    # the grids in batches (same numbers)
+    from ..geometry.grids import grid_points           # the grids in batches
     grids = []
     for s in surfaces:
         (u0, u1), (v0, v1) = s.domain
         grids.append((np.linspace(u0, u1, samples), np.linspace(v0, v1, samples)))
     pts = []
-    for P in _grid_points(list(surfaces), grids):
+    for P in grid_points(list(surfaces), grids):
         P = np.asarray(P, dtype=float).reshape(-1, 3)
         pts.append(P[np.all(np.isfinite(P), axis=1)])
     if not pts or sum(len(p) for p in pts) == 0:
