@@ -14,6 +14,7 @@ import numpy as np
 
 from .errors import TextArtError, InputError, OutputError
 from .options import OutlineOptions
+from .geometry.columns import col_max, col_min
 from .scene.camera import Camera, page_size as _page_size, sample_surfaces
 from .scene.lights import Light, Scene
 from .styles import STYLES, get_style, render_style, StyleResult
@@ -68,10 +69,10 @@ def build_scene(model=None, surfaces=None, view=DEFAULT_VIEW, light=DEFAULT_LIGH
     if auto:
         base = page.strip()[:-4].rstrip("-_ ") or "A4"
         pw, ph = resolve_page(base)
-        pts = sample_surfaces(surfaces, 24)           # the fitting samples, shared by both cameras
-        probe = Camera.from_view(surfaces, view, ortho=ortho, page=(pw, ph), margin_mm=0, points=pts)
-        q = probe.project(sample_surfaces(surfaces, 16))
-        ext = q.max(0) - q.min(0)
+        pts = sample_surfaces(surfaces, 24)           # the fitting samples, shared by both steps
+        # the picture's aspect ratio: the unfitted camera's (fitting only scales and shifts it)
+        q = Camera.view_probe(pts, view, ortho=ortho, page=(pw, ph)).project(pts)
+        ext = col_max(q) - col_min(q)
         size = (max(pw, ph), min(pw, ph)) if ext[0] > ext[1] else (min(pw, ph), max(pw, ph))
     else:
         size = resolve_page(page, width, height)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import RenderError
+from ..geometry.columns import col_max, col_min, row_norms
 from ..geometry.vnorm import vnorm
 
 MM_PER_INCH = 25.4
@@ -206,16 +207,7 @@ class Camera:
         used: the drawn surface is what must fit).  ``points``: ``sample_surfaces(surfaces,
         samples)`` when the caller already has it (it is not modified)."""
         w, h = page_size(page)
-        v = _unit(view_dir, "view direction")
         pts = sample_surfaces(surfaces, samples) if points is None else points
-        lo, hi = pts.min(axis=0), pts.max(axis=0)
-        centre = (lo + hi) / 2
-        size = float(np.linalg.norm(hi - lo))
-        if not np.isfinite(size) or size <= 1e-12 * max(1.0, float(np.abs(centre).max())):
-            raise RenderError("the surfaces have no extent (every one collapses to a point): "
-                              "nothing to draw.")
-        radius = max(float(np.linalg.norm(pts - centre, axis=1).max()), 1e-9)
-        up = np.array([0, 0, 1.0]) if abs(v[2]) < 0.999 else np.array([0, 1.0, 0])
         try:
             margin_mm = float(margin_mm)
         except (TypeError, ValueError):
@@ -225,13 +217,8 @@ class Camera:
         avail_w, avail_h = w - 2 * margin_mm, h - 2 * margin_mm
         if avail_w <= 0 or avail_h <= 0:
             raise RenderError(f"margin {margin_mm} mm leaves no room on a {w:g}x{h:g} mm page.")
-        if ortho:
-            eye = centre + v * (3.0 * radius)
-            probe = cls.look_at(eye, centre, up, ortho_scale=1.0, page=(w, h))
-        else:
-            dist = radius / np.sin(np.radians(fov_deg) / 2)
-            eye = centre + v * dist
-            probe = cls.look_at(eye, centre, up, fov_deg=fov_deg, page=(w, h))
+        probe = cls.view_probe(pts, view_dir, ortho, (w, h), fov_deg)
+        eye = probe.eye
         for _ in range(4):          # sampled fit, then make sure nothing between samples sticks out
             P = _fit_matrix(probe.page_matrix, probe.project(pts), w, h, avail_w, avail_h)
             # half the margin stays free for stroke widths (the sampled fit touches the margin)
@@ -241,6 +228,31 @@ class Camera:
                 break
             pts = np.concatenate([pts, extra])
         return cls(P, probe.depth_row, (w, h), ortho, eye, probe.forward, probe.up)
+
+    @classmethod
+    def view_probe(cls, points, view_dir, ortho=False, page="A4", fov_deg=30.0):
+        """The camera :meth:`from_view` starts from, before fitting: looking at the centre of
+        ``points (N, 3)``'s bounding box from ``view_dir``, from 3 radii away (ortho, 1 world unit
+        across the larger page side) or from where a ``fov_deg`` cone holds the points' bounding
+        sphere.  Its picture differs from the fitted one by a scale and a shift only (so its
+        aspect ratio is the fitted picture's)."""
+        w, h = page_size(page)
+        v = _unit(view_dir, "view direction")
+        pts = points
+        lo, hi = col_min(pts), col_max(pts)
+        centre = (lo + hi) / 2
+        size = float(np.linalg.norm(hi - lo))
+        if not np.isfinite(size) or size <= 1e-12 * max(1.0, float(np.abs(centre).max())):
+            raise RenderError("the surfaces have no extent (every one collapses to a point): "
+                              "nothing to draw.")
+        radius = max(float(row_norms(pts - centre).max()), 1e-9)
+        up = np.array([0, 0, 1.0]) if abs(v[2]) < 0.999 else np.array([0, 1.0, 0])
+        if ortho:
+            eye = centre + v * (3.0 * radius)
+            return cls.look_at(eye, centre, up, ortho_scale=1.0, page=(w, h))
+        dist = radius / np.sin(np.radians(fov_deg) / 2)
+        eye = centre + v * dist
+        return cls.look_at(eye, centre, up, fov_deg=fov_deg, page=(w, h))
 
     # ------------------------------------------------------------------ mapping
     def _homog(self, points):
@@ -309,7 +321,7 @@ def _fit_matrix(page_matrix, q, w, h, avail_w, avail_h):
     """The page matrix ``(3, 4)`` that scales and centres the projected points ``q (N, 2)`` (of
     ``page_matrix``) into the ``avail_w × avail_h`` middle of a ``w × h`` page."""
     q = q - np.array([w / 2, h / 2])
-    qlo, qhi = q.min(axis=0), q.max(axis=0)
+    qlo, qhi = col_min(q), col_max(q)
     ext = np.maximum(qhi - qlo, 1e-12)
     k = min(avail_w / ext[0], avail_h / ext[1])
     mid = (qlo + qhi) / 2 * k

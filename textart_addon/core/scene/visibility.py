@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import RenderError
+from ..geometry.columns import col_max, col_min
 from ..geometry.tessellate import tessellate
 
 BACKGROUND = 1e9      # depths at or above this count as "nothing there"
@@ -505,7 +506,7 @@ def zbuffer(surfaces, camera, resolution=1000, offset=DEFAULT_OFFSET, tol_px=0.2
 def _model_size(V):
     if len(V) == 0:
         return 1.0
-    s = float(np.linalg.norm(V.max(0) - V.min(0)))
+    s = float(np.linalg.norm(col_max(V) - col_min(V)))
     return s if s > 0 else 1.0
 
 
