@@ -344,118 +344,133 @@ def rasterize(vertices, triangles, camera, shape, boundary=None, dilate=0.35, ch
 def _raster_setup(vertices, triangles, camera, shape, boundary, dilate):
     """Per drawable triangle (``T'`` of them): pixel bbox and the edge / depth planes.
 
-    Returns None when nothing is drawn, else a dict: ``x0, x1, y0, y1 (T',)`` int64 bbox of
-    pixel centres; ``ea, eb, ec (T', 3)`` edge functions as signed pixel distances;
-    ``grow (T', 3)`` the dilation of each edge; ``A, B, C (T',)`` the plane of the interpolated
-    depth value (``1/depth``, ortho ``depth``) over pixel coordinates."""
+    Returns None when nothing is drawn, else a dict: ``x0, x1, y0, y1 (T',)`` float bbox of
+    pixel centres (whole numbers); ``ea, eb, ec`` three ``(T',)`` arrays each (one per edge,
+    opposite corner k): the edge functions as signed pixel distances; ``grow`` (three ``(T',)``)
+    the dilation of each edge; ``A, B, C (T',)`` the plane of the interpolated depth value
+    (``1/depth``, ortho ``depth``) over pixel coordinates.  Per corner / edge the arrays are
+    kept apart (contiguous: gathers and arithmetic on them are several times faster than on
+    ``(T', 3)`` columns)."""
     H, W = shape
     V = np.asarray(vertices, dtype=float)
     T = np.asarray(triangles, dtype=np.int64)
     if len(T) == 0:
         return None
     w, h = camera.page_size
-    q = camera.project(V)
-    x = q[:, 0] * (W / w) - 0.5          # pixel-centre coordinates
-    y = q[:, 1] * (H / h) - 0.5
+    XYW = camera.project_h(V)
+    x = XYW[:, 0] / XYW[:, 2] * (W / w) - 0.5            # pixel-centre coordinates
+    y = XYW[:, 1] / XYW[:, 2] * (H / h) - 0.5
     dep = camera.depth(V)
     val = dep if camera.is_ortho else 1.0 / np.where(dep > 0, dep, np.nan)
-    X, Y, Z = x.take(T), y.take(T), val.take(T)          # (T, 3)
     fin = np.isfinite(x) & np.isfinite(y) & np.isfinite(val) & (dep > 0)     # per vertex (V,)
-    ok = _all3(fin.take(T))
+    corners = [np.ascontiguousarray(T[:, k]) for k in range(3)]
+    X = [x.take(t) for t in corners]
+    Y = [y.take(t) for t in corners]
+    ok = fin.take(corners[0]) & fin.take(corners[1]) & fin.take(corners[2])
     x0 = np.ceil(_min3(X) - dilate).clip(0, W)          # first pixel centre inside the bbox
     x1 = np.floor(_max3(X) + dilate).clip(-1, W - 1)
     y0 = np.ceil(_min3(Y) - dilate).clip(0, H)
     y1 = np.floor(_max3(Y) + dilate).clip(-1, H - 1)
     ok &= (x1 >= x0) & (y1 >= y0)
-    xa, xb, xc = X[:, 0], X[:, 1], X[:, 2]
-    ya, yb, yc = Y[:, 0], Y[:, 1], Y[:, 2]
+    (xa, xb, xc), (ya, yb, yc) = X, Y
     area = (xb - xa) * (yc - ya) - (xc - xa) * (yb - ya)
     ok &= np.abs(area) > 1e-12
-    idx = np.flatnonzero(ok)
-    if len(idx) == 0:
-        return None
-    area = area.take(idx)
-    # the drawable triangles' corners, gathered once (the same values as the arrays' rows)
-    xa, xb, xc, ya, yb, yc = (v.take(idx) for v in (xa, xb, xc, ya, yb, yc))
-    sgn = np.sign(area)
-    inv = 1.0 / np.abs(area)
-    E = []     # edge function e_k(x, y) = a x + b y + c of the edge opposite corner k: barycentric
-    for (px, py, qx, qy) in ((xb, yb, xc, yc), (xc, yc, xa, ya), (xa, ya, xb, yb)):
-        a = -(qy - py)
-        b = qx - px
-        c = -(a * px + b * py)
-        E.append((a * sgn * inv, b * sgn * inv, c * sgn * inv))
-    Zi = Z[idx]
-    A = sum(E[k][0] * Zi[:, k] for k in range(3))
-    B = sum(E[k][1] * Zi[:, k] for k in range(3))
-    C = sum(E[k][2] * Zi[:, k] for k in range(3))
-    elen = np.stack([np.hypot(xc - xb, yc - yb), np.hypot(xa - xc, ya - yc),
-                     np.hypot(xb - xa, yb - ya)], 1)
-    dscale = np.abs(area)[:, None] / np.maximum(elen, 1e-300)
     if boundary is None:
-        grow = np.zeros((len(idx), 3))
+        grow = [np.zeros(len(T))] * 3
     else:
-        grow = np.asarray(boundary, bool)[idx] * float(dilate)
-    return {"x0": x0[idx].astype(np.int64), "x1": x1[idx].astype(np.int64),
-            "y0": y0[idx].astype(np.int64), "y1": y1[idx].astype(np.int64),
-            "ea": np.stack([e[0] for e in E], 1) * dscale,
-            "eb": np.stack([e[1] for e in E], 1) * dscale,
-            "ec": np.stack([e[2] for e in E], 1) * dscale, "grow": grow, "A": A, "B": B, "C": C}
+        boundary = np.asarray(boundary, bool)
+        grow = [boundary[:, k] * float(dilate) for k in range(3)]
+    Z = [val.take(t) for t in corners]
+    if not ok.all():
+        idx = np.flatnonzero(ok)
+        if len(idx) == 0:
+            return None
+        xa, xb, xc, ya, yb, yc, area, x0, x1, y0, y1 = (
+            v.take(idx) for v in (xa, xb, xc, ya, yb, yc, area, x0, x1, y0, y1))
+        Z = [z.take(idx) for z in Z]
+        grow = [g.take(idx) for g in grow]
+    sgn = np.sign(area)
+    absa = np.abs(area)
+    inv = 1.0 / absa
+    out = {"x0": x0, "x1": x1, "y0": y0, "y1": y1, "grow": grow, "ea": [], "eb": [], "ec": []}
+    A = B = C = 0.0
+    # edge function e_k(x, y) = a x + b y + c of the edge opposite corner k: barycentric
+    for k, (px, py, qx, qy) in enumerate(((xb, yb, xc, yc), (xc, yc, xa, ya), (xa, ya, xb, yb))):
+        dx, dy = qx - px, qy - py
+        a = -dy
+        c = -(a * px + dx * py)
+        si = sgn * inv
+        ak, bk, ck = a * si, dx * si, c * si
+        A, B, C = A + ak * Z[k], B + bk * Z[k], C + ck * Z[k]
+        dscale = absa / np.maximum(np.sqrt(dx * dx + dy * dy), 1e-300)   # to pixel distances
+        out["ea"].append(ak * dscale)
+        out["eb"].append(bk * dscale)
+        out["ec"].append(ck * dscale)
+    out.update(A=A, B=B, C=C)
+    return out
 
 
 def _raster_rows(s, eps=1e-7):
     """Pixel spans per (triangle, pixel row): ``y (R,)`` row, ``lo (R,)`` first column, ``count
-    (R,)`` pixels, and the depth plane restricted to the row (``a (R,)`` slope in x, ``by (R,)``
-    = ``B·y``, ``c (R,)``: value ``a·x + by + c``, the same sum as the plane's).  A pixel centre
-    is in when its signed distance to each edge is ``≥ −1e-9 − grow``: each edge is solved for
-    x on the row, ``x ≥ p + q·y`` (or ``≤``; ``eps`` pixels of slack against rounding); a
-    horizontal edge bounds the rows instead."""
-    ea, eb, thr = s["ea"], s["eb"], -1e-9 - s["grow"] - s["ec"]       # (T, 3): ea x + eb y >= thr
-    y0, y1 = s["y0"].astype(float), s["y1"].astype(float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        p, q = thr / ea, -eb / ea
-        flat = ea == 0                       # eb y >= thr: rows above / below a level
-        yb = thr / eb
-    y0 = _max3(np.where(flat & (eb > 0), np.ceil(yb - eps), y0[:, None]))
-    y1 = _min3(np.where(flat & (eb < 0), np.floor(yb + eps), y1[:, None]))
-    y1 = np.where(_any3(flat & (eb == 0) & (thr > 0)), y0 - 1, y1)
-    inf = np.inf
-    pl, ql = np.where(ea > 0, p, -inf), np.where(ea > 0, q, 0.0)       # lower bounds on x
-    ph, qh = np.where(ea < 0, p, inf), np.where(ea < 0, q, 0.0)        # upper bounds on x
+    (R,)`` pixels, and the depth plane restricted to the row (``a (R,)`` slope in x, ``b (R,)``
+    = ``B·y + C``: value ``a·x + b``).  A pixel centre is in when its signed distance to each
+    edge is ``≥ −1e-9 − grow``: each edge is solved for x on the row, ``x ≥ p + q·y`` (or
+    ``≤``; ``eps`` pixels of slack against rounding); a horizontal edge bounds the rows instead.
+    A triangle has at most two edges of each kind (their x-coefficients' signs are exact and
+    cannot all agree), so each row evaluates two lower and two upper bounds."""
+    y0, y1 = s["y0"], s["y1"]
+    lower, upper = [], []
+    empty = np.zeros(y0.shape, bool)
+    for ea, eb, ec, g in zip(s["ea"], s["eb"], s["ec"], s["grow"]):
+        thr = -1e-9 - g - ec                       # ea x + eb y >= thr
+        with np.errstate(divide="ignore", invalid="ignore"):
+            p, q = thr / ea, -eb / ea
+            yb = thr / eb
+        flat = ea == 0                             # eb y >= thr: rows above / below a level
+        if flat.any():
+            y0 = np.maximum(y0, np.where(flat & (eb > 0), np.ceil(yb - eps), y0))
+            y1 = np.minimum(y1, np.where(flat & (eb < 0), np.floor(yb + eps), y1))
+            empty |= flat & (eb == 0) & (thr > 0)
+        lower.append((ea > 0, p, q))
+        upper.append((ea < 0, p, q))
+    y1 = np.where(empty, y0 - 1, y1)
+    lines = _two_lines(lower, -np.inf) + _two_lines(upper, np.inf)    # (p, q) x 4
     nrow = np.maximum(y1 - y0 + 1, 0).astype(np.int64)
     tri = np.repeat(np.arange(nrow.size), nrow)
     fy = np.arange(tri.size) - np.repeat(np.cumsum(nrow) - nrow - y0, nrow)
-    lo = s["x0"].astype(float).take(tri)
-    hi = s["x1"].astype(float).take(tri)
-    pl, ql, ph, qh = (np.ascontiguousarray(x.T) for x in (pl, ql, ph, qh))   # (3, T): rows take
-    for k in range(3):
-        lo = np.maximum(lo, pl[k].take(tri) + ql[k].take(tri) * fy)
-        hi = np.minimum(hi, ph[k].take(tri) + qh[k].take(tri) * fy)
+    (pa, qa), (pb, qb), (pc, qc), (pd, qd) = lines
+    lo = np.maximum(np.maximum(s["x0"].take(tri), pa.take(tri) + qa.take(tri) * fy),
+                    pb.take(tri) + qb.take(tri) * fy)
+    hi = np.minimum(np.minimum(s["x1"].take(tri), pc.take(tri) + qc.take(tri) * fy),
+                    pd.take(tri) + qd.take(tri) * fy)
     lo = np.ceil(lo - eps)
     count = np.floor(hi + eps) - lo + 1.0
     keep = np.flatnonzero(count > 0)
     tri, fy = tri.take(keep), fy.take(keep)
     return {"y": fy.astype(np.int64), "lo": lo.take(keep).astype(np.int64),
             "count": count.take(keep).astype(np.int64),
-            "a": s["A"].take(tri), "by": s["B"].take(tri) * fy, "c": s["C"].take(tri)}
+            "a": s["A"].take(tri), "b": s["B"].take(tri) * fy + s["C"].take(tri)}
 
 
-# Reductions over the 3 corners / edges of ``(T, 3)`` arrays, column by column: numpy's
-# ``axis=1`` reduce over 3 elements is several times slower (the same values, the same order).
+def _two_lines(edges, pad):
+    """The (at most two) edges of ``edges`` (three ``(use (T,), p (T,), q (T,))``) in use, as two
+    lines ``(p, q)``; a missing one is ``(pad, 0)``: the first is edge 0 or else 1, the second
+    edge 2 or else 1 when 0 and 1 are both in use."""
+    (u0, p0, q0), (u1, p1, q1), (u2, p2, q2) = edges
+    first = (np.where(u0, p0, np.where(u1, p1, pad)), np.where(u0, q0, np.where(u1, q1, 0.0)))
+    both = u0 & u1
+    second = (np.where(u2, p2, np.where(both, p1, pad)), np.where(u2, q2, np.where(both, q1, 0.0)))
+    return [first, second]
+
+
+# Reductions over the 3 corners of a triangle, kept as 3 arrays: numpy's ``axis=1`` reduce over
+# 3 elements is several times slower (the same values, the same order).
 def _min3(a):
-    return np.minimum(np.minimum(a[:, 0], a[:, 1]), a[:, 2])
+    return np.minimum(np.minimum(a[0], a[1]), a[2])
 
 
 def _max3(a):
-    return np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2])
-
-
-def _all3(a):
-    return a[:, 0] & a[:, 1] & a[:, 2]
-
-
-def _any3(a):
-    return a[:, 0] | a[:, 1] | a[:, 2]
+    return np.maximum(np.maximum(a[0], a[1]), a[2])
 
 
 def _chunks(count, chunk):
@@ -473,16 +488,17 @@ def _raster_fragments(rows, sl, W):
     """Fragments of the rows ``sl``: flat pixel indices and interpolated depth values (``1/depth``,
     ortho ``depth``)."""
     y, lo, cnt = rows["y"][sl], rows["lo"][sl], rows["count"][sl]
-    rid = np.repeat(np.arange(cnt.size), cnt)
     start = np.cumsum(cnt) - cnt
-    # in place (the same operations in the same order): the fragment-sized temporaries are
-    # what this costs, in memory traffic and first-touch page faults
+    rid = np.zeros(int(start[-1] + cnt[-1]) if cnt.size else 0, dtype=np.intp)   # row of each fragment:
+    rid[start[1:]] = 1                      # counts are > 0, so the starts are distinct
+    np.cumsum(rid, out=rid)
+    # in place: the fragment-sized temporaries are what this costs, in memory traffic and
+    # first-touch page faults
     px = np.arange(rid.size)
-    px -= (start - lo).take(rid)
+    px -= (start - lo).take(rid)                    # the pixel column
     z = rows["a"][sl].take(rid)
     z *= px
-    z += rows["by"][sl].take(rid)
-    z += rows["c"][sl].take(rid)
+    z += rows["b"][sl].take(rid)
     pix = (y * W).take(rid)
     pix += px
     return pix, z
