@@ -44,32 +44,33 @@ def record(cls=None, /, *, frozen=False):
 
 
 def _table(cls):
-    """``(init fields, non-init fields)`` of ``cls``: tuples of ``(name, default, factory)``."""
+    """``(init fields, non-init fields, init names)`` of ``cls``: tuples of ``(name, default,
+    factory)`` and the frozenset of the init fields' names."""
     got = cls.__dict__.get("_record_table")
     if got is None:
         init, rest = [], []
         for f in dataclasses.fields(cls):
             (init if f.init else rest).append((f.name, f.default, f.default_factory))
-        got = (tuple(init), tuple(rest))
+        got = (tuple(init), tuple(rest), frozenset(n for n, _, _ in init))
         type.__setattr__(cls, "_record_table", got)
     return got
 
 
 def _init(self, *args, **kwargs):
     cls = self.__class__
-    init, rest = _table(cls)
-    q = cls.__qualname__
+    init, rest, names = _table(cls)
     if len(args) > len(init):
-        raise TypeError(f"{q}.__init__() takes {len(init) + 1} positional arguments but "
-                        f"{len(args) + 1} were given")
+        raise TypeError(f"{cls.__qualname__}.__init__() takes {len(init) + 1} positional "
+                        f"arguments but {len(args) + 1} were given")
     if kwargs:
-        names = {n for n, _, _ in init}
-        for k in kwargs:
-            if k not in names:
-                raise TypeError(f"{q}.__init__() got an unexpected keyword argument {k!r}")
+        bad = kwargs.keys() - names
+        if bad:
+            raise TypeError(f"{cls.__qualname__}.__init__() got an unexpected keyword argument "
+                            f"{min(bad)!r}")
         for n, _, _ in init[:len(args)]:
             if n in kwargs:
-                raise TypeError(f"{q}.__init__() got multiple values for argument {n!r}")
+                raise TypeError(f"{cls.__qualname__}.__init__() got multiple values for "
+                                f"argument {n!r}")
     put = object.__setattr__
     for (n, _, _), v in zip(init, args):
         put(self, n, v)
@@ -84,7 +85,7 @@ def _init(self, *args, **kwargs):
         else:
             missing.append(n)
     if missing:
-        raise TypeError(f"{q}.__init__() missing {len(missing)} required argument(s): "
+        raise TypeError(f"{cls.__qualname__}.__init__() missing {len(missing)} required argument(s): "
                         f"{', '.join(repr(n) for n in missing)}")
     for n, default, factory in rest:
         if default is not _MISSING:
