@@ -234,18 +234,31 @@ def orient_surface(surface, index, direction, page_matrix, seg_len, reverse=Fals
         vb.extend(a + (b - a) * np.arange(1, m + 1) / m)
     vb = np.array(vb)
     vb[-1] = vb0[-1]
-    su = np.linspace(0.0, 1.0, p + 1)
-    sv = np.linspace(0.0, 1.0, q + 1)
-    Nu = _dense_basis(ku, p, nu, ub, su)
-    # v: each sub-segment evaluated with its parent span's polynomial
-    Nv = _dense_basis(kvv, q, nv, vb, sv)
-    H = np.einsum("ai,ijc,bj->abc", Nu, Pw, Nv)
     n_u, n_v = len(ub) - 1, len(vb) - 1
-    H = H.reshape(n_u, p + 1, n_v, q + 1, 4)
-    Bp = np.linalg.inv(bernstein(p, su))
-    Bq = np.linalg.inv(bernstein(q, sv))
-    C = np.einsum("ka,uavbc,lb->uvklc", Bp, H, Bq)
+    # per span: the basis at p+1 equal steps, times the inverse Bernstein matrix = the rows
+    # mapping control points to the span's Bézier coefficients (v: each sub-segment with its
+    # parent span's polynomial)
+    Au = _inverse_bernstein(p) @ _dense_basis(ku, p, nu, ub, _steps(p)).reshape(n_u, p + 1, nu)
+    Av = _inverse_bernstein(q) @ _dense_basis(kvv, q, nv, vb, _steps(q)).reshape(n_v, q + 1, nv)
+    T = (Au.reshape(-1, nu) @ Pw.reshape(nu, -1)).reshape(-1, nv, 4)      # (n_u(p+1), nv, 4)
+    C = np.matmul(Av.reshape(-1, nv), T).reshape(n_u, p + 1, n_v, q + 1, 4)
+    C = np.ascontiguousarray(C.transpose(0, 2, 1, 3, 4))
     return OrientedSurface(index, direction, C, ub, vb, scale=float(scale), reverse=bool(reverse))
+
+
+@lru_cache(maxsize=None)
+def _steps(d):
+    s = np.linspace(0.0, 1.0, d + 1)
+    s.setflags(write=False)
+    return s
+
+
+@lru_cache(maxsize=None)
+def _inverse_bernstein(d):
+    """``(d+1, d+1)``: values at ``d+1`` equal steps -> Bernstein coefficients."""
+    B = np.linalg.inv(bernstein(d, _steps(d)))
+    B.setflags(write=False)
+    return B
 
 
 # ----------------------------------------------------------------------------- the coverage
