@@ -409,3 +409,26 @@ def test_transform_keeps_exactness_and_orientation():
     assert np.allclose(R[:3, :3] @ [1, 0, 0], [0, 1, 0], atol=1e-15)
     with pytest.raises(GeometryError):
         C.rotation((0, 0, 0), 1.0)
+
+
+def test_teapot_surfaces_are_the_constructors():
+    """load('teapot') builds one surface by the constructor and the others like it: every
+    attribute equals a constructor-built surface's, and no array is shared between surfaces."""
+    from textart_addon.core.geometry.surface import NurbsSurface
+    S = models.load("teapot")
+    nets = models.teapot_patches()
+    assert len(S) == 32
+    ids = set()
+    for s, net in zip(S, nets):
+        r = NurbsSurface(net, [0, 0, 0, 0, 1, 1, 1, 1], [0, 0, 0, 0, 1, 1, 1, 1], 3, 3, name=s.name)
+        assert type(s) is NurbsSurface and set(vars(s)) == set(vars(r))
+        for k, b in vars(r).items():
+            a = getattr(s, k)
+            if isinstance(b, np.ndarray):
+                assert a.dtype == b.dtype and np.array_equal(a, b), k
+                ids.add(id(a))
+            else:
+                assert a == b, k
+    assert len(ids) == 32 * 4                        # points, weights, knots_u, knots_v each own
+    S[1].knots_u[:] = 0.5
+    assert S[0].knots_u[0] == 0 and S[2].knots_u[0] == 0

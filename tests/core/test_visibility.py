@@ -182,3 +182,36 @@ def test_batched_tessellation_is_the_per_surface_one(name):
         assert np.array_equal(m.triangles, np.concatenate(T)) and m.triangles.dtype == np.int64
         assert np.array_equal(m.boundary, np.concatenate(B))
         assert np.array_equal(m.uv, np.concatenate(UV))
+
+
+def test_rasterize_batches_do_not_change_the_depth_map():
+    """rasterize() takes the triangles in batches (memory reuse): any batch size gives the
+    same buffer, bit for bit, and it agrees with a direct per-pixel edge test of the mesh."""
+    from textart_addon.core.scene.visibility import rasterize, map_shape
+    S = models.load("teapot")
+    cam = Camera.from_view(S, (1, -2, 1), page=(120, 90))
+    m = tessellate(S, cam, 200)
+    shape = map_shape(cam.page_size, 200)
+    ref = rasterize(m.vertices, m.triangles, cam, shape, boundary=m.boundary, batch=len(m.triangles))
+    for batch in (1, 7, 2048):
+        got = rasterize(m.vertices, m.triangles, cam, shape, boundary=m.boundary, batch=batch)
+        assert got.tobytes() == ref.tobytes()
+    assert 0.2 < np.isfinite(ref).mean() < 0.9
+    # no dilation: a pixel centre strictly inside a triangle (barycentrics > 1e-4) is covered, with a
+    # depth no farther than that triangle's interpolated depth
+    H, W = shape
+    plain = rasterize(m.vertices, m.triangles, cam, shape, dilate=0.0)
+    q = cam.project(m.vertices) * np.array([W / cam.page_size[0], H / cam.page_size[1]]) - 0.5
+    d = cam.depth(m.vertices)
+    rng_ = np.random.default_rng(3)
+    for t in rng_.choice(len(m.triangles), 300, replace=False):
+        a, b, c = q[m.triangles[t]]
+        da, db, dc = d[m.triangles[t]]
+        for j in range(max(0, int(np.floor(min(a[0], b[0], c[0])))), min(W, int(np.ceil(max(a[0], b[0], c[0]))) + 1)):
+            for i in range(max(0, int(np.floor(min(a[1], b[1], c[1])))), min(H, int(np.ceil(max(a[1], b[1], c[1]))) + 1)):
+                M = np.array([[b[0] - a[0], c[0] - a[0]], [b[1] - a[1], c[1] - a[1]]])
+                l1, l2 = np.linalg.solve(M, [j - a[0], i - a[1]])
+                l0 = 1 - l1 - l2
+                if min(l0, l1, l2) > 1e-4:
+                    z = 1.0 / (l0 / da + l1 / db + l2 / dc)       # perspective-correct depth
+                    assert plain[i, j] <= z * (1 + 1e-9)

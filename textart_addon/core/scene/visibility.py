@@ -370,7 +370,8 @@ class DepthMap:
 
 
 # ---------------------------------------------------------------------------- z-buffer
-def rasterize(vertices, triangles, camera, shape, boundary=None, dilate=0.35, chunk=1 << 21):
+def rasterize(vertices, triangles, camera, shape, boundary=None, dilate=0.35, chunk=1 << 21,
+              batch=2048):
     """Z-buffer ``(H, W)`` of triangles (``vertices (V, 3)`` world, ``triangles (T, 3)``).
 
     A vectorised scan-line rasteriser: every triangle's rows of pixel centres get the span of
@@ -379,24 +380,52 @@ def rasterize(vertices, triangles, camera, shape, boundary=None, dilate=0.35, ch
     :class:`~textart_addon.core.geometry.tessellate.Mesh`) are pushed out by ``dilate`` pixels
     so independently tessellated neighbours leave no pin-holes).  Perspective-correct:
     ``1/depth`` is interpolated in screen space (``depth`` itself for ortho).  The fragments
-    (at most ``chunk`` at a time) are reduced per pixel with ``np.minimum.at``."""
+    (at most ``chunk`` at a time) are reduced per pixel with ``np.minimum.at``.
+
+    The triangles go through in batches of ``batch``: the per-triangle, per-row and
+    per-fragment temporaries of a batch (a few MB) are freed and reused by the next one, where
+    doing all at once touches ~40 MB of fresh memory at 1000² -- a page fault per 4 KiB, which
+    cost more than the arithmetic.  The result does not depend on the batching."""
     H, W = shape
     buf = np.full(H * W, np.inf)
-    setup = _raster_setup(vertices, triangles, camera, shape, boundary, dilate)
-    if setup is None:
+    T = np.asarray(triangles, dtype=np.int64)
+    if len(T) == 0:
         return buf.reshape(H, W)
-    rows = _raster_rows(setup)
-    for sl in _chunks(rows["count"], chunk):
-        pix, z = _raster_fragments(rows, sl, W)
-        if not camera.is_ortho:
-            np.maximum(z, 1e-300, out=z)
-            np.divide(1.0, z, out=z)
-        np.minimum.at(buf, pix, z)
+    vx = _raster_vertices(vertices, camera, shape)
+    bnd = None if boundary is None else np.asarray(boundary, bool)
+    for t0 in range(0, len(T), int(batch)):
+        setup = _raster_setup(vx, T[t0:t0 + batch], None if bnd is None else bnd[t0:t0 + batch],
+                              shape, dilate)
+        if setup is None:
+            continue
+        rows = _raster_rows(setup)
+        for sl in _chunks(rows["count"], chunk):
+            pix, z = _raster_fragments(rows, sl, W)
+            if not camera.is_ortho:
+                np.maximum(z, 1e-300, out=z)
+                np.divide(1.0, z, out=z)
+            np.minimum.at(buf, pix, z)
     return buf.reshape(H, W)
 
 
-def _raster_setup(vertices, triangles, camera, shape, boundary, dilate):
-    """Per drawable triangle (``T'`` of them): pixel bbox and the edge / depth planes.
+def _raster_vertices(vertices, camera, shape):
+    """Per vertex: pixel-centre coordinates ``x, y``, the interpolated value ``val`` (``1/depth``,
+    ortho ``depth``) and ``fin`` (all finite and in front of the camera)."""
+    H, W = shape
+    V = np.asarray(vertices, dtype=float)
+    w, h = camera.page_size
+    XYW = camera.project_h(V)
+    x = XYW[:, 0] / XYW[:, 2] * (W / w) - 0.5
+    y = XYW[:, 1] / XYW[:, 2] * (H / h) - 0.5
+    dep = camera.depth(V)
+    val = dep if camera.is_ortho else 1.0 / np.where(dep > 0, dep, np.nan)
+    fin = np.isfinite(x) & np.isfinite(y) & np.isfinite(val) & (dep > 0)
+    return x, y, val, fin
+
+
+def _raster_setup(vx, T, boundary, shape, dilate):
+    """Per drawable triangle of ``T (n, 3)`` (``T'`` of them; ``vx``: :func:`_raster_vertices`):
+    pixel bbox and the edge / depth planes.
 
     Returns None when nothing is drawn, else a dict: ``x0, x1, y0, y1 (T',)`` float bbox of
     pixel centres (whole numbers); ``ea, eb, ec`` three ``(T',)`` arrays each (one per edge,
@@ -406,17 +435,7 @@ def _raster_setup(vertices, triangles, camera, shape, boundary, dilate):
     kept apart (contiguous: gathers and arithmetic on them are several times faster than on
     ``(T', 3)`` columns)."""
     H, W = shape
-    V = np.asarray(vertices, dtype=float)
-    T = np.asarray(triangles, dtype=np.int64)
-    if len(T) == 0:
-        return None
-    w, h = camera.page_size
-    XYW = camera.project_h(V)
-    x = XYW[:, 0] / XYW[:, 2] * (W / w) - 0.5            # pixel-centre coordinates
-    y = XYW[:, 1] / XYW[:, 2] * (H / h) - 0.5
-    dep = camera.depth(V)
-    val = dep if camera.is_ortho else 1.0 / np.where(dep > 0, dep, np.nan)
-    fin = np.isfinite(x) & np.isfinite(y) & np.isfinite(val) & (dep > 0)     # per vertex (V,)
+    x, y, val, fin = vx
     corners = [np.ascontiguousarray(T[:, k]) for k in range(3)]
     X = [x.take(t) for t in corners]
     Y = [y.take(t) for t in corners]
@@ -432,7 +451,6 @@ def _raster_setup(vertices, triangles, camera, shape, boundary, dilate):
     if boundary is None:
         grow = [np.zeros(len(T))] * 3
     else:
-        boundary = np.asarray(boundary, bool)
         grow = [boundary[:, k] * float(dilate) for k in range(3)]
     Z = [val.take(t) for t in corners]
     if not ok.all():
