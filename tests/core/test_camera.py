@@ -153,3 +153,21 @@ def test_batched_sampling_and_overflow_match_surface_by_surface():
         got = overflow_points(S, cam.page_matrix, *box)
         one = np.concatenate([overflow_points([s], cam.page_matrix, *box) for s in S])
         assert len(got) > 100 and got.tobytes() == one.tobytes()
+
+
+def test_overflow_bezier_shortcut_is_bezier_patches():
+    """overflow_points takes a one-patch surface's own net: what bezier_patches gives, bit for
+    bit; other surfaces (several spans) are not taken."""
+    from textart_addon.core import models
+    from textart_addon.core.geometry.knots import bezier_patches
+    from textart_addon.core.scene.camera import _bezier_net
+    n = 0
+    for s in models.load("teapot") + models.load("cones"):
+        got = _bezier_net(s)
+        if got is None:
+            continue
+        H, B = bezier_patches(s)
+        assert got[0].tobytes() == H.tobytes() and got[1].tobytes() == B.tobytes()
+        n += 1
+    assert n >= 32
+    assert _bezier_net(models.load("pawn")[0]) is None and _bezier_net(models.load("torus")[0]) is None

@@ -349,7 +349,7 @@ def overflow_points(surfaces, page_matrix, lo, hi, depth=5, slack=1e-3):
     for k, s in enumerate(surfaces):
         if getattr(s, "knots_u", None) is None:
             continue          # not a NURBS surface: other kinds bound their own image (mesh: its vertices)
-        H, boxes = bezier_patches(s)                      # (P, p+1, q+1, 4), (P, 2, 2)
+        H, boxes = _bezier_net(s) or bezier_patches(s)    # (P, p+1, q+1, 4), (P, 2, 2)
         Q = H @ M.T                                       # homogeneous page nets (P, p+1, q+1, 3)
         groups.setdefault(Q.shape[1:], []).append((k, Q, boxes))
     left = {}
@@ -391,6 +391,19 @@ def overflow_points(surfaces, page_matrix, lo, hi, depth=5, slack=1e-3):
     return P[far]
 
 
+def _bezier_net(s):
+    """``(patches (1, p+1, q+1, 4), boxes (1, 2, 2))`` of a surface that is one Bézier patch
+    (clamped knots, one span each way): its own homogeneous net (what
+    :func:`~textart_addon.core.geometry.knots.bezier_patches` returns for it, without the knot
+    refinement); None for any other surface."""
+    p, q, ku, kv = s.degree_u, s.degree_v, s.knots_u, s.knots_v
+    if not (len(ku) == 2 * p + 2 and len(kv) == 2 * q + 2 and ku[0] == ku[p] and ku[p + 1] == ku[-1]
+            and kv[0] == kv[q] and kv[q + 1] == kv[-1]):
+        return None
+    box = np.array([[[ku[p], ku[p + 1]], [kv[q], kv[q + 1]]]], dtype=float)
+    return np.asarray(s.homogeneous, dtype=float)[None], box
+
+
 def _split_patches(bz, Q, boxes):
     """Each patch ``(N, p+1, q+1, d)`` split in four (halves in u then v) with its parameter box."""
     a, b = bz.subdivide(np.swapaxes(Q, 1, 2))             # along u
@@ -410,19 +423,24 @@ def _split_patches(bz, Q, boxes):
 
 
 def sample_surfaces(surfaces, samples=24):
-    """``(N, 3)`` points on a uniform ``samples × samples`` parameter grid of every surface."""
+    """``(N, 3)`` points on a uniform ``samples × samples`` parameter grid of every surface
+    (the non-finite ones left out)."""
     from ..geometry.grids import grid_points           # the grids in batches
-    grids = []
+    lines, grids = {}, []
     for s in surfaces:
         (u0, u1), (v0, v1) = s.domain
-        grids.append((np.linspace(u0, u1, samples), np.linspace(v0, v1, samples)))
-    pts = []
-    for P in grid_points(list(surfaces), grids):
-        P = np.asarray(P, dtype=float).reshape(-1, 3)
-        pts.append(P[np.all(np.isfinite(P), axis=1)])
-    if not pts or sum(len(p) for p in pts) == 0:
+        for d in ((u0, u1), (v0, v1)):
+            if d not in lines:
+                lines[d] = np.linspace(d[0], d[1], samples)
+        grids.append((lines[(u0, u1)], lines[(v0, v1)]))
+    pts = grid_points(list(surfaces), grids)
+    P = np.concatenate([np.asarray(x, dtype=float).reshape(-1, 3) for x in pts]) if pts else np.zeros((0, 3))
+    ok = np.isfinite(P[:, 0]) & np.isfinite(P[:, 1]) & np.isfinite(P[:, 2])
+    if not ok.all():
+        P = P[ok]
+    if len(P) == 0:
         raise RenderError("no surfaces to look at.")
-    return np.concatenate(pts)
+    return P
 
 
 __all__ = ["Camera", "PAGE_SIZES", "page_size", "sample_surfaces", "overflow_points", "MM_PER_INCH"]
