@@ -255,7 +255,7 @@ def tessellate(surfaces, camera=None, resolution=1000, tol_px=0.25, tol=None, ma
     if plain:
         pts = grid_points(ps, grids)
         P = np.concatenate(pts)
-        tri, bnd, ts, uv = _grid_meshes(ps, grids, P)
+        tri, bnd, ts, uv = _grid_meshes_batched(ps, grids, pts)
         if len(plain) == len(surfaces):              # NURBS surfaces only: the mesh as it is
             vs = np.repeat(np.arange(len(ps)), [len(x) for x in pts])
             return Mesh(P, tri, uv, vs, ts, bnd)
@@ -278,6 +278,26 @@ def tessellate(surfaces, camera=None, resolution=1000, tol_px=0.25, tol=None, ma
         off += len(P)
     return Mesh(np.concatenate(verts), np.concatenate(tris).astype(np.int64), np.concatenate(uvs),
                 np.concatenate(vs), np.concatenate(ts), np.concatenate(bd))
+
+
+def _grid_meshes_batched(surfaces, grids, pts, batch=4096):
+    """:func:`_grid_meshes` of runs of consecutive surfaces of about ``batch`` grid quads each,
+    joined: the same arrays (each surface's triangles depend on its own grid alone), while the
+    temporaries of one run are freed and reused by the next (fresh memory costs a page fault
+    per 4 KiB)."""
+    nq = np.array([(U.size - 1) * (V.size - 1) for U, V in grids])
+    run = np.cumsum(nq) // max(int(batch), 1)               # the run of each surface
+    cut = [0] + [int(k) for k in np.flatnonzero(np.diff(run)) + 1] + [len(grids)]
+    parts, voff = [], 0
+    for a, b in zip(cut[:-1], cut[1:]):
+        tri, bnd, ts, uv = _grid_meshes(surfaces[a:b], grids[a:b], np.concatenate(pts[a:b]))
+        tri += voff
+        ts += a
+        parts.append((tri, bnd, ts, uv))
+        voff += sum(len(x) for x in pts[a:b])
+    if len(parts) == 1:
+        return parts[0]
+    return tuple(np.concatenate(x) for x in zip(*parts))
 
 
 def _per_surface(plain, pts, tri, bnd, ts, uv):
