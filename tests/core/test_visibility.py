@@ -215,3 +215,21 @@ def test_rasterize_batches_do_not_change_the_depth_map():
                 if min(l0, l1, l2) > 1e-4:
                     z = 1.0 / (l0 / da + l1 / db + l2 / dc)       # perspective-correct depth
                     assert plain[i, j] <= z * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("name", ["teapot", "table"])
+def test_grid_meshes_in_runs_are_the_joint_ones(name):
+    """tessellate() triangulates the grids in runs of surfaces (memory reuse): any run length
+    gives the arrays of all surfaces at once."""
+    from textart_addon.core.geometry import tessellate as T
+    S = models.load(name)
+    cam = Camera.from_view(S, (1, -2, 1), page=(297, 210))
+    segs = T.choose_resolutions(S, cam, 1000)
+    grids = [(T._param_grid(s.knots_u, s.degree_u, a), T._param_grid(s.knots_v, s.degree_v, b))
+             for s, (a, b) in zip(S, segs)]
+    pts = T.grid_points(S, grids)
+    one = T._grid_meshes(S, grids, np.concatenate(pts))
+    assert len(one[0]) > 1000
+    for batch in (1, 500, 4096):
+        got = T._grid_meshes_batched(S, grids, pts, batch)
+        assert all(a.dtype == b.dtype and np.array_equal(a, b) for a, b in zip(one, got))
