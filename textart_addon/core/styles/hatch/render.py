@@ -235,8 +235,9 @@ def hatch_coverage(scene, options: HatchOptions, progress=None):
 def _sample_pieces(cov, M, tol, vis_step):
     """Samples of every drawn piece, chained: returns dict of flat arrays.
 
-    chain (P,), cs (P,), t (P,), t_prev (P,), page (P,2), world (P,3), chain_first/chain_last
-    (P,) bool (first/last sample of its chain); per chain: zs_start/zs_end (n_chains,) bool, the
+    chain (P,), cs (P,), t (P,), page (P,2), world (P,3), chain_first/chain_last (P,) bool
+    (first/last sample of its chain), piece (P,) and per piece a, ab, n, row0 (for
+    :func:`_t_prev`); per chain: zs_start/zs_end (n_chains,) bool, the
     chain starts/ends where Algorithm 1's zero set of Ψ ended the (partial) isocurve, i.e. not
     on the surface's boundary in the curve parameter.  Samples serve the visibility test only;
     the drawn geometry is fitted to the exact curve (:func:`_fit_runs`)."""
@@ -279,12 +280,9 @@ def _sample_pieces(cov, M, tol, vis_step):
     local -= (start - cont).take(pidx)                             # 0..n within the piece
     page, world = _eval_uniform(np.concatenate([Rw, C], axis=2), n, cont, start, tot,
                                 projected=True, pidx=pidx, step=local)   # (P, 2), (P, 3)
-    n_p, a_p, ab_p = n.take(pidx), a.take(pidx), (b - a).take(pidx)
-    t = a_p + ab_p * (local / n_p)
-    local -= 1
-    np.maximum(local, 0, out=local)
-    t_prev = a_p + ab_p * (local / n_p)
-    del n_p, ab_p, a_p, local
+    ab = b - a
+    t = a.take(pidx) + ab.take(pidx) * (local / n.take(pidx))
+    del local
     # chain ends where Algorithm 1's zero set (not the surface's v boundary) ended the curve
     nv = np.array([len(S.v_breaks) - 1 for S in cov.surfaces])[cov.curve_surf[curve]]
     last_piece = np.ones(K, dtype=bool)
@@ -296,13 +294,14 @@ def _sample_pieces(cov, M, tol, vis_step):
     first[1:] = ch[1:] != ch[:-1]
     lastf = np.ones(tot, dtype=bool)
     lastf[:-1] = first[1:]
-    return {"chain": ch, "cs": cs[pidx], "t": t, "t_prev": t_prev,
-            "page": page, "world": world,
+    return {"chain": ch, "cs": cs[pidx], "t": t, "piece": pidx, "a": a, "ab": ab, "n": n,
+            "row0": start - cont, "page": page, "world": world,
             "n_chains": int(chain[-1]) + 1, "zs_start": zs_start, "zs_end": zs_end,
             "chain_first": first, "chain_last": lastf}
 
 
-def _eval_uniform(ctrl, n, skip_first, start, total, projected=False, pidx=None, step=None):
+def _eval_uniform(ctrl, n, skip_first, start, total, projected=False, pidx=None, step=None,
+                  chunk=1 << 16):
     """Bézier curves ``ctrl (K, r+1, D)`` at ``n[k] + 1`` equal parameter steps each (the first
     left out where ``skip_first``), as rows ``start[k]..`` of a ``(total, D)`` array.
 
@@ -315,45 +314,61 @@ def _eval_uniform(ctrl, n, skip_first, start, total, projected=False, pidx=None,
     if pidx is None:
         pidx = np.repeat(np.arange(K), n + 1 - skip_first)
         step = np.arange(total) - (start - skip_first).take(pidx)
-    table, row0, stride = _uniform_table(ctrl, n)
-    V = table.take(row0.take(pidx) + step * stride.take(pidx), axis=0)
-    if projected:
-        return _dehomogenise(V, (4, 5), 6), _dehomogenise(V, (0, 1, 2), 3)
-    return V
+    if not projected:
+        table, row0, stride = _uniform_table(ctrl, n)
+        return table.take(row0.take(pidx) + step * stride.take(pidx), axis=0)
+    (tp, tw), row0, stride = _uniform_table(ctrl, n, [((4, 5), 6), ((0, 1, 2), 3)])
+    page, world = np.empty((total, 2)), np.empty((total, 3))
+    for a in range(0, total, chunk):             # in chunks: the row indices stay small
+        p = pidx[a:a + chunk]
+        src = row0.take(p)
+        src += step[a:a + chunk] * stride.take(p)
+        tp.take(src, axis=0, out=page[a:a + chunk])
+        tw.take(src, axis=0, out=world[a:a + chunk])
+    return page, world
 
 
-def _dehomogenise(V, cols, wcol):
+def _dehomogenise(V, cols, wcol, out=None):
     """``V[:, cols] / V[:, wcol:wcol+1]`` column by column (long strided loops instead of a
     broadcast over rows of two or three: the same quotients, a third of the time)."""
-    out = np.empty((V.shape[0], len(cols)))
+    out = np.empty((V.shape[0], len(cols))) if out is None else out
     w = V[:, wcol]
     for j, c in enumerate(cols):
         np.divide(V[:, c], w, out=out[:, j])
     return out
 
 
-def _uniform_table(ctrl, n):
+def _uniform_table(ctrl, n, split=None):
     """Every curve at its ``n[k] + 1`` steps: ``(table (Σ (n+1), D), row0 (K,), stride (K,))``,
     step ``j`` of curve ``k`` in row ``row0[k] + j · stride[k]``.  Per distinct step count ``m``
     one matrix product of the Bernstein matrix ``(m+1, r+1)`` with the group's control points
     coefficient-major ``(r+1, k·D)`` (each entry the same r+1-term dot product as
-    ``matmul(B, ctrl[k])`` curve by curve), written step-major into the table."""
+    ``matmul(B, ctrl[k])`` curve by curve), written step-major into the table.  ``split``:
+    ``[(cols, wcol), ...]``: instead of one table, one per entry holding ``:func:`_dehomogenise`
+    (values, cols, wcol)`` (narrower tables: no 7-column array of every step)."""
     K, r1, D = ctrl.shape
     order = np.argsort(n, kind="stable")
     cut = np.flatnonzero(np.diff(n[order])) + 1
-    table = np.empty((int((n + 1).sum()), D))
+    N = int((n + 1).sum())
+    tables = [np.empty((N, D))] if split is None else [np.empty((N, len(c))) for c, _ in split]
     row0 = np.empty(K, dtype=np.intp)
     stride = np.empty(K, dtype=np.intp)
     off = 0
     for grp in np.split(order, cut):
         m, k = int(n[grp[0]]), grp.size
         B = _bernstein_matrix(r1 - 1, m)                          # (m+1, r+1)
-        np.matmul(B, ctrl[grp].transpose(1, 0, 2).reshape(r1, k * D),
-                  out=table[off:off + (m + 1) * k].reshape(m + 1, k * D))
+        rows = slice(off, off + (m + 1) * k)
+        X = ctrl[grp].transpose(1, 0, 2).reshape(r1, k * D)
+        if split is None:
+            np.matmul(B, X, out=tables[0][rows].reshape(m + 1, k * D))
+        else:
+            V = (B @ X).reshape(-1, D)
+            for t, (cols, wcol) in zip(tables, split):
+                _dehomogenise(V, cols, wcol, out=t[rows])
         row0[grp] = off + np.arange(k)
         stride[grp] = k
         off += (m + 1) * k
-    return table, row0, stride
+    return (tables[0] if split is None else tables), row0, stride
 
 
 _BMAT: dict = {}
@@ -394,14 +409,9 @@ def _all_per_run(r, n_runs, values):
     return np.bincount(r[~values], minlength=n_runs) == 0
 
 
-def _cs_push(cov, depth_map, cs, world):
-    """Per-sample world push distances of the depth test: a fraction of the size of the surface
-    each sample lies on (see :meth:`DepthMap.push_distances`)."""
-    return depth_map.push_distances(world, _cs_sizes(cov, cs))
-
-
 def _cs_sizes(cov, cs):
-    """The size of the surface (control-net box diagonal) of every curve segment ``cs``."""
+    """The size of the surface (control-net box diagonal) of every curve segment ``cs``: the
+    depth test's push is a fraction of it (see :meth:`DepthMap.push_distances`)."""
     sizes = getattr(cov, "_cs_size", None)
     if sizes is None:
         sizes = np.empty(len(cov.surfaces))
@@ -475,6 +485,16 @@ def _sample_visibility(cov, smp, depth_map, normal_bias=0.5, max_tan=20.0, grazi
     return out, vb
 
 
+def _t_prev(smp, i):
+    """Per sample ``i``: the parameter of the sample before it on sample ``i``'s curve segment
+    (its own piece's previous step; 0.0 steps back to the piece's start ``a``, which is where
+    a continuing piece meets the previous one)."""
+    p = smp["piece"].take(i)
+    loc = i - smp["row0"].take(p) - 1
+    np.maximum(loc, 0, out=loc)
+    return smp["a"].take(p) + smp["ab"].take(p) * (loc / smp["n"].take(p))
+
+
 def _refine_transitions(cov, M, smp, vis, depth_map, iters=7):
     """Bisection between consecutive samples of a chain whose visibility differs.
 
@@ -486,14 +506,15 @@ def _refine_transitions(cov, M, smp, vis, depth_map, iters=7):
     if k.size == 0:
         return k, np.zeros((0, 2)), np.zeros((0, 3)), np.zeros(0)
     cs = smp["cs"][k + 1]
-    lo = smp["t_prev"][k + 1].copy()        # parameter of sample k on the segment of sample k+1
+    lo = _t_prev(smp, k + 1)                # parameter of sample k on the segment of sample k+1
     hi = smp["t"][k + 1].copy()
     vis_lo = vis[k].copy()                  # visibility at lo
+    sizes = _cs_sizes(cov, cs)
     for _ in range(iters):
         mid = 0.5 * (lo + hi)
         H = cov.eval_cs(cs, mid)
-        X = H[:, :3] / H[:, 3:4]
-        vm = depth_map.visible(X, push=_cs_push(cov, depth_map, cs, X))
+        vm = depth_map.visible_on_page(_dehomogenise(H, (0, 1, 2), 3),
+                                       _dehomogenise(H @ M.T, (0, 1), 2), sizes)[0]
         same = vm == vis_lo
         lo = np.where(same, mid, lo)
         hi = np.where(same, hi, mid)
