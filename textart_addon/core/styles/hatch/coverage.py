@@ -441,13 +441,23 @@ def _points_normals(H, Hu, Hv, bad_args, _depth):
     """Points and unit normals ``(K, 3)`` from homogeneous patch points and their u, v
     derivatives ``(K, 4)``; the degenerate ones re-evaluated nearby (``bad_args(bad)`` ->
     their ``(patches, pid, s, t)``)."""
-    w = H[:, 3:4]
-    X = H[:, :3] / w
-    xu = Hu[:, :3] * w - H[:, :3] * Hu[:, 3:4]
-    xv = Hv[:, :3] * w - H[:, :3] * Hv[:, 3:4]
-    n = np.cross(xu, xv)
-    ln = vnorm(n, axis=1)
-    ref = vnorm(xu, axis=1) * vnorm(xv, axis=1)
+    # column by column (the same products and sums as the row-wise forms with np.cross and
+    # vnorm, without their short inner loops)
+    w, wu, wv = H[:, 3], Hu[:, 3], Hv[:, 3]
+    X = np.empty((H.shape[0], 3))
+    xu = [None] * 3
+    xv = [None] * 3
+    for c in range(3):
+        np.divide(H[:, c], w, out=X[:, c])
+        xu[c] = Hu[:, c] * w - H[:, c] * wu
+        xv[c] = Hv[:, c] * w - H[:, c] * wv
+    n = np.empty((H.shape[0], 3))
+    for c in range(3):
+        i, j = (c + 1) % 3, (c + 2) % 3
+        np.subtract(xu[i] * xv[j], xu[j] * xv[i], out=n[:, c])
+    ln = np.sqrt((n[:, 0] * n[:, 0] + n[:, 1] * n[:, 1]) + n[:, 2] * n[:, 2])
+    ref = (np.sqrt((xu[0] * xu[0] + xu[1] * xu[1]) + xu[2] * xu[2])
+           * np.sqrt((xv[0] * xv[0] + xv[1] * xv[1]) + xv[2] * xv[2]))
     bad = ~(ln > 1e-9 * np.maximum(ref, 1e-300)) | ~(ln > 0)
     if np.any(bad) and _depth < 3:
         h = 1e-3 * (10.0 ** _depth)
@@ -457,7 +467,9 @@ def _points_normals(H, Hu, Hv, bad_args, _depth):
         _, n2 = patch_points_normals(patches, pid, s2, t2, _depth + 1)
         n[bad] = n2
         ln[bad] = 1.0
-    n = n / np.where(ln > 0, ln, 1.0)[:, None]
+    ln = np.where(ln > 0, ln, 1.0)
+    for c in range(3):
+        n[:, c] /= ln
     return X, n
 
 
