@@ -143,7 +143,21 @@ def _halves_cm(c):
     matrix product with the stacked halving matrices (exact binary fractions ``C(r, j) / 2^r``:
     de Casteljau's midpoints collected)."""
     n = c.shape[1]
-    return (_halving_matrix(c.shape[0] - 1) @ c).reshape(2, -1, n).transpose(1, 0, 2).reshape(-1, 2 * n)
+    L, R = _halving_pair(c.shape[0] - 1)
+    out = np.empty((c.shape[0], 2 * n))
+    np.matmul(L, c, out=out[:, :n])            # written in place: no stacked product to re-lay
+    np.matmul(R, c, out=out[:, n:])
+    return out
+
+
+@lru_cache(maxsize=None)
+def _halving_pair(d):
+    """The left and right halves of :func:`_halving_matrix` as contiguous ``(d+1, d+1)``."""
+    H = _halving_matrix(d)
+    L, R = np.ascontiguousarray(H[:d + 1]), np.ascontiguousarray(H[d + 1:])
+    L.setflags(write=False)
+    R.setflags(write=False)
+    return L, R
 
 
 @lru_cache(maxsize=None)
