@@ -36,3 +36,20 @@ def test_segment_points_normals_match_patch_points_normals(rational):
     assert np.allclose(N, N0, rtol=0, atol=1e-9)
     assert np.allclose(np.linalg.norm(N, axis=1), 1.0, atol=1e-12)
     assert column_values(P, tk)[0].shape == (4, 4, 6, 4)
+
+
+def test_points_normals_by_columns_match_the_row_forms_bit_for_bit():
+    """_points_normals (column by column) gives the numbers of the row-wise forms it replaced:
+    H / w broadcast, np.cross, vnorm and the broadcast division by the norm."""
+    from textart_addon.core.geometry.vnorm import vnorm
+    from textart_addon.core.styles.hatch.coverage import _points_normals
+    rng = np.random.default_rng(8)
+    H, Hu, Hv = (rng.normal(size=(2000, 4)) for _ in range(3))
+    H[:, 3] = np.abs(H[:, 3]) + 0.3
+    w = H[:, 3:4]
+    xu = Hu[:, :3] * w - H[:, :3] * Hu[:, 3:4]
+    xv = Hv[:, :3] * w - H[:, :3] * Hv[:, 3:4]
+    n = np.cross(xu, xv)
+    X, N = _points_normals(H, Hu, Hv, None, 3)           # none degenerate here
+    assert X.tobytes() == (H[:, :3] / w).tobytes()
+    assert N.tobytes() == (n / vnorm(n, axis=1)[:, None]).tobytes()
