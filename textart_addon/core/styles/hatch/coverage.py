@@ -248,15 +248,17 @@ def orient_surface(surface, index, direction, page_matrix, seg_len, reverse=Fals
         vb.extend(a + (b - a) * np.arange(1, m + 1) / m)
     vb = np.array(vb)
     vb[-1] = vb0[-1]
+    Nu = _dense_basis(ku, p, nu, ub, _steps(p))
+    # v: each sub-segment evaluated with its parent span's polynomial
+    Nv = _dense_basis(kvv, q, nv, vb, _steps(q))
+    # (kept as these two einsums: folding the inverse Bernstein matrices into the basis rows,
+    # two matrix products, is 6 ms faster on the teapot but changes the patches' last bits,
+    # and Algorithm 1's split decisions are knife-edge on some scenes: Fig. 12 lost 2 of 936
+    # curves, a gallery difference of 0.003)
+    H = np.einsum("ai,ijc,bj->abc", Nu, Pw, Nv)
     n_u, n_v = len(ub) - 1, len(vb) - 1
-    # per span: the basis at p+1 equal steps, times the inverse Bernstein matrix = the rows
-    # mapping control points to the span's Bézier coefficients (v: each sub-segment with its
-    # parent span's polynomial)
-    Au = _inverse_bernstein(p) @ _dense_basis(ku, p, nu, ub, _steps(p)).reshape(n_u, p + 1, nu)
-    Av = _inverse_bernstein(q) @ _dense_basis(kvv, q, nv, vb, _steps(q)).reshape(n_v, q + 1, nv)
-    T = (Au.reshape(-1, nu) @ Pw.reshape(nu, -1)).reshape(-1, nv, 4)      # (n_u(p+1), nv, 4)
-    C = np.matmul(Av.reshape(-1, nv), T).reshape(n_u, p + 1, n_v, q + 1, 4)
-    C = np.ascontiguousarray(C.transpose(0, 2, 1, 3, 4))
+    H = H.reshape(n_u, p + 1, n_v, q + 1, 4)
+    C = np.einsum("ka,uavbc,lb->uvklc", _inverse_bernstein(p), H, _inverse_bernstein(q))
     return OrientedSurface(index, direction, C, ub, vb, scale=float(scale), reverse=bool(reverse))
 
 
