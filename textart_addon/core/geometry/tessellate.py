@@ -1,4 +1,4 @@
-"""Adaptive tessellation of NURBS surfaces into triangles (vectorised per surface).
+"""Adaptive tessellation of NURBS surfaces into triangles (vectorised over the surfaces).
 
 Each surface gets its own rectangular parameter grid (knot values always included, so no
 triangle straddles a knot line).  The number of segments along u and v is chosen from
@@ -9,7 +9,8 @@ triangle straddles a knot line).  The number of segments along u and v is chosen
 
 ``tol`` is in world units; with a camera it is ``tol_px`` pixels converted at the surface's depth.
 Degenerate triangles (collapsed rows of the teapot's bottom and lid, zero area) are dropped; each
-grid quad is split along its shorter diagonal.
+grid quad is split along its shorter diagonal.  The probes and grids of all surfaces are evaluated
+together (:mod:`.grids`) and triangulated in runs of surfaces (:func:`_grid_meshes_batched`).
 """
 from __future__ import annotations
 
