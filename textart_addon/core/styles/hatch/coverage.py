@@ -234,18 +234,31 @@ def orient_surface(surface, index, direction, page_matrix, seg_len, reverse=Fals
         vb.extend(a + (b - a) * np.arange(1, m + 1) / m)
     vb = np.array(vb)
     vb[-1] = vb0[-1]
-    su = np.linspace(0.0, 1.0, p + 1)
-    sv = np.linspace(0.0, 1.0, q + 1)
-    Nu = _dense_basis(ku, p, nu, ub, su)
-    # v: each sub-segment evaluated with its parent span's polynomial
-    Nv = _dense_basis(kvv, q, nv, vb, sv)
-    H = np.einsum("ai,ijc,bj->abc", Nu, Pw, Nv)
     n_u, n_v = len(ub) - 1, len(vb) - 1
-    H = H.reshape(n_u, p + 1, n_v, q + 1, 4)
-    Bp = np.linalg.inv(bernstein(p, su))
-    Bq = np.linalg.inv(bernstein(q, sv))
-    C = np.einsum("ka,uavbc,lb->uvklc", Bp, H, Bq)
+    # per span: the basis at p+1 equal steps, times the inverse Bernstein matrix = the rows
+    # mapping control points to the span's Bézier coefficients (v: each sub-segment with its
+    # parent span's polynomial)
+    Au = _inverse_bernstein(p) @ _dense_basis(ku, p, nu, ub, _steps(p)).reshape(n_u, p + 1, nu)
+    Av = _inverse_bernstein(q) @ _dense_basis(kvv, q, nv, vb, _steps(q)).reshape(n_v, q + 1, nv)
+    T = (Au.reshape(-1, nu) @ Pw.reshape(nu, -1)).reshape(-1, nv, 4)      # (n_u(p+1), nv, 4)
+    C = np.matmul(Av.reshape(-1, nv), T).reshape(n_u, p + 1, n_v, q + 1, 4)
+    C = np.ascontiguousarray(C.transpose(0, 2, 1, 3, 4))
     return OrientedSurface(index, direction, C, ub, vb, scale=float(scale), reverse=bool(reverse))
+
+
+@lru_cache(maxsize=None)
+def _steps(d):
+    s = np.linspace(0.0, 1.0, d + 1)
+    s.setflags(write=False)
+    return s
+
+
+@lru_cache(maxsize=None)
+def _inverse_bernstein(d):
+    """``(d+1, d+1)``: values at ``d+1`` equal steps -> Bernstein coefficients."""
+    B = np.linalg.inv(bernstein(d, _steps(d)))
+    B.setflags(write=False)
+    return B
 
 
 # ----------------------------------------------------------------------------- the coverage
@@ -356,47 +369,72 @@ def patch_points_normals(patches, pid, s, t, _depth=0):
 
 def column_values(patches, tk):
     """Every patch ``(N, p+1, q+1, 4)`` contracted along v with the Bernstein basis and its
-    derivative at ``tk (M,)``: ``(T, Tv)``, each ``(N, M, p+1, 4)`` (the first half of
-    :func:`patch_points_normals`, in its order: ``0 + Σ_j P_j B_j(t)``)."""
+    derivative at ``tk (M,)``, component-major for :func:`segment_points_normals`: ``(T, Tv)``,
+    each ``(p+1, 4, N, M)``.  (Polynomial patches keep their weight row too: the weight
+    algebra of :func:`_normals_cm` is what makes a collapsed edge's derivative exactly 0.)"""
     N, p1, q1 = patches.shape[:3]
+    C = 4
     Bt, dBt = bernstein(q1 - 1, tk), bernstein_deriv(q1 - 1, tk)   # (M, q+1)
-    T = np.zeros((N, len(tk), p1, 4))
-    Tv = np.zeros((N, len(tk), p1, 4))
-    for j in range(q1):
-        Pj = patches[:, None, :, j, :]
-        T += Pj * Bt[None, :, j, None, None]
-        Tv += Pj * dBt[None, :, j, None, None]
-    return T, Tv
+    P = patches[..., :C].transpose(1, 3, 0, 2)                     # (p+1, C, N, q+1)
+    T = np.zeros((p1, C, N, len(tk)))
+    Tv = np.zeros((p1, C, N, len(tk)))
+    for j in range(q1):       # 0 + Σ_j P_j B_j(t) in order, no fused products: a collapsed
+        Pj = P[..., j, None]  # edge's derivative stays exactly 0 (its normal is re-made)
+        T += Pj * Bt[:, j]
+        Tv += Pj * dBt[:, j]
+    return T, Tv                                                   # (p+1, C, N, M)
 
 
 def segment_points_normals(patches, pid, s, tk, columns=None, chunk=4096):
     """:func:`patch_points_normals` at the points ``(s[k], tk[m])`` of every patch ``pid[k]``:
-    ``(K·M, 3)`` points and normals, k-major (= ``patch_points_normals(patches, repeat(pid, M),
-    repeat(s, M), tile(tk, K))`` bit for bit: the same sums in the same order).  ``columns``:
-    :func:`column_values` ``(patches, tk)`` (computed once per patch instead of per point)."""
+    ``(K·M, 3)`` points and normals, k-major (the same as ``patch_points_normals(patches,
+    repeat(pid, M), repeat(s, M), tile(tk, K))`` up to rounding).  ``columns``:
+    :func:`column_values` ``(patches, tk)`` (computed once per patch instead of per point).
+    Component-major throughout: every coordinate of H, H_u, H_v a contiguous ``(k, M)`` block."""
     T_all, Tv_all = column_values(patches, tk) if columns is None else columns
+    p1 = T_all.shape[0]
     K, M = pid.size, len(tk)
-    p1 = patches.shape[1]
     Bs, dBs = bernstein(p1 - 1, s), bernstein_deriv(p1 - 1, s)     # (K, p+1)
-    H = np.zeros((K, M, 4))
-    Hu = np.zeros((K, M, 4))
-    Hv = np.zeros((K, M, 4))
-    tmp = np.empty((min(K, chunk), M, 4))
+    X = np.empty((K, M, 3))
+    Nrm = np.empty((K, M, 3))
+    bad = np.zeros((K, M), dtype=bool)
     for a in range(0, K, chunk):                 # in chunks: the gathered rows stay in cache
         sl = slice(a, a + chunk)
-        T, Tv = T_all[pid[sl]], Tv_all[pid[sl]]   # (k, M, p+1, 4)
-        h, hu, hv = H[sl], Hu[sl], Hv[sl]
-        w = tmp[:h.shape[0]]                     # the products, into one reused buffer
-        for i in range(p1):                      # einsum's order: 0 + Σ_i B_i(s) T_i
-            b, db = Bs[sl, None, i, None], dBs[sl, None, i, None]
-            h += np.multiply(b, T[:, :, i], out=w)
-            hu += np.multiply(db, T[:, :, i], out=w)
-            hv += np.multiply(b, Tv[:, :, i], out=w)
-
-    def bad_args(bad):
+        T = T_all.take(pid[sl], axis=2)           # (p+1, C, k, M)
+        Tv = Tv_all.take(pid[sl], axis=2)
+        b, db = Bs[sl].T[:, None, :, None], dBs[sl].T[:, None, :, None]   # (p+1, 1, k, 1)
+        H = (b * T).sum(axis=0)                   # (C, k, M)
+        Hu = (db * T).sum(axis=0)
+        Hv = (b * Tv).sum(axis=0)
+        _normals_cm(H, Hu, Hv, X[sl], Nrm[sl], bad[sl])
+    X, Nrm, bad = X.reshape(-1, 3), Nrm.reshape(-1, 3), bad.reshape(-1)
+    if bad.any():                                 # degenerate: the normal of a nearby point
         k = np.flatnonzero(bad)
-        return patches, pid[k // M], s[k // M], tk[k % M]
-    return _points_normals(H.reshape(-1, 4), Hu.reshape(-1, 4), Hv.reshape(-1, 4), bad_args, 0)
+        ss, tt = s[k // M], tk[k % M]
+        h = 1e-3
+        _, n2 = patch_points_normals(patches, pid[k // M], np.where(ss < 0.5, ss + h, ss - h),
+                                     np.where(tt < 0.5, tt + h, tt - h), 1)
+        Nrm[k] = n2
+    return X, Nrm
+
+
+def _normals_cm(H, Hu, Hv, X, Nrm, bad):
+    """:func:`_points_normals` component-major: ``H, Hu, Hv (4, k, M)`` -> points ``X (k, M,
+    3)``, unit normals ``Nrm`` and the degenerate flags ``bad (k, M)``, written in place."""
+    w, wu, wv = H[3], Hu[3], Hv[3]
+    x = H[:3] / w
+    xu = Hu[:3] * w - H[:3] * wu
+    xv = Hv[:3] * w - H[:3] * wv
+    n0 = xu[1] * xv[2] - xu[2] * xv[1]
+    n1 = xu[2] * xv[0] - xu[0] * xv[2]
+    n2 = xu[0] * xv[1] - xu[1] * xv[0]
+    ln = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    ref = np.sqrt(((xu * xu).sum(axis=0)) * ((xv * xv).sum(axis=0)))
+    bad[...] = ~(ln > 1e-9 * np.maximum(ref, 1e-300)) | ~(ln > 0)
+    inv = 1.0 / np.where(ln > 0, ln, 1.0)
+    for c, v in enumerate((n0, n1, n2)):
+        Nrm[..., c] = v * inv
+        X[..., c] = x[c]
 
 
 def _points_normals(H, Hu, Hv, bad_args, _depth):
@@ -479,6 +517,18 @@ def _square(a):
     return out
 
 
+@lru_cache(maxsize=None)
+def _scaled_elevation(m, e):
+    """``(m+e+1, m+1)``: scaled Bernstein coefficients of degree ``m`` times the scaled 1 of
+    degree ``e`` (:func:`_conv` with ``C(e, j)``): ``T[l, i] = C(e, l − i)``."""
+    T = np.zeros((m + e + 1, m + 1))
+    c = bz.binomials(e)
+    for i in range(m + 1):
+        T[i:i + e + 1, i] = c
+    T.setflags(write=False)
+    return T
+
+
 def psi_cm(X0, X1, dh, gap2, maxgap2=None, pure=False):
     """:func:`psi_coefficients` coefficient-major: X0, X1 ``(3, r+1, n)`` (``[X, Y, W]``), dh
     ``(r+1, n)``; ``pure``: every ``W`` is 1 (then ``D = 2r``).  Returns ``(psi (D+1, n),
@@ -495,8 +545,10 @@ def psi_cm(X0, X1, dh, gap2, maxgap2=None, pure=False):
         return psi, force
     num = _square(_conv(x0, w1) - _conv(x1, w0)) + _square(_conv(y0, w1) - _conv(y1, w0))  # 4r
     ww2 = _square(_conv(w0, w1))                                      # degree 4r, scaled
-    ones = bz.binomials(2 * r)[:, None]                               # 1 of degree 2r, scaled
-    psi = (_conv(num, ones) - gap2 * _conv(_square(dh), ww2)) / bz.binomials(6 * r)[:, None]
+    # num times 1 of degree 2r (scaled: the binomials C(2r, j)), one matrix product
+    psi = _scaled_elevation(4 * r, 2 * r) @ num
+    psi -= gap2 * _conv(_square(dh), ww2)
+    psi /= bz.binomials(6 * r)[:, None]
     force = (np.zeros(num.shape[1], dtype=bool) if maxgap2 is None
              else (num - maxgap2 * ww2).max(axis=0) > 0)              # signs as unscaled
     return psi, force
@@ -523,7 +575,7 @@ def cover(surfaces, page_matrix, delta_fn, gap, *, min_level=1, max_level=18, ma
     M = np.asarray(page_matrix, dtype=float)
     rng = rng if rng is not None else np.random.default_rng(0)
     noise_seed = np.uint64(int(rng.integers(0, 2 ** 63)))
-    st = _CoverStore(surfaces, delta_fn)
+    st = _CoverStore(surfaces, delta_fn, M)
     closed, pieces, pairs, items = _boundary_pairs(st, M)
     level = 0
     gap2 = float(gap) ** 2
@@ -533,6 +585,7 @@ def cover(surfaces, page_matrix, delta_fn, gap, *, min_level=1, max_level=18, ma
         n_items_total += items["pair"].size
         if progress is not None:
             progress(level, items["pair"].size)
+        items = _restricted_first(items)
         psi, force = _item_psi(st, items, M, gap2, maxgap2, noise, noise_seed)
         if level < min_level:
             force[:] = True
@@ -546,18 +599,18 @@ def cover(surfaces, page_matrix, delta_fn, gap, *, min_level=1, max_level=18, ma
             store.append(v)
         pairs, items = _children(pairs, items, pos_item, pa, pb, upairs, pinv, u01, cs_new)
         level += 1
-    st.refresh()
     return st.coverage(pieces, level, n_items_total)
 
 
 class _CoverStore:
     """The patches of one :func:`cover` run and its growing stores: curves (surface, iso
     parameter u, level) and curve segments ("cs": curve, v-segment, patch, local u in the
-    patch, homogeneous world control points ``(r+1, 4)``, δ at the Greville abscissae
-    ``(r+1,)``). ``CP`` / ``DL`` are the concatenated control points / δ (after
-    :meth:`refresh`)."""
+    patch, homogeneous world control points ``CP (n_cs, r+1, 4)``, and ``Q (n_cs, 4, r+1)``:
+    the projected control points ``[X, Y, W]`` by the page matrix ``M`` and δ at the Greville
+    abscissae, coefficient rows, projected once per segment for every item that uses it).
+    ``CP`` / ``Q`` live in buffers grown by doubling (no re-concatenation per level)."""
 
-    def __init__(self, surfaces, delta_fn):
+    def __init__(self, surfaces, delta_fn, M):
         p, q = surfaces[0].degrees
         r = max(q, 2)
         self.surfaces, self.delta_fn, self.p, self.r = list(surfaces), delta_fn, p, r
@@ -577,12 +630,32 @@ class _CoverStore:
         self.index = np.array([S.index for S in surfaces])
         self.tk = np.linspace(0.0, 1.0, r + 1)
         self.columns = None                       # column_values(patches, tk), made on first use
-        self.cs = {"curve": [], "seg": [], "patch": [], "s": [], "cp": [], "delta": []}
+        self.cs = {"curve": [], "seg": [], "patch": [], "s": []}
         self.n_cs = 0
         self.curves = {"surf": [], "u": [], "level": []}
         self.n_curves = 0
-        self.CP = np.zeros((0, r + 1, 4))
-        self.DL = np.zeros((0, r + 1))
+        self.M = np.asarray(M, dtype=float)
+        self._cp = np.empty((0, r + 1, 4))
+        self._q = np.empty((0, 4, r + 1))
+
+    @property
+    def CP(self):
+        return self._cp[:self.n_cs]
+
+    @property
+    def Q(self):
+        return self._q[:self.n_cs]
+
+    def _reserve(self, n):
+        """Room for ``n`` more segments in the ``CP`` / ``Q`` buffers (capacity doubled)."""
+        need = self.n_cs + n
+        if need > self._cp.shape[0]:
+            cap = max(need, 2 * self._cp.shape[0], 256)
+            for name in ("_cp", "_q"):
+                old = getattr(self, name)
+                new = np.empty((cap,) + old.shape[1:])
+                new[:self.n_cs] = old[:self.n_cs]
+                setattr(self, name, new)
 
     def new_curves(self, surf, u, level):
         """Curves u ``(K,)`` on surfaces ``surf (K,)`` at ``level``; returns their indices."""
@@ -612,18 +685,16 @@ class _CoverStore:
         X, Nrm = segment_points_normals(self.patches, pid, s, self.tk, self.columns)
         dl = np.asarray(self.delta_fn(X, Nrm, np.repeat(self.index[surf], r + 1)),
                         dtype=float).reshape(K, r + 1)
-        for key, v in zip(("curve", "seg", "patch", "s", "cp", "delta"),
-                          (curve_ids, seg, pid, s, cp, dl * self.scale[surf][:, None])):
+        for key, v in zip(("curve", "seg", "patch", "s"), (curve_ids, seg, pid, s)):
             self.cs[key].append(v)
+        self._reserve(K)
         i0 = self.n_cs
+        self._cp[i0:i0 + K] = cp
+        q = self._q[i0:i0 + K]
+        q[:, :3] = (cp.reshape(-1, 4) @ self.M.T).reshape(K, r + 1, 3).transpose(0, 2, 1)
+        np.multiply(dl, self.scale[surf][:, None], out=q[:, 3])
         self.n_cs += K
         return np.arange(i0, i0 + K)
-
-    def refresh(self):
-        """Concatenate the segment stores into ``CP`` / ``DL``."""
-        if self.cs["cp"]:
-            self.CP = np.concatenate(self.cs["cp"])
-            self.DL = np.concatenate(self.cs["delta"])
 
     def coverage(self, pieces, level, n_items):
         """The :class:`Coverage` of the run; pieces = (cs lists, a lists, b lists)."""
@@ -656,7 +727,6 @@ def _boundary_pairs(st, M):
     seg_j = np.concatenate([np.arange(n) for n in st.nvs]).astype(np.intp)
     cs0 = st.new_cs(c0[seg_surf], seg_surf, u_lo[seg_surf], seg_j)
     cs1 = st.new_cs(c1[seg_surf], seg_surf, u_hi[seg_surf], seg_j)
-    st.refresh()
     # closed in the hatching parameter: C0 == C1 (projected)
     XY0 = st.CP[cs0] @ M.T
     XY1 = st.CP[cs1] @ M.T
@@ -675,37 +745,54 @@ def _boundary_pairs(st, M):
 
 def _item_psi(st, items, M, gap2, maxgap2, noise, noise_seed, chunk=4096):
     """Ψ̃ coefficients ``(D+1, n)`` (coefficient-major) and forcing flags ``(n,)`` of every item
-    (:func:`psi_cm`): the pair's two segments and δ̂ restricted to the item's interval
-    ``[a, b]``, projected; in chunks of ``chunk`` items (the temporaries stay in cache)."""
+    (:func:`psi_cm`): the pair's two projected segments and δ̂ (``st.Q``) restricted to the
+    item's interval ``[a, b]``; in chunks of ``chunk`` items (the temporaries stay in cache).
+    The items come restricted ones first (:func:`_restricted_first`): a chunk restricts one
+    leading block of its columns in place."""
     r = st.r
     cs0, cs1, a, b = items["cs0"], items["cs1"], items["a"], items["b"]
-    dh = 0.5 * (st.DL[cs0] + st.DL[cs1])                            # δ̂ of the pair (line (1))
+    n = cs0.size
+    fac = None
     if noise > 0:
         # white noise on δ̂'s B-spline coefficients, one value per (pair, coefficient): the
         # coefficients shared by neighbouring segments get the same value (δ̂ stays C0)
         node = items["seg"][:, None].astype(np.uint64) * np.uint64(r) + np.arange(r + 1, dtype=np.uint64)
         u01 = _hash_uniform(noise_seed, items["pair"].astype(np.uint64)[:, None], node)
-        dh = dh * (1.0 + noise * (2.0 * u01 - 1.0))
-    n = dh.shape[0]
+        fac = 1.0 + noise * (2.0 * u01 - 1.0)
     # every W is 1 (polynomial curves seen by an orthographic camera): Ψ̃ of degree 2r
-    pure = bool(np.all(M[2, :3] == 0) and M[2, 3] == 1.0 and np.all(st.CP[cs0, :, 3] == 1.0)
-                and np.all(st.CP[cs1, :, 3] == 1.0))
+    pure = bool(np.all(M[2, :3] == 0) and M[2, 3] == 1.0 and np.all(st.Q[cs0, 2] == 1.0)
+                and np.all(st.Q[cs1, 2] == 1.0))
     psi = np.empty(((2 if pure else 6) * r + 1, n))
     force = np.empty(n, dtype=bool)
+    n_restricted = int(np.count_nonzero((a > 0) | (b < 1)))
+    Q = st.Q
     for k0 in range(0, n, chunk):
         sl = slice(k0, k0 + chunk)
-        k = dh[sl].shape[0]
+        G0, G1 = Q[cs0[sl]], Q[cs1[sl]]                              # (k, 4, r+1)
+        k = G0.shape[0]
         S = np.empty((7, r + 1, k))             # projected [X, Y, W] of both curves, then δ̂
-        for j, cs in ((0, cs0), (3, cs1)):
-            H = np.ascontiguousarray(st.CP[cs[sl]].transpose(2, 1, 0))   # (4, r+1, k)
-            S[j:j + 3] = (M @ H.reshape(4, -1)).reshape(3, r + 1, k)
-        S[6] = dh[sl].T
-        aa, bb = a[sl], b[sl]
-        m = np.flatnonzero((aa > 0) | (bb < 1))
-        if m.size:
-            S[:, :, m] = restrict_cm(S[:, :, m], aa[m], bb[m])
+        S[0:3] = G0[:, :3].transpose(1, 2, 0)
+        S[3:6] = G1[:, :3].transpose(1, 2, 0)
+        dh = 0.5 * (G0[:, 3] + G1[:, 3])                              # δ̂ of the pair (line (1))
+        if fac is not None:
+            dh *= fac[sl]
+        S[6] = dh.T
+        m = min(max(n_restricted - k0, 0), k)
+        if m:
+            S[:, :, :m] = restrict_cm(S[:, :, :m], a[k0:k0 + m], b[k0:k0 + m])
         psi[:, sl], force[sl] = psi_cm(S[0:3], S[3:6], S[6], gap2, maxgap2, pure)
     return psi, force
+
+
+def _restricted_first(items):
+    """The items reordered (stably) with those of a proper sub-interval ``[a, b] ≠ [0, 1]``
+    first.  The order of items changes nothing downstream: curves and segments are made per
+    distinct (pair, segment), pieces are sorted before sampling."""
+    whole = (items["a"] <= 0) & (items["b"] >= 1)
+    if not whole.any() or whole.all():
+        return items
+    order = np.argsort(whole, kind="stable")
+    return {k: v[order] for k, v in items.items()}
 
 
 def restrict_cm(c, a, b):
@@ -769,7 +856,6 @@ def _middle_segments(st, pairs, items, pos_item, level):
     fpair_local = pinv[first]
     csn = st.new_cs(cnew[fpair_local], pairs["surf"][upairs][fpair_local], u01[fpair_local],
                     items["seg"][pos_item][first])
-    st.refresh()
     return csn[kinv], upairs, pinv, u01
 
 
