@@ -163,6 +163,29 @@ def test_depthmap_in_place_and_bilinear_pairs_match_the_padded_construction():
     assert np.array_equal(a.lookup(q), b.lookup(q), equal_nan=True)
 
 
+def test_bilinear_lookups_are_the_same_numbers_before_and_after_the_pair_table():
+    """The bilinear lookup gathers from the map until PAIRS_AFTER points per pixel were looked
+    up, then from the pair table: bit for bit the same depths, edges, background and off-page
+    points included."""
+    S = models.load("teapot")
+    cam = Camera.from_view(S, (1, -2, 1), page=(120, 90))
+    dm = zbuffer(S, cam, resolution=300)
+    H, W = dm.depth.shape
+    rng = np.random.default_rng(7)
+    q = np.concatenate([rng.uniform(-2, 122, (4000, 2)) * [1, 0.75],
+                        [[0, 0], [120, 90], [119.99, 89.99], [60, 45], [np.nan, 3]]])
+    plain = DepthMap(dm.depth, cam)
+    assert plain.PAIRS_AFTER * H * W > len(q)
+    first = plain.lookup(q)
+    assert getattr(plain, "_zo", None) is None                      # gathered from the map
+    paired = DepthMap(dm.depth, cam)
+    paired.PAIRS_AFTER = 0.0
+    second = paired.lookup(q)
+    assert paired._zo is not None                                   # gathered from the pairs
+    assert np.array_equal(first, second, equal_nan=True)
+    assert np.isinf(first).any() and np.isfinite(first).any() and np.isnan(first).any()
+
+
 @pytest.mark.parametrize("name", ["teapot", "table", "cones", "torus"])
 def test_batched_tessellation_is_the_per_surface_one(name):
     """tessellate() evaluates and triangulates the grids in batches: the same mesh, number for

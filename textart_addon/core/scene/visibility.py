@@ -159,17 +159,27 @@ class DepthMap:
             return out.reshape(shp), rng.reshape(shp)
         return out.reshape(shp)
 
+    #: the bilinear lookups gather from the plain map until this many points times the map's
+    #: pixels have been looked up, then from the padded (depth or 0, covered) pair table: the
+    #: table costs ~8 ms at 1000² (16 MB written), a pair gather saves ~40 ns per point, so it
+    #: pays after ~0.2 points per pixel (a 1.6k hatch run looks up 0.09, a 15k one 0.85)
+    PAIRS_AFTER = 0.2
+
     def _bilinear(self, q, chunk=1 << 15):
-        """:meth:`lookup` of ``q (N, 2)`` page points, bilinear, without the range: the same
-        arithmetic on a padded copy of the map holding ``(depth or 0, covered)`` pairs, so each
-        corner is one gather; in chunks of ``chunk`` points (the temporaries stay in cache)."""
-        zo = getattr(self, "_zo", None)
-        H, W = self.depth.shape
-        if zo is None or zo.shape[:2] != (H + 1, W + 1):
-            zo = self._zo = self._pairs()
+        """:meth:`lookup` of ``q (N, 2)`` page points, bilinear, without the range, in chunks of
+        ``chunk`` points (the temporaries stay in cache).  The same numbers by either gather
+        (see :attr:`PAIRS_AFTER`): four corner gathers from the map with the edge clamped, or,
+        once enough points were looked up, one 16-byte gather per corner from :meth:`_pairs`."""
         if len(q) > chunk:
             return np.concatenate([self._bilinear(q[a:a + chunk], chunk)
                                    for a in range(0, len(q), chunk)])
+        H, W = self.depth.shape
+        zo = getattr(self, "_zo", None)
+        if zo is None:
+            seen = getattr(self, "_looked_up", 0) + len(q)
+            self._looked_up = seen
+            if seen > self.PAIRS_AFTER * H * W:
+                zo = self._zo = self._pairs()
         sx, sy = self.mm_per_px
         c = q[:, 0] / sx - 0.5
         r = q[:, 1] / sy - 0.5
@@ -181,15 +191,27 @@ class DepthMap:
         i0 = np.clip(np.floor(r).astype(np.int64), 0, H - 1)
         fx = np.clip(c - j0, 0.0, 1.0)
         fy = np.clip(r - i0, 0.0, 1.0)
-        f = i0 * (W + 1) + j0
-        flat = zo.reshape(-1, 2).view(np.complex128).reshape(-1)   # a (depth, covered) pair per item
         gx, gy = 1 - fx, 1 - fy
+        wgts = (gx * gy, fx * gy, gx * fy, fx * fy)
         num = np.zeros(len(c))
         den = np.zeros(len(c))
-        for off, wgt in ((0, gx * gy), (1, fx * gy), (W + 1, gx * fy), (W + 2, fx * fy)):
-            g = flat.take(f + off)                      # one 16-byte gather per corner
-            num += g.real * wgt
-            den += g.imag * wgt
+        if zo is not None:
+            f = i0 * (W + 1) + j0
+            flat = zo.reshape(-1, 2).view(np.complex128).reshape(-1)   # a (depth, covered) pair per item
+            for off, wgt in zip((0, 1, W + 1, W + 2), wgts):
+                g = flat.take(f + off)                      # one 16-byte gather per corner
+                num += g.real * wgt
+                den += g.imag * wgt
+        else:
+            d = self.depth.reshape(-1)
+            j1 = np.minimum(j0 + 1, W - 1)                  # the pair table's edge padding
+            r0 = i0 * W
+            r1 = np.minimum(i0 + 1, H - 1) * W
+            for idx, wgt in zip((r0 + j0, r0 + j1, r1 + j0, r1 + j1), wgts):
+                z = d.take(idx)
+                ok = np.isfinite(z)                         # the pair's (z or 0, covered)
+                num += np.where(ok, z, 0.0) * wgt
+                den += np.where(ok, wgt, 0.0)
         res = np.where(den >= 0.5 - 1e-12, num / np.maximum(den, 1e-300), np.inf)
         if inside.all():
             return res
