@@ -160,3 +160,20 @@ def test_script_loads_without_gc_then_collects_as_usual():
                        timeout=60)
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["True", "True", "True"]
+
+
+def test_a_hatch_run_imports_only_what_it_needs(tmp_path):
+    """Start-up is part of every run's cost (issue 13): a hatch run of a built-in model loads no
+    font, plotter, farm, shapely/scipy or Blender module."""
+    code = ("import runpy, sys\n"
+            f"ns = runpy.run_path({SCRIPT!r}, run_name='loaded')\n"
+            "rc = ns['main'](['--model', 'sphere', '--style', 'hatch', '--density', '0.01',\n"
+            "                 '--resolution', '200', '--svg', sys.argv[1]])\n"
+            "heavy = ('fontTools', 'vpype', 'dask', 'distributed', 'scipy', 'shapely', 'bpy',\n"
+            "         'textart_addon.core.styles.text', 'textart_addon.farm.job')\n"
+            "print(rc, sorted({m.split('.')[0] if not m.startswith('textart') else m\n"
+            "                  for m in sys.modules if m.startswith(heavy)}))\n")
+    r = subprocess.run([sys.executable, "-c", code, str(tmp_path / "h.svg")], cwd=ROOT,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "0 []", r.stdout
