@@ -412,8 +412,8 @@ def test_transform_keeps_exactness_and_orientation():
 
 
 def test_teapot_surfaces_are_the_constructors():
-    """load('teapot') builds one surface by the constructor and the others like it: every
-    attribute equals a constructor-built surface's, and no array is shared between surfaces."""
+    """load('teapot'): every attribute equals a constructor-built surface's, and no array is
+    shared between surfaces."""
     from textart_addon.core.geometry.surface import NurbsSurface
     S = models.load("teapot")
     nets = models.teapot_patches()

@@ -51,20 +51,25 @@ def validate_knots(knots, degree, n_points, what="knot vector"):
         raise GeometryError(
             f"{what} of a degree-{degree} B-spline with {n_points} control points needs "
             f"{want} knots, got {k.size}")
-    if not np.all(np.isfinite(k)):
+    if not np.isfinite(k).all():
         raise GeometryError(f"{what} contains NaN or infinite values")
-    if np.any(np.diff(k) < 0):
-        i = int(np.argmax(np.diff(k) < 0))
+    steps = np.diff(k)
+    if (steps < 0).any():
+        i = int(np.argmax(steps < 0))
         raise GeometryError(f"{what} must be non-decreasing (knot {i + 1} = {k[i + 1]} < knot {i} = {k[i]})")
     if not k[degree] < k[n_points]:
         raise GeometryError(
             f"{what} has an empty domain: knots[{degree}] = {k[degree]} must be < "
             f"knots[{n_points}] = {k[n_points]}")
-    # Multiplicity above degree + 1 inside the knot vector breaks continuity conventions.
-    _, counts = np.unique(k[1:-1], return_counts=True)
-    if counts.size and counts.max() > degree + 1:
-        raise GeometryError(
-            f"{what} has an interior knot of multiplicity {counts.max()}, more than degree + 1 = {degree + 1}")
+    # Multiplicity above degree + 1 inside the knot vector breaks continuity conventions.  The
+    # knots are sorted: a value's multiplicity is the length of its run of zero steps.
+    inner = np.flatnonzero(steps[1:-1])             # run ends among k[1:-1]
+    if k.size > 2:
+        runs = np.diff(np.concatenate(([-1], inner, [k.size - 3])))
+        top = int(runs.max())
+        if top > degree + 1:
+            raise GeometryError(
+                f"{what} has an interior knot of multiplicity {top}, more than degree + 1 = {degree + 1}")
     return k
 
 

@@ -21,7 +21,6 @@ sphere_plane 2      a unit sphere (as 'sphere') resting 0.5 above a 8 x 8 square
 """
 from __future__ import annotations
 
-import copy
 import math
 import os
 
@@ -83,32 +82,12 @@ def _teapot():
     nets = teapot_patches()
     count = {}
     out = []
-    proto = None
     for net, group in zip(nets, _TEAPOT_GROUPS):
         k = count.get(group, 0)
         count[group] = k + 1
-        name = f"teapot.{group}.{k}"
-        if proto is None:            # the first one checked by the constructor ...
-            proto = NurbsSurface(net, _BEZIER3.copy(), _BEZIER3.copy(), 3, 3, name=name)
-            out.append(proto)
-        else:                        # ... the others share its (checked) knots and degrees
-            out.append(_same_kind(proto, net, name))
+        out.append(NurbsSurface(net, _BEZIER3.copy(), _BEZIER3.copy(), 3, 3,   # own knots each
+                                name=f"teapot.{group}.{k}"))
     return out
-
-
-def _same_kind(proto, net, name):
-    """A fresh polynomial surface like the untouched ``proto`` (the same knots and degrees, so the
-    constructor's knot checks hold) with the finite control net ``net``: a shallow copy of
-    ``proto`` given its own arrays."""
-    if not np.all(np.isfinite(net)) or net.shape != proto.points.shape:
-        return NurbsSurface(net, proto.knots_u, proto.knots_v, proto.degree_u, proto.degree_v,
-                            name=name)
-    s = copy.copy(proto)
-    s.points = np.array(net, dtype=float)
-    s.weights = np.ones(net.shape[:2])
-    s.knots_u, s.knots_v = proto.knots_u.copy(), proto.knots_v.copy()
-    s.name = name
-    return s
 
 
 # --------------------------------------------------------------------------- simple solids
