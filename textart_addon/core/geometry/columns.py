@@ -2,13 +2,12 @@
 column.
 
 numpy reduces ``a.min(axis=0)`` of a C-ordered ``(N, 3)`` array with an inner loop of 3 elements
-per row, ~30x slower than three contiguous 1-D reductions; likewise a norm along a last axis of
-length 3.  These give the same numbers: each column is reduced alone (min / max are exact), and
-:func:`row_norms` adds the squares in the order ``np.linalg.norm`` does, ``(x² + y²) + z²``.
+per row, ~30x slower than three contiguous 1-D reductions.  These give the same numbers: each
+column is reduced alone (min / max are exact).  Norms of rows: :func:`..vnorm.vnorm`.
 """
 import numpy as np
 
-__all__ = ["col_min", "col_max", "row_norms"]
+__all__ = ["col_min", "col_max"]
 
 
 def col_min(a):
@@ -22,12 +21,3 @@ def col_max(a):
     a = np.asarray(a)
     return np.array([a[:, k].max() for k in range(a.shape[1])])
 
-
-def row_norms(a):
-    """``np.linalg.norm(a, axis=1)`` of an ``(N, k)`` float array: the squares summed column by
-    column, in order."""
-    a = np.asarray(a, dtype=float)
-    s = a[:, 0] * a[:, 0]
-    for k in range(1, a.shape[1]):
-        s += a[:, k] * a[:, k]
-    return np.sqrt(s)

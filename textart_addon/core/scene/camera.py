@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import RenderError
-from ..geometry.columns import col_max, col_min, row_norms
+from ..geometry.columns import col_max, col_min
 from ..geometry.vnorm import vnorm
 
 MM_PER_INCH = 25.4
@@ -245,7 +245,7 @@ class Camera:
         if not np.isfinite(size) or size <= 1e-12 * max(1.0, float(np.abs(centre).max())):
             raise RenderError("the surfaces have no extent (every one collapses to a point): "
                               "nothing to draw.")
-        radius = max(float(row_norms(pts - centre).max()), 1e-9)
+        radius = max(float(vnorm(pts - centre, axis=1).max()), 1e-9)
         up = np.array([0, 0, 1.0]) if abs(v[2]) < 0.999 else np.array([0, 1.0, 0])
         if ortho:
             eye = centre + v * (3.0 * radius)
